@@ -1,0 +1,76 @@
+"""Emulator speed: 60 s of simulated time at the default step, against the reference solver.
+
+Prints wall time, real-time factor and the ratio to the slow reference PDE solver
+(1)-(2), both measured in this run on this machine.  Run: ``make bench`` or
+``.venv/bin/python benchmarks/bench_emulator.py``.
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+import time
+
+import numpy as np
+
+from hil.simulate import Scenario, simulate
+from hil.sweep import scenario_grid, sweep
+from plant_emulator.reference import simulate_distributed
+from plant_emulator.well import default_well
+
+SIM_SECONDS = 60.0
+REPEATS = 7
+
+
+def _best_of(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return min(times), statistics.median(times)
+
+
+def main() -> None:
+    well = default_well()
+    simulate(well, Scenario(omega0=10.0, duration=1.0))  # compile / load the cache
+    simulate(well, Scenario(omega0=10.0, duration=1.0, controller="paper"))
+    results = {}
+    for controller in ("none", "paper"):
+        best, median = _best_of(
+            lambda c=controller: simulate(
+                well, Scenario(omega0=10.0, duration=SIM_SECONDS, controller=c)
+            ),
+            REPEATS,
+        )
+        results[f"emulator_{controller}_60s_wall_s"] = {"best": best, "median": median}
+    ref_seconds = 5.0
+    start = time.perf_counter()
+    simulate_distributed(well, 10.0, ref_seconds, segments=1000, courant=0.5)
+    ref_wall_per_sim_s = (time.perf_counter() - start) / ref_seconds
+    fast = results["emulator_none_60s_wall_s"]["median"] / SIM_SECONDS
+    start = time.perf_counter()
+    rows = sweep(
+        well,
+        scenario_grid(
+            Scenario(omega0=1.0, duration=SIM_SECONDS, controller="paper"),
+            np.linspace(5.0, 60.0, 100),
+        ),
+    )
+    sweep_wall = time.perf_counter() - start
+    report = {
+        **results,
+        "real_time_factor_open_loop": SIM_SECONDS / results["emulator_none_60s_wall_s"]["median"],
+        "real_time_factor_closed_loop": SIM_SECONDS
+        / results["emulator_paper_60s_wall_s"]["median"],
+        "reference_wall_per_simulated_s": ref_wall_per_sim_s,
+        "speedup_vs_reference": ref_wall_per_sim_s / fast,
+        "sweep_100_scenarios_of_60s_wall_s": sweep_wall,
+        "sweep_rows": len(rows),
+        "target_60s_wall_s": 0.05,
+    }
+    print(json.dumps(report, indent=2))
+
+
+if __name__ == "__main__":
+    main()

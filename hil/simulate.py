@@ -1,0 +1,118 @@
+"""In-process simulation in virtual time: the drillstring with no controller or the law (26).
+
+No transports and no wall clock: a 60 s scenario takes a few milliseconds, so the same
+function serves the CLI, the figures and batch sweeps.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from controller.law import DelayedFeedbackGains
+from hil.fast_loop import DERIVATIVE_MODES, run_delayed_feedback
+from plant_emulator import kernel
+from plant_emulator.disturbance import bounded_disturbance
+from plant_emulator.stepper import DEFAULT_MAX_STEP_S, DrillstringStepper
+from plant_emulator.well import Well
+
+CONTROLLERS = ("none", "paper")
+TRACE_COLUMNS = (
+    "t",
+    "bit_speed",
+    "top_drive_speed",
+    "torque_on_bit",
+    "axial_y",
+    "surface_speed",
+    "surface_torque",
+)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One in-process run.  ``controller`` is ``none`` (Omega = Omega0) or ``paper`` (26)."""
+
+    omega0: float
+    duration: float = 30.0
+    controller: str = "none"
+    gains: DelayedFeedbackGains = field(default_factory=DelayedFeedbackGains)
+    derivative: str = "centered"
+    disturbance: float = 0.0
+    seed: int = 0
+    max_step: float = DEFAULT_MAX_STEP_S
+
+    def __post_init__(self) -> None:
+        for name in ("omega0", "duration", "disturbance", "max_step"):
+            value = getattr(self, name)
+            if not math.isfinite(value):
+                raise ValueError(f"{name} must be finite, got {value!r}")
+        if self.duration <= 0.0:
+            raise ValueError(f"duration must be > 0, got {self.duration}")
+        if self.disturbance < 0.0:
+            raise ValueError(f"disturbance bound must be >= 0, got {self.disturbance}")
+        if self.max_step <= 0.0:
+            raise ValueError(f"max_step must be > 0, got {self.max_step}")
+        if self.controller not in CONTROLLERS:
+            raise ValueError(f"controller must be one of {CONTROLLERS}, got {self.controller!r}")
+        if self.derivative not in DERIVATIVE_MODES:
+            raise ValueError(
+                f"derivative must be one of {tuple(DERIVATIVE_MODES)}, got {self.derivative!r}"
+            )
+
+
+@dataclass(frozen=True)
+class Trace:
+    """Sampled signals of a run, one entry per plant step (t = 0 included)."""
+
+    t: np.ndarray
+    bit_speed: np.ndarray
+    top_drive_speed: np.ndarray
+    torque_on_bit: np.ndarray
+    axial_y: np.ndarray
+    surface_speed: np.ndarray
+    surface_torque: np.ndarray
+    stuck: np.ndarray
+
+    def columns(self) -> dict[str, np.ndarray]:
+        return {name: getattr(self, name) for name in TRACE_COLUMNS}
+
+
+def simulate(well: Well, scenario: Scenario) -> Trace:
+    """Run ``scenario`` on ``well`` from the engagement of the bit at t = 0."""
+    stepper = DrillstringStepper(well, scenario.omega0, scenario.max_step)
+    step = stepper.grid.step
+    n_steps = math.ceil(scenario.duration / step)
+    disturbance = bounded_disturbance(n_steps, step, scenario.disturbance, scenario.seed)
+    initial = stepper.current_row()
+    if scenario.controller == "none":
+        rows = stepper.run(np.full(n_steps, scenario.omega0), disturbance)
+    else:
+        rows = np.empty((n_steps, kernel.N_OUT))
+        run_delayed_feedback(
+            stepper.params,
+            stepper.history,
+            stepper.scalars,
+            scenario.omega0,
+            scenario.gains.k0,
+            scenario.gains.k1,
+            DERIVATIVE_MODES[scenario.derivative],
+            disturbance,
+            rows,
+        )
+    rows = np.vstack([initial[None, :], rows])
+    return trace_from_rows(step, rows)
+
+
+def trace_from_rows(step: float, rows: np.ndarray) -> Trace:
+    return Trace(
+        t=np.arange(rows.shape[0]) * step,
+        bit_speed=rows[:, kernel.O_Z],
+        top_drive_speed=rows[:, kernel.O_OMEGA],
+        torque_on_bit=rows[:, kernel.O_TOB],
+        axial_y=rows[:, kernel.O_Y],
+        surface_speed=rows[:, kernel.O_SURF_SPEED],
+        surface_torque=rows[:, kernel.O_SURF_TORQUE],
+        stuck=rows[:, kernel.O_STUCK] > 0.5,
+    )

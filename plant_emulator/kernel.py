@@ -1,0 +1,321 @@
+"""Compiled step of the drillstring model in travelling-wave form (the maths of the stepper).
+
+The neutral equation (3) is integrated through the D'Alembert variables of sec. 2
+rather than through (3) itself, so that no derivative of the past is ever needed.
+With Z = sqrt(I G J), the downgoing wave arriving at the bit, b(t) = psi'(t - tau),
+and the bit speed z(t) obey::
+
+    I_B z'(t) = Z (2 b(t) - z(t)) - T(t) + I_B e(t)                      (bit, BC (2) at L)
+    b(t)      = -Upsilon z(t - 2tau) + Upsilon b(t - 2tau) + c Omega(t - tau)
+                                                                        (top, BC (2) at 0)
+    e(t)      = omega(t) + Upsilon e(t - 2tau)
+
+with c = c_a / (c_a + Z).  Eliminating b gives (3) exactly, the disturbance omega
+entering (3) additively as printed.  The string torque on a stuck bit is
+D = 2 Z b + I_B e; the bit stays stuck (z = 0 exactly, torque on bit = D) while
+|D| <= W_ob R_b mu_sb, and breaks away at the interpolated instant |D| crosses it.
+Sliding uses (4)-(5) with the direction of motion held fixed inside each RK4 piece, and a
+zero crossing inside a step is located and either sticks or reverses.
+
+Time is discretised with h = 2 tau / N, N even, so that both delays fall on the grid;
+b, e and the top-drive speed are taken piecewise linear between grid points.  The
+axial model (9) is driven by the torque on bit T(t) - T(t - 2tau) and integrated with
+RK4 over the same step.
+
+Everything here is numba-compiled and allocation-free; the Python-facing bookkeeping
+lives in :mod:`plant_emulator.stepper`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# parameter vector layout
+P_PSI = 0
+P_INV_IB = 1
+P_CB = 2
+P_WR = 3
+P_MUS = 4
+P_MUC = 5
+P_GV = 6
+P_UPS = 7
+P_CTOP = 8
+P_Z = 9
+P_IB = 10
+P_H = 11
+P_N = 12
+P_M = 13
+P_M0 = 14
+P_C0 = 15
+P_K0 = 16
+P_MU1 = 17
+P_ROP = 18
+P_CA = 19
+N_PARAMS = 20
+
+# history ring rows (each of length N, slot k mod N holds step k)
+H_Z = 0
+H_B = 1
+H_E = 2
+H_OMEGA = 3
+H_TOB = 4
+H_ZDOT = 5
+N_HIST = 6
+
+# scalar state layout
+S_K = 0
+S_STUCK = 1
+S_Y = 2
+S_V = 3
+N_SCALARS = 4
+
+# per-step outputs
+O_Z = 0
+O_TOB = 1
+O_Y = 2
+O_SURF_SPEED = 3
+O_SURF_TORQUE = 4
+O_OMEGA = 5
+O_ZDOT = 6
+O_STUCK = 7
+N_OUT = 8
+
+
+@njit(cache=True)
+def sliding_torque(p: np.ndarray, z: float, direction: float) -> float:
+    """T of (4)-(5) for a bit sliding in ``direction`` (+1 or -1)."""
+    mu = p[P_MUC] + (p[P_MUS] - p[P_MUC]) * math.exp(-p[P_GV] * abs(z))
+    return p[P_CB] * z + p[P_WR] * mu * direction
+
+
+@njit(cache=True)
+def _zdot(p: np.ndarray, z: float, b: float, e: float, direction: float) -> float:
+    return p[P_PSI] * (2.0 * b - z) - sliding_torque(p, z, direction) * p[P_INV_IB] + e
+
+
+@njit(cache=True)
+def _rk4_piece(
+    p: np.ndarray,
+    z: float,
+    b0: float,
+    b1: float,
+    e0: float,
+    e1: float,
+    s0: float,
+    s1: float,
+    direction: float,
+) -> float:
+    """Integrate the sliding bit over the step fractions [s0, s1], b and e linear in s."""
+    h = p[P_H] * (s1 - s0)
+    if h <= 0.0:
+        return z
+    sm = 0.5 * (s0 + s1)
+    ba = b0 + (b1 - b0) * s0
+    bm = b0 + (b1 - b0) * sm
+    bb = b0 + (b1 - b0) * s1
+    ea = e0 + (e1 - e0) * s0
+    em = e0 + (e1 - e0) * sm
+    eb = e0 + (e1 - e0) * s1
+    k1 = _zdot(p, z, ba, ea, direction)
+    k2 = _zdot(p, z + 0.5 * h * k1, bm, em, direction)
+    k3 = _zdot(p, z + 0.5 * h * k2, bm, em, direction)
+    k4 = _zdot(p, z + h * k3, bb, eb, direction)
+    return z + h * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
+
+
+@njit(cache=True)
+def _from_rest(
+    p: np.ndarray,
+    s_rest: float,
+    d0: float,
+    d1: float,
+    b0: float,
+    b1: float,
+    e0: float,
+    e1: float,
+) -> tuple[float, float]:
+    """Bit at rest from fraction ``s_rest``: stay stuck, or break away and slide.
+
+    Returns (z at the end of the step, stuck flag).
+    """
+    static = p[P_WR] * p[P_MUS]
+    ds = d0 + (d1 - d0) * s_rest
+    if abs(d1) <= static:
+        return 0.0, 1.0
+    direction = 1.0 if d1 > 0.0 else -1.0
+    target = direction * static
+    s_break = s_rest
+    if abs(ds) <= static and d1 != ds:
+        s_break = s_rest + (1.0 - s_rest) * (target - ds) / (d1 - ds)
+        s_break = min(max(s_break, s_rest), 1.0)
+    z = _rk4_piece(p, 0.0, b0, b1, e0, e1, s_break, 1.0, direction)
+    if z * direction <= 0.0:
+        return 0.0, 1.0
+    return z, 0.0
+
+
+@njit(cache=True)
+def init_history(p: np.ndarray, hist: np.ndarray, scal: np.ndarray, omega0: float) -> None:
+    """Both ends rotating rigidly at ``omega0`` until the bit engages at t = 0 (sec. 5).
+
+    Before engagement the bit is off bottom (no torque), the string is untwisted and each
+    travelling wave carries half the speed.  Step 0 is the instant of engagement.
+    """
+    n = hist.shape[1]
+    for j in range(n):
+        hist[H_Z, j] = omega0
+        hist[H_B, j] = 0.5 * omega0
+        hist[H_E, j] = 0.0
+        hist[H_OMEGA, j] = omega0
+        hist[H_TOB, j] = 0.0
+        hist[H_ZDOT, j] = 0.0
+    scal[S_K] = 0.0
+    scal[S_Y] = -p[P_C0] * p[P_ROP] / p[P_K0]
+    scal[S_V] = 0.0
+    drive = 2.0 * p[P_Z] * hist[H_B, 0]
+    if omega0 == 0.0:
+        static = p[P_WR] * p[P_MUS]
+        scal[S_STUCK] = 1.0
+        hist[H_TOB, 0] = min(max(drive, -static), static)
+        hist[H_ZDOT, 0] = 0.0
+    else:
+        direction = 1.0 if omega0 > 0.0 else -1.0
+        scal[S_STUCK] = 0.0
+        hist[H_TOB, 0] = sliding_torque(p, omega0, direction)
+        hist[H_ZDOT, 0] = _zdot(p, omega0, hist[H_B, 0], 0.0, direction)
+
+
+@njit(cache=True)
+def _axial_accel(p: np.ndarray, y: float, v: float, force: float) -> float:
+    return (force - p[P_C0] * (v + p[P_ROP]) - p[P_K0] * y) / p[P_M0]
+
+
+@njit(cache=True)
+def _axial_step(p: np.ndarray, y: float, v: float, f0: float, f1: float) -> tuple[float, float]:
+    """RK4 step of (9), m0 y'' + c0 (y' + ROP) + k0 y = f, f linear over the step."""
+    h = p[P_H]
+    fm = 0.5 * (f0 + f1)
+    k1y, k1v = v, _axial_accel(p, y, v, f0)
+    k2y = v + 0.5 * h * k1v
+    k2v = _axial_accel(p, y + 0.5 * h * k1y, v + 0.5 * h * k1v, fm)
+    k3y = v + 0.5 * h * k2v
+    k3v = _axial_accel(p, y + 0.5 * h * k2y, v + 0.5 * h * k2v, fm)
+    k4y = v + h * k3v
+    k4v = _axial_accel(p, y + h * k3y, v + h * k3v, f1)
+    y1 = y + h * (k1y + 2.0 * k2y + 2.0 * k3y + k4y) / 6.0
+    v1 = v + h * (k1v + 2.0 * k2v + 2.0 * k3v + k4v) / 6.0
+    return y1, v1
+
+
+@njit(cache=True)
+def advance(
+    p: np.ndarray,
+    hist: np.ndarray,
+    scal: np.ndarray,
+    omega_next: float,
+    disturbance_next: float,
+    out: np.ndarray,
+) -> None:
+    """Advance one step h from t_k to t_{k+1}; write the outputs at t_{k+1} into ``out``.
+
+    ``omega_next`` is the top-drive speed at t_{k+1} (it reaches the bit tau later) and
+    ``disturbance_next`` the additive omega of (3) at t_{k+1}.  The ring ``hist`` has
+    N + 2 slots so that every value from t_{k-N} to t_{k+1} is held at once.
+    """
+    ring = hist.shape[1]
+    n = int(p[P_N])
+    m = int(p[P_M])
+    k = int(scal[S_K])
+    cur = k % ring
+    nxt = (k + 1) % ring
+    past_n1 = (k + 1 - n) % ring  # t_{k+1} - 2 tau
+    past_n0 = (k - n) % ring  # t_k - 2 tau
+    ups = p[P_UPS]
+    ib = p[P_IB]
+    zimp = p[P_Z]
+    static = p[P_WR] * p[P_MUS]
+
+    z0 = hist[H_Z, cur]
+    b0 = hist[H_B, cur]
+    e0 = hist[H_E, cur]
+    b1 = (
+        -ups * hist[H_Z, past_n1]
+        + ups * hist[H_B, past_n1]
+        + p[P_CTOP] * hist[H_OMEGA, (k + 1 - m) % ring]
+    )
+    e1 = disturbance_next + ups * hist[H_E, past_n1]
+    d0 = 2.0 * zimp * b0 + ib * e0
+    d1 = 2.0 * zimp * b1 + ib * e1
+
+    if scal[S_STUCK] > 0.5:
+        z1, stuck = _from_rest(p, 0.0, d0, d1, b0, b1, e0, e1)
+    else:
+        direction = 1.0 if z0 > 0.0 else -1.0
+        z1 = _rk4_piece(p, z0, b0, b1, e0, e1, 0.0, 1.0, direction)
+        stuck = 0.0
+        if z1 * direction <= 0.0:
+            s_cross = z0 / (z0 - z1) if z0 != z1 else 1.0
+            d_cross = d0 + (d1 - d0) * s_cross
+            if abs(d_cross) <= static:
+                z1, stuck = _from_rest(p, s_cross, d0, d1, b0, b1, e0, e1)
+            else:
+                reverse = 1.0 if d_cross > 0.0 else -1.0
+                z1 = _rk4_piece(p, 0.0, b0, b1, e0, e1, s_cross, 1.0, reverse)
+                if z1 * reverse <= 0.0:
+                    z1, stuck = 0.0, 1.0
+
+    if stuck > 0.5:
+        tob1 = min(max(d1, -static), static)
+        zdot1 = 0.0
+    else:
+        direction1 = 1.0 if z1 > 0.0 else -1.0
+        tob1 = sliding_torque(p, z1, direction1)
+        zdot1 = _zdot(p, z1, b1, e1, direction1)
+
+    f0 = -p[P_MU1] * (hist[H_TOB, cur] - hist[H_TOB, past_n0])
+    f1 = -p[P_MU1] * (tob1 - hist[H_TOB, past_n1])
+    y1, v1 = _axial_step(p, scal[S_Y], scal[S_V], f0, f1)
+
+    hist[H_Z, nxt] = z1
+    hist[H_B, nxt] = b1
+    hist[H_E, nxt] = e1
+    hist[H_OMEGA, nxt] = omega_next
+    hist[H_TOB, nxt] = tob1
+    hist[H_ZDOT, nxt] = zdot1
+    scal[S_K] = k + 1
+    scal[S_STUCK] = stuck
+    scal[S_Y] = y1
+    scal[S_V] = v1
+
+    # surface: the upgoing wave at the top is phi'(t) = z(t - tau) - b(t - tau)
+    back = (k + 1 - m) % ring
+    phi_top = hist[H_Z, back] - hist[H_B, back]
+    surface_speed = (1.0 - ups) * phi_top + p[P_CTOP] * omega_next
+    out[O_Z] = z1
+    out[O_TOB] = tob1
+    out[O_Y] = y1
+    out[O_SURF_SPEED] = surface_speed
+    out[O_SURF_TORQUE] = p[P_CA] * (omega_next - surface_speed)
+    out[O_OMEGA] = omega_next
+    out[O_ZDOT] = zdot1
+    out[O_STUCK] = stuck
+
+
+@njit(cache=True)
+def run_open_loop(
+    p: np.ndarray,
+    hist: np.ndarray,
+    scal: np.ndarray,
+    omega: np.ndarray,
+    disturbance: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """Advance ``len(omega)`` steps with a prescribed top-drive speed; ``out`` is (steps, N_OUT)."""
+    row = np.empty(N_OUT)
+    for i in range(omega.shape[0]):
+        advance(p, hist, scal, omega[i], disturbance[i], row)
+        for j in range(N_OUT):
+            out[i, j] = row[j]

@@ -1,0 +1,169 @@
+"""Drillstring stepper: the bookkeeping around the compiled travelling-wave step.
+
+``DrillstringStepper.step()`` owns time, validation and the history; the maths lives in
+:func:`plant_emulator.kernel.advance`.  ``simulate_open_loop`` runs a whole prescribed
+input in one compiled call, for sweeps.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from plant_emulator import kernel
+from plant_emulator.well import Well
+
+DEFAULT_MAX_STEP_S = 1e-3
+
+
+@dataclass(frozen=True)
+class StepGrid:
+    """Time grid h = 2 tau / N (N even), so both delays tau and 2 tau are whole steps."""
+
+    step: float
+    steps_per_round_trip: int
+
+    @property
+    def steps_per_delay(self) -> int:
+        """Steps in one delay tau."""
+        return self.steps_per_round_trip // 2
+
+    @classmethod
+    def for_delay(cls, tau: float, max_step: float = DEFAULT_MAX_STEP_S) -> StepGrid:
+        if not (math.isfinite(max_step) and max_step > 0.0):
+            raise ValueError(f"max_step must be a positive number, got {max_step!r}")
+        half = max(2, math.ceil(tau / max_step))
+        return cls(step=tau / half, steps_per_round_trip=2 * half)
+
+
+@dataclass(frozen=True)
+class PlantSample:
+    """What the drillstring shows at one instant."""
+
+    t: float
+    bit_speed: float
+    torque_on_bit: float
+    axial_y: float
+    surface_speed: float
+    surface_torque: float
+    top_drive_speed: float
+    bit_acceleration: float
+    stuck: bool
+
+
+def pack_parameters(well: Well, grid: StepGrid) -> np.ndarray:
+    """The kernel's parameter vector for ``well`` on ``grid``."""
+    c = well.constants()
+    p = np.zeros(kernel.N_PARAMS)
+    p[kernel.P_PSI] = c.psi
+    p[kernel.P_INV_IB] = 1.0 / well.bha_inertia_kg_m2
+    p[kernel.P_CB] = well.bit_viscous_damping_n_m_s
+    p[kernel.P_WR] = well.weight_on_bit_n * well.bit_radius_m
+    p[kernel.P_MUS] = well.mu_static
+    p[kernel.P_MUC] = well.mu_coulomb
+    p[kernel.P_GV] = well.stribeck_decay / well.stribeck_velocity_rad_s
+    p[kernel.P_UPS] = c.upsilon
+    p[kernel.P_CTOP] = c.top_transmission
+    p[kernel.P_Z] = c.impedance
+    p[kernel.P_IB] = well.bha_inertia_kg_m2
+    p[kernel.P_H] = grid.step
+    p[kernel.P_N] = grid.steps_per_round_trip
+    p[kernel.P_M] = grid.steps_per_delay
+    p[kernel.P_M0] = well.axial_mass_kg
+    p[kernel.P_C0] = well.axial_damping_kg_s
+    p[kernel.P_K0] = well.axial_stiffness_kg_s2
+    p[kernel.P_MU1] = well.bit_geometry_per_m
+    p[kernel.P_ROP] = well.rate_of_penetration_m_s
+    p[kernel.P_CA] = well.top_damping_n_m_s
+    return p
+
+
+def _require_finite(name: str, value: float) -> float:
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return value
+
+
+class DrillstringStepper:
+    """The drillstring of (3)-(5) and (9), advanced one grid step at a time.
+
+    At t = 0 the bit engages the rock with both ends rotating at ``omega0``.  The
+    top-drive speed passed to :meth:`step` is the speed at the end of that step.
+    """
+
+    def __init__(self, well: Well, omega0: float, max_step: float = DEFAULT_MAX_STEP_S):
+        self.well = well
+        self.constants = well.constants()
+        self.grid = StepGrid.for_delay(self.constants.tau, max_step)
+        self.params = pack_parameters(well, self.grid)
+        omega0 = _require_finite("omega0", omega0)
+        self.history = np.zeros((kernel.N_HIST, self.grid.steps_per_round_trip + 2))
+        self.scalars = np.zeros(kernel.N_SCALARS)
+        kernel.init_history(self.params, self.history, self.scalars, omega0)
+        self._row = np.zeros(kernel.N_OUT)
+        self._row[kernel.O_Z] = omega0
+        self._row[kernel.O_TOB] = self.history[kernel.H_TOB, 0]
+        self._row[kernel.O_Y] = self.scalars[kernel.S_Y]
+        self._row[kernel.O_SURF_SPEED] = omega0
+        self._row[kernel.O_SURF_TORQUE] = 0.0
+        self._row[kernel.O_OMEGA] = omega0
+        self._row[kernel.O_ZDOT] = self.history[kernel.H_ZDOT, 0]
+        self._row[kernel.O_STUCK] = self.scalars[kernel.S_STUCK]
+
+    @property
+    def step_index(self) -> int:
+        return int(self.scalars[kernel.S_K])
+
+    @property
+    def t(self) -> float:
+        return self.step_index * self.grid.step
+
+    def current_row(self) -> np.ndarray:
+        """The current outputs as a kernel row (see ``kernel.O_*``)."""
+        return self._row.copy()
+
+    def sample(self) -> PlantSample:
+        """The current outputs, without advancing."""
+        return sample_from_row(self.t, self._row)
+
+    def step(self, top_drive_speed: float, disturbance: float = 0.0) -> PlantSample:
+        """Advance one step; NaN or infinite inputs are refused with ``ValueError``."""
+        omega = _require_finite("top_drive_speed", top_drive_speed)
+        dist = _require_finite("disturbance", disturbance)
+        kernel.advance(self.params, self.history, self.scalars, omega, dist, self._row)
+        return self.sample()
+
+    def run(self, top_drive_speed: np.ndarray, disturbance: np.ndarray | None = None) -> np.ndarray:
+        """Advance ``len(top_drive_speed)`` steps in one compiled call; rows are kernel outputs."""
+        omega = np.ascontiguousarray(top_drive_speed, dtype=float)
+        dist = (
+            np.zeros_like(omega)
+            if disturbance is None
+            else np.ascontiguousarray(disturbance, dtype=float)
+        )
+        if dist.shape != omega.shape:
+            raise ValueError("disturbance and top_drive_speed must have the same length")
+        if not (np.all(np.isfinite(omega)) and np.all(np.isfinite(dist))):
+            raise ValueError("top_drive_speed and disturbance must be finite")
+        out = np.empty((omega.shape[0], kernel.N_OUT))
+        kernel.run_open_loop(self.params, self.history, self.scalars, omega, dist, out)
+        if out.shape[0]:
+            self._row[:] = out[-1]
+        return out
+
+
+def sample_from_row(t: float, row: np.ndarray) -> PlantSample:
+    return PlantSample(
+        t=t,
+        bit_speed=float(row[kernel.O_Z]),
+        torque_on_bit=float(row[kernel.O_TOB]),
+        axial_y=float(row[kernel.O_Y]),
+        surface_speed=float(row[kernel.O_SURF_SPEED]),
+        surface_torque=float(row[kernel.O_SURF_TORQUE]),
+        top_drive_speed=float(row[kernel.O_OMEGA]),
+        bit_acceleration=float(row[kernel.O_ZDOT]),
+        stuck=bool(row[kernel.O_STUCK] > 0.5),
+    )

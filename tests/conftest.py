@@ -1,0 +1,12 @@
+"""Shared fixtures."""
+
+from __future__ import annotations
+
+import pytest
+
+from plant_emulator.well import Well, default_well
+
+
+@pytest.fixture(scope="session")
+def well() -> Well:
+    return default_well()

@@ -1,0 +1,94 @@
+"""``stickslip simulate`` and ``figures`` end to end, in-process."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+
+from hil.cli import main
+from hil.metrics import METRIC_KEYS
+
+
+def test_simulate_writes_csv_summary_and_plot(tmp_path):
+    csv_path, summary_path, plot_path = tmp_path / "r.csv", tmp_path / "s.json", tmp_path / "p.png"
+    code = main(
+        [
+            "simulate",
+            "--omega0",
+            "10",
+            "--duration",
+            "12",
+            "--csv",
+            str(csv_path),
+            "--summary",
+            str(summary_path),
+            "--plot",
+            str(plot_path),
+        ]
+    )
+    assert code == 0
+    with csv_path.open() as f:
+        rows = list(csv.reader(f))
+    assert rows[0] == [
+        "t",
+        "bit_speed",
+        "top_drive_speed",
+        "torque_on_bit",
+        "axial_y",
+        "surface_speed",
+        "surface_torque",
+    ]
+    assert len(rows) > 12000
+    summary = json.loads(summary_path.read_text())
+    for key in METRIC_KEYS:
+        assert key in summary
+    assert summary["stick_slip"] is True
+    assert summary["window_s"] == pytest.approx(6.0, abs=1e-3)
+    assert summary["ssi"] == pytest.approx(
+        (summary["bit_speed_max"] - summary["bit_speed_min"]) / (2 * summary["bit_speed_mean"])
+    )
+    assert plot_path.stat().st_size > 10000
+
+
+def test_closed_loop_at_40_has_no_stick_slip(capsys):
+    assert main(["simulate", "--omega0", "40", "--controller", "paper", "--duration", "20"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["stick_slip"] is False
+    assert summary["bit_speed_max"] - summary["bit_speed_min"] < 0.01
+
+
+def test_window_flag(capsys):
+    assert main(["simulate", "--omega0", "40", "--duration", "10", "--window", "2"]) == 0
+    assert json.loads(capsys.readouterr().out)["window_s"] == 2.0
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--omega0", "nan"],
+        ["--omega0", "10", "--duration", "inf"],
+        ["--omega0", "10", "--disturbance", "-1"],
+        ["--omega0", "10", "--duration", "0"],
+        ["--omega0", "10", "--window", "1e9"],
+    ],
+)
+def test_bad_flags_are_refused(args, capsys):
+    try:
+        code = main(["simulate", *args])
+    except SystemExit as exc:  # argparse refuses the value itself
+        code = exc.code
+    assert code == 2
+    assert "error" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_figures_writes_the_six_paper_figures(tmp_path):
+    assert main(["figures", "--out", str(tmp_path), "--duration", "20"]) == 0
+    pngs = sorted(p.name for p in tmp_path.glob("fig*.png"))
+    assert [name[:4] for name in pngs] == ["fig2", "fig3", "fig4", "fig5", "fig6", "fig7"]
+    table = json.loads((tmp_path / "metrics.json").read_text())
+    assert table["none@10"]["stick_slip"] is True
+    assert table["none@40"]["stick_slip"] is False
+    assert "| none@10 |" in (tmp_path / "metrics.md").read_text()

@@ -1,0 +1,92 @@
+"""The well description: the paper's constants and validation of bad files."""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+import pytest
+
+from hil.cli import main
+from plant_emulator.well import WellError, load_well
+
+
+def test_default_constants_match_the_paper(well):
+    c = well.constants()
+    assert round(c.a0, 4) == -3.3645
+    assert round(c.a1, 4) == -2.4878
+    assert round(c.d, 4) == -0.7396
+    assert round(c.b, 4) == 5.8523
+    assert round(c.tau, 4) == 0.3719
+
+
+def test_constants_cli_prints_json(capsys):
+    assert main(["constants"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    for key in ("a0", "a1", "d", "b", "tau", "upsilon", "psi", "pi"):
+        assert key in data
+    assert round(data["b"], 4) == 5.8523
+
+
+def _default_text() -> str:
+    return resources.files("plant_emulator").joinpath("default_well.toml").read_text()
+
+
+def _write(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "well.toml"
+    path.write_text(text)
+    return path
+
+
+def test_a_file_with_the_default_values_loads_the_same_well(tmp_path, well):
+    assert load_well(_write(tmp_path, _default_text())) == well
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "field"),
+    [
+        ("length_m = 1172.0", "length_m = -1172.0", "string.length_m"),
+        ("mu_static = 0.8", "mu_static = 1.2", "bit.mu_static"),
+        ("mu_coulomb = 0.5", "mu_coulomb = 0.0", "bit.mu_coulomb"),
+        ("mu_coulomb = 0.5", "mu_coulomb = 0.85", "bit.mu_coulomb"),
+        ("inertia_kg_m2 = 89.0", "inertia_kg_m2 = nan", "bha.inertia_kg_m2"),
+        ("top_damping_n_m_s = 2000.0", "top_damping_n_m_s = 0.0", "string.top_damping_n_m_s"),
+        ("radius_m = 0.155575", 'radius_m = "wide"', "bit.radius_m"),
+        ("mass_kg = 37278.0", "", "axial.mass_kg"),
+        ("mass_kg = 37278.0", "mass_kg = 37278.0\nmass_lb = 1.0", "axial.mass_lb"),
+    ],
+)
+def test_bad_well_files_name_the_field(tmp_path, old, new, field):
+    text = _default_text()
+    assert old in text
+    path = _write(tmp_path, text.replace(old, new))
+    with pytest.raises(WellError, match=field.replace(".", r"\.")):
+        load_well(path)
+
+
+def test_unstable_difference_operator_is_refused(well):
+    # |Upsilon| -> 1 as c_a -> 0 or c_a -> infinity relative to sqrt(I G J)
+    with pytest.raises(WellError, match="Upsilon"):
+        well.with_changes(top_damping_n_m_s=1e300)
+
+
+def test_not_toml_and_missing_file(tmp_path):
+    with pytest.raises(WellError, match="not valid TOML"):
+        load_well(_write(tmp_path, "[string\nlength_m = 1"))
+    with pytest.raises(WellError, match="cannot read"):
+        load_well(tmp_path / "absent.toml")
+
+
+def test_cli_reports_a_bad_well_with_exit_2(tmp_path, capsys):
+    path = _write(tmp_path, _default_text().replace("mu_static = 0.8", "mu_static = 2"))
+    assert main(["constants", "--well", str(path)]) == 2
+    assert "bit.mu_static" in capsys.readouterr().err
+
+
+def test_default_toml_is_what_the_paper_prints():
+    data = tomllib.loads(_default_text())
+    assert data["string"]["length_m"] == 1172.0
+    assert data["bit"]["weight_on_bit_n"] == 97347.0
+    assert data["axial"]["stiffness_kg_s2"] == 1.55e6
