@@ -82,6 +82,31 @@ def run_simulate(
     return summary
 
 
+def _run_synthesis_command(args: argparse.Namespace, well: Well) -> dict[str, Any]:
+    from hil import certify
+
+    if args.command == "synthesize":
+        if args.omega_bound <= 0.0 or args.sigma <= 0.0:
+            raise ValueError("--sigma and --omega-bound must be > 0")
+        return certify.run_synthesize(
+            well,
+            args.sigma,
+            args.omega_bound,
+            args.objective,
+            args.out,
+            args.strongly_stable,
+            None if args.gains is None else (args.gains[0], args.gains[1]),
+        )
+    cert = certify.load_certificate(args.certificate, well)
+    if args.command == "verify":
+        return certify.run_verify(cert, args.mu, args.phi_norm)
+    if args.command == "envelope":
+        if args.trials < 1:
+            raise ValueError(f"--trials must be >= 1, got {args.trials}")
+        return certify.run_envelope(well, cert, args.omega0, args.trials, args.duration, args.seed)
+    return certify.run_analyze(well, cert, args.omega0, args.derivative_filter)
+
+
 def _add_well(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--well", type=Path, default=None, help="well TOML (default: the paper's table)"
@@ -119,6 +144,46 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=finite_float, default=60.0)
     p.add_argument("--disturbance", type=finite_float, default=0.0)
     p.add_argument("--out", type=Path, default=None, help="JSON file (default: stdout)")
+    _add_well(p)
+
+    p = sub.add_parser("verify", help="check a certificate of Theorem 2 in float64")
+    p.add_argument("certificate", type=Path)
+    p.add_argument("--mu", type=finite_float, default=None, help="evaluate t*(mu, phi) of (14)")
+    p.add_argument("--phi-norm", type=finite_float, default=None)
+    _add_well(p)
+
+    p = sub.add_parser("synthesize", help="design gains and a certificate (cvxpy, Clarabel)")
+    p.add_argument("--sigma", type=finite_float, required=True)
+    p.add_argument("--omega-bound", type=finite_float, default=0.8)
+    p.add_argument("--objective", choices=("bound", "sigma"), default="bound")
+    p.add_argument(
+        "--strongly-stable",
+        action="store_true",
+        help="keep |d| + |b K0| < 1: robust to delay mismatch (objective bound)",
+    )
+    p.add_argument(
+        "--gains",
+        type=finite_float,
+        nargs=2,
+        metavar=("K0", "K1"),
+        default=None,
+        help="certify these gains instead of searching",
+    )
+    p.add_argument("--out", type=Path, required=True)
+    _add_well(p)
+
+    p = sub.add_parser("envelope", help="check the certified envelope (13) in simulation")
+    p.add_argument("certificate", type=Path)
+    p.add_argument("--omega0", type=finite_float, default=40.0)
+    p.add_argument("--trials", type=int, default=20)
+    p.add_argument("--duration", type=finite_float, default=12.0)
+    p.add_argument("--seed", type=int, default=0)
+    _add_well(p)
+
+    p = sub.add_parser("analyze", help="spectrum of the linearised closed loop")
+    p.add_argument("certificate", type=Path)
+    p.add_argument("--omega0", type=finite_float, default=40.0)
+    p.add_argument("--derivative-filter", type=finite_float, default=0.05, help="T_f [s]")
     _add_well(p)
 
     p = sub.add_parser("demo", help="the main job: a closed-loop demo on the default well")
@@ -162,6 +227,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             )
             values = np.linspace(args.omega0_from, args.omega0_to, args.count)
             write_json(sweep(well, scenario_grid(base, values)), args.out)
+        elif args.command in ("verify", "synthesize", "envelope", "analyze"):
+            write_json(_run_synthesis_command(args, well), None)
         elif args.command == "demo":
             from hil.demo import run_demo
 
@@ -171,7 +238,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
             table = write_paper_figures(well, args.out, args.duration)
             write_json(table, None)
-    except (WellError, ValueError) as exc:
+    except (WellError, ValueError, RuntimeError) as exc:
         print(f"stickslip: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     return 0

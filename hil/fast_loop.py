@@ -26,6 +26,7 @@ def run_delayed_feedback(
     k0: float,
     k1: float,
     derivative: int,
+    lag_steps: int,
     disturbance: np.ndarray,
     out: np.ndarray,
 ) -> None:
@@ -36,10 +37,11 @@ def run_delayed_feedback(
     ``derivative``: 0 centred difference about t - tau, 1 backward difference ending at
     t - tau, 2 the plant's exact z'(t - tau) (an oracle no rig has), 3 the exact
     derivative one sample late, z'(t - tau - h): the misalignment that breaks the
-    neutral cancellation d - b K0 ~ 0.
+    neutral cancellation d - b K0 ~ 0.  ``lag_steps`` is the controller's delay tau_c in
+    plant steps (the plant's own tau is ``P_M`` steps; they differ in mismatch studies).
     """
     ring = hist.shape[1]
-    m = int(p[kernel.P_M])
+    m = lag_steps
     h = p[kernel.P_H]
     row = np.empty(kernel.N_OUT)
     for i in range(disturbance.shape[0]):

@@ -42,6 +42,7 @@ class Scenario:
     disturbance: float = 0.0
     seed: int = 0
     max_step: float = DEFAULT_MAX_STEP_S
+    controller_tau: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("omega0", "duration", "disturbance", "max_step"):
@@ -54,6 +55,10 @@ class Scenario:
             raise ValueError(f"disturbance bound must be >= 0, got {self.disturbance}")
         if self.max_step <= 0.0:
             raise ValueError(f"max_step must be > 0, got {self.max_step}")
+        if self.controller_tau is not None and not (
+            math.isfinite(self.controller_tau) and self.controller_tau > 0.0
+        ):
+            raise ValueError(f"controller_tau must be > 0, got {self.controller_tau!r}")
         if self.controller not in CONTROLLERS:
             raise ValueError(f"controller must be one of {CONTROLLERS}, got {self.controller!r}")
         if self.derivative not in DERIVATIVE_MODES:
@@ -79,10 +84,20 @@ class Trace:
         return {name: getattr(self, name) for name in TRACE_COLUMNS}
 
 
-def simulate(well: Well, scenario: Scenario) -> Trace:
-    """Run ``scenario`` on ``well`` from the engagement of the bit at t = 0."""
-    stepper = DrillstringStepper(well, scenario.omega0, scenario.max_step)
+def simulate(well: Well, scenario: Scenario, stepper: DrillstringStepper | None = None) -> Trace:
+    """Run ``scenario`` on ``well`` from the engagement of the bit at t = 0.
+
+    A prepared ``stepper`` (for instance one given an initial history) replaces the
+    default start.  ``controller_tau`` makes the law's delay differ from the string's.
+    """
+    if stepper is None:
+        stepper = DrillstringStepper(well, scenario.omega0, scenario.max_step)
     step = stepper.grid.step
+    lag = stepper.grid.steps_per_delay
+    if scenario.controller_tau is not None:
+        lag = max(2, round(scenario.controller_tau / step))
+        if lag + 2 > stepper.grid.steps_per_round_trip:
+            raise ValueError("controller_tau must stay below twice the string's delay")
     n_steps = math.ceil(scenario.duration / step)
     disturbance = bounded_disturbance(n_steps, step, scenario.disturbance, scenario.seed)
     initial = stepper.current_row()
@@ -98,6 +113,7 @@ def simulate(well: Well, scenario: Scenario) -> Trace:
             scenario.gains.k0,
             scenario.gains.k1,
             DERIVATIVE_MODES[scenario.derivative],
+            lag,
             disturbance,
             rows,
         )

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from plant_emulator import kernel
+from plant_emulator.friction import sliding_bit_torque
 from plant_emulator.well import Well
 
 DEFAULT_MAX_STEP_S = 1e-3
@@ -112,6 +113,53 @@ class DrillstringStepper:
         self._row[kernel.O_OMEGA] = omega0
         self._row[kernel.O_ZDOT] = self.history[kernel.H_ZDOT, 0]
         self._row[kernel.O_STUCK] = self.scalars[kernel.S_STUCK]
+
+    def set_history(
+        self, bit_speed: np.ndarray, bit_acceleration: np.ndarray, top_drive_speed: np.ndarray
+    ) -> None:
+        """Start from a given initial history on t = -(N+1) h ... 0 (N + 2 samples each).
+
+        The bit must slide forward over the whole history (z > 0).  The downgoing wave is
+        reconstructed from the bit equation, b = (z' + Psi z + T(z)/I_B) / (2 Psi), so the
+        run from t = 0 on satisfies (3) with exactly this z and z' as its past.
+        """
+        ring = self.history.shape[1]
+        arrays = [
+            np.asarray(a, dtype=float) for a in (bit_speed, bit_acceleration, top_drive_speed)
+        ]
+        for name, a in zip(
+            ("bit_speed", "bit_acceleration", "top_drive_speed"), arrays, strict=True
+        ):
+            if a.shape != (ring,):
+                raise ValueError(f"{name}: expected {ring} samples, got shape {a.shape}")
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"{name}: must be finite")
+        z, zdot, omega = arrays
+        if np.any(z <= 0.0):
+            raise ValueError("bit_speed: the initial history must keep the bit sliding (z > 0)")
+        c = self.constants
+        torque = np.asarray(sliding_bit_torque(self.well, z))
+        b = (zdot + c.psi * z + torque / self.well.bha_inertia_kg_m2) / (2.0 * c.psi)
+        slots = np.arange(-(ring - 1), 1) % ring
+        self.history[kernel.H_Z, slots] = z
+        self.history[kernel.H_ZDOT, slots] = zdot
+        self.history[kernel.H_B, slots] = b
+        self.history[kernel.H_E, slots] = 0.0
+        self.history[kernel.H_OMEGA, slots] = omega
+        self.history[kernel.H_TOB, slots] = torque
+        self.scalars[kernel.S_K] = 0.0
+        self.scalars[kernel.S_STUCK] = 0.0
+        self._row[kernel.O_Z] = z[-1]
+        self._row[kernel.O_TOB] = torque[-1]
+        self._row[kernel.O_OMEGA] = omega[-1]
+        self._row[kernel.O_ZDOT] = zdot[-1]
+        self._row[kernel.O_STUCK] = 0.0
+
+    @property
+    def history_times(self) -> np.ndarray:
+        """The N + 2 instants ``set_history`` takes samples at, oldest first."""
+        ring = self.history.shape[1]
+        return np.arange(-(ring - 1), 1) * self.grid.step
 
     @property
     def step_index(self) -> int:
