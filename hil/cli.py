@@ -107,6 +107,16 @@ def _run_synthesis_command(args: argparse.Namespace, well: Well) -> dict[str, An
     return certify.run_analyze(well, cert, args.omega0, args.derivative_filter)
 
 
+def _run_hil_command(args: argparse.Namespace) -> Any:
+    from hil.scenario import builtin_scenarios, load_scenario
+
+    if args.hil_command == "scenarios":
+        return builtin_scenarios()
+    from hil.harness import run_hil
+
+    return run_hil(load_scenario(args.scenario), args.transport, args.out, args.mode, args.duration)
+
+
 def _add_well(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--well", type=Path, default=None, help="well TOML (default: the paper's table)"
@@ -186,6 +196,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--derivative-filter", type=finite_float, default=0.05, help="T_f [s]")
     _add_well(p)
 
+    p = sub.add_parser("hil", help="hardware-in-the-loop runs with real processes")
+    hil_sub = p.add_subparsers(dest="hil_command", required=True)
+    q = hil_sub.add_parser("run", help="run one scenario: CAN server, plant and controller")
+    q.add_argument("--scenario", default="demo", help="built-in name or TOML file")
+    q.add_argument("--mode", choices=("lockstep", "realtime"), default=None)
+    q.add_argument("--transport", choices=("can", "zenoh"), default="can")
+    q.add_argument("--duration", type=finite_float, default=None, help="override [s]")
+    q.add_argument("--out", type=Path, default=Path("runs/hil"))
+    hil_sub.add_parser("scenarios", help="list the built-in scenarios")
+
     p = sub.add_parser("demo", help="the main job: a closed-loop demo on the default well")
     p.add_argument("--out", type=Path, default=Path("runs/demo"))
     _add_well(p)
@@ -201,7 +221,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        well = load_well(args.well)
+        well = load_well(getattr(args, "well", None))
         if args.command == "constants":
             write_json(run_constants(well), None)
         elif args.command == "simulate":
@@ -229,6 +249,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             write_json(sweep(well, scenario_grid(base, values)), args.out)
         elif args.command in ("verify", "synthesize", "envelope", "analyze"):
             write_json(_run_synthesis_command(args, well), None)
+        elif args.command == "hil":
+            write_json(_run_hil_command(args), None)
         elif args.command == "demo":
             from hil.demo import run_demo
 
@@ -238,7 +260,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
             table = write_paper_figures(well, args.out, args.duration)
             write_json(table, None)
-    except (WellError, ValueError, RuntimeError) as exc:
+    except (WellError, ValueError, RuntimeError, OSError) as exc:
         print(f"stickslip: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     return 0

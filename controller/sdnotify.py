@@ -1,0 +1,62 @@
+"""The sd_notify protocol: READY=1, WATCHDOG=1, STOPPING=1 to $NOTIFY_SOCKET (no-op without it)."""
+
+from __future__ import annotations
+
+import logging
+import os
+import signal
+import socket
+import threading
+from typing import Any
+
+log = logging.getLogger(__name__)
+
+
+class Notifier:
+    def __init__(self, address: str | None = None):
+        self.address = address if address is not None else os.environ.get("NOTIFY_SOCKET", "")
+        self._sock: socket.socket | None = None
+        if self.address:
+            target = self.address
+            if target.startswith("@"):
+                target = "\0" + target[1:]
+            self._target = target
+            self._sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+        watchdog_usec = os.environ.get("WATCHDOG_USEC", "")
+        self.watchdog_interval_s = int(watchdog_usec) / 2e6 if watchdog_usec.isdigit() else None
+
+    @property
+    def enabled(self) -> bool:
+        return self._sock is not None
+
+    def send(self, message: str) -> None:
+        if self._sock is None:
+            return
+        try:
+            self._sock.sendto(message.encode(), self._target)
+        except OSError as exc:
+            log.warning("sd_notify %r failed: %s", message, exc)
+
+    def ready(self, status: str = "") -> None:
+        self.send("READY=1" + (f"\nSTATUS={status}" if status else ""))
+
+    def watchdog(self) -> None:
+        self.send("WATCHDOG=1")
+
+    def stopping(self) -> None:
+        self.send("STOPPING=1")
+
+    def close(self) -> None:
+        if self._sock is not None:
+            self._sock.close()
+            self._sock = None
+
+
+def install_stop_handlers(stop: threading.Event) -> None:
+    """SIGTERM and SIGINT set ``stop``; the loop then ends its tick and shuts down cleanly."""
+
+    def handler(signum: int, _frame: Any) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGTERM, handler)
+    signal.signal(signal.SIGINT, handler)

@@ -1,0 +1,224 @@
+"""``stickslip-controller``: the fixed-rate controller service.
+
+realtime: one loop on absolute deadlines of CLOCK_MONOTONIC at ``loop.rate_hz``; per tick
+it drains the measurement channels, evaluates the law with delay compensation, applies
+safety, publishes the top-drive command and records lateness, overruns and compute time.
+lockstep: the same per-tick work, paced by the plant's ClockTick messages (virtual time).
+
+Start-up prints ``READY`` on stdout and sends READY=1 once the loop runs; WATCHDOG=1 is
+sent from inside the loop; SIGTERM or SIGINT ends the loop, sends STOPPING=1, flushes the
+trace and writes the stats file.  Exit status: 0 on a clean stop, 2 on bad config.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from controller.clock import MonotonicClock
+from controller.config import ControllerConfig
+from controller.runtime import ControllerRuntime
+from controller.sdnotify import Notifier, install_stop_handlers
+from controller.settings import SettingsError, load_settings
+from controller.stats import DurationHistogram
+from controller.telemetry import TraceSink
+from controller.transport import (
+    CanSettings,
+    TransportConfigError,
+    ZenohSession,
+    open_can_channel,
+)
+from controller.wire import KEY_CLOCK, KEY_COMMAND, KEY_MWD, KEY_SURFACE, ClockTick, WireError
+
+log = logging.getLogger("stickslip.controller")
+
+
+class LoopTiming:
+    """Lateness (wake - deadline), compute time per tick and overruns."""
+
+    def __init__(self) -> None:
+        self.lateness = DurationHistogram(resolution_s=1e-6, limit_s=1.0)
+        self.compute = DurationHistogram(resolution_s=1e-6, limit_s=1.0)
+        self.overruns = 0
+        self.ticks = 0
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "ticks": self.ticks,
+            "overruns": self.overruns,
+            "overrun_fraction": self.overruns / self.ticks if self.ticks else 0.0,
+            "lateness_ms": self.lateness.summary(),
+            "compute_ms": self.compute.summary(),
+        }
+
+
+def run(config: ControllerConfig, stop: threading.Event) -> dict[str, Any]:
+    epoch_ns = config.trace.epoch_ns if config.trace.epoch_ns >= 0 else time.monotonic_ns()
+    notifier = Notifier()
+    zenoh = ZenohSession(listen=config.zenoh.listen, connect=config.zenoh.connect)
+    channels: list[Any] = []
+    trace = TraceSink(config.trace.rrd_path, config.trace.recording_id, config.trace.flush_rows)
+    timing = LoopTiming()
+    runtime: ControllerRuntime | None = None
+    sync_timeouts = 0
+    try:
+        command = zenoh.channel(KEY_COMMAND, publish=True, subscribe=False)
+        surface = zenoh.channel(KEY_SURFACE, publish=False, subscribe=True)
+        channels += [command, surface]
+        if config.mwd.transport == "can":
+            mwd = open_can_channel(CanSettings(config.mwd.can_interface, config.mwd.can_channel))
+        else:
+            mwd = zenoh.channel(KEY_MWD, publish=False, subscribe=True)
+        channels.append(mwd)
+        runtime = ControllerRuntime(
+            config,
+            mwd,
+            surface,
+            command,
+            trace,
+            epoch_ns=0 if config.loop.mode == "lockstep" else epoch_ns,
+        )
+        if config.loop.mode == "lockstep":
+            clock_channel = zenoh.channel(KEY_CLOCK, publish=False, subscribe=True)
+            channels.append(clock_channel)
+            announce_ready(notifier, config)
+            sync_timeouts = _lockstep_loop(config, runtime, clock_channel, notifier, timing, stop)
+        else:
+            announce_ready(notifier, config)
+            _realtime_loop(config, runtime, notifier, timing, stop, epoch_ns)
+    finally:
+        notifier.stopping()
+        for channel in channels:
+            channel.close()
+        trace.close()
+        zenoh.close()
+        notifier.close()
+    stats = {
+        "timing": timing.summary(),
+        "sync_timeouts": sync_timeouts,
+        **(runtime.stats() if runtime else {}),
+    }
+    if config.trace.stats_path:
+        Path(config.trace.stats_path).write_text(json.dumps(stats, indent=2) + "\n")
+    return stats
+
+
+def announce_ready(notifier: Notifier, config: ControllerConfig) -> None:
+    notifier.ready(f"{config.loop.mode} at {config.loop.rate_hz:g} Hz")
+    print("READY", flush=True)
+
+
+def _realtime_loop(
+    config: ControllerConfig,
+    runtime: ControllerRuntime,
+    notifier: Notifier,
+    timing: LoopTiming,
+    stop: threading.Event,
+    epoch_ns: int,
+) -> None:
+    clock = MonotonicClock()
+    period_ns = round(1e9 / config.loop.rate_hz)
+    end_ns = epoch_ns + int(config.loop.duration_s * 1e9) if config.loop.duration_s > 0 else None
+    deadline = clock.now_ns() + period_ns
+    seq = 0
+    while not stop.is_set():
+        clock.sleep_until(deadline)
+        wake = clock.now_ns()
+        lateness = (wake - deadline) * 1e-9
+        runtime.poll_inputs(wake)
+        runtime.step(wake, seq, lateness)
+        done = clock.now_ns()
+        timing.ticks += 1
+        timing.lateness.add(lateness)
+        timing.compute.add((done - wake) * 1e-9)
+        seq += 1
+        if seq % config.loop.watchdog_divider == 0:
+            notifier.watchdog()
+        deadline += period_ns
+        if done > deadline:
+            timing.overruns += 1
+            missed = (done - deadline) // period_ns + 1
+            deadline += missed * period_ns
+        if end_ns is not None and wake >= end_ns:
+            break
+
+
+def _lockstep_loop(
+    config: ControllerConfig,
+    runtime: ControllerRuntime,
+    clock_channel: Any,
+    notifier: Notifier,
+    timing: LoopTiming,
+    stop: threading.Event,
+) -> int:
+    last_seq = -1
+    sync_timeouts = 0
+    while not stop.is_set():
+        payload = clock_channel.recv(0.2)
+        notifier.watchdog()
+        if payload is None:
+            continue
+        try:
+            tick = ClockTick.decode(payload)
+        except WireError:
+            runtime.malformed += 1
+            continue
+        if tick.seq <= last_seq:
+            runtime.resend_last(tick.seq)
+            continue
+        started = time.perf_counter()
+        runtime.poll_inputs(tick.t_ns)
+        if not runtime.wait_for_frames(tick.mwd_frames_sent, tick.t_ns, config.loop.sync_timeout_s):
+            sync_timeouts += 1
+        runtime.step(tick.t_ns, tick.seq)
+        timing.ticks += 1
+        timing.compute.add(time.perf_counter() - started)
+        last_seq = tick.seq
+    return sync_timeouts
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="stickslip-controller", description=__doc__)
+    parser.add_argument("--config", type=Path, default=None, help="TOML file")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="override one setting (repeatable)",
+    )
+    parser.add_argument("--log-level", default="INFO")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(
+        level=args.log_level.upper(),
+        stream=sys.stderr,
+        format="%(asctime)s %(name)s %(levelname)s %(message)s",
+    )
+    try:
+        config = load_settings(ControllerConfig, args.config, args.set)
+    except SettingsError as exc:
+        print(f"stickslip-controller: config error: {exc}", file=sys.stderr)
+        return 2
+    stop = threading.Event()
+    install_stop_handlers(stop)
+    try:
+        run(config, stop)
+    except (TransportConfigError, SettingsError) as exc:
+        print(f"stickslip-controller: config error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,116 @@
+"""Frozen-dataclass settings from TOML, validated at start-up with errors naming the key.
+
+Precedence, written once: built-in defaults < the TOML file < command-line overrides
+(``section.key=value``).  Unknown sections or keys are errors (a typo must not pass
+silently); values are type-checked against the dataclass annotations; each dataclass
+validates its ranges in ``__post_init__`` and raises :class:`SettingsError`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+import typing
+from pathlib import Path
+from typing import Any, TypeVar
+
+S = TypeVar("S")
+
+
+class SettingsError(ValueError):
+    """Bad configuration; the message names the key."""
+
+
+def _coerce(value: Any, annotation: Any, name: str) -> Any:
+    if annotation is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise SettingsError(f"{name}: expected a number, got {value!r}")
+        if not math.isfinite(value):
+            raise SettingsError(f"{name}: must be finite, got {value!r}")
+        return float(value)
+    if annotation is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise SettingsError(f"{name}: expected an integer, got {value!r}")
+        return value
+    if annotation is bool:
+        if not isinstance(value, bool):
+            raise SettingsError(f"{name}: expected true or false, got {value!r}")
+        return value
+    if annotation is str:
+        if not isinstance(value, str):
+            raise SettingsError(f"{name}: expected a string, got {value!r}")
+        return value
+    origin = typing.get_origin(annotation)
+    if origin is list:
+        (item,) = typing.get_args(annotation)
+        if not isinstance(value, list):
+            raise SettingsError(f"{name}: expected a list, got {value!r}")
+        return [_coerce(v, item, f"{name}[{i}]") for i, v in enumerate(value)]
+    if origin in (typing.Union, __import__("types").UnionType):
+        args = [a for a in typing.get_args(annotation) if a is not type(None)]
+        if value is None:
+            return None
+        return _coerce(value, args[0], name)
+    if dataclasses.is_dataclass(annotation):
+        if not isinstance(value, dict):
+            raise SettingsError(f"{name}: expected a table")
+        return from_mapping(annotation, value, name)  # type: ignore[arg-type]
+    raise SettingsError(f"{name}: unsupported setting type {annotation!r}")
+
+
+def from_mapping(cls: type[S], data: dict[str, Any], prefix: str = "") -> S:
+    """Build ``cls`` from a mapping, defaults filling what is absent."""
+    hints = typing.get_type_hints(cls)
+    known = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    for key in data:
+        if key not in known:
+            raise SettingsError(f"unknown setting {prefix + '.' if prefix else ''}{key}")
+    kwargs = {}
+    for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+        if f.name in data:
+            name = f"{prefix}.{f.name}" if prefix else f.name
+            kwargs[f.name] = _coerce(data[f.name], hints[f.name], name)
+    try:
+        return cls(**kwargs)
+    except SettingsError as exc:
+        raise SettingsError(f"{prefix}: {exc}" if prefix else str(exc)) from None
+    except TypeError as exc:
+        raise SettingsError(f"{prefix or cls.__name__}: {exc}") from None
+
+
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """``a.b=value`` with a TOML value (strings may be bare)."""
+    if "=" not in text:
+        raise SettingsError(f"override {text!r}: expected section.key=value")
+    path, raw = text.split("=", 1)
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return path.strip().split("."), value
+
+
+def load_settings(cls: type[S], path: str | Path | None, overrides: list[str] | None = None) -> S:
+    data: dict[str, Any] = {}
+    if path is not None:
+        try:
+            data = tomllib.loads(Path(path).read_text())
+        except OSError as exc:
+            raise SettingsError(f"{path}: cannot read: {exc.strerror}") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise SettingsError(f"{path}: not valid TOML: {exc}") from None
+    for text in overrides or []:
+        keys, value = parse_override(text)
+        node = data
+        for k in keys[:-1]:
+            node = node.setdefault(k, {})
+            if not isinstance(node, dict):
+                raise SettingsError(f"override {text!r}: {k} is not a table")
+        node[keys[-1]] = value
+    return from_mapping(cls, data)
+
+
+def require(condition: bool, message: str) -> None:
+    if not condition:
+        raise SettingsError(message)

@@ -1,0 +1,119 @@
+"""Traces to Rerun ``.rrd`` files, batched: rows are buffered and sent with ``send_columns``.
+
+One ``rr.log`` call costs tens of microseconds, too much at 1 kHz; a column batch costs
+about half a microsecond a sample.  Every process of a run writes its own file with the
+same ``recording_id``, so the viewer merges them.  Times are integer nanoseconds on the
+``sim_time`` timeline (the run's clock from its epoch).  Events are text logs.  Nothing
+here spawns or serves a viewer; :meth:`TraceSink.close` flushes so the file is complete.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+log = logging.getLogger(__name__)
+TIMELINE = "sim_time"
+APPLICATION_ID = "stickslip"
+
+
+class SeriesBuffer:
+    """Rows of scalars for a set of entity paths, sent every ``capacity`` rows."""
+
+    def __init__(self, sink: TraceSink, paths: Sequence[str], capacity: int):
+        self.sink = sink
+        self.paths = list(paths)
+        self.capacity = capacity
+        self.t = np.zeros(capacity, dtype=np.int64)
+        self.values = np.zeros((capacity, len(self.paths)))
+        self.rows = 0
+        self.sent = 0
+
+    def append(self, t_ns: int, values: Sequence[float]) -> None:
+        self.t[self.rows] = t_ns
+        self.values[self.rows] = values
+        self.rows += 1
+        if self.rows == self.capacity:
+            self.flush()
+
+    def flush(self) -> None:
+        if self.rows == 0:
+            return
+        self.sink.send_block(self.paths, self.t[: self.rows], self.values[: self.rows])
+        self.sent += self.rows
+        self.rows = 0
+
+
+class TraceSink:
+    """A Rerun recording streamed to ``path`` (empty path: tracing off)."""
+
+    def __init__(self, path: str, recording_id: str, flush_rows: int = 2000):
+        self.path = path
+        self.flush_rows = flush_rows
+        self.buffers: list[SeriesBuffer] = []
+        self._rec: Any = None
+        self.events_logged = 0
+        if path:
+            os.environ.setdefault("RERUN_ANALYTICS", "0")
+            import rerun as rr
+
+            self._rr = rr
+            self._rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
+            self._rec.save(path)
+
+    @property
+    def enabled(self) -> bool:
+        return self._rec is not None
+
+    def series(self, paths: Sequence[str]) -> SeriesBuffer:
+        buffer = SeriesBuffer(self, paths, self.flush_rows)
+        self.buffers.append(buffer)
+        return buffer
+
+    def send_block(self, paths: Sequence[str], t_ns: np.ndarray, values: np.ndarray) -> None:
+        if self._rec is None:
+            return
+        rr = self._rr
+        times = rr.TimeColumn(TIMELINE, duration=t_ns.astype("timedelta64[ns]"))
+        for j, path in enumerate(paths):
+            self._rec.send_columns(
+                path, indexes=[times], columns=rr.Scalars.columns(scalars=values[:, j])
+            )
+
+    def event(self, t_ns: int, text: str, level: str = "INFO", path: str = "events") -> None:
+        self.events_logged += 1
+        if self._rec is None:
+            return
+        rr = self._rr
+        self._rec.set_time(TIMELINE, duration=np.timedelta64(int(t_ns), "ns"))
+        self._rec.log(path, rr.TextLog(text, level=level))
+
+    def blueprint(self, views: Sequence[tuple[str, Sequence[str]]]) -> None:
+        """Time-series views, one per (title, entity paths), stacked vertically."""
+        if self._rec is None:
+            return
+        import rerun.blueprint as rrb
+
+        panels = [rrb.TimeSeriesView(name=title, contents=list(paths)) for title, paths in views]
+        self._rec.send_blueprint(rrb.Blueprint(rrb.Vertical(*panels), collapse_panels=True))
+
+    def flush(self) -> None:
+        for buffer in self.buffers:
+            buffer.flush()
+        if self._rec is not None:
+            self._rec.flush()
+
+    def close(self) -> None:
+        try:
+            self.flush()
+        finally:
+            if self._rec is not None:
+                try:
+                    self._rec.disconnect()
+                except Exception:
+                    log.debug("rerun disconnect failed", exc_info=True)
+                self._rec = None

@@ -1,0 +1,268 @@
+"""The wire protocol: every key expression, CAN id and unit, defined once.
+
+Zenoh payloads are fixed-layout little-endian structs behind a 4-byte magic and a
+version byte; CAN frames from the MWD tool are described by ``mwd.dbc`` and encoded with
+cantools.  Times are integer nanoseconds of the emulation's clock (CLOCK_MONOTONIC in
+realtime, the plant's virtual time in lockstep).  Decoding a malformed payload or frame
+raises :class:`WireError`; the receiver counts it and carries on.
+
+Units: speeds in rad/s, torques in N m, forces in N, times in ns.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from dataclasses import dataclass
+from functools import lru_cache
+from importlib import resources
+from typing import Any, ClassVar
+
+KEY_PREFIX = "stickslip"
+KEY_MWD = f"{KEY_PREFIX}/mwd/bit"  # BitMeasurement, when the MWD link is Zenoh
+KEY_SURFACE = f"{KEY_PREFIX}/rig/surface"  # SurfaceSample
+KEY_COMMAND = f"{KEY_PREFIX}/rig/top_drive/command"  # TopDriveCommand
+KEY_CLOCK = f"{KEY_PREFIX}/sim/clock"  # ClockTick (lockstep only)
+
+CAN_ID_BIT_SPEED = 0x101
+CAN_ID_LOADS = 0x102
+DBC_RESOURCE = "mwd.dbc"
+MWD_STATUS_OK = 0
+SEQUENCE_MODULO_CAN = 256
+TIMESTAMP_MODULO_US = 1 << 32
+
+# plausible physical ranges; a value outside is rejected as a measurement fault
+BIT_SPEED_RANGE = (-50.0, 277.0)
+TORQUE_RANGE = (-32768.0, 32767.0)
+WOB_RANGE = (0.0, 655350.0)
+TOP_DRIVE_RANGE = (-50.0, 300.0)
+
+
+class WireError(ValueError):
+    """A payload or frame that does not decode to a valid message."""
+
+
+def _finite(name: str, *values: float) -> None:
+    for v in values:
+        if not math.isfinite(v):
+            raise WireError(f"{name}: non-finite value {v!r}")
+
+
+class _Packed:
+    MAGIC: ClassVar[bytes]
+    VERSION: ClassVar[int] = 1
+    FORMAT: ClassVar[str]
+
+    @classmethod
+    def _struct(cls) -> struct.Struct:
+        return struct.Struct("<4sB" + cls.FORMAT)
+
+    def _pack(self, *fields: Any) -> bytes:
+        return self._struct().pack(self.MAGIC, self.VERSION, *fields)
+
+    @classmethod
+    def _unpack(cls, payload: bytes) -> tuple[Any, ...]:
+        s = cls._struct()
+        if len(payload) != s.size:
+            raise WireError(f"{cls.__name__}: expected {s.size} bytes, got {len(payload)}")
+        magic, version, *fields = s.unpack(payload)
+        if magic != cls.MAGIC:
+            raise WireError(f"{cls.__name__}: bad magic {magic!r}")
+        if version != cls.VERSION:
+            raise WireError(f"{cls.__name__}: unsupported version {version}")
+        return tuple(fields)
+
+
+@dataclass(frozen=True)
+class BitMeasurement(_Packed):
+    """One MWD sample: taken at ``t_ns`` (tool clock), ``seq`` counts samples."""
+
+    MAGIC: ClassVar[bytes] = b"SSMW"
+    FORMAT: ClassVar[str] = "qIddd"
+
+    t_ns: int
+    seq: int
+    bit_speed: float
+    torque_on_bit: float
+    weight_on_bit: float
+
+    def encode(self) -> bytes:
+        return self._pack(
+            self.t_ns, self.seq, self.bit_speed, self.torque_on_bit, self.weight_on_bit
+        )
+
+    @classmethod
+    def decode(cls, payload: bytes) -> BitMeasurement:
+        t_ns, seq, z, tob, wob = cls._unpack(payload)
+        _finite("BitMeasurement", z, tob, wob)
+        return cls(t_ns, seq, z, tob, wob)
+
+
+@dataclass(frozen=True)
+class SurfaceSample(_Packed):
+    """What the rig measures at surface: top-drive speed, string-top speed and torque."""
+
+    MAGIC: ClassVar[bytes] = b"SSSF"
+    FORMAT: ClassVar[str] = "qddd"
+
+    t_ns: int
+    top_drive_speed: float
+    surface_speed: float
+    surface_torque: float
+
+    def encode(self) -> bytes:
+        return self._pack(self.t_ns, self.top_drive_speed, self.surface_speed, self.surface_torque)
+
+    @classmethod
+    def decode(cls, payload: bytes) -> SurfaceSample:
+        t_ns, omega, speed, torque = cls._unpack(payload)
+        _finite("SurfaceSample", omega, speed, torque)
+        return cls(t_ns, omega, speed, torque)
+
+
+@dataclass(frozen=True)
+class TopDriveCommand(_Packed):
+    """The controller's top-drive speed command for tick ``seq`` at ``t_ns``."""
+
+    MAGIC: ClassVar[bytes] = b"SSCM"
+    FORMAT: ClassVar[str] = "qQdB"
+
+    t_ns: int
+    seq: int
+    omega: float
+    source: int  # CommandSource
+
+    def encode(self) -> bytes:
+        return self._pack(self.t_ns, self.seq, self.omega, self.source)
+
+    @classmethod
+    def decode(cls, payload: bytes) -> TopDriveCommand:
+        t_ns, seq, omega, source = cls._unpack(payload)
+        _finite("TopDriveCommand", omega)
+        return cls(t_ns, seq, omega, source)
+
+
+@dataclass(frozen=True)
+class ClockTick(_Packed):
+    """Lockstep: the plant's time ``t_ns`` at tick ``seq`` and the MWD frames sent so far."""
+
+    MAGIC: ClassVar[bytes] = b"SSCK"
+    FORMAT: ClassVar[str] = "qQQ"
+
+    t_ns: int
+    seq: int
+    mwd_frames_sent: int
+
+    def encode(self) -> bytes:
+        return self._pack(self.t_ns, self.seq, self.mwd_frames_sent)
+
+    @classmethod
+    def decode(cls, payload: bytes) -> ClockTick:
+        return cls(*cls._unpack(payload))
+
+
+class CommandSource:
+    """Where a command came from (carried in TopDriveCommand.source and the trace)."""
+
+    FEEDBACK = 0
+    EXTRAPOLATED = 1
+    FALLBACK = 2
+    STALL_GUARD = 3
+    STARTUP = 4
+    NAMES: ClassVar[dict[int, str]] = {
+        0: "feedback",
+        1: "extrapolated",
+        2: "fallback",
+        3: "stall_guard",
+        4: "startup",
+    }
+
+
+@lru_cache(maxsize=1)
+def mwd_database() -> Any:
+    """The cantools database of ``mwd.dbc``."""
+    import cantools
+
+    text = resources.files("controller").joinpath(DBC_RESOURCE).read_text()
+    return cantools.database.load_string(text, database_format="dbc")
+
+
+@dataclass(frozen=True)
+class CanFrame:
+    """A CAN frame as the transports carry it."""
+
+    arbitration_id: int
+    data: bytes
+
+
+def encode_mwd_frames(m: BitMeasurement, status: int = MWD_STATUS_OK) -> list[CanFrame]:
+    """The two DBC frames of one measurement; values are clipped into the DBC ranges."""
+    db = mwd_database()
+    seq = m.seq % SEQUENCE_MODULO_CAN
+    ts_us = (m.t_ns // 1000) % TIMESTAMP_MODULO_US
+    speed = db.get_message_by_frame_id(CAN_ID_BIT_SPEED)
+    loads = db.get_message_by_frame_id(CAN_ID_LOADS)
+    z = min(max(m.bit_speed, BIT_SPEED_RANGE[0]), BIT_SPEED_RANGE[1])
+    tob = min(max(m.torque_on_bit, TORQUE_RANGE[0]), TORQUE_RANGE[1])
+    wob = min(max(m.weight_on_bit, WOB_RANGE[0]), WOB_RANGE[1])
+    return [
+        CanFrame(
+            CAN_ID_BIT_SPEED,
+            speed.encode({"TimestampUs": ts_us, "BitSpeed": z, "Sequence": seq, "Status": status}),
+        ),
+        CanFrame(
+            CAN_ID_LOADS,
+            loads.encode({"TorqueOnBit": tob, "WeightOnBit": wob, "Sequence": seq, "Reserved": 0}),
+        ),
+    ]
+
+
+@dataclass(frozen=True)
+class DecodedBitSpeed:
+    timestamp_us: int
+    bit_speed: float
+    seq: int
+    status: int
+
+
+@dataclass(frozen=True)
+class DecodedLoads:
+    torque_on_bit: float
+    weight_on_bit: float
+    seq: int
+
+
+def decode_mwd_frame(frame: CanFrame) -> DecodedBitSpeed | DecodedLoads:
+    """Decode one MWD frame; unknown ids, wrong DLC and garbage raise :class:`WireError`."""
+    if frame.arbitration_id not in (CAN_ID_BIT_SPEED, CAN_ID_LOADS):
+        raise WireError(f"unknown CAN id 0x{frame.arbitration_id:x}")
+    message = mwd_database().get_message_by_frame_id(frame.arbitration_id)
+    if len(frame.data) != message.length:
+        raise WireError(f"{message.name}: DLC {len(frame.data)}, expected {message.length}")
+    try:
+        values = message.decode(bytes(frame.data), decode_choices=False, scaling=True)
+    except Exception as exc:  # cantools raises several types for bad data
+        raise WireError(f"{message.name}: {exc}") from None
+    if frame.arbitration_id == CAN_ID_BIT_SPEED:
+        return DecodedBitSpeed(
+            int(values["TimestampUs"]),
+            float(values["BitSpeed"]),
+            int(values["Sequence"]),
+            int(values["Status"]),
+        )
+    return DecodedLoads(
+        float(values["TorqueOnBit"]), float(values["WeightOnBit"]), int(values["Sequence"])
+    )
+
+
+def unwrap_timestamp_us(timestamp_us: int, reference_ns: int) -> int:
+    """The ns time nearest ``reference_ns`` whose microseconds modulo 2^32 are ``timestamp_us``."""
+    ref_us = reference_ns // 1000
+    base = ref_us - (ref_us % TIMESTAMP_MODULO_US)
+    candidates = (
+        base - TIMESTAMP_MODULO_US + timestamp_us,
+        base + timestamp_us,
+        base + TIMESTAMP_MODULO_US + timestamp_us,
+    )
+    best = min(candidates, key=lambda c: abs(c - ref_us))
+    return best * 1000

@@ -1,0 +1,307 @@
+"""The HIL harness: the CAN server, the plant and the controller as real processes.
+
+Each service is started through its console-script entry point with a TOML config the
+harness writes into the run directory, exactly as systemd would start it; the harness
+waits for each to print READY, runs the scenario, stops them with SIGTERM (SIGKILL only
+after ``STOP_TIMEOUT_S``) and writes ``summary.json`` beside the ``.rrd`` files:
+the metric keys of ``simulate`` plus timing, latency and fault counters.
+All endpoints are on 127.0.0.1 with free ports picked at start.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import select
+import signal
+import socket
+import subprocess
+import sys
+import time
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hil.metrics import summarize
+from hil.scenario import HilScenario
+
+READY_TIMEOUT_S = 60.0
+STOP_TIMEOUT_S = 10.0
+LOCKSTEP_SLACK_S = 120.0
+
+
+class HarnessError(RuntimeError):
+    """A service did not start, did not stop, or failed."""
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def entry_point(name: str) -> list[str]:
+    """The console script beside this interpreter (as installed), else ``python -m``."""
+    script = Path(sys.executable).with_name(name)
+    if script.exists():
+        return [str(script)]
+    module = {"stickslip-controller": "controller", "stickslip-plant": "plant_emulator"}[name]
+    return [sys.executable, "-m", module]
+
+
+def dump_toml(data: dict[str, dict[str, Any]]) -> str:
+    """The flat two-level TOML the service configs need (scalars and lists of scalars)."""
+
+    def value(v: Any) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, int | float):
+            return repr(v)
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, list):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        raise TypeError(f"cannot write {v!r} to TOML")
+
+    lines = []
+    for section, body in data.items():
+        lines.append(f"[{section}]")
+        lines += [f"{k} = {value(v)}" for k, v in body.items()]
+        lines.append("")
+    return "\n".join(lines)
+
+
+@dataclass
+class Service:
+    name: str
+    process: subprocess.Popen[str]
+    log_path: Path
+    lines: list[str] = field(default_factory=list)
+
+    def wait_for_line(self, wanted: str, timeout: float) -> None:
+        assert self.process.stdout is not None
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if self.process.poll() is not None and not _readable(self.process.stdout, 0):
+                raise HarnessError(
+                    f"{self.name} exited with {self.process.returncode} before "
+                    f"{wanted}; see {self.log_path}"
+                )
+            if _readable(self.process.stdout, 0.1):
+                line = self.process.stdout.readline()
+                if line:
+                    self.lines.append(line.strip())
+                    if line.strip() == wanted:
+                        return
+        raise HarnessError(f"{self.name} did not print {wanted} within {timeout:g} s")
+
+    def stop(self, sig: int = signal.SIGTERM) -> int:
+        if self.process.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(self.process.pid, sig)
+        try:
+            return self.process.wait(STOP_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            os.killpg(self.process.pid, signal.SIGKILL)
+            self.process.wait()
+            raise HarnessError(f"{self.name} ignored SIGTERM; killed") from None
+
+
+def _readable(stream: Any, timeout: float) -> bool:
+    ready, _, _ = select.select([stream], [], [], timeout)
+    return bool(ready)
+
+
+def start_service(name: str, command: list[str], run_dir: Path, env: dict[str, str]) -> Service:
+    log_path = run_dir / f"{name}.log"
+    log = log_path.open("w")
+    process = subprocess.Popen(
+        command,
+        stdout=subprocess.PIPE,
+        stderr=log,
+        text=True,
+        start_new_session=True,
+        env=env,
+        cwd=run_dir,
+    )
+    return Service(name, process, log_path)
+
+
+def start_can_server(run_dir: Path, port: int, env: dict[str, str]) -> Service:
+    command = [
+        sys.executable,
+        "-m",
+        "can_remote",
+        "-i",
+        "virtual",
+        "-c",
+        "0",
+        "-H",
+        "127.0.0.1",
+        "-p",
+        str(port),
+    ]
+    service = start_service("can-server", command, run_dir, env)
+    deadline = time.monotonic() + READY_TIMEOUT_S
+    while time.monotonic() < deadline:
+        if service.process.poll() is not None:
+            raise HarnessError(f"CAN server exited; see {service.log_path}")
+        try:
+            with socket.create_connection(("127.0.0.1", port), timeout=0.2):
+                return service
+        except OSError:
+            time.sleep(0.05)
+    service.stop()
+    raise HarnessError("CAN server did not open its port")
+
+
+@dataclass
+class RunLayout:
+    run_dir: Path
+    zenoh_port: int
+    can_port: int
+    recording_id: str
+    epoch_ns: int
+
+
+def service_configs(
+    scenario: HilScenario, transport: str, layout: RunLayout, duration: float | None
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The plant's and the controller's config tables for this run."""
+    d = layout.run_dir
+    endpoint = f"tcp/127.0.0.1:{layout.zenoh_port}"
+    can_channel = f"ws://127.0.0.1:{layout.can_port}/"
+    plant: dict[str, dict[str, Any]] = {k: dict(v) for k, v in scenario.plant.items()}
+    if duration is not None:
+        plant.setdefault("scenario", {})["duration_s"] = duration
+    plant.setdefault("mwd", {})["transport"] = transport
+    plant["loop"] = {"mode": scenario.mode, "control_rate_hz": scenario.rate_hz}
+    plant["can"] = {"interface": "remote", "channel": can_channel}
+    plant["zenoh"] = {"listen": [endpoint], "connect": []}
+    plant["trace"] = {
+        "rrd_path": str(d / "plant.rrd"),
+        "recording_id": layout.recording_id,
+        "trace_path": str(d / "plant_trace.npz"),
+        "stats_path": str(d / "plant_stats.json"),
+        "epoch_ns": layout.epoch_ns,
+    }
+    ctl: dict[str, dict[str, Any]] = {k: dict(v) for k, v in scenario.controller.items()}
+    ctl["loop"] = {"mode": scenario.mode, "rate_hz": scenario.rate_hz}
+    ctl["mwd"] = {"transport": transport, "can_interface": "remote", "can_channel": can_channel}
+    ctl["zenoh"] = {"listen": [], "connect": [endpoint]}
+    ctl["trace"] = {
+        "rrd_path": str(d / "controller.rrd"),
+        "recording_id": layout.recording_id,
+        "stats_path": str(d / "controller_stats.json"),
+        "epoch_ns": layout.epoch_ns,
+    }
+    return plant, ctl
+
+
+def run_hil(
+    scenario: HilScenario,
+    transport: str,
+    out: Path,
+    mode: str | None = None,
+    duration: float | None = None,
+) -> dict[str, Any]:
+    """Run one scenario with real processes; returns (and writes) the summary."""
+    if mode is not None:
+        scenario = HilScenario(
+            scenario.name, scenario.plant, scenario.controller, scenario.rate_hz, mode
+        )
+    scenario.plant_config({})
+    scenario.controller_config({})
+    out.mkdir(parents=True, exist_ok=True)
+    layout = RunLayout(
+        out.resolve(),
+        free_port(),
+        free_port(),
+        f"stickslip-{uuid.uuid4().hex[:12]}",
+        time.monotonic_ns(),
+    )
+    plant_cfg, ctl_cfg = service_configs(scenario, transport, layout, duration)
+    (out / "plant.toml").write_text(dump_toml(plant_cfg))
+    (out / "controller.toml").write_text(dump_toml(ctl_cfg))
+    env = {**os.environ, "RERUN_ANALYTICS": "0", "PYTHONUNBUFFERED": "1"}
+    env.pop("NOTIFY_SOCKET", None)
+    services: list[Service] = []
+    started = time.monotonic()
+    run_seconds = float(plant_cfg["scenario"].get("duration_s", 60.0))
+    try:
+        if transport == "can":
+            services.append(start_can_server(layout.run_dir, layout.can_port, env))
+        controller = start_service(
+            "controller",
+            [
+                *entry_point("stickslip-controller"),
+                "--config",
+                str(layout.run_dir / "controller.toml"),
+            ],
+            layout.run_dir,
+            env,
+        )
+        services.append(controller)
+        plant = start_service(
+            "plant",
+            [*entry_point("stickslip-plant"), "--config", str(layout.run_dir / "plant.toml")],
+            layout.run_dir,
+            env,
+        )
+        services.append(plant)
+        controller.wait_for_line("READY", READY_TIMEOUT_S)
+        plant.wait_for_line("READY", READY_TIMEOUT_S)
+        ready = time.monotonic()
+        if scenario.mode == "lockstep":
+            plant.wait_for_line("DONE", run_seconds * 5 + LOCKSTEP_SLACK_S)
+        else:
+            time.sleep(run_seconds)
+        finished = time.monotonic()
+        exit_codes = {"plant": plant.stop(), "controller": controller.stop()}
+    finally:
+        for service in reversed(services):
+            if service.process.poll() is None:
+                service.stop()
+    for name, code in exit_codes.items():
+        if code != 0:
+            raise HarnessError(f"{name} exited with {code}; see {out / (name + '.log')}")
+    summary = summarize_run(out)
+    summary.update(
+        scenario=scenario.name,
+        mode=scenario.mode,
+        transport=transport,
+        rate_hz=scenario.rate_hz,
+        recording_id=layout.recording_id,
+        wall_s={"startup": ready - started, "run": finished - ready},
+        rrd=[str(out / "plant.rrd"), str(out / "controller.rrd")],
+    )
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def summarize_run(out: Path) -> dict[str, Any]:
+    data = np.load(out / "plant_trace.npz")
+    summary: dict[str, Any] = dict(summarize(data["t"], data["bit_speed"], data["axial_y"]))
+    controller = json.loads((out / "controller_stats.json").read_text())
+    plant = json.loads((out / "plant_stats.json").read_text())
+    summary["timing"] = controller.get("timing", {})
+    summary["latency_ms"] = controller.get("latency_ms", {})
+    summary["measurement_to_command_ms"] = controller.get("measurement_to_command_ms", {})
+    summary["controller"] = {
+        k: controller.get(k)
+        for k in (
+            "accepted",
+            "rejected",
+            "rejected_total",
+            "malformed",
+            "sources",
+            "sync_timeouts",
+            "ticks",
+        )
+    }
+    summary["plant"] = plant
+    return summary

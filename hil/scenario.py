@@ -1,0 +1,106 @@
+"""HIL scenarios: one TOML file gives both services' settings for a run.
+
+Sections ``[scenario]`` (omega0, duration_s, disturbance, seed, well), ``[mwd]``,
+``[faults]`` and ``[actuator]`` go to the plant; ``[law]`` and ``[safety]`` to the
+controller; ``[loop]`` holds ``rate_hz`` (both sides' control period) and ``mode``.
+Ports, paths and the transport are the harness's to fill in.  Built-in scenarios live in
+``hil/scenarios/`` and are named by file stem.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from controller.config import ControllerConfig
+from controller.settings import SettingsError, from_mapping
+from plant_emulator.config import PlantConfig
+
+PLANT_SECTIONS = ("scenario", "mwd", "faults", "actuator")
+CONTROLLER_SECTIONS = ("law", "safety")
+
+
+@dataclass(frozen=True)
+class HilScenario:
+    name: str
+    plant: dict[str, dict[str, Any]] = field(default_factory=dict)
+    controller: dict[str, dict[str, Any]] = field(default_factory=dict)
+    rate_hz: float = 100.0
+    mode: str = "lockstep"
+
+    def plant_config(self, overrides: dict[str, dict[str, Any]]) -> PlantConfig:
+        data = _merge(self.plant, overrides)
+        data.setdefault("loop", {}).update(mode=self.mode, control_rate_hz=self.rate_hz)
+        return from_mapping(PlantConfig, data)
+
+    def controller_config(self, overrides: dict[str, dict[str, Any]]) -> ControllerConfig:
+        data = _merge(self.controller, overrides)
+        data.setdefault("loop", {}).update(mode=self.mode, rate_hz=self.rate_hz)
+        return from_mapping(ControllerConfig, data)
+
+
+def _merge(base: dict[str, dict[str, Any]], extra: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {k: dict(v) for k, v in base.items()}
+    for section, values in extra.items():
+        out.setdefault(section, {}).update(values)
+    return out
+
+
+def scenario_from_mapping(data: dict[str, Any], name: str) -> HilScenario:
+    plant: dict[str, dict[str, Any]] = {}
+    controller: dict[str, dict[str, Any]] = {}
+    loop = data.get("loop", {})
+    for section, body in data.items():
+        if section == "loop":
+            continue
+        if not isinstance(body, dict):
+            raise SettingsError(f"{name}: [{section}] must be a table")
+        if section in PLANT_SECTIONS:
+            plant[section] = body
+        elif section in CONTROLLER_SECTIONS:
+            controller[section] = body
+        else:
+            raise SettingsError(f"{name}: unknown section [{section}]")
+    unknown = set(loop) - {"rate_hz", "mode"}
+    if unknown:
+        raise SettingsError(f"{name}: unknown setting loop.{sorted(unknown)[0]}")
+    scenario = HilScenario(
+        name,
+        plant,
+        controller,
+        float(loop.get("rate_hz", 100.0)),
+        str(loop.get("mode", "lockstep")),
+    )
+    scenario.plant_config({})  # validate both halves now, with clear errors
+    scenario.controller_config({})
+    return scenario
+
+
+def builtin_scenarios() -> list[str]:
+    folder = resources.files("hil").joinpath("scenarios")
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def load_scenario(name_or_path: str) -> HilScenario:
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise SettingsError(f"{path}: cannot read: {exc.strerror}") from None
+        name = path.stem
+    else:
+        resource = resources.files("hil").joinpath("scenarios", f"{name_or_path}.toml")
+        if not resource.is_file():
+            raise SettingsError(
+                f"unknown scenario {name_or_path!r}; built in: {', '.join(builtin_scenarios())}"
+            )
+        text, name = resource.read_text(), name_or_path
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SettingsError(f"{name}: not valid TOML: {exc}") from None
+    return scenario_from_mapping(data, name)

@@ -1,0 +1,72 @@
+"""Both services composed in one process, in virtual time, over in-memory channels.
+
+The same :class:`ControllerRuntime` and :class:`PlantEmulator` the services run, the same
+wire encoding (CAN frames through the DBC, or Zenoh payloads), lockstep semantics: per
+control period the plant advances, delivers what the MWD tool has sent, and the
+controller answers.  Deterministic and fast: for tests and sweeps of the product loop.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from controller.runtime import ControllerRuntime
+from controller.telemetry import TraceSink
+from controller.transport import CountingChannel, FaultInjector, InMemoryChannel
+from hil.metrics import summarize
+from hil.scenario import HilScenario
+from plant_emulator.emulator import PlantEmulator
+from plant_emulator.well import load_well
+
+
+@dataclass
+class VirtualRun:
+    records: dict[str, np.ndarray]
+    summary: dict[str, Any]
+    controller: ControllerRuntime
+    plant: PlantEmulator
+
+
+def run_virtual(
+    scenario: HilScenario,
+    transport: str = "can",
+    overrides: dict[str, dict[str, Any]] | None = None,
+    tamper: Any = None,
+) -> VirtualRun:
+    """Run ``scenario``; ``tamper(t_ns, mwd_channel)`` may inject raw items each tick."""
+    extra = {"mwd": {"transport": transport}, **(overrides or {})}
+    plant_cfg = scenario.plant_config({k: v for k, v in extra.items() if k != "law"})
+    ctl_cfg = scenario.controller_config(
+        {
+            "mwd": {"transport": transport},
+            **{k: v for k, v in (overrides or {}).items() if k in ("law", "safety")},
+        }
+    )
+    well = load_well(plant_cfg.scenario.well or None)
+    mwd_wire: InMemoryChannel[Any] = InMemoryChannel()
+    surface: InMemoryChannel[bytes] = InMemoryChannel()
+    commands: InMemoryChannel[bytes] = InMemoryChannel()
+    counting: CountingChannel[Any] = CountingChannel(mwd_wire)
+    mwd_out: Any = FaultInjector(counting, plant_cfg.faults) if plant_cfg.faults.any() else counting
+    off = TraceSink("", "virtual")
+    plant = PlantEmulator(plant_cfg, well, mwd_out, surface, commands, off)
+    runtime = ControllerRuntime(ctl_cfg, mwd_wire, surface, commands, off)
+    period_ns = round(1e9 / scenario.rate_hz)
+    end_ns = int(plant_cfg.scenario.duration_s * 1e9)
+    t_ns, seq = 0, 0
+    while t_ns < end_ns:
+        t_ns += period_ns
+        plant.advance_to(t_ns)
+        plant.publish_surface()
+        if tamper is not None:
+            tamper(t_ns, mwd_wire)
+        runtime.poll_inputs(t_ns)
+        runtime.step(t_ns, seq)
+        plant.poll_commands(seq)
+        seq += 1
+    records = plant.records()
+    summary = dict(summarize(records["t"], records["bit_speed"], records["axial_y"]))
+    return VirtualRun(records, summary, runtime, plant)

@@ -1,0 +1,79 @@
+"""Plant-emulator service configuration (TOML sections, see ``deploy/config/plant.toml``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from controller.settings import require
+from controller.transport import FaultSettings
+from plant_emulator.actuator import ActuatorSettings
+from plant_emulator.mwd import MwdSettings
+
+
+@dataclass(frozen=True)
+class ScenarioSettings:
+    omega0: float = 40.0  # top-drive speed when the bit engages, rad/s
+    duration_s: float = 60.0  # lockstep: the run's length; realtime: < 0 runs until stopped
+    disturbance: float = 0.0  # bound W on |omega| of (3)
+    seed: int = 0
+    well: str = ""  # well TOML; empty: the paper's table
+
+    def __post_init__(self) -> None:
+        require(self.disturbance >= 0, "scenario.disturbance: must be >= 0")
+
+
+@dataclass(frozen=True)
+class PlantLoopSettings:
+    mode: str = "realtime"
+    control_rate_hz: float = 200.0  # lockstep: one tick per control period
+    surface_rate_hz: float = 100.0
+    max_step_s: float = 1e-3
+    command_timeout_s: float = 2.0
+    tick_retry_s: float = 0.2
+
+    def __post_init__(self) -> None:
+        require(self.mode in ("realtime", "lockstep"), "loop.mode: 'realtime' or 'lockstep'")
+        require(1 <= self.control_rate_hz <= 5000, "loop.control_rate_hz: must lie in [1, 5000]")
+        require(0 < self.surface_rate_hz <= 1000, "loop.surface_rate_hz: must lie in (0, 1000]")
+        require(0 < self.max_step_s <= 0.01, "loop.max_step_s: must lie in (0, 0.01]")
+        require(
+            self.command_timeout_s > 0 and self.tick_retry_s > 0,
+            "loop.command_timeout_s, loop.tick_retry_s: must be > 0",
+        )
+
+
+@dataclass(frozen=True)
+class CanLinkSettings:
+    interface: str = "remote"
+    channel: str = "ws://127.0.0.1:54701/"
+
+
+@dataclass(frozen=True)
+class PlantZenohSettings:
+    listen: list[str] = field(default_factory=lambda: ["tcp/127.0.0.1:7447"])
+    connect: list[str] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class PlantTraceSettings:
+    rrd_path: str = "plant.rrd"
+    recording_id: str = "stickslip"
+    flush_rows: int = 2000
+    trace_path: str = ""  # .npz of the true signals, for the harness's metrics
+    stats_path: str = ""
+    epoch_ns: int = -1
+
+    def __post_init__(self) -> None:
+        require(self.flush_rows >= 1, "trace.flush_rows: must be >= 1")
+
+
+@dataclass(frozen=True)
+class PlantConfig:
+    scenario: ScenarioSettings = field(default_factory=ScenarioSettings)
+    actuator: ActuatorSettings = field(default_factory=ActuatorSettings)
+    mwd: MwdSettings = field(default_factory=MwdSettings)
+    faults: FaultSettings = field(default_factory=FaultSettings)
+    can: CanLinkSettings = field(default_factory=CanLinkSettings)
+    loop: PlantLoopSettings = field(default_factory=PlantLoopSettings)
+    zenoh: PlantZenohSettings = field(default_factory=PlantZenohSettings)
+    trace: PlantTraceSettings = field(default_factory=PlantTraceSettings)

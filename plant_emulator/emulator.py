@@ -1,0 +1,198 @@
+"""The rig double between its channels: drillstring, top drive, MWD tool, surface signals.
+
+Transport-agnostic like the controller's runtime: the service gives it Zenoh/CAN
+channels, the in-process harness in-memory ones.  It speaks the controller's wire
+protocol (:mod:`controller.wire`).  Time is the run's clock in ns from t = 0, the
+instant the bit engages; MWD timestamps add ``epoch_ns`` (CLOCK_MONOTONIC at that
+instant in realtime) and the trace adds ``trace_offset_ns`` (so that every process of a
+run shares the harness's timeline origin).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from controller.telemetry import TraceSink
+from controller.wire import (
+    SurfaceSample,
+    TopDriveCommand,
+    WireError,
+    encode_mwd_frames,
+)
+from plant_emulator.actuator import TopDrive
+from plant_emulator.config import PlantConfig
+from plant_emulator.disturbance import bounded_disturbance
+from plant_emulator.mwd import MwdTool
+from plant_emulator.stepper import DrillstringStepper
+from plant_emulator.well import Well
+
+TRACE_PATHS = (
+    "plant/bit_speed",
+    "plant/top_drive_speed",
+    "plant/torque_on_bit",
+    "plant/axial_y",
+    "plant/surface_speed",
+    "plant/surface_torque",
+    "plant/command",
+)
+RECORD_COLUMNS = (
+    "t",
+    "bit_speed",
+    "top_drive_speed",
+    "torque_on_bit",
+    "axial_y",
+    "surface_speed",
+    "surface_torque",
+)
+DISTURBANCE_CHUNK_S = 60.0
+
+
+class PlantEmulator:
+    def __init__(
+        self,
+        config: PlantConfig,
+        well: Well,
+        mwd_channel: Any,
+        surface: Any,
+        commands: Any,
+        trace: TraceSink,
+        epoch_ns: int = 0,
+        trace_offset_ns: int = 0,
+    ):
+        self.config = config
+        self.well = well
+        s = config.scenario
+        self.stepper = DrillstringStepper(well, s.omega0, config.loop.max_step_s)
+        self.step_s = self.stepper.grid.step
+        self.top_drive = TopDrive(config.actuator, s.omega0)
+        self.mwd = MwdTool(config.mwd, epoch_ns)
+        self.mwd_channel = mwd_channel
+        self.surface = surface
+        self.commands = commands
+        self.trace = trace
+        self.series = trace.series(TRACE_PATHS)
+        self.epoch_ns = epoch_ns
+        self.trace_offset_ns = trace_offset_ns
+        self.malformed_commands = 0
+        self.last_command: TopDriveCommand | None = None
+        self.commands_applied = 0
+        self._chunk = -1
+        self._disturbance = np.zeros(0)
+        self._records: list[np.ndarray] = []
+        self._rows: list[tuple[float, ...]] = []
+        self._record(self.stepper.sample())
+
+    @property
+    def t_ns(self) -> int:
+        return round(self.stepper.t * 1e9)
+
+    def _disturbance_at(self, k: int) -> float:
+        s = self.config.scenario
+        if s.disturbance == 0.0:
+            return 0.0
+        per_chunk = int(DISTURBANCE_CHUNK_S / self.step_s)
+        chunk, i = divmod(k, per_chunk)
+        if chunk != self._chunk:
+            self._chunk = chunk
+            self._disturbance = bounded_disturbance(
+                per_chunk, self.step_s, s.disturbance, seed=s.seed * 1_000_003 + chunk
+            )
+        return float(self._disturbance[i])
+
+    def _record(self, sample: Any) -> None:
+        self._rows.append(
+            (
+                sample.t,
+                sample.bit_speed,
+                sample.top_drive_speed,
+                sample.torque_on_bit,
+                sample.axial_y,
+                sample.surface_speed,
+                sample.surface_torque,
+            )
+        )
+        if len(self._rows) >= 10_000:
+            self._records.append(np.array(self._rows))
+            self._rows.clear()
+
+    def records(self) -> dict[str, np.ndarray]:
+        blocks = [*self._records, np.array(self._rows).reshape(-1, len(RECORD_COLUMNS))]
+        table = np.vstack(blocks)
+        return {name: table[:, j] for j, name in enumerate(RECORD_COLUMNS)}
+
+    def advance_to(self, t_ns: int) -> None:
+        """Step the drillstring up to ``t_ns`` and send every MWD sample due by then."""
+        while (self.stepper.step_index + 1) * self.step_s * 1e9 <= t_ns + 1:
+            omega = self.top_drive.advance(self.step_s)
+            sample = self.stepper.step(omega, self._disturbance_at(self.stepper.step_index + 1))
+            step_ns = self.t_ns
+            self.mwd.observe(
+                step_ns, sample.bit_speed, sample.torque_on_bit, self.well.weight_on_bit_n
+            )
+            self._record(sample)
+            self.series.append(
+                step_ns + self.trace_offset_ns,
+                (
+                    sample.bit_speed,
+                    sample.top_drive_speed,
+                    sample.torque_on_bit,
+                    sample.axial_y,
+                    sample.surface_speed,
+                    sample.surface_torque,
+                    self.top_drive.target,
+                ),
+            )
+            self._deliver(step_ns)
+        self._deliver(t_ns)
+
+    def _deliver(self, t_ns: int) -> None:
+        for m in self.mwd.due(t_ns):
+            if self.config.mwd.transport == "can":
+                for frame in encode_mwd_frames(m):
+                    self.mwd_channel.send(frame)
+            else:
+                self.mwd_channel.send(m.encode())
+
+    def publish_surface(self) -> None:
+        s = self.stepper.sample()
+        self.surface.send(
+            SurfaceSample(
+                self.epoch_ns + self.t_ns, s.top_drive_speed, s.surface_speed, s.surface_torque
+            ).encode()
+        )
+
+    def poll_commands(self, wanted_seq: int | None = None, timeout: float = 0.0) -> bool:
+        """Apply every valid command waiting; True once the one for ``wanted_seq`` came."""
+        got = False
+        while True:
+            payload = self.commands.recv(timeout if not got else 0.0)
+            if payload is None:
+                return got
+            try:
+                cmd = TopDriveCommand.decode(payload)
+            except WireError:
+                self.malformed_commands += 1
+                continue
+            if not math.isfinite(cmd.omega) or not self.top_drive.command(cmd.omega):
+                self.malformed_commands += 1
+                continue
+            self.last_command = cmd
+            self.commands_applied += 1
+            if wanted_seq is not None and cmd.seq == wanted_seq:
+                got = True
+            if wanted_seq is None:
+                got = True
+
+    def stats(self) -> dict[str, Any]:
+        return {
+            "steps": self.stepper.step_index,
+            "simulated_s": self.stepper.t,
+            "commands_applied": self.commands_applied,
+            "malformed_commands": self.malformed_commands,
+            "actuator_refused": self.top_drive.refused,
+            "mwd_sampled": self.mwd.sampled,
+            "mwd_lost": self.mwd.lost,
+        }
