@@ -48,7 +48,7 @@ class SafetySettings:
     min_speed: float = 0.0
     max_speed: float = 120.0
     max_acceleration: float = 60.0
-    fallback_speed: float = -1.0  # < 0: the law's setpoint
+    fallback_speed: float = -1.0  # < 0: Omega0 (paper) or the integrator's speed (product)
     stale_timeout_s: float = 0.5
     max_extrapolation_s: float = 0.05
     bit_speed_min: float = -10.0

@@ -10,8 +10,9 @@ The service feeds :meth:`ControllerCore.ingest` with every decoded measurement a
    Omega = I + K0 z' + K1 (z - z_ref), I' = K_i (z_ref - z), and never holds the bit
    stuck: while z <= stick_threshold the command stays at or above the stall-guard speed
    (above W_ob R_b mu_sb / c_a the string torque must eventually break the bit free);
-3. stale or missing data (no sample after t - tau, and none accepted for
-   ``stale_timeout_s``) -> the operator's fallback speed, recorded as an event; feedback
+3. a short gap around t - tau while samples still arrive -> hold the command; stale
+   data (none accepted for ``stale_timeout_s``) or latency above tau beyond the
+   extrapolation horizon -> the operator's fallback speed, recorded as an event; feedback
    resumes, bumplessly, once the delay line covers t - tau again;
 4. saturation to [min_speed, max_speed] and the acceleration limit.
 """
@@ -22,7 +23,7 @@ import math
 from dataclasses import dataclass, field
 
 from controller.config import LawSettings, SafetySettings
-from controller.delay_line import EXTRAPOLATED, INTERPOLATED, UNAVAILABLE, DelayLine
+from controller.delay_line import EXTRAPOLATED, GAP, INTERPOLATED, UNAVAILABLE, DelayLine
 from controller.law import DelayedFeedbackGains, delayed_feedback
 from controller.stats import DurationHistogram
 from controller.wire import CommandSource
@@ -56,13 +57,13 @@ class ControllerCore:
         self.tau_ns = round(law.tau * 1e9)
         lead = law.actuation_lead_s if law.actuation_lead_s >= 0 else 0.5 * period_s
         self.lead_ns = round(lead * 1e9)
-        self.fallback_speed = safety.fallback_speed if safety.fallback_speed >= 0 else law.setpoint
+        self.fallback_target = safety.fallback_speed if safety.fallback_speed >= 0 else law.setpoint
         self.delay_line = DelayLine(
             horizon_s=2.0 * law.tau + 1.0,
             window_s=law.derivative_window_s,
             max_extrapolation_s=safety.max_extrapolation_s,
         )
-        start = self.fallback_speed if initial_speed is None else initial_speed
+        start = self.fallback_target if initial_speed is None else initial_speed
         self.command = self._saturate(start)
         self.integrator = self.command
         self.engaged = False
@@ -108,6 +109,18 @@ class ControllerCore:
         self.latency.add((arrival_ns - t_sample_ns) * 1e-9)
         return True
 
+    def _fallback_speed(self) -> float:
+        """The operator's speed: configured, else Omega0 (paper) or the integrator (product).
+
+        In product mode the integrator holds the top-drive speed that kept the bit at the
+        requested speed: the operator's setpoint expressed as a top-drive speed.
+        """
+        if self.safety.fallback_speed >= 0:
+            return self.safety.fallback_speed
+        if self.law.mode == "paper":
+            return self.law.setpoint
+        return self._saturate(self.integrator)
+
     def _saturate(self, omega: float) -> float:
         return min(max(omega, self.safety.min_speed), self.safety.max_speed)
 
@@ -129,14 +142,17 @@ class ControllerCore:
         )
         usable = value.kind == INTERPOLATED or (value.kind == EXTRAPOLATED and not stale)
         u = 0.0
-        if not usable:
+        if not usable and self.engaged and not stale and value.reason == GAP:
+            source, target = CommandSource.HOLD, self.command  # a short gap: hold
+        elif not usable:
             if self.engaged:
-                reason = "stale data" if stale else f"no sample near t - tau ({value.kind})"
-                events.append(f"fallback to {self.fallback_speed:g} rad/s: {reason}")
+                reason = "stale data" if stale else "latency above tau, no sample after t - tau"
+                self.fallback_target = self._fallback_speed()
+                events.append(f"fallback to {self.fallback_target:g} rad/s: {reason}")
                 self.engaged = False
                 self.fell_back = True
             source = CommandSource.FALLBACK if self.fell_back else CommandSource.STARTUP
-            target = self.fallback_speed if self.fell_back else self.command
+            target = self.fallback_target if self.fell_back else self.command
         else:
             u = delayed_feedback(self.gains, value.z, value.zdot, self.law.setpoint)
             if not self.engaged:

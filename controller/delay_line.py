@@ -8,9 +8,12 @@ reads z and z' off the fit.  Centred, the fit's derivative is (nearly) zero-phas
 the derivative *at* t - tau, which the neutral cancellation d - b K0 ~ 0 needs (see
 :mod:`controller.law`), and it averages noise and quantisation over the window.
 
-When there is no sample after t - tau (latency above tau, or a gap), the newest samples
-are extrapolated linearly for at most ``max_extrapolation_s`` and the result is marked
-``extrapolated``; beyond that it is ``unavailable`` and the caller falls back.
+A window that holds too few samples around t - tau (dropouts) is widened, up to
+``MAX_WIDENING`` times, before giving up.  When there is no sample after t - tau at all
+(latency above tau), the newest samples are extrapolated linearly for at most
+``max_extrapolation_s`` and the result is marked ``extrapolated``; beyond that it is
+``unavailable`` with reason ``late``; a gap that no widening bridges is ``unavailable``
+with reason ``gap``.  The caller decides what to do (hold or fall back).
 """
 
 from __future__ import annotations
@@ -24,6 +27,9 @@ INTERPOLATED = "interpolated"
 EXTRAPOLATED = "extrapolated"
 UNAVAILABLE = "unavailable"
 MIN_FIT_SAMPLES = 3
+MAX_WIDENING = 4
+LATE = "late"
+GAP = "gap"
 
 
 @dataclass(frozen=True)
@@ -32,6 +38,7 @@ class DelayedValue:
     zdot: float
     kind: str
     samples: int
+    reason: str = ""
 
 
 class DelayLine:
@@ -76,21 +83,25 @@ class DelayLine:
     def evaluate(self, t_query_ns: int) -> DelayedValue:
         """z and z' at ``t_query_ns``."""
         if not self._t:
-            return DelayedValue(0.0, 0.0, UNAVAILABLE, 0)
-        lo = bisect.bisect_left(self._t, t_query_ns - self.half_window_ns)
-        hi = bisect.bisect_right(self._t, t_query_ns + self.half_window_ns)
-        has_after = hi > 0 and self._t[hi - 1] >= t_query_ns
-        has_before = lo < len(self._t) and self._t[lo] <= t_query_ns
-        if hi - lo >= MIN_FIT_SAMPLES and has_after and has_before:
-            z, zdot = _fit(self._t[lo:hi], self._z[lo:hi], t_query_ns, degree=2)
-            return DelayedValue(z, zdot, INTERPOLATED, hi - lo)
+            return DelayedValue(0.0, 0.0, UNAVAILABLE, 0, LATE)
         newest = self._t[-1]
-        if newest < t_query_ns and t_query_ns - newest <= self.max_extrapolation_ns:
+        if newest >= t_query_ns:
+            for widening in range(1, MAX_WIDENING + 1):
+                half = widening * self.half_window_ns
+                lo = bisect.bisect_left(self._t, t_query_ns - half)
+                hi = bisect.bisect_right(self._t, t_query_ns + half)
+                has_after = self._t[hi - 1] >= t_query_ns if hi > 0 else False
+                has_before = self._t[lo] <= t_query_ns if lo < len(self._t) else False
+                if hi - lo >= MIN_FIT_SAMPLES and has_after and has_before:
+                    z, zdot = _fit(self._t[lo:hi], self._z[lo:hi], t_query_ns, degree=2)
+                    return DelayedValue(z, zdot, INTERPOLATED, hi - lo)
+            return DelayedValue(0.0, 0.0, UNAVAILABLE, 0, GAP)
+        if t_query_ns - newest <= self.max_extrapolation_ns:
             start = bisect.bisect_left(self._t, newest - 2 * self.half_window_ns)
             if len(self._t) - start >= 2:
                 z, zdot = _fit(self._t[start:], self._z[start:], t_query_ns, degree=1)
                 return DelayedValue(z, zdot, EXTRAPOLATED, len(self._t) - start)
-        return DelayedValue(0.0, 0.0, UNAVAILABLE, hi - lo)
+        return DelayedValue(0.0, 0.0, UNAVAILABLE, 0, LATE)
 
 
 def _fit(t_ns: list[int], z: list[float], t0_ns: int, degree: int) -> tuple[float, float]:

@@ -8,7 +8,7 @@ import numpy as np
 
 
 class DurationHistogram:
-    """Durations in seconds, in bins of ``resolution_s`` up to ``limit_s``, then one overflow bin."""
+    """Durations in seconds: bins of ``resolution_s`` up to ``limit_s``, then an overflow bin."""
 
     def __init__(self, resolution_s: float = 1e-5, limit_s: float = 1.0):
         self.resolution = resolution_s

@@ -169,12 +169,14 @@ class CommandSource:
     FALLBACK = 2
     STALL_GUARD = 3
     STARTUP = 4
+    HOLD = 5
     NAMES: ClassVar[dict[int, str]] = {
         0: "feedback",
         1: "extrapolated",
         2: "fallback",
         3: "stall_guard",
         4: "startup",
+        5: "hold",
     }
 
 

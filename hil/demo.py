@@ -1,4 +1,10 @@
-"""The main job: the paper's open- and closed-loop runs on the embedded default well."""
+"""The main job: a closed-loop HIL demo on the embedded defaults.
+
+The ``demo`` scenario (the paper's well, top drive engaging at 10 rad/s, where the open
+loop stick-slips) runs as real processes over virtual CAN in lockstep; the run directory
+gets both ``.rrd`` files, ``summary.json`` (with the open loop at the same setpoint for
+comparison), a PNG of the run and the paper's figures 2-7.
+"""
 
 from __future__ import annotations
 
@@ -6,15 +12,48 @@ import json
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from hil.figures import write_paper_figures
+from hil.harness import run_hil
+from hil.metrics import summarize
+from hil.plots import plot_trace
+from hil.scenario import load_scenario
+from hil.simulate import Scenario, Trace, simulate
 from plant_emulator.well import Well
 
-DEMO_DURATION_S = 40.0
+DEMO_SCENARIO = "demo"
+FIGURE_DURATION_S = 40.0
 
 
 def run_demo(well: Well, out: Path) -> dict[str, Any]:
-    """Write the figures, their metrics and ``summary.json`` into ``out``."""
-    table = write_paper_figures(well, out, DEMO_DURATION_S)
-    summary = {"runs": table, "figures_dir": str(out), "duration_s": DEMO_DURATION_S}
+    scenario = load_scenario(DEMO_SCENARIO)
+    summary = run_hil(scenario, "can", out)
+    omega0 = float(scenario.plant["scenario"]["omega0"])
+    duration = float(scenario.plant["scenario"]["duration_s"])
+    open_loop = simulate(well, Scenario(omega0=omega0, duration=duration))
+    summary["open_loop_reference"] = {
+        "omega0": omega0,
+        **summarize(open_loop.t, open_loop.bit_speed, open_loop.axial_y),
+    }
+    data = np.load(out / "plant_trace.npz")
+    closed = Trace(
+        t=data["t"],
+        bit_speed=data["bit_speed"],
+        top_drive_speed=data["top_drive_speed"],
+        torque_on_bit=data["torque_on_bit"],
+        axial_y=data["axial_y"],
+        surface_speed=data["surface_speed"],
+        surface_torque=data["surface_torque"],
+        stuck=data["bit_speed"] == 0.0,
+    )
+    plot_trace(
+        closed,
+        out / "demo_closed_loop.png",
+        f"HIL demo: product controller, requested bit speed "
+        f"{scenario.controller['law']['setpoint']:g} rad/s",
+    )
+    plot_trace(open_loop, out / "demo_open_loop.png", f"Open loop, Omega0 = {omega0:g} rad/s")
+    write_paper_figures(well, out / "paper_figures", FIGURE_DURATION_S)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary

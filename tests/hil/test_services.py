@@ -1,0 +1,65 @@
+"""Both services as processes, through their entry points, over Zenoh and virtual CAN."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from hil.harness import run_hil
+from hil.metrics import METRIC_KEYS
+from hil.rrd import read_rrd
+from hil.scenario import load_scenario, scenario_from_mapping
+from hil.simulate import Scenario, simulate
+from plant_emulator.well import default_well
+
+
+def test_lockstep_over_can_suppresses_stick_slip_and_writes_merged_traces(tmp_path):
+    summary = run_hil(load_scenario("demo"), "can", tmp_path, duration=20.0)
+    for key in METRIC_KEYS:
+        assert key in summary
+    assert summary["stick_slip"] is False
+    assert summary["bit_speed_mean"] == pytest.approx(8.0, rel=0.02)
+    assert summary["controller"]["sync_timeouts"] == 0
+    assert summary["plant"]["command_timeouts"] == 0
+    assert (
+        json.loads((tmp_path / "summary.json").read_text())["recording_id"]
+        == summary["recording_id"]
+    )
+    contents = read_rrd(tmp_path / "controller.rrd")
+    read_rrd(tmp_path / "plant.rrd", contents)
+    assert set(contents.recording_ids) == {summary["recording_id"]}
+    ticks = summary["controller"]["ticks"]
+    assert len(contents.series["controller/command"][0]) == ticks
+    assert len(contents.series["plant/bit_speed"][0]) == summary["plant"]["steps"]
+    assert any(text == "feedback engaged" for _, _, _, text in contents.events)
+
+
+def test_lockstep_over_zenoh_equals_the_in_process_simulation(tmp_path):
+    scenario = scenario_from_mapping(
+        {
+            "scenario": {"omega0": 40.0, "duration_s": 20.0},
+            "law": {"mode": "paper", "setpoint": 40.0},
+            "safety": {"max_acceleration": 5000.0},
+            "actuator": {"max_acceleration": 5000.0},
+            "mwd": {"sample_rate_hz": 200.0, "latency_s": 0.02},
+            "loop": {"rate_hz": 100.0},
+        },
+        "equivalence",
+    )
+    run_hil(scenario, "zenoh", tmp_path)
+    data = np.load(tmp_path / "plant_trace.npz")
+    ref = simulate(default_well(), Scenario(omega0=40.0, duration=20.0, controller="paper"))
+    z_ref = np.interp(data["t"], ref.t, ref.bit_speed)
+    rms = float(np.sqrt(np.mean((data["bit_speed"] - z_ref) ** 2)))
+    assert rms < 0.01 * float(np.ptp(z_ref))
+
+
+def test_realtime_over_zenoh_runs_on_the_wall_clock(tmp_path):
+    summary = run_hil(load_scenario("demo"), "zenoh", tmp_path, mode="realtime", duration=8.0)
+    timing = summary["timing"]
+    assert timing["ticks"] > 0.8 * 8.0 * 100
+    assert timing["lateness_ms"]["count"] == timing["ticks"]
+    assert summary["plant"]["commands_applied"] > 0.8 * timing["ticks"]
+    assert summary["latency_ms"]["p50"] == pytest.approx(50.0, abs=10.0)  # the MWD's 50 ms

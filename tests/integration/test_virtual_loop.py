@@ -1,0 +1,108 @@
+"""Both services in one process, virtual time, real wire encoding: the product loop."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from controller.wire import CAN_ID_BIT_SPEED, CanFrame
+from hil.scenario import load_scenario, scenario_from_mapping
+from hil.simulate import Scenario, simulate
+from hil.virtual_loop import run_virtual
+
+
+@pytest.fixture(scope="module")
+def demo():
+    return load_scenario("demo")
+
+
+def _scenario(**sections):
+    base = {
+        "scenario": {"omega0": 10.0, "duration_s": 30.0},
+        "law": {"mode": "product", "setpoint": 8.0},
+        "mwd": {"sample_rate_hz": 200.0, "latency_s": 0.05},
+        "loop": {"rate_hz": 100.0},
+    }
+    for k, v in sections.items():
+        base.setdefault(k, {}).update(v)
+    return scenario_from_mapping(base, "test")
+
+
+def test_product_controller_removes_stick_slip_and_tracks_the_request(demo):
+    run = run_virtual(demo, "can")
+    assert run.summary["stick_slip"] is False
+    assert run.summary["bit_speed_mean"] == pytest.approx(8.0, rel=0.01)
+    assert run.summary["bit_speed_max"] - run.summary["bit_speed_min"] < 0.2
+    open_loop = simulate(run.plant.well, Scenario(omega0=10.0, duration=60.0))
+    assert open_loop.stuck[len(open_loop.t) // 2 :].mean() > 0.3
+    assert run.controller.malformed == 0
+
+
+@pytest.mark.parametrize("request_speed", [5.0, 15.0, 30.0])
+def test_no_stall_at_any_requested_speed(request_speed):
+    run = run_virtual(_scenario(law={"setpoint": request_speed}), "zenoh")
+    tail = run.records["bit_speed"][run.records["t"] > 20.0]
+    assert tail.min() > 0.5 * request_speed
+    assert np.mean(tail) == pytest.approx(request_speed, rel=0.02)
+
+
+def test_paper_mode_stalls_the_bit_at_10_rad_s():
+    run = run_virtual(_scenario(law={"mode": "paper", "setpoint": 10.0}), "can")
+    assert run.summary["stick_fraction"] > 0.99
+
+
+def test_virtual_loop_matches_in_process_simulation():
+    sc = _scenario(
+        scenario={"omega0": 40.0, "duration_s": 20.0},
+        law={"mode": "paper", "setpoint": 40.0},
+        safety={"max_acceleration": 5000.0},
+        actuator={"max_acceleration": 5000.0},
+        mwd={"latency_s": 0.02},
+    )
+    run = run_virtual(sc, "can")
+    ref = simulate(run.plant.well, Scenario(omega0=40.0, duration=20.0, controller="paper"))
+    z_ref = np.interp(run.records["t"], ref.t, ref.bit_speed)
+    rms = np.sqrt(np.mean((run.records["bit_speed"] - z_ref) ** 2))
+    assert rms < 0.01 * np.ptp(z_ref)
+
+
+def test_latency_beyond_tau_falls_back_and_says_so():
+    run = run_virtual(_scenario(mwd={"latency_s": 0.6}), "can")
+    sources = run.controller.core.source_counts
+    assert sources["feedback"] == 0 and sources["extrapolated"] == 0
+    assert run.controller.core.accepted > 0
+    # holding the operator's top-drive speed (8 rad/s) the open loop stick-slips, but the
+    # controller never fed stale values to the law
+    assert run.summary["stick_fraction"] > 0.0
+
+
+def test_dropouts_bursts_jitter_and_noise_keep_the_loop_working():
+    run = run_virtual(
+        _scenario(
+            mwd={
+                "dropout": 0.3,
+                "burst_probability": 0.01,
+                "burst_length": 20,
+                "jitter_s": 0.01,
+                "noise_rad_s": 0.05,
+                "latency_s": 0.2,
+            }
+        ),
+        "can",
+    )
+    assert run.plant.mwd.lost > 0.25 * run.plant.mwd.sampled
+    assert run.summary["stick_slip"] is False
+    assert run.summary["bit_speed_mean"] == pytest.approx(8.0, rel=0.03)
+
+
+def test_garbage_on_the_bus_is_counted_not_fatal():
+    rng = np.random.default_rng(0)
+
+    def tamper(t_ns, channel):
+        channel.send(CanFrame(0x555, bytes(8)))  # unknown id
+        channel.send(CanFrame(CAN_ID_BIT_SPEED, bytes(rng.integers(0, 256, 3, dtype=np.uint8))))
+
+    run = run_virtual(_scenario(), "can", tamper=tamper)
+    ticks = run.controller.ticks
+    assert run.controller.malformed == 2 * ticks
+    assert run.summary["stick_slip"] is False

@@ -1,0 +1,117 @@
+"""One control period: validation, fallback and recovery, safety limits, stall guard."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from controller.config import LawSettings, SafetySettings
+from controller.core import ControllerCore
+from controller.law import DelayedFeedbackGains, top_drive_command
+from controller.wire import CommandSource
+
+MS = 1_000_000
+PERIOD = 0.005
+
+
+def _core(mode="product", setpoint=10.0, **safety):
+    law = LawSettings(mode=mode, setpoint=setpoint)
+    return ControllerCore(law, SafetySettings(**safety), PERIOD)
+
+
+def _feed(core, t0_ms, t1_ms, z=lambda t: 10.0, latency_ms=20):
+    """Samples every 5 ms taken in [t0, t1) ms, arriving ``latency_ms`` later."""
+    for t in range(t0_ms, t1_ms, 5):
+        core.ingest(t * MS, z(t), (t + latency_ms) * MS)
+
+
+def _run(core, t0_ms, t1_ms, z=lambda t: 10.0, latency_ms=20):
+    """Ticks every 5 ms with samples arriving as they would."""
+    results = []
+    for now in range(t0_ms, t1_ms, 5):
+        sample_t = now - latency_ms
+        if sample_t >= 0:
+            core.ingest(sample_t * MS, z(sample_t), now * MS)
+        results.append(core.tick(now * MS))
+    return results
+
+
+def test_bad_measurements_are_refused_and_counted():
+    core = _core()
+    assert not core.ingest(0, math.nan, 0)
+    assert not core.ingest(0, 1e6, 0)
+    assert not core.ingest(10_000 * MS, 10.0, 0)  # from the future
+    assert core.ingest(0, 10.0, 5 * MS)
+    assert not core.ingest(0, 10.0, 6 * MS)  # duplicate
+    assert not core.ingest(0, 10.0, 60_000 * MS)  # far too old
+    r = core.rejected
+    assert (r["non_finite"], r["out_of_range"], r["future"], r["duplicate"], r["too_old"]) == (
+        1,
+        1,
+        1,
+        1,
+        1,
+    )
+    assert core.accepted == 1
+
+
+def test_startup_holds_the_top_drive_until_the_delay_line_covers_t_minus_tau():
+    core = _core()
+    core.set_initial_speed(12.0)
+    results = _run(core, 0, 1000)
+    first_feedback = next(i for i, r in enumerate(results) if r.source != CommandSource.STARTUP)
+    # tau has to pass, less the actuation lead of half a period and one sample
+    assert first_feedback * 5 >= 372 - 2.5 - 5
+    assert all(r.command == 12.0 for r in results[:first_feedback])
+    assert "feedback engaged" in results[first_feedback].events
+
+
+def test_paper_mode_is_law_26_when_clean():
+    core = _core(mode="paper", max_acceleration=1e6)
+    results = _run(core, 0, 2000, z=lambda t: 12.0 + 0.001 * t)
+    last = results[-1]
+    expected = top_drive_command(DelayedFeedbackGains(), last.z_delayed, last.zdot_delayed, 10.0)
+    assert last.command == pytest.approx(expected, abs=1e-9)
+    assert last.zdot_delayed == pytest.approx(1.0, abs=1e-6)  # 0.001 rad/s per ms
+
+
+def test_stale_data_falls_back_and_recovers_bumplessly():
+    core = _core(max_acceleration=20.0)
+    results = _run(core, 0, 3000)
+    assert results[-1].source == CommandSource.FEEDBACK
+    # the link dies for 2 s: no samples at all
+    gap = [core.tick(now * MS) for now in range(3000, 5000, 5)]
+    assert any(e.startswith("fallback") for r in gap for e in r.events)
+    assert gap[-1].source == CommandSource.FALLBACK
+    assert gap[-1].command == pytest.approx(10.0)  # the operator's setpoint
+    back = _run(core, 5000, 7000)
+    assert any("feedback recovered" in r.events for r in back)
+    commands = [r.command for r in gap + back]
+    steps = [abs(b - a) for a, b in zip(commands, commands[1:], strict=False)]
+    assert max(steps) <= 20.0 * PERIOD + 1e-9
+
+
+def test_saturation_and_rate_limit():
+    core = _core(mode="paper", max_speed=12.0, max_acceleration=10.0)
+    results = _run(core, 0, 3000, z=lambda t: 100.0)
+    commands = [r.command for r in results]
+    assert max(commands) <= 12.0
+    steps = [abs(b - a) for a, b in zip(commands, commands[1:], strict=False)]
+    assert max(steps) <= 10.0 * PERIOD + 1e-12
+
+
+def test_product_mode_never_holds_the_bit_stuck_but_paper_mode_does():
+    product = _run(_core("product", setpoint=3.0, max_acceleration=1e6), 0, 3000, z=lambda t: 0.0)
+    paper = _run(_core("paper", max_acceleration=1e6), 0, 3000, z=lambda t: 0.0)
+    assert all(r.command >= LawSettings().stall_guard_speed for r in product[-100:])
+    assert any("stall guard" in e for r in product for e in r.events)
+    assert any("stick detected" in e for r in product for e in r.events)
+    # (26) literally: Omega = Omega0 (1 - K1) = 6.02 rad/s, below break-away
+    assert paper[-1].command == pytest.approx(10.0 * (1 - 0.3984), abs=1e-9)
+
+
+def test_product_mode_integrates_toward_the_requested_speed():
+    core = _core("product", max_acceleration=1e6)
+    results = _run(core, 0, 4000, z=lambda t: 8.0)  # bit slower than requested
+    assert results[-1].command > results[len(results) // 2].command

@@ -1,0 +1,106 @@
+"""The wire protocol: round trips, malformed payloads and frames, the DBC."""
+
+from __future__ import annotations
+
+import math
+import struct
+
+import pytest
+
+from controller import wire
+from controller.wire import (
+    BitMeasurement,
+    CanFrame,
+    ClockTick,
+    SurfaceSample,
+    TopDriveCommand,
+    WireError,
+    decode_mwd_frame,
+    encode_mwd_frames,
+    unwrap_timestamp_us,
+)
+
+
+@pytest.mark.parametrize(
+    "message",
+    [
+        BitMeasurement(123_456_789, 7, 12.5, 7600.0, 97347.0),
+        SurfaceSample(5, 40.0, 39.5, 7000.0),
+        TopDriveCommand(99, 3, 37.5, 0),
+        ClockTick(10_000_000, 1, 42),
+    ],
+)
+def test_round_trip(message):
+    assert type(message).decode(message.encode()) == message
+
+
+def test_malformed_payloads_are_refused():
+    good = BitMeasurement(1, 1, 1.0, 1.0, 1.0).encode()
+    with pytest.raises(WireError, match="bytes"):
+        BitMeasurement.decode(good[:-1])
+    with pytest.raises(WireError, match="magic"):
+        BitMeasurement.decode(b"XXXX" + good[4:])
+    with pytest.raises(WireError, match="version"):
+        BitMeasurement.decode(good[:4] + b"\x09" + good[5:])
+    with pytest.raises(WireError, match="magic"):
+        TopDriveCommand.decode(SurfaceSample(1, 1.0, 1.0, 1.0).encode()[:30].ljust(30, b"\0"))
+    nan = struct.pack("<4sBqIddd", b"SSMW", 1, 1, 1, math.nan, 0.0, 0.0)
+    with pytest.raises(WireError, match="non-finite"):
+        BitMeasurement.decode(nan)
+    with pytest.raises(WireError, match="non-finite"):
+        TopDriveCommand.decode(struct.pack("<4sBqQdB", b"SSCM", 1, 0, 0, math.inf, 0))
+
+
+def test_keys_are_defined_once_under_one_prefix():
+    keys = [wire.KEY_MWD, wire.KEY_SURFACE, wire.KEY_COMMAND, wire.KEY_CLOCK]
+    assert len(set(keys)) == 4
+    assert all(k.startswith(wire.KEY_PREFIX + "/") for k in keys)
+
+
+def test_dbc_describes_the_mwd_frames():
+    db = wire.mwd_database()
+    assert db.get_message_by_name("MWD_BitSpeed").frame_id == wire.CAN_ID_BIT_SPEED
+    assert db.get_message_by_name("MWD_Loads").frame_id == wire.CAN_ID_LOADS
+    assert db.get_message_by_name("MWD_BitSpeed").get_signal_by_name("BitSpeed").scale == 0.005
+
+
+def test_can_round_trip_quantises_as_the_dbc_says():
+    m = BitMeasurement(1_234_567_000, 300, 12.3456, 7600.4, 97347.0)
+    speed, loads = encode_mwd_frames(m)
+    a = decode_mwd_frame(speed)
+    b = decode_mwd_frame(loads)
+    assert isinstance(a, wire.DecodedBitSpeed)
+    assert isinstance(b, wire.DecodedLoads)
+    assert a.bit_speed == pytest.approx(12.345, abs=0.0026)
+    assert a.seq == b.seq == 300 % 256
+    assert a.timestamp_us == 1_234_567
+    assert b.torque_on_bit == pytest.approx(7600.0, abs=1.0)
+
+
+def test_out_of_range_values_are_clipped_on_encode():
+    speed, _ = encode_mwd_frames(BitMeasurement(0, 1, 1e6, 1e9, -5.0))
+    assert decode_mwd_frame(speed).bit_speed <= wire.BIT_SPEED_RANGE[1]
+
+
+@pytest.mark.parametrize(
+    "frame",
+    [
+        CanFrame(0x7FF, bytes(8)),
+        CanFrame(wire.CAN_ID_BIT_SPEED, bytes(5)),
+        CanFrame(wire.CAN_ID_LOADS, bytes(9)),
+        CanFrame(wire.CAN_ID_BIT_SPEED, b""),
+    ],
+)
+def test_malformed_frames_are_refused(frame):
+    with pytest.raises(WireError):
+        decode_mwd_frame(frame)
+
+
+def test_timestamp_unwraps_across_the_32_bit_wrap():
+    wrap_ns = wire.TIMESTAMP_MODULO_US * 1000
+    t = 3 * wrap_ns + 500_000  # just after a wrap
+    low = (t // 1000) % wire.TIMESTAMP_MODULO_US
+    assert unwrap_timestamp_us(low, reference_ns=t + 20_000_000) == t
+    before = 3 * wrap_ns - 1_000_000  # just before it, seen after it
+    low = (before // 1000) % wire.TIMESTAMP_MODULO_US
+    assert unwrap_timestamp_us(low, reference_ns=3 * wrap_ns + 5_000_000) == before
