@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import pytest
@@ -88,7 +89,7 @@ def test_stale_data_falls_back_and_recovers_bumplessly():
     back = _run(core, 5000, 7000)
     assert any("feedback recovered" in r.events for r in back)
     commands = [r.command for r in gap + back]
-    steps = [abs(b - a) for a, b in zip(commands, commands[1:], strict=False)]
+    steps = [abs(b - a) for a, b in itertools.pairwise(commands)]
     assert max(steps) <= 20.0 * PERIOD + 1e-9
 
 
@@ -97,7 +98,7 @@ def test_saturation_and_rate_limit():
     results = _run(core, 0, 3000, z=lambda t: 100.0)
     commands = [r.command for r in results]
     assert max(commands) <= 12.0
-    steps = [abs(b - a) for a, b in zip(commands, commands[1:], strict=False)]
+    steps = [abs(b - a) for a, b in itertools.pairwise(commands)]
     assert max(steps) <= 10.0 * PERIOD + 1e-12
 
 
