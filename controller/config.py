@@ -72,13 +72,12 @@ class LoopSettings:
     rate_hz: float = 200.0
     duration_s: float = -1.0  # < 0: run until stopped
     sync_timeout_s: float = 0.2
-    watchdog_divider: int = 10
+    fault_stall_after_s: float = -1.0  # fault injection: the loop hangs after this long
 
     def __post_init__(self) -> None:
         require(self.mode in LOOP_MODES, f"loop.mode: one of {LOOP_MODES}, got {self.mode!r}")
         require(1.0 <= self.rate_hz <= 5000.0, "loop.rate_hz: must lie in [1, 5000]")
         require(self.sync_timeout_s > 0, "loop.sync_timeout_s: must be > 0")
-        require(self.watchdog_divider >= 1, "loop.watchdog_divider: must be >= 1")
 
 
 @dataclass(frozen=True)

@@ -135,9 +135,17 @@ class ControllerRuntime:
         """One control period at ``now_ns``: evaluate, publish, trace."""
         started = time.perf_counter()
         result = self.core.tick(now_ns)
-        self.command_channel.send(
-            TopDriveCommand(now_ns, seq, result.command, result.source).encode()
+        # a (re)started controller that has not yet heard the top drive's speed stays silent
+        # in realtime: the top drive holds its last command, so a restart does not kick it
+        silent = (
+            result.source == CommandSource.STARTUP
+            and self.top_drive_speed is None
+            and self.config.loop.mode == "realtime"
         )
+        if not silent:
+            self.command_channel.send(
+                TopDriveCommand(now_ns, seq, result.command, result.source).encode()
+            )
         published = now_ns if self.config.loop.mode == "lockstep" else time.monotonic_ns()
         for t_sample in self._pending_sample_ns:
             self.measurement_to_command.add((published - t_sample) * 1e-9)

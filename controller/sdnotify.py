@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import logging
+import math
 import os
 import signal
 import socket
 import threading
+import time
 from typing import Any
 
 log = logging.getLogger(__name__)
+DEFAULT_WATCHDOG_INTERVAL_S = 0.5
 
 
 class Notifier:
@@ -23,7 +26,11 @@ class Notifier:
             self._target = target
             self._sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
         watchdog_usec = os.environ.get("WATCHDOG_USEC", "")
-        self.watchdog_interval_s = int(watchdog_usec) / 2e6 if watchdog_usec.isdigit() else None
+        # systemd asks for a ping at least every WATCHDOG_USEC; ping twice as often
+        self.watchdog_interval_s = (
+            int(watchdog_usec) / 2e6 if watchdog_usec.isdigit() else DEFAULT_WATCHDOG_INTERVAL_S
+        )
+        self._last_ping = -math.inf
 
     @property
     def enabled(self) -> bool:
@@ -43,6 +50,13 @@ class Notifier:
     def watchdog(self) -> None:
         self.send("WATCHDOG=1")
 
+    def watchdog_if_due(self) -> None:
+        """Called from inside the loop every tick: a stalled loop stops the pings."""
+        now = time.monotonic()
+        if now - self._last_ping >= self.watchdog_interval_s:
+            self._last_ping = now
+            self.watchdog()
+
     def stopping(self) -> None:
         self.send("STOPPING=1")
 
@@ -60,3 +74,12 @@ def install_stop_handlers(stop: threading.Event) -> None:
 
     signal.signal(signal.SIGTERM, handler)
     signal.signal(signal.SIGINT, handler)
+
+
+def settle_memory() -> None:
+    """After start-up: move every object made so far out of the garbage collector's view,
+    so that collections during the loop are short (the loop allocates few objects)."""
+    import gc
+
+    gc.collect()
+    gc.freeze()

@@ -25,7 +25,7 @@ from typing import Any
 from controller.clock import MonotonicClock
 from controller.config import ControllerConfig
 from controller.runtime import ControllerRuntime
-from controller.sdnotify import Notifier, install_stop_handlers
+from controller.sdnotify import Notifier, install_stop_handlers, settle_memory
 from controller.settings import SettingsError, load_settings
 from controller.stats import DurationHistogram
 from controller.telemetry import TraceSink
@@ -111,6 +111,7 @@ def run(config: ControllerConfig, stop: threading.Event) -> dict[str, Any]:
 
 
 def announce_ready(notifier: Notifier, config: ControllerConfig) -> None:
+    settle_memory()
     notifier.ready(f"{config.loop.mode} at {config.loop.rate_hz:g} Hz")
     print("READY", flush=True)
 
@@ -127,10 +128,19 @@ def _realtime_loop(
     period_ns = round(1e9 / config.loop.rate_hz)
     end_ns = epoch_ns + int(config.loop.duration_s * 1e9) if config.loop.duration_s > 0 else None
     deadline = clock.now_ns() + period_ns
+    stall_at = (
+        deadline + int(config.loop.fault_stall_after_s * 1e9)
+        if config.loop.fault_stall_after_s > 0
+        else None
+    )
     seq = 0
     while not stop.is_set():
         clock.sleep_until(deadline)
         wake = clock.now_ns()
+        if stall_at is not None and wake >= stall_at:
+            log.warning("fault injection: the control loop hangs now")
+            stop.wait()  # no more ticks, no more watchdog pings
+            break
         lateness = (wake - deadline) * 1e-9
         runtime.poll_inputs(wake)
         runtime.step(wake, seq, lateness)
@@ -139,8 +149,7 @@ def _realtime_loop(
         timing.lateness.add(lateness)
         timing.compute.add((done - wake) * 1e-9)
         seq += 1
-        if seq % config.loop.watchdog_divider == 0:
-            notifier.watchdog()
+        notifier.watchdog_if_due()
         deadline += period_ns
         if done > deadline:
             timing.overruns += 1
@@ -162,7 +171,7 @@ def _lockstep_loop(
     sync_timeouts = 0
     while not stop.is_set():
         payload = clock_channel.recv(0.2)
-        notifier.watchdog()
+        notifier.watchdog_if_due()
         if payload is None:
             continue
         try:

@@ -11,6 +11,9 @@ from __future__ import annotations
 
 import logging
 import os
+import queue
+import threading
+import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -43,7 +46,9 @@ class SeriesBuffer:
     def flush(self) -> None:
         if self.rows == 0:
             return
-        self.sink.send_block(self.paths, self.t[: self.rows], self.values[: self.rows])
+        self.sink.send_block(
+            self.paths, self.t[: self.rows].copy(), self.values[: self.rows].copy()
+        )
         self.sent += self.rows
         self.rows = 0
 
@@ -52,18 +57,25 @@ class TraceSink:
     """A Rerun recording streamed to ``path`` (empty path: tracing off)."""
 
     def __init__(self, path: str, recording_id: str, flush_rows: int = 2000):
-        self.path = path
+        self.path = path.replace("{start}", time.strftime("%Y%m%dT%H%M%SZ", time.gmtime()))
         self.flush_rows = flush_rows
         self.buffers: list[SeriesBuffer] = []
         self._rec: Any = None
         self.events_logged = 0
-        if path:
+        self._blocks: queue.Queue[tuple[list[str], np.ndarray, np.ndarray] | None] = queue.Queue()
+        self._sender: threading.Thread | None = None
+        if self.path:
             os.environ.setdefault("RERUN_ANALYTICS", "0")
             import rerun as rr
 
             self._rr = rr
             self._rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
-            self._rec.save(path)
+            self._rec.save(self.path)
+            # column batches are built and sent off the control loop's thread
+            self._sender = threading.Thread(
+                target=self._send_blocks, name="rerun-sender", daemon=True
+            )
+            self._sender.start()
 
     @property
     def enabled(self) -> bool:
@@ -75,14 +87,19 @@ class TraceSink:
         return buffer
 
     def send_block(self, paths: Sequence[str], t_ns: np.ndarray, values: np.ndarray) -> None:
-        if self._rec is None:
-            return
+        if self._rec is not None:
+            self._blocks.put((list(paths), t_ns, values))
+
+    def _send_blocks(self) -> None:
         rr = self._rr
-        times = rr.TimeColumn(TIMELINE, duration=t_ns.astype("timedelta64[ns]"))
-        for j, path in enumerate(paths):
-            self._rec.send_columns(
-                path, indexes=[times], columns=rr.Scalars.columns(scalars=values[:, j])
-            )
+        while (block := self._blocks.get()) is not None:
+            paths, t_ns, values = block
+            times = rr.TimeColumn(TIMELINE, duration=t_ns.astype("timedelta64[ns]"))
+            for j, path in enumerate(paths):
+                self._rec.send_columns(
+                    path, indexes=[times], columns=rr.Scalars.columns(scalars=values[:, j])
+                )
+            self._blocks.task_done()
 
     def event(self, t_ns: int, text: str, level: str = "INFO", path: str = "events") -> None:
         self.events_logged += 1
@@ -102,15 +119,21 @@ class TraceSink:
         self._rec.send_blueprint(rrb.Blueprint(rrb.Vertical(*panels), collapse_panels=True))
 
     def flush(self) -> None:
+        """Send every buffered row and wait until the file has it."""
         for buffer in self.buffers:
             buffer.flush()
         if self._rec is not None:
+            self._blocks.join()
             self._rec.flush()
 
     def close(self) -> None:
         try:
             self.flush()
         finally:
+            if self._sender is not None:
+                self._blocks.put(None)
+                self._sender.join(timeout=10.0)
+                self._sender = None
             if self._rec is not None:
                 try:
                     self._rec.disconnect()

@@ -202,6 +202,123 @@ def service_configs(
     return plant, ctl
 
 
+class HilSession:
+    """The services of one run, each of which a test may kill, restart or signal.
+
+    ``with HilSession(...) as run:`` starts the CAN server (for the CAN transport), the
+    controller and the plant and waits until each prints READY; :meth:`finish` stops them
+    with SIGTERM, checks their exit codes and returns the summary.
+    """
+
+    def __init__(
+        self,
+        scenario: HilScenario,
+        transport: str,
+        out: Path,
+        mode: str | None = None,
+        duration: float | None = None,
+    ):
+        if mode is not None:
+            scenario = HilScenario(
+                scenario.name, scenario.plant, scenario.controller, scenario.rate_hz, mode
+            )
+        scenario.plant_config({})
+        scenario.controller_config({})
+        self.scenario = scenario
+        self.transport = transport
+        self.out = out
+        out.mkdir(parents=True, exist_ok=True)
+        self.layout = RunLayout(
+            out.resolve(),
+            free_port(),
+            free_port(),
+            f"stickslip-{uuid.uuid4().hex[:12]}",
+            time.monotonic_ns(),
+        )
+        self.plant_cfg, self.ctl_cfg = service_configs(scenario, transport, self.layout, duration)
+        (out / "plant.toml").write_text(dump_toml(self.plant_cfg))
+        (out / "controller.toml").write_text(dump_toml(self.ctl_cfg))
+        self.env = {**os.environ, "RERUN_ANALYTICS": "0", "PYTHONUNBUFFERED": "1"}
+        self.env.pop("NOTIFY_SOCKET", None)
+        self.services: dict[str, Service] = {}
+        self.run_seconds = float(self.plant_cfg["scenario"].get("duration_s", 60.0))
+        self.started = time.monotonic()
+        self.ready_at = self.started
+
+    def _command(self, name: str) -> list[str]:
+        config = self.layout.run_dir / f"{name}.toml"
+        return [*entry_point(f"stickslip-{name}"), "--config", str(config)]
+
+    def start(self, name: str, wait: bool = True) -> Service:
+        """Start (or start again) one service by name: can-server, controller or plant."""
+        if name == "can-server":
+            service = start_can_server(self.layout.run_dir, self.layout.can_port, self.env)
+        else:
+            service = start_service(name, self._command(name), self.layout.run_dir, self.env)
+            if wait:
+                service.wait_for_line("READY", READY_TIMEOUT_S)
+        self.services[name] = service
+        return service
+
+    def kill(self, name: str, sig: int = signal.SIGKILL) -> int:
+        return self.services[name].stop(sig)
+
+    def restart(self, name: str, sig: int = signal.SIGKILL) -> Service:
+        self.kill(name, sig)
+        return self.start(name)
+
+    def __enter__(self) -> HilSession:
+        try:
+            if self.transport == "can":
+                self.start("can-server")
+            controller = self.start("controller", wait=False)
+            plant = self.start("plant", wait=False)
+            controller.wait_for_line("READY", READY_TIMEOUT_S)
+            plant.wait_for_line("READY", READY_TIMEOUT_S)
+        except BaseException:
+            self.close()
+            raise
+        self.ready_at = time.monotonic()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        for service in reversed(list(self.services.values())):
+            if service.process.poll() is None:
+                with contextlib.suppress(HarnessError):
+                    service.stop()
+
+    def wait_until_done(self) -> None:
+        """Lockstep: until the plant has run the scenario; realtime: the scenario's length."""
+        if self.scenario.mode == "lockstep":
+            self.services["plant"].wait_for_line("DONE", self.run_seconds * 5 + LOCKSTEP_SLACK_S)
+        else:
+            remaining = self.run_seconds - (time.monotonic() - self.ready_at)
+            time.sleep(max(0.0, remaining))
+
+    def finish(self) -> dict[str, Any]:
+        finished = time.monotonic()
+        codes = {name: self.services[name].stop() for name in ("plant", "controller")}
+        for name, code in codes.items():
+            if code != 0:
+                raise HarnessError(f"{name} exited with {code}; see {self.out / (name + '.log')}")
+        self.close()
+        summary = summarize_run(self.out)
+        summary.update(
+            scenario=self.scenario.name,
+            mode=self.scenario.mode,
+            transport=self.transport,
+            rate_hz=self.scenario.rate_hz,
+            recording_id=self.layout.recording_id,
+            wall_s={"startup": self.ready_at - self.started, "run": finished - self.ready_at},
+            rrd=[str(self.out / "plant.rrd"), str(self.out / "controller.rrd")],
+        )
+        (self.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        return summary
+
+
 def run_hil(
     scenario: HilScenario,
     transport: str,
@@ -210,77 +327,9 @@ def run_hil(
     duration: float | None = None,
 ) -> dict[str, Any]:
     """Run one scenario with real processes; returns (and writes) the summary."""
-    if mode is not None:
-        scenario = HilScenario(
-            scenario.name, scenario.plant, scenario.controller, scenario.rate_hz, mode
-        )
-    scenario.plant_config({})
-    scenario.controller_config({})
-    out.mkdir(parents=True, exist_ok=True)
-    layout = RunLayout(
-        out.resolve(),
-        free_port(),
-        free_port(),
-        f"stickslip-{uuid.uuid4().hex[:12]}",
-        time.monotonic_ns(),
-    )
-    plant_cfg, ctl_cfg = service_configs(scenario, transport, layout, duration)
-    (out / "plant.toml").write_text(dump_toml(plant_cfg))
-    (out / "controller.toml").write_text(dump_toml(ctl_cfg))
-    env = {**os.environ, "RERUN_ANALYTICS": "0", "PYTHONUNBUFFERED": "1"}
-    env.pop("NOTIFY_SOCKET", None)
-    services: list[Service] = []
-    started = time.monotonic()
-    run_seconds = float(plant_cfg["scenario"].get("duration_s", 60.0))
-    try:
-        if transport == "can":
-            services.append(start_can_server(layout.run_dir, layout.can_port, env))
-        controller = start_service(
-            "controller",
-            [
-                *entry_point("stickslip-controller"),
-                "--config",
-                str(layout.run_dir / "controller.toml"),
-            ],
-            layout.run_dir,
-            env,
-        )
-        services.append(controller)
-        plant = start_service(
-            "plant",
-            [*entry_point("stickslip-plant"), "--config", str(layout.run_dir / "plant.toml")],
-            layout.run_dir,
-            env,
-        )
-        services.append(plant)
-        controller.wait_for_line("READY", READY_TIMEOUT_S)
-        plant.wait_for_line("READY", READY_TIMEOUT_S)
-        ready = time.monotonic()
-        if scenario.mode == "lockstep":
-            plant.wait_for_line("DONE", run_seconds * 5 + LOCKSTEP_SLACK_S)
-        else:
-            time.sleep(run_seconds)
-        finished = time.monotonic()
-        exit_codes = {"plant": plant.stop(), "controller": controller.stop()}
-    finally:
-        for service in reversed(services):
-            if service.process.poll() is None:
-                service.stop()
-    for name, code in exit_codes.items():
-        if code != 0:
-            raise HarnessError(f"{name} exited with {code}; see {out / (name + '.log')}")
-    summary = summarize_run(out)
-    summary.update(
-        scenario=scenario.name,
-        mode=scenario.mode,
-        transport=transport,
-        rate_hz=scenario.rate_hz,
-        recording_id=layout.recording_id,
-        wall_s={"startup": ready - started, "run": finished - ready},
-        rrd=[str(out / "plant.rrd"), str(out / "controller.rrd")],
-    )
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    return summary
+    with HilSession(scenario, transport, out, mode, duration) as session:
+        session.wait_until_done()
+        return session.finish()
 
 
 def summarize_run(out: Path) -> dict[str, Any]:

@@ -151,7 +151,9 @@ class PlantEmulator:
     def _deliver(self, t_ns: int) -> None:
         for m in self.mwd.due(t_ns):
             if self.config.mwd.transport == "can":
-                for frame in encode_mwd_frames(m):
+                frames = encode_mwd_frames(m)
+                with_loads = m.seq % self.config.mwd.loads_every == 0
+                for frame in frames if with_loads else frames[:1]:
                     self.mwd_channel.send(frame)
             else:
                 self.mwd_channel.send(m.encode())

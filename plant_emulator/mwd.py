@@ -30,6 +30,7 @@ class MwdSettings:
     dropout: float = 0.0
     burst_probability: float = 0.0
     burst_length: int = 0
+    loads_every: int = 10  # the torque/WOB frame goes with every n-th sample
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -40,6 +41,7 @@ class MwdSettings:
         require(0 <= self.dropout < 1, "mwd.dropout: must lie in [0, 1)")
         require(0 <= self.burst_probability < 1, "mwd.burst_probability: must lie in [0, 1)")
         require(self.burst_length >= 0, "mwd.burst_length: must be >= 0")
+        require(self.loads_every >= 1, "mwd.loads_every: must be >= 1")
 
 
 class MwdTool:

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from controller.sdnotify import Notifier, install_stop_handlers
+from controller.sdnotify import Notifier, install_stop_handlers, settle_memory
 from controller.settings import SettingsError, load_settings
 from controller.telemetry import TraceSink
 from controller.transport import (
@@ -93,11 +93,13 @@ def run(config: PlantConfig, stop: threading.Event) -> dict[str, Any]:
         if lockstep:
             clock = zenoh.channel(KEY_CLOCK, publish=True, subscribe=False)
             channels.append(clock)
+            settle_memory()
             notifier.ready("lockstep")
             print("READY", flush=True)
             extra = _lockstep(config, emulator, clock, wire, notifier, stop)
             print("DONE", flush=True)
         else:
+            settle_memory()
             notifier.ready("realtime")
             print("READY", flush=True)
             extra = _realtime(config, emulator, notifier, stop, origin_ns)
@@ -142,7 +144,7 @@ def _lockstep(
             retries += 0 if answered else 1
         if not answered:
             timeouts += 1
-        notifier.watchdog()
+        notifier.watchdog_if_due()
         seq += 1
     return {"ticks": seq, "command_timeouts": timeouts, "tick_retries": retries}
 
@@ -172,8 +174,7 @@ def _realtime(
             emulator.publish_surface()
             last_surface = index
         wakes += 1
-        if wakes % 100 == 0:
-            notifier.watchdog()
+        notifier.watchdog_if_due()
         deadline += step_ns
         lag = clock.now_ns() - deadline
         if lag > 0:

@@ -1,0 +1,145 @@
+"""``stickslip review``: a run's metrics, events, timing and latency, read from its ``.rrd`` files.
+
+Everything comes from the Rerun recordings alone (no other file of the run is read), so
+the review works on traces copied off a rig: the drilling metrics from
+``plant/bit_speed`` and ``plant/axial_y`` (the keys of ``summary.json``), the events from
+the text logs, and timing and latency statistics from the controller's series.  The PNG
+dashboard is for people without the viewer.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hil.metrics import summarize
+from hil.rrd import RrdContents, read_rrd
+
+SOURCE_NAMES = {
+    0: "feedback",
+    1: "extrapolated",
+    2: "fallback",
+    3: "stall_guard",
+    4: "startup",
+    5: "hold",
+}
+
+
+def rrd_files(target: Path) -> list[Path]:
+    if target.is_dir():
+        files = sorted(target.glob("*.rrd"))
+        if not files:
+            raise FileNotFoundError(f"{target}: no .rrd files")
+        return files
+    if not target.exists():
+        raise FileNotFoundError(f"{target}: no such file or directory")
+    return [target]
+
+
+def _stats(values: np.ndarray) -> dict[str, float]:
+    if values.size == 0:
+        return {"count": 0}
+    return {
+        "count": int(values.size),
+        "p50": float(np.percentile(values, 50)),
+        "p99": float(np.percentile(values, 99)),
+        "max": float(np.max(values)),
+        "mean": float(np.mean(values)),
+    }
+
+
+def review(target: Path) -> tuple[dict[str, Any], RrdContents]:
+    contents = RrdContents()
+    files = rrd_files(target)
+    for path in files:
+        read_rrd(path, contents)
+    report: dict[str, Any] = {
+        "files": [str(p) for p in files],
+        "recording_ids": sorted(set(contents.recording_ids)),
+    }
+    series = contents.series
+    if "plant/bit_speed" in series and "plant/axial_y" in series:
+        t_ns, z = series["plant/bit_speed"]
+        _, y = series["plant/axial_y"]
+        report.update(summarize(t_ns * 1e-9, z, y))
+    if "controller/command" in series:
+        report["ticks"] = int(series["controller/command"][0].size)
+        sources = series["controller/source"][1].astype(int)
+        report["sources"] = {
+            name: int(np.count_nonzero(sources == code)) for code, name in SOURCE_NAMES.items()
+        }
+        lateness = series["controller/lateness_ms"][1]
+        report["timing"] = {
+            "lateness_ms": _stats(lateness),
+            "compute_ms": _stats(series["controller/compute_ms"][1]),
+        }
+        report["latency_ms"] = _stats(series["controller/latency_ms"][1])
+    report["events"] = [
+        {"t_s": t * 1e-9, "source": path, "level": level, "text": text}
+        for t, path, level, text in contents.events
+    ]
+    return report, contents
+
+
+def plot_dashboard(contents: RrdContents, path: Path, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    s = contents.series
+    panels = [
+        ("speed [rad/s]", ["plant/bit_speed", "plant/top_drive_speed", "controller/command"]),
+        ("torque on bit [N m]", ["plant/torque_on_bit"]),
+        ("axial y [m]", ["plant/axial_y"]),
+        ("timing [ms]", ["controller/latency_ms", "controller/lateness_ms"]),
+    ]
+    panels = [(label, [k for k in keys if k in s]) for label, keys in panels]
+    panels = [(label, keys) for label, keys in panels if keys]
+    fig, axes = plt.subplots(
+        max(1, len(panels)), 1, figsize=(10, 2.4 * max(1, len(panels))), sharex=True, squeeze=False
+    )
+    for ax, (label, keys) in zip(axes[:, 0], panels, strict=False):
+        for key in keys:
+            t, v = s[key]
+            ax.plot(t * 1e-9, v, lw=0.8, label=key)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", fontsize=7)
+    for t_ns, _, level, _text in contents.events:
+        if level == "WARN":
+            for ax in axes[:, 0]:
+                ax.axvline(t_ns * 1e-9, color="tab:red", lw=0.5, alpha=0.4)
+    axes[-1, 0].set_xlabel("t [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def format_text(report: dict[str, Any]) -> str:
+    lines = [f"recordings: {', '.join(report['recording_ids'])}"]
+    for key in (
+        "stick_fraction",
+        "bit_speed_min",
+        "bit_speed_max",
+        "bit_speed_mean",
+        "ssi",
+        "axial_p2p",
+        "stick_slip",
+        "window_s",
+        "ticks",
+    ):
+        if key in report:
+            lines.append(f"{key:>16}: {report[key]}")
+    for key in ("timing", "latency_ms", "sources"):
+        if key in report:
+            lines.append(f"{key:>16}: {report[key]}")
+    lines.append(f"events ({len(report['events'])}):")
+    lines += [
+        f"  {e['t_s']:9.3f} s  {e['level']:<5} {e['source']}: {e['text']}" for e in report["events"]
+    ]
+    return "\n".join(lines)
