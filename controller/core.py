@@ -146,7 +146,11 @@ class ControllerCore:
             source, target = CommandSource.HOLD, self.command  # a short gap: hold
         elif not usable:
             if self.engaged:
-                reason = "stale data" if stale else "latency above tau, no sample after t - tau"
+                reason = (
+                    f"stale data, nothing accepted for {self.safety.stale_timeout_s:g} s"
+                    if stale
+                    else "no sample after t - tau (link silent, or latency above tau)"
+                )
                 self.fallback_target = self._fallback_speed()
                 events.append(f"fallback to {self.fallback_target:g} rad/s: {reason}")
                 self.engaged = False

@@ -117,6 +117,19 @@ def _run_hil_command(args: argparse.Namespace) -> Any:
     return run_hil(load_scenario(args.scenario), args.transport, args.out, args.mode, args.duration)
 
 
+def _run_review(args: argparse.Namespace) -> None:
+    from hil.review import format_text, plot_dashboard, review
+
+    report, contents = review(args.target)
+    if args.plot is not None:
+        plot_dashboard(contents, args.plot, f"stickslip run {', '.join(report['recording_ids'])}")
+        report["plot"] = str(args.plot)
+    if args.json:
+        write_json(report, None)
+    else:
+        print(format_text(report))
+
+
 def _add_well(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--well", type=Path, default=None, help="well TOML (default: the paper's table)"
@@ -206,6 +219,11 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--out", type=Path, default=Path("runs/hil"))
     hil_sub.add_parser("scenarios", help="list the built-in scenarios")
 
+    p = sub.add_parser("review", help="metrics, events and timing of a run, from its .rrd files")
+    p.add_argument("target", type=Path, help="run directory or .rrd file")
+    p.add_argument("--plot", type=Path, default=None, help="PNG dashboard")
+    p.add_argument("--json", action="store_true", help="print JSON instead of text")
+
     p = sub.add_parser("demo", help="the main job: a closed-loop demo on the default well")
     p.add_argument("--out", type=Path, default=Path("runs/demo"))
     _add_well(p)
@@ -251,6 +269,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             write_json(_run_synthesis_command(args, well), None)
         elif args.command == "hil":
             write_json(_run_hil_command(args), None)
+        elif args.command == "review":
+            _run_review(args)
         elif args.command == "demo":
             from hil.demo import run_demo
 

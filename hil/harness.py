@@ -164,6 +164,7 @@ class RunLayout:
     run_dir: Path
     zenoh_port: int
     can_port: int
+    controller_zenoh_port: int
     recording_id: str
     epoch_ns: int
 
@@ -192,7 +193,11 @@ def service_configs(
     ctl: dict[str, dict[str, Any]] = {k: dict(v) for k, v in scenario.controller.items()}
     ctl["loop"] = {"mode": scenario.mode, "rate_hz": scenario.rate_hz}
     ctl["mwd"] = {"transport": transport, "can_interface": "remote", "can_channel": can_channel}
-    ctl["zenoh"] = {"listen": [], "connect": [endpoint]}
+    # the controller listens too, so that tools (and tests) can reach both peers directly
+    ctl["zenoh"] = {
+        "listen": [f"tcp/127.0.0.1:{layout.controller_zenoh_port}"],
+        "connect": [endpoint],
+    }
     ctl["trace"] = {
         "rrd_path": str(d / "controller.rrd"),
         "recording_id": layout.recording_id,
@@ -230,6 +235,7 @@ class HilSession:
         out.mkdir(parents=True, exist_ok=True)
         self.layout = RunLayout(
             out.resolve(),
+            free_port(),
             free_port(),
             free_port(),
             f"stickslip-{uuid.uuid4().hex[:12]}",

@@ -83,7 +83,9 @@ class PlantEmulator:
         self._disturbance = np.zeros(0)
         self._records: list[np.ndarray] = []
         self._rows: list[tuple[float, ...]] = []
-        self._record(self.stepper.sample())
+        first = self.stepper.sample()
+        self._record(first)
+        self._trace(0, first)
 
     @property
     def t_ns(self) -> int:
@@ -118,6 +120,20 @@ class PlantEmulator:
             self._records.append(np.array(self._rows))
             self._rows.clear()
 
+    def _trace(self, step_ns: int, sample: Any) -> None:
+        self.series.append(
+            step_ns + self.trace_offset_ns,
+            (
+                sample.bit_speed,
+                sample.top_drive_speed,
+                sample.torque_on_bit,
+                sample.axial_y,
+                sample.surface_speed,
+                sample.surface_torque,
+                self.top_drive.target,
+            ),
+        )
+
     def records(self) -> dict[str, np.ndarray]:
         blocks = [*self._records, np.array(self._rows).reshape(-1, len(RECORD_COLUMNS))]
         table = np.vstack(blocks)
@@ -133,18 +149,7 @@ class PlantEmulator:
                 step_ns, sample.bit_speed, sample.torque_on_bit, self.well.weight_on_bit_n
             )
             self._record(sample)
-            self.series.append(
-                step_ns + self.trace_offset_ns,
-                (
-                    sample.bit_speed,
-                    sample.top_drive_speed,
-                    sample.torque_on_bit,
-                    sample.axial_y,
-                    sample.surface_speed,
-                    sample.surface_torque,
-                    self.top_drive.target,
-                ),
-            )
+            self._trace(step_ns, sample)
             self._deliver(step_ns)
         self._deliver(t_ns)
 

@@ -1,0 +1,180 @@
+"""Faults against the real processes: bad links, bad frames, dying peers, restarts."""
+
+from __future__ import annotations
+
+import math
+import struct
+import time
+
+import numpy as np
+import pytest
+
+from controller.transport import CanChannel, CanSettings, ZenohSession
+from controller.wire import (
+    CAN_ID_BIT_SPEED,
+    KEY_COMMAND,
+    KEY_SURFACE,
+    BitMeasurement,
+    CanFrame,
+    encode_mwd_frames,
+)
+from hil.harness import HilSession, run_hil
+from hil.review import review
+from hil.scenario import scenario_from_mapping
+
+
+def _scenario(mode="lockstep", duration=20.0, **sections):
+    data = {
+        "scenario": {"omega0": 10.0, "duration_s": duration},
+        "law": {"mode": "product", "setpoint": 8.0},
+        "mwd": {"sample_rate_hz": 200.0, "latency_s": 0.05},
+        "loop": {"rate_hz": 100.0, "mode": mode},
+    }
+    for k, v in sections.items():
+        data.setdefault(k, {}).update(v)
+    return scenario_from_mapping(data, "fault")
+
+
+def _events(out):
+    report, _ = review(out)
+    return [e["text"] for e in report["events"]]
+
+
+def test_latency_jitter_dropouts_and_bursts(tmp_path):
+    s = run_hil(
+        _scenario(
+            mwd={
+                "latency_s": 0.3,
+                "jitter_s": 0.02,
+                "dropout": 0.3,
+                "burst_probability": 0.01,
+                "burst_length": 20,
+            }
+        ),
+        "can",
+        tmp_path,
+    )
+    assert s["plant"]["mwd_lost"] > 0.25 * s["plant"]["mwd_sampled"]
+    assert s["stick_slip"] is False
+    assert s["bit_speed_mean"] == pytest.approx(8.0, rel=0.03)
+    assert s["latency_ms"]["p50"] == pytest.approx(300.0, abs=25.0)
+
+
+def test_latency_beyond_tau_falls_back_and_reports_it(tmp_path):
+    s = run_hil(_scenario(mwd={"latency_s": 0.5}), "can", tmp_path)
+    sources = s["controller"]["sources"]
+    assert sources["feedback"] == 0 and sources["extrapolated"] == 0
+    assert s["controller"]["accepted"] > 0.9 * s["plant"]["mwd_sampled"]
+    assert s["controller"]["ticks"] == s["plant"]["ticks"]
+
+
+def test_reordered_and_duplicated_frames(tmp_path):
+    s = run_hil(
+        _scenario(
+            mwd={"jitter_s": 0.02},
+            faults={"reorder": 0.1, "duplicate": 0.1, "drop": 0.05, "seed": 3},
+        ),
+        "can",
+        tmp_path,
+    )
+    faults = s["plant"]["link_faults"]
+    assert faults["reordered"] > 100 and faults["duplicated"] > 100
+    assert s["controller"]["rejected"]["duplicate"] > 100
+    assert s["stick_slip"] is False
+    assert s["bit_speed_mean"] == pytest.approx(8.0, rel=0.03)
+
+
+def test_malformed_frames_and_payloads_are_counted(tmp_path):
+    with HilSession(_scenario("realtime", 10.0), "can", tmp_path) as run:
+        can = CanChannel(CanSettings("remote", f"ws://127.0.0.1:{run.layout.can_port}/"))
+        zenoh = ZenohSession(
+            connect=[
+                f"tcp/127.0.0.1:{run.layout.zenoh_port}",
+                f"tcp/127.0.0.1:{run.layout.controller_zenoh_port}",
+            ]
+        )
+        surface = zenoh.channel(KEY_SURFACE, subscribe=False)
+        commands = zenoh.channel(KEY_COMMAND, subscribe=False)
+        rng = np.random.default_rng(0)
+        sent_can = 0
+        try:
+            time.sleep(3.0)
+            for i in range(300):
+                can.send(CanFrame(CAN_ID_BIT_SPEED, bytes(rng.integers(0, 256, 5, np.uint8))))
+                can.send(CanFrame(0x3FF, bytes(8)))  # unknown id
+                can.send(encode_mwd_frames(BitMeasurement(0, i, 1e6, 0, 0))[0])  # out of range
+                sent_can += 3
+                surface.send(struct.pack("<4sBqddd", b"SSSF", 1, 0, math.nan, 0.0, 0.0))
+                commands.send(struct.pack("<4sBqQdB", b"SSCM", 1, 0, 0, math.nan, 0))
+                commands.send(b"garbage")
+                time.sleep(0.005)
+            time.sleep(5.0)
+        finally:
+            can.close()
+            surface.close()
+            commands.close()
+            zenoh.close()
+        s = run.finish()
+    c = s["controller"]
+    assert c["malformed"] >= 2 * 300 + 300  # frames with bad DLC, unknown ids, NaN surface
+    assert c["rejected"]["out_of_range"] >= 300
+    assert s["plant"]["malformed_commands"] >= 600
+    assert s["stick_slip"] is False
+
+
+def test_can_server_dies_and_comes_back(tmp_path):
+    with HilSession(_scenario("realtime", 14.0), "can", tmp_path) as run:
+        time.sleep(5.0)
+        run.kill("can-server")
+        time.sleep(1.5)
+        run.start("can-server")
+        time.sleep(7.0)
+        s = run.finish()
+    events = _events(tmp_path)
+    assert any(e.startswith("fallback") and "link silent" in e for e in events)
+    assert "feedback recovered" in events
+    data = np.load(tmp_path / "plant_trace.npz")
+    assert np.all(data["bit_speed"][data["t"] > 12.0] > 4.0)
+    assert s["controller"]["accepted"] > 0
+
+
+def test_plant_killed_and_restarted_over_zenoh(tmp_path):
+    with HilSession(_scenario("realtime", 14.0), "zenoh", tmp_path) as run:
+        time.sleep(5.0)
+        run.restart("plant")
+        time.sleep(8.0)
+        s = run.finish()
+    events = _events(tmp_path)
+    assert any(e.startswith("fallback") for e in events)
+    assert "feedback recovered" in events
+    # the restarted plant's own run: the bit engaged again and the controller caught it
+    assert s["stick_slip"] is False
+
+
+def test_controller_restart_does_not_kick_the_top_drive(tmp_path):
+    with HilSession(_scenario("realtime", 16.0), "can", tmp_path) as run:
+        time.sleep(8.0)
+        killed_at = time.monotonic() - run.ready_at
+        run.restart("controller")
+        time.sleep(7.0)
+        run.finish()
+    data = np.load(tmp_path / "plant_trace.npz")
+    t, omega, z = data["t"], data["top_drive_speed"], data["bit_speed"]
+    before = omega[(t > killed_at - 1.0) & (t < killed_at - 0.5)].mean()
+    around = omega[(t > killed_at - 0.5) & (t < killed_at + 4.0)]
+    assert np.max(np.abs(around - before)) < 1.0
+    assert np.all(z[t > killed_at - 1.0] > 6.0)
+
+
+def test_sigterm_mid_run_leaves_complete_traces(tmp_path):
+    with HilSession(_scenario("realtime", 60.0), "zenoh", tmp_path) as run:
+        time.sleep(4.0)
+        s = run.finish()  # SIGTERM long before the scenario's end
+    report, contents = review(tmp_path)
+    assert report["ticks"] == s["controller"]["ticks"]
+    assert len(contents.series["plant/bit_speed"][0]) == s["plant"]["steps"] + 1
+    data = np.load(tmp_path / "plant_trace.npz")
+    t_ns, z = contents.series["plant/bit_speed"]
+    assert np.array_equal(z, data["bit_speed"])
+    for key in ("stick_fraction", "bit_speed_min", "bit_speed_max", "axial_p2p"):
+        assert report[key] == pytest.approx(s[key], rel=1e-9, abs=1e-12)
