@@ -7,7 +7,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT ?= runs/demo
 
-.PHONY: demo test lint bench bench-services figures clean
+.PHONY: demo test lint bench bench-services bench-soak figures clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -36,3 +36,6 @@ clean:
 
 bench-services: $(STAMP)
 	$(BIN)/python benchmarks/bench_services.py
+
+bench-soak: $(STAMP)
+	$(BIN)/python benchmarks/bench_soak.py --minutes 10

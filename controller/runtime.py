@@ -20,6 +20,7 @@ from controller.wire import (
     CanFrame,
     CommandSource,
     DecodedBitSpeed,
+    NonFiniteValue,
     SurfaceSample,
     TopDriveCommand,
     WireError,
@@ -61,6 +62,7 @@ class ControllerRuntime:
         self.epoch_ns = epoch_ns
         self.series = trace.series(TRACE_PATHS)
         self.malformed = 0
+        self.loads_frames = 0
         self.frames_received = 0
         self.ticks = 0
         self.last_latency_ms = 0.0
@@ -112,7 +114,8 @@ class ControllerRuntime:
                 self.malformed += 1
                 return
             if not isinstance(decoded, DecodedBitSpeed):
-                return  # loads: torque and WOB are for the rig display, not the law
+                self.loads_frames += 1  # torque and WOB are for the rig display, not the law
+                return
             if decoded.status != MWD_STATUS_OK:
                 self.core.reject("tool_fault")
                 return
@@ -121,10 +124,11 @@ class ControllerRuntime:
         else:
             try:
                 m = BitMeasurement.decode(bytes(item))
-            except WireError as exc:
+            except NonFiniteValue:
+                self.core.reject("non_finite")
+                return
+            except WireError:
                 self.malformed += 1
-                if "non-finite" in str(exc):
-                    self.core.reject("non_finite")
                 return
             t_sample, z = m.t_ns, m.bit_speed
         if self.core.ingest(t_sample, z, now_ns):
@@ -185,6 +189,7 @@ class ControllerRuntime:
             **counters,
             "ticks": self.ticks,
             "malformed": self.malformed,
+            "loads_frames": self.loads_frames,
             "mwd_items_received": self.frames_received,
             "measurement_to_command_ms": self.measurement_to_command.summary(),
             "source_names": CommandSource.NAMES,

@@ -176,5 +176,6 @@ def test_sigterm_mid_run_leaves_complete_traces(tmp_path):
     data = np.load(tmp_path / "plant_trace.npz")
     t_ns, z = contents.series["plant/bit_speed"]
     assert np.array_equal(z, data["bit_speed"])
+    assert np.allclose((t_ns - t_ns[0]) * 1e-9, data["t"], atol=1e-6)
     for key in ("stick_fraction", "bit_speed_min", "bit_speed_max", "axial_p2p"):
         assert report[key] == pytest.approx(s[key], rel=1e-9, abs=1e-12)

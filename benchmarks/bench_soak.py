@@ -1,0 +1,94 @@
+"""Soak (not in CI): controller at 1 kHz and plant in realtime for ``--minutes`` (default 10).
+
+Reports lateness percentiles and overruns of the controller loop, each process's resident
+memory sampled every 10 s (growth from the second minute to the end: it must stay flat),
+and the size of the traces.  Baseline for the memory figure: the same processes' memory
+one minute in, measured in this run.
+
+Run: ``make bench-soak`` or ``.venv/bin/python benchmarks/bench_soak.py --minutes 10``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from hil.harness import HilSession
+from hil.scenario import scenario_from_mapping
+
+
+def rss_mib(pid: int) -> float:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024.0
+    return float("nan")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--minutes", type=float, default=10.0)
+    args = parser.parse_args()
+    seconds = args.minutes * 60.0
+    scenario = scenario_from_mapping(
+        {
+            "scenario": {"omega0": 10.0, "duration_s": seconds},
+            "law": {"mode": "product", "setpoint": 8.0},
+            "mwd": {
+                "sample_rate_hz": 1000.0,
+                "latency_s": 0.05,
+                "jitter_s": 0.002,
+                "noise_rad_s": 0.02,
+            },
+            "loop": {"rate_hz": 1000.0, "mode": "realtime"},
+        },
+        "soak",
+    )
+    samples: list[dict[str, float]] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp)
+        with HilSession(scenario, "can", out) as run:
+            pids = {name: run.services[name].process.pid for name in ("controller", "plant")}
+            start = time.monotonic()
+            while time.monotonic() - start < seconds:
+                time.sleep(10.0)
+                samples.append(
+                    {
+                        "t_s": time.monotonic() - start,
+                        **{name: rss_mib(pid) for name, pid in pids.items()},
+                    }
+                )
+            summary = run.finish()
+        trace_bytes = {p.name: p.stat().st_size for p in out.glob("*.rrd")}
+    after_first_minute = [s for s in samples if s["t_s"] >= 60.0] or samples
+    growth: dict[str, Any] = {}
+    for name in ("controller", "plant"):
+        first, last = after_first_minute[0][name], after_first_minute[-1][name]
+        growth[name] = {
+            "rss_mib_at_1min": first,
+            "rss_mib_at_end": last,
+            "growth_mib": last - first,
+            "growth_ratio": last / first,
+        }
+    print(
+        json.dumps(
+            {
+                "minutes": args.minutes,
+                "timing": summary["timing"],
+                "measurement_to_command_ms": summary["measurement_to_command_ms"],
+                "stick_slip": summary["stick_slip"],
+                "memory": growth,
+                "rss_samples": samples,
+                "trace_bytes": trace_bytes,
+                "trace_mib_per_minute": sum(trace_bytes.values()) / 2**20 / args.minutes,
+            },
+            indent=2,
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()
