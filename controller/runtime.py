@@ -20,7 +20,7 @@ from controller.wire import (
     CanFrame,
     CommandSource,
     DecodedBitSpeed,
-    NonFiniteValue,
+    NonFiniteValueError,
     SurfaceSample,
     TopDriveCommand,
     WireError,
@@ -124,7 +124,7 @@ class ControllerRuntime:
         else:
             try:
                 m = BitMeasurement.decode(bytes(item))
-            except NonFiniteValue:
+            except NonFiniteValueError:
                 self.core.reject("non_finite")
                 return
             except WireError:

@@ -42,14 +42,14 @@ class WireError(ValueError):
     """A payload or frame that does not decode to a valid message."""
 
 
-class NonFiniteValue(WireError):
+class NonFiniteValueError(WireError):
     """A well-formed payload carrying NaN or infinity."""
 
 
 def _finite(name: str, *values: float) -> None:
     for v in values:
         if not math.isfinite(v):
-            raise NonFiniteValue(f"{name}: non-finite value {v!r}")
+            raise NonFiniteValueError(f"{name}: non-finite value {v!r}")
 
 
 class _Packed:
