@@ -4,7 +4,9 @@ Figures, each against a baseline measured in the same run on the same machine:
 
 * controller at 1 kHz for ``--seconds`` (default 60) in realtime with Rerun logging on,
   MWD over Zenoh at 1 kHz with no emulated latency: lateness p50/p99/max, overruns,
-  compute time per tick; baseline: a bare 1 kHz sleep loop on the same clock code;
+  compute time per tick; baseline: a bare 1 kHz sleep loop on the same clock code.
+  Run twice: sharing both cores with the plant and the CAN bridge, and "pinned" as on a
+  rig (the controller alone on core 1 at SCHED_FIFO 10, the plant on core 0);
 * measurement-to-command latency (sample taken -> command published, so it includes the
   wait for the next tick) over Zenoh and over virtual CAN at 1 kHz;
 * a 60 s scenario at 100 Hz in lockstep over Zenoh + virtual CAN: wall time; baseline:
@@ -24,7 +26,7 @@ from typing import Any
 
 from controller.clock import MonotonicClock
 from controller.stats import DurationHistogram
-from hil.harness import run_hil
+from hil.harness import HilSession, run_hil
 from hil.scenario import load_scenario, scenario_from_mapping
 from hil.virtual_loop import run_virtual
 
@@ -42,7 +44,13 @@ def bare_loop_lateness(seconds: float, rate_hz: float = 1000.0) -> dict[str, Any
     return hist.summary()
 
 
-def one_khz(transport: str, seconds: float, out: Path) -> dict[str, Any]:
+PINNED = {
+    "controller": {"loop": {"cpu_affinity": [1], "realtime_priority": 10}},
+    "plant": {"loop": {"cpu_affinity": [0]}},
+}
+
+
+def one_khz(transport: str, seconds: float, out: Path, pinned: bool = False) -> dict[str, Any]:
     scenario = scenario_from_mapping(
         {
             "scenario": {"omega0": 40.0, "duration_s": seconds},
@@ -52,7 +60,9 @@ def one_khz(transport: str, seconds: float, out: Path) -> dict[str, Any]:
         },
         f"bench-1khz-{transport}",
     )
-    s = run_hil(scenario, transport, out)
+    with HilSession(scenario, transport, out, overrides=PINNED if pinned else None) as run:
+        run.wait_until_done()
+        s = run.finish()
     return {
         "timing": s["timing"],
         "measurement_to_command_ms": s["measurement_to_command_ms"],
@@ -70,6 +80,9 @@ def main() -> None:
         root = Path(tmp)
         report["baseline_bare_1khz_loop_lateness_ms"] = bare_loop_lateness(min(args.seconds, 20.0))
         report["controller_1khz_zenoh"] = one_khz("zenoh", args.seconds, root / "zenoh")
+        report["controller_1khz_zenoh_pinned"] = one_khz(
+            "zenoh", args.seconds, root / "zenoh-pinned", pinned=True
+        )
         report["controller_1khz_can"] = one_khz("can", min(args.seconds, 20.0), root / "can")
         base = report["baseline_bare_1khz_loop_lateness_ms"]
         ctl = report["controller_1khz_zenoh"]["timing"]

@@ -73,11 +73,14 @@ class LoopSettings:
     duration_s: float = -1.0  # < 0: run until stopped
     sync_timeout_s: float = 0.2
     fault_stall_after_s: float = -1.0  # fault injection: the loop hangs after this long
+    cpu_affinity: list[int] = field(default_factory=list)  # e.g. [1]: a core of its own
+    realtime_priority: int = 0  # > 0: SCHED_FIFO at this priority (needs CAP_SYS_NICE)
 
     def __post_init__(self) -> None:
         require(self.mode in LOOP_MODES, f"loop.mode: one of {LOOP_MODES}, got {self.mode!r}")
         require(1.0 <= self.rate_hz <= 5000.0, "loop.rate_hz: must lie in [1, 5000]")
         require(self.sync_timeout_s > 0, "loop.sync_timeout_s: must be > 0")
+        require(0 <= self.realtime_priority <= 99, "loop.realtime_priority: must lie in [0, 99]")
 
 
 @dataclass(frozen=True)

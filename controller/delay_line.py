@@ -21,8 +21,6 @@ from __future__ import annotations
 import bisect
 from dataclasses import dataclass
 
-import numpy as np
-
 INTERPOLATED = "interpolated"
 EXTRAPOLATED = "extrapolated"
 UNAVAILABLE = "unavailable"
@@ -105,12 +103,32 @@ class DelayLine:
 
 
 def _fit(t_ns: list[int], z: list[float], t0_ns: int, degree: int) -> tuple[float, float]:
-    """Least-squares polynomial in s = t - t0 (seconds); returns its value and slope at 0."""
-    s = (np.asarray(t_ns, dtype=np.int64) - t0_ns) * 1e-9
-    y = np.asarray(z, dtype=float)
-    deg = min(degree, len(s) - 1)
-    scale = max(float(np.max(np.abs(s))), 1e-9)
-    vander = np.vander(s / scale, deg + 1, increasing=True)
-    coef, *_ = np.linalg.lstsq(vander, y, rcond=None)
-    slope = coef[1] / scale if deg >= 1 else 0.0
-    return float(coef[0]), float(slope)
+    """Least-squares polynomial (degree 1 or 2) in s = t - t0; its value and slope at s = 0.
+
+    The normal equations are solved in closed form (Cramer's rule on at most 3 x 3) with
+    s scaled to [-1, 1]: this runs every control period, and a general solver costs more
+    than the whole rest of the tick.
+    """
+    span = max(abs(t - t0_ns) for t in t_ns) or 1
+    s = [(t - t0_ns) / span for t in t_ns]
+    n = float(len(s))
+    s1 = sum(s)
+    s2 = sum(x * x for x in s)
+    y0 = sum(z)
+    y1 = sum(x * y for x, y in zip(s, z, strict=True))
+    scale = 1e9 / span  # d/dt = d/ds * ds/dt
+    if degree >= 2 and len(s) >= 3:
+        s3 = sum(x**3 for x in s)
+        s4 = sum(x**4 for x in s)
+        y2 = sum(x * x * y for x, y in zip(s, z, strict=True))
+        det = n * (s2 * s4 - s3 * s3) - s1 * (s1 * s4 - s3 * s2) + s2 * (s1 * s3 - s2 * s2)
+        if abs(det) > 1e-12 * max(1.0, n) ** 3:
+            c0 = y0 * (s2 * s4 - s3 * s3) - s1 * (y1 * s4 - s3 * y2) + s2 * (y1 * s3 - s2 * y2)
+            c1 = n * (y1 * s4 - s3 * y2) - y0 * (s1 * s4 - s3 * s2) + s2 * (s1 * y2 - y1 * s2)
+            return c0 / det, c1 / det * scale
+    det = n * s2 - s1 * s1
+    if abs(det) <= 1e-12 * max(1.0, n) ** 2:
+        return y0 / n, 0.0
+    c1 = (n * y1 - s1 * y0) / det
+    c0 = (y0 - c1 * s1) / n
+    return c0, c1 * scale

@@ -83,3 +83,17 @@ def settle_memory() -> None:
 
     gc.collect()
     gc.freeze()
+
+
+def apply_scheduling(cpu_affinity: list[int], realtime_priority: int) -> None:
+    """Pin the process to cores and/or run it SCHED_FIFO; a refusal is logged, not fatal."""
+    if cpu_affinity:
+        try:
+            os.sched_setaffinity(0, set(cpu_affinity))
+        except (OSError, ValueError) as exc:
+            log.warning("cannot pin to cores %s: %s", cpu_affinity, exc)
+    if realtime_priority > 0:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(realtime_priority))
+        except (OSError, PermissionError) as exc:
+            log.warning("cannot use SCHED_FIFO %d: %s", realtime_priority, exc)

@@ -25,7 +25,12 @@ from typing import Any
 from controller.clock import MonotonicClock
 from controller.config import ControllerConfig
 from controller.runtime import ControllerRuntime
-from controller.sdnotify import Notifier, install_stop_handlers, settle_memory
+from controller.sdnotify import (
+    Notifier,
+    apply_scheduling,
+    install_stop_handlers,
+    settle_memory,
+)
 from controller.settings import SettingsError, load_settings
 from controller.stats import DurationHistogram
 from controller.telemetry import TraceSink
@@ -111,6 +116,7 @@ def run(config: ControllerConfig, stop: threading.Event) -> dict[str, Any]:
 
 
 def announce_ready(notifier: Notifier, config: ControllerConfig) -> None:
+    apply_scheduling(config.loop.cpu_affinity, config.loop.realtime_priority)
     settle_memory()
     notifier.ready(f"{config.loop.mode} at {config.loop.rate_hz:g} Hz")
     print("READY", flush=True)

@@ -222,6 +222,7 @@ class HilSession:
         out: Path,
         mode: str | None = None,
         duration: float | None = None,
+        overrides: dict[str, dict[str, dict[str, Any]]] | None = None,
     ):
         if mode is not None:
             scenario = HilScenario(
@@ -242,6 +243,9 @@ class HilSession:
             time.monotonic_ns(),
         )
         self.plant_cfg, self.ctl_cfg = service_configs(scenario, transport, self.layout, duration)
+        for name, cfg in (("plant", self.plant_cfg), ("controller", self.ctl_cfg)):
+            for section, values in (overrides or {}).get(name, {}).items():
+                cfg.setdefault(section, {}).update(values)
         (out / "plant.toml").write_text(dump_toml(self.plant_cfg))
         (out / "controller.toml").write_text(dump_toml(self.ctl_cfg))
         self.env = {**os.environ, "RERUN_ANALYTICS": "0", "PYTHONUNBUFFERED": "1"}

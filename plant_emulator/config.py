@@ -30,6 +30,7 @@ class PlantLoopSettings:
     max_step_s: float = 1e-3
     command_timeout_s: float = 2.0
     tick_retry_s: float = 0.2
+    cpu_affinity: list[int] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         require(self.mode in ("realtime", "lockstep"), "loop.mode: 'realtime' or 'lockstep'")

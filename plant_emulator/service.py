@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from controller.sdnotify import Notifier, install_stop_handlers, settle_memory
+from controller.sdnotify import Notifier, apply_scheduling, install_stop_handlers, settle_memory
 from controller.settings import SettingsError, load_settings
 from controller.telemetry import TraceSink
 from controller.transport import (
@@ -62,6 +62,7 @@ def run(config: PlantConfig, stop: threading.Event) -> dict[str, Any]:
     origin_ns = 0 if lockstep else time.monotonic_ns()  # t = 0: the bit engages now
     timeline_ns = config.trace.epoch_ns if config.trace.epoch_ns >= 0 else origin_ns
     notifier = Notifier()
+    apply_scheduling(config.loop.cpu_affinity, 0)
     zenoh = ZenohSession(listen=config.zenoh.listen, connect=config.zenoh.connect)
     trace = TraceSink(config.trace.rrd_path, config.trace.recording_id, config.trace.flush_rows)
     trace.blueprint(BLUEPRINT)

@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Install the stickslip services on a rig host or HIL bench.  Run as root from a checkout:
+#   sudo PREFIX=/opt/stickslip deploy/install.sh
+# It copies the checkout to $PREFIX, builds $PREFIX/.venv, creates the unprivileged user
+# `stickslip`, renders the units into /etc/systemd/system and installs the example configs
+# into /etc/stickslip (existing configs are kept).  It enables nothing: see the README.
+set -euo pipefail
+
+PREFIX=${PREFIX:-/opt/stickslip}
+SRC=$(cd "$(dirname "$0")/.." && pwd)
+UNIT_DIR=${UNIT_DIR:-/etc/systemd/system}
+CONF_DIR=${CONF_DIR:-/etc/stickslip}
+
+if ! id stickslip >/dev/null 2>&1; then
+    useradd --system --home-dir /var/lib/stickslip --shell /usr/sbin/nologin stickslip
+fi
+mkdir -p "$PREFIX"
+if [ "$SRC" != "$PREFIX" ]; then
+    tar -C "$SRC" --exclude=.venv --exclude=runs --exclude=.git -cf - . | tar -C "$PREFIX" -xf -
+fi
+make -C "$PREFIX" .venv/.installed-stamp
+install -d -m 0755 "$CONF_DIR"
+for cfg in controller.toml plant.toml; do
+    [ -e "$CONF_DIR/$cfg" ] || install -m 0644 "$PREFIX/deploy/config/$cfg" "$CONF_DIR/$cfg"
+done
+for unit in "$PREFIX"/deploy/systemd/stickslip*; do
+    sed "s|@PREFIX@|$PREFIX|g" "$unit" > "$UNIT_DIR/$(basename "$unit")"
+    chmod 0644 "$UNIT_DIR/$(basename "$unit")"
+done
+systemd-analyze verify --recursive-errors=no "$UNIT_DIR"/stickslip*
+if [ -d /run/systemd/system ]; then
+    systemctl daemon-reload
+fi
+echo "installed under $PREFIX; HIL bench: systemctl enable --now stickslip.target;"
+echo "rig: systemctl enable --now stickslip-controller.service"
