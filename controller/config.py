@@ -85,8 +85,13 @@ class LoopSettings:
 
 @dataclass(frozen=True)
 class ZenohSettings:
+    """Explicit endpoints, no scouting.  Non-loopback endpoints need ``allow_remote``
+    (a rig whose Zenoh router is on the rig network); defaults and tests stay on loopback."""
+
     listen: list[str] = field(default_factory=list)
     connect: list[str] = field(default_factory=lambda: ["tcp/127.0.0.1:7447"])
+    mode: str = "peer"
+    allow_remote: bool = False
 
 
 @dataclass(frozen=True)

@@ -67,7 +67,12 @@ class LoopTiming:
 def run(config: ControllerConfig, stop: threading.Event) -> dict[str, Any]:
     epoch_ns = config.trace.epoch_ns if config.trace.epoch_ns >= 0 else time.monotonic_ns()
     notifier = Notifier()
-    zenoh = ZenohSession(listen=config.zenoh.listen, connect=config.zenoh.connect)
+    zenoh = ZenohSession(
+        listen=config.zenoh.listen,
+        connect=config.zenoh.connect,
+        mode=config.zenoh.mode,
+        allow_remote=config.zenoh.allow_remote,
+    )
     channels: list[Any] = []
     trace = TraceSink(config.trace.rrd_path, config.trace.recording_id, config.trace.flush_rows)
     timing = LoopTiming()

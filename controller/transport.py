@@ -104,15 +104,28 @@ class InMemoryChannel(_ContextChannel[T]):
 
 
 class ZenohSession:
-    """One Zenoh peer session on loopback: listens and/or connects to explicit endpoints."""
+    """One Zenoh session that listens and/or connects to explicit endpoints; never scouts.
 
-    def __init__(self, listen: list[str] | None = None, connect: list[str] | None = None):
+    Endpoints must be on loopback unless ``allow_remote`` is set, which only a rig's own
+    config does (a Zenoh router on the rig network, ``mode = "client"``).
+    """
+
+    def __init__(
+        self,
+        listen: list[str] | None = None,
+        connect: list[str] | None = None,
+        mode: str = "peer",
+        allow_remote: bool = False,
+    ):
         import zenoh
 
-        listen = [require_loopback_endpoint(e) for e in (listen or [])]
-        connect = [require_loopback_endpoint(e) for e in (connect or [])]
+        if mode not in ("peer", "client"):
+            raise TransportConfigError(f"zenoh.mode: 'peer' or 'client', got {mode!r}")
+        check = (lambda e: e) if allow_remote else require_loopback_endpoint
+        listen = [check(e) for e in (listen or [])]
+        connect = [check(e) for e in (connect or [])]
         conf = zenoh.Config()
-        conf.insert_json5("mode", '"peer"')
+        conf.insert_json5("mode", json.dumps(mode))
         conf.insert_json5("scouting/multicast/enabled", "false")
         conf.insert_json5("scouting/gossip/enabled", "false")
         conf.insert_json5("listen/endpoints", json.dumps(listen))

@@ -99,3 +99,19 @@ def test_dump_toml_round_trips():
 
     data = {"a": {"x": 1.5, "y": [1, 2], "s": 'q"uote', "b": True}}
     assert tomllib.loads(dump_toml(data)) == data
+
+
+def test_rig_example_config_parses_and_needs_allow_remote():
+    from controller.transport import TransportConfigError, require_loopback_endpoint
+
+    rig = load_settings(ControllerConfig, ROOT / "deploy" / "config" / "controller-rig.toml")
+    assert rig.zenoh.allow_remote is True
+    assert rig.mwd.can_interface == "socketcan"
+    with pytest.raises(TransportConfigError):
+        require_loopback_endpoint(rig.zenoh.connect[0])
+
+
+def test_install_script_is_valid_bash():
+    result = subprocess.run(["bash", "-n", str(ROOT / "deploy" / "install.sh")],
+                            capture_output=True, text=True, check=False)
+    assert result.returncode == 0, result.stderr
