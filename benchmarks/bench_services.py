@@ -4,7 +4,9 @@ Figures, each against a baseline measured in the same run on the same machine:
 
 * controller at 1 kHz for ``--seconds`` (default 60) in realtime with Rerun logging on,
   MWD over Zenoh at 1 kHz with no emulated latency: lateness p50/p99/max, overruns,
-  compute time per tick; baseline: a bare 1 kHz sleep loop on the same clock code.
+  compute time per tick; baseline: a bare 1 kHz sleep loop on the same clock code (its
+  ``late_fraction``, wakes more than 0.8 ms late, is what this VM's scheduling alone
+  costs: the controller's overrun fraction is compared with it).
   Run twice: sharing both cores with the plant and the CAN bridge, and "pinned" as on a
   rig (the controller alone on core 1 at SCHED_FIFO 10, the plant on core 0);
 * measurement-to-command latency (sample taken -> command published, so it includes the
@@ -30,6 +32,9 @@ from hil.harness import HilSession, run_hil
 from hil.scenario import load_scenario, scenario_from_mapping
 from hil.virtual_loop import run_virtual
 
+# a bare loop "overruns" when it wakes so late that a tick's typical compute would not fit
+OVERRUN_MARGIN = 0.8
+
 
 def bare_loop_lateness(seconds: float, rate_hz: float = 1000.0) -> dict[str, Any]:
     clock = MonotonicClock()
@@ -37,11 +42,14 @@ def bare_loop_lateness(seconds: float, rate_hz: float = 1000.0) -> dict[str, Any
     hist = DurationHistogram(resolution_s=1e-6, limit_s=1.0)
     deadline = clock.now_ns() + period
     end = deadline + int(seconds * 1e9)
+    late = 0
     while deadline < end:
         clock.sleep_until(deadline)
-        hist.add((clock.now_ns() - deadline) * 1e-9)
+        lateness = clock.now_ns() - deadline
+        hist.add(lateness * 1e-9)
+        late += lateness > OVERRUN_MARGIN * period
         deadline += period
-    return hist.summary()
+    return {**hist.summary(), "late_fraction": late / hist.count}
 
 
 PINNED = {
@@ -87,6 +95,10 @@ def main() -> None:
         base = report["baseline_bare_1khz_loop_lateness_ms"]
         ctl = report["controller_1khz_zenoh"]["timing"]
         report["lateness_p99_ratio_to_bare_loop"] = ctl["lateness_ms"]["p99"] / base["p99"]
+        report["overrun_fraction_ratio_to_bare_loop_late_fraction"] = {
+            name: report[name]["timing"]["overrun_fraction"] / max(base["late_fraction"], 1e-9)
+            for name in ("controller_1khz_zenoh", "controller_1khz_zenoh_pinned")
+        }
 
         demo = load_scenario("demo")
         start = time.perf_counter()

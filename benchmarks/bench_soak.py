@@ -50,7 +50,9 @@ def main() -> None:
     samples: list[dict[str, float]] = []
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
-        with HilSession(scenario, "can", out) as run:
+        # no .npz of the true signals: the plant would keep them in memory for 10 minutes
+        no_record = {"plant": {"trace": {"trace_path": ""}}}
+        with HilSession(scenario, "can", out, overrides=no_record) as run:
             pids = {name: run.services[name].process.pid for name in ("controller", "plant")}
             start = time.monotonic()
             while time.monotonic() - start < seconds:

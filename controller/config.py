@@ -29,7 +29,9 @@ class LawSettings:
     integral_gain: float = 0.3
     stall_guard_speed: float = 6.7
     stick_threshold: float = 0.1
-    derivative_window_s: float = 0.04
+    # 100 ms: the centred fit is also the derivative filter that keeps the paper's gains
+    # stable when the string's delay differs from tau (README, "Does the loop really work?")
+    derivative_window_s: float = 0.1
     actuation_lead_s: float = -1.0  # < 0: half a control period (the actuator's hold)
 
     def __post_init__(self) -> None:

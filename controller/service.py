@@ -12,7 +12,6 @@ trace and writes the stats file.  Exit status: 0 on a clean stop, 2 on bad confi
 
 from __future__ import annotations
 
-import argparse
 import json
 import logging
 import sys
@@ -24,19 +23,13 @@ from typing import Any
 
 from controller.clock import MonotonicClock
 from controller.config import ControllerConfig
+from controller.entry import service_main
 from controller.runtime import ControllerRuntime
-from controller.sdnotify import (
-    Notifier,
-    apply_scheduling,
-    install_stop_handlers,
-    settle_memory,
-)
-from controller.settings import SettingsError, load_settings
+from controller.sdnotify import Notifier, apply_scheduling, settle_memory
 from controller.stats import DurationHistogram
 from controller.telemetry import TraceSink
 from controller.transport import (
     CanSettings,
-    TransportConfigError,
     ZenohSession,
     open_can_channel,
 )
@@ -65,6 +58,9 @@ class LoopTiming:
 
 
 def run(config: ControllerConfig, stop: threading.Event) -> dict[str, Any]:
+    # before any thread exists: Zenoh's and Rerun's threads inherit the core and policy,
+    # so none of them can hold the GIL from a busier core while the loop waits for it
+    apply_scheduling(config.loop.cpu_affinity, config.loop.realtime_priority)
     epoch_ns = config.trace.epoch_ns if config.trace.epoch_ns >= 0 else time.monotonic_ns()
     notifier = Notifier()
     zenoh = ZenohSession(
@@ -121,7 +117,6 @@ def run(config: ControllerConfig, stop: threading.Event) -> dict[str, Any]:
 
 
 def announce_ready(notifier: Notifier, config: ControllerConfig) -> None:
-    apply_scheduling(config.loop.cpu_affinity, config.loop.realtime_priority)
     settle_memory()
     notifier.ready(f"{config.loop.mode} at {config.loop.rate_hz:g} Hz")
     print("READY", flush=True)
@@ -204,40 +199,8 @@ def _lockstep_loop(
     return sync_timeouts
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="stickslip-controller", description=__doc__)
-    parser.add_argument("--config", type=Path, default=None, help="TOML file")
-    parser.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="SECTION.KEY=VALUE",
-        help="override one setting (repeatable)",
-    )
-    parser.add_argument("--log-level", default="INFO")
-    return parser
-
-
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    logging.basicConfig(
-        level=args.log_level.upper(),
-        stream=sys.stderr,
-        format="%(asctime)s %(name)s %(levelname)s %(message)s",
-    )
-    try:
-        config = load_settings(ControllerConfig, args.config, args.set)
-    except SettingsError as exc:
-        print(f"stickslip-controller: config error: {exc}", file=sys.stderr)
-        return 2
-    stop = threading.Event()
-    install_stop_handlers(stop)
-    try:
-        run(config, stop)
-    except (TransportConfigError, SettingsError) as exc:
-        print(f"stickslip-controller: config error: {exc}", file=sys.stderr)
-        return 2
-    return 0
+    return service_main("stickslip-controller", __doc__, ControllerConfig, run, argv)
 
 
 if __name__ == "__main__":

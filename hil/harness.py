@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from hil.metrics import summarize
+from hil.metrics import METRIC_KEYS, summarize
 from hil.scenario import HilScenario
 
 READY_TIMEOUT_S = 60.0
@@ -343,8 +343,15 @@ def run_hil(
 
 
 def summarize_run(out: Path) -> dict[str, Any]:
-    data = np.load(out / "plant_trace.npz")
-    summary: dict[str, Any] = dict(summarize(data["t"], data["bit_speed"], data["axial_y"]))
+    """Metrics from the plant's true signals (.npz), or from its trace when it kept none."""
+    if (out / "plant_trace.npz").exists():
+        data = np.load(out / "plant_trace.npz")
+        summary: dict[str, Any] = dict(summarize(data["t"], data["bit_speed"], data["axial_y"]))
+    else:
+        from hil.review import review
+
+        report, _ = review(out / "plant.rrd")
+        summary = {key: report[key] for key in METRIC_KEYS}
     controller = json.loads((out / "controller_stats.json").read_text())
     plant = json.loads((out / "plant_stats.json").read_text())
     summary["timing"] = controller.get("timing", {})

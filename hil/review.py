@@ -14,17 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from hil.metrics import summarize
+from controller.wire import CommandSource
+from hil.metrics import METRIC_KEYS, summarize
 from hil.rrd import RrdContents, read_rrd
-
-SOURCE_NAMES = {
-    0: "feedback",
-    1: "extrapolated",
-    2: "fallback",
-    3: "stall_guard",
-    4: "startup",
-    5: "hold",
-}
 
 
 def rrd_files(target: Path) -> list[Path]:
@@ -68,7 +60,8 @@ def review(target: Path) -> tuple[dict[str, Any], RrdContents]:
         report["ticks"] = int(series["controller/command"][0].size)
         sources = series["controller/source"][1].astype(int)
         report["sources"] = {
-            name: int(np.count_nonzero(sources == code)) for code, name in SOURCE_NAMES.items()
+            name: int(np.count_nonzero(sources == code))
+            for code, name in CommandSource.NAMES.items()
         }
         lateness = series["controller/lateness_ms"][1]
         report["timing"] = {
@@ -122,17 +115,7 @@ def plot_dashboard(contents: RrdContents, path: Path, title: str) -> None:
 
 def format_text(report: dict[str, Any]) -> str:
     lines = [f"recordings: {', '.join(report['recording_ids'])}"]
-    for key in (
-        "stick_fraction",
-        "bit_speed_min",
-        "bit_speed_max",
-        "bit_speed_mean",
-        "ssi",
-        "axial_p2p",
-        "stick_slip",
-        "window_s",
-        "ticks",
-    ):
+    for key in (*METRIC_KEYS, "ticks"):
         if key in report:
             lines.append(f"{key:>16}: {report[key]}")
     for key in ("timing", "latency_ms", "sources"):

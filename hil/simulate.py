@@ -15,19 +15,10 @@ from controller.law import DelayedFeedbackGains
 from hil.fast_loop import DERIVATIVE_MODES, run_delayed_feedback
 from plant_emulator import kernel
 from plant_emulator.disturbance import bounded_disturbance
-from plant_emulator.stepper import DEFAULT_MAX_STEP_S, DrillstringStepper
+from plant_emulator.stepper import DEFAULT_MAX_STEP_S, TRACE_COLUMNS, DrillstringStepper
 from plant_emulator.well import Well
 
 CONTROLLERS = ("none", "paper")
-TRACE_COLUMNS = (
-    "t",
-    "bit_speed",
-    "top_drive_speed",
-    "torque_on_bit",
-    "axial_y",
-    "surface_speed",
-    "surface_torque",
-)
 
 
 @dataclass(frozen=True)

@@ -26,8 +26,14 @@ from plant_emulator.actuator import TopDrive
 from plant_emulator.config import PlantConfig
 from plant_emulator.disturbance import bounded_disturbance
 from plant_emulator.mwd import MwdTool
-from plant_emulator.stepper import DrillstringStepper
+from plant_emulator.stepper import TRACE_COLUMNS, DrillstringStepper, PlantSample
 from plant_emulator.well import Well
+
+
+def _signals(sample: PlantSample) -> tuple[float, ...]:
+    """The sampled signals, in the order of ``TRACE_COLUMNS[1:]``."""
+    return tuple(getattr(sample, name) for name in TRACE_COLUMNS[1:])
+
 
 TRACE_PATHS = (
     "plant/bit_speed",
@@ -38,15 +44,7 @@ TRACE_PATHS = (
     "plant/surface_torque",
     "plant/command",
 )
-RECORD_COLUMNS = (
-    "t",
-    "bit_speed",
-    "top_drive_speed",
-    "torque_on_bit",
-    "axial_y",
-    "surface_speed",
-    "surface_torque",
-)
+RECORD_COLUMNS = TRACE_COLUMNS
 DISTURBANCE_CHUNK_S = 60.0
 
 
@@ -61,6 +59,7 @@ class PlantEmulator:
         trace: TraceSink,
         epoch_ns: int = 0,
         trace_offset_ns: int = 0,
+        keep_records: bool = True,
     ):
         self.config = config
         self.well = well
@@ -76,6 +75,7 @@ class PlantEmulator:
         self.series = trace.series(TRACE_PATHS)
         self.epoch_ns = epoch_ns
         self.trace_offset_ns = trace_offset_ns
+        self.keep_records = keep_records  # the true signals in memory, for .npz and metrics
         self.malformed_commands = 0
         self.last_command: TopDriveCommand | None = None
         self.commands_applied = 0
@@ -104,34 +104,17 @@ class PlantEmulator:
             )
         return float(self._disturbance[i])
 
-    def _record(self, sample: Any) -> None:
-        self._rows.append(
-            (
-                sample.t,
-                sample.bit_speed,
-                sample.top_drive_speed,
-                sample.torque_on_bit,
-                sample.axial_y,
-                sample.surface_speed,
-                sample.surface_torque,
-            )
-        )
+    def _record(self, sample: PlantSample) -> None:
+        if not self.keep_records:
+            return
+        self._rows.append((sample.t, *_signals(sample)))
         if len(self._rows) >= 10_000:
             self._records.append(np.array(self._rows))
             self._rows.clear()
 
-    def _trace(self, step_ns: int, sample: Any) -> None:
+    def _trace(self, step_ns: int, sample: PlantSample) -> None:
         self.series.append(
-            step_ns + self.trace_offset_ns,
-            (
-                sample.bit_speed,
-                sample.top_drive_speed,
-                sample.torque_on_bit,
-                sample.axial_y,
-                sample.surface_speed,
-                sample.surface_torque,
-                self.top_drive.target,
-            ),
+            step_ns + self.trace_offset_ns, (*_signals(sample), self.top_drive.target)
         )
 
     def records(self) -> dict[str, np.ndarray]:

@@ -15,7 +15,6 @@ signals are written to ``trace.trace_path`` (.npz) for the harness's metrics.
 
 from __future__ import annotations
 
-import argparse
 import json
 import logging
 import sys
@@ -27,14 +26,13 @@ from typing import Any
 
 import numpy as np
 
-from controller.sdnotify import Notifier, apply_scheduling, install_stop_handlers, settle_memory
-from controller.settings import SettingsError, load_settings
+from controller.entry import CONFIG_ERRORS, service_main
+from controller.sdnotify import Notifier, apply_scheduling, settle_memory
 from controller.telemetry import TraceSink
 from controller.transport import (
     CanSettings,
     CountingChannel,
     FaultInjector,
-    TransportConfigError,
     ZenohSession,
     open_can_channel,
 )
@@ -90,6 +88,7 @@ def run(config: PlantConfig, stop: threading.Event) -> dict[str, Any]:
             trace,
             epoch_ns=origin_ns,
             trace_offset_ns=0 if lockstep else origin_ns - timeline_ns,
+            keep_records=bool(config.trace.trace_path),
         )
         if lockstep:
             clock = zenoh.channel(KEY_CLOCK, publish=True, subscribe=False)
@@ -186,34 +185,10 @@ def _realtime(
     return {"wakes": wakes, "behind": behind}
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="stickslip-plant", description=__doc__)
-    parser.add_argument("--config", type=Path, default=None, help="TOML file")
-    parser.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
-    parser.add_argument("--log-level", default="INFO")
-    return parser
-
-
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    logging.basicConfig(
-        level=args.log_level.upper(),
-        stream=sys.stderr,
-        format="%(asctime)s %(name)s %(levelname)s %(message)s",
+    return service_main(
+        "stickslip-plant", __doc__, PlantConfig, run, argv, (*CONFIG_ERRORS, WellError)
     )
-    try:
-        config = load_settings(PlantConfig, args.config, args.set)
-    except (SettingsError, TransportConfigError) as exc:
-        print(f"stickslip-plant: config error: {exc}", file=sys.stderr)
-        return 2
-    stop = threading.Event()
-    install_stop_handlers(stop)
-    try:
-        run(config, stop)
-    except (TransportConfigError, SettingsError, WellError) as exc:
-        print(f"stickslip-plant: config error: {exc}", file=sys.stderr)
-        return 2
-    return 0
 
 
 __all__ = ["TRACE_PATHS", "main", "run"]

@@ -17,6 +17,16 @@ from plant_emulator.friction import sliding_bit_torque
 from plant_emulator.well import Well
 
 DEFAULT_MAX_STEP_S = 1e-3
+# the columns a trace of the drillstring has, in CSV and .npz order (PlantSample's names)
+TRACE_COLUMNS = (
+    "t",
+    "bit_speed",
+    "top_drive_speed",
+    "torque_on_bit",
+    "axial_y",
+    "surface_speed",
+    "surface_torque",
+)
 
 
 @dataclass(frozen=True)

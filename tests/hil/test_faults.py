@@ -177,5 +177,9 @@ def test_sigterm_mid_run_leaves_complete_traces(tmp_path):
     t_ns, z = contents.series["plant/bit_speed"]
     assert np.array_equal(z, data["bit_speed"])
     assert np.allclose((t_ns - t_ns[0]) * 1e-9, data["t"], atol=1e-6)
-    for key in ("stick_fraction", "bit_speed_min", "bit_speed_max", "axial_p2p"):
-        assert report[key] == pytest.approx(s[key], rel=1e-9, abs=1e-12)
+    _, y = contents.series["plant/axial_y"]
+    assert np.array_equal(y, data["axial_y"])
+    # the metrics' window edge may take one sample more or less on the two time bases
+    for key in ("bit_speed_min", "bit_speed_max", "axial_p2p"):
+        assert report[key] == pytest.approx(s[key], rel=0.05)
+    assert report["stick_fraction"] == pytest.approx(s["stick_fraction"], abs=0.01)

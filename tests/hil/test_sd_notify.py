@@ -8,9 +8,10 @@ import os
 import signal
 import socket
 import subprocess
-import sys
 import time
 from pathlib import Path
+
+import pytest
 
 from hil.harness import entry_point, free_port
 
@@ -100,32 +101,22 @@ def test_a_stalled_loop_stops_the_watchdog(tmp_path):
         sock.close()
 
 
-def test_bad_config_exits_2_with_a_clear_message(tmp_path):
+@pytest.mark.parametrize(
+    ("service", "setting", "named"),
+    [
+        ("stickslip-controller", "loop.rate_hz=0", "loop.rate_hz"),
+        ("stickslip-plant", "mwd.dropout=2", "mwd.dropout"),
+        ("stickslip-controller", 'zenoh.connect=["tcp/0.0.0.0:7447"]', "loopback"),
+        ("stickslip-plant", "scenario.well=/nonexistent.toml", "cannot read"),
+    ],
+)
+def test_bad_config_exits_2_with_a_clear_message(service, setting, named):
     result = subprocess.run(
-        [*entry_point("stickslip-controller"), "--set", "loop.rate_hz=0"],
+        [*entry_point(service), "--set", setting],
         capture_output=True,
         text=True,
         timeout=60,
         check=False,
     )
     assert result.returncode == 2
-    assert "loop.rate_hz" in result.stderr
-    result = subprocess.run(
-        [*entry_point("stickslip-plant"), "--set", "mwd.dropout=2"],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=False,
-    )
-    assert result.returncode == 2
-    assert "mwd.dropout" in result.stderr
-    result = subprocess.run(
-        [*entry_point("stickslip-controller"), "--set", 'zenoh.connect=["tcp/0.0.0.0:7447"]'],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=False,
-    )
-    assert result.returncode == 2
-    assert "loopback" in result.stderr
-    assert sys.executable
+    assert named in result.stderr

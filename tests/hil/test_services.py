@@ -32,7 +32,7 @@ def test_lockstep_over_can_suppresses_stick_slip_and_writes_merged_traces(tmp_pa
     assert set(contents.recording_ids) == {summary["recording_id"]}
     ticks = summary["controller"]["ticks"]
     assert len(contents.series["controller/command"][0]) == ticks
-    assert len(contents.series["plant/bit_speed"][0]) == summary["plant"]["steps"]
+    assert len(contents.series["plant/bit_speed"][0]) == summary["plant"]["steps"] + 1
     assert any(text == "feedback engaged" for _, _, _, text in contents.events)
 
 

@@ -106,3 +106,34 @@ def test_garbage_on_the_bus_is_counted_not_fatal():
     ticks = run.controller.ticks
     assert run.controller.malformed == 2 * ticks
     assert run.summary["stick_slip"] is False
+
+
+def _longer_well(tmp_path, factor):
+    from importlib import resources
+
+    text = resources.files("plant_emulator").joinpath("default_well.toml").read_text()
+    path = tmp_path / "well.toml"
+    path.write_text(text.replace("length_m = 1172.0", f"length_m = {1172.0 * factor}"))
+    return str(path)
+
+
+def test_a_wide_derivative_window_keeps_the_loop_stable_when_tau_is_wrong(tmp_path):
+    """The string 5 % longer than the controller's tau: |d| + |b K0| > 1 with the paper's
+    gains, so a narrow (40 ms) fit lets a neutral root chain grow; the default 100 ms
+    centred fit filters it out."""
+    well = _longer_well(tmp_path, 1.05)
+
+    def swing(window):
+        run = run_virtual(
+            _scenario(
+                scenario={"well": well, "duration_s": 90.0},
+                law={"setpoint": 30.0, "derivative_window_s": window},
+            ),
+            "can",
+        )
+        t, omega = run.records["t"], run.records["top_drive_speed"]
+        return [float(np.ptp(omega[(t > a) & (t < a + 10.0)])) for a in (30.0, 80.0)]
+
+    narrow, wide = swing(0.04), swing(0.1)
+    assert narrow[1] > narrow[0] > 0.1  # growing
+    assert wide[1] < 0.01

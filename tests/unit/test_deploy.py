@@ -112,6 +112,10 @@ def test_rig_example_config_parses_and_needs_allow_remote():
 
 
 def test_install_script_is_valid_bash():
-    result = subprocess.run(["bash", "-n", str(ROOT / "deploy" / "install.sh")],
-                            capture_output=True, text=True, check=False)
+    result = subprocess.run(
+        ["bash", "-n", str(ROOT / "deploy" / "install.sh")],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     assert result.returncode == 0, result.stderr
