@@ -21,6 +21,11 @@ def test_lockstep_over_can_suppresses_stick_slip_and_writes_merged_traces(tmp_pa
         assert key in summary
     assert summary["stick_slip"] is False
     assert summary["bit_speed_mean"] == pytest.approx(8.0, rel=0.02)
+    # the same engagement without control stick-slips and bounces
+    open_loop = simulate(default_well(), Scenario(omega0=10.0, duration=20.0))
+    tail = open_loop.t > 10.0
+    assert open_loop.stuck[tail].mean() > 0.3
+    assert summary["axial_p2p"] < 0.05 * float(np.ptp(open_loop.axial_y[tail]))
     assert summary["controller"]["sync_timeouts"] == 0
     assert summary["plant"]["command_timeouts"] == 0
     assert (
