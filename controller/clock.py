@@ -1,7 +1,8 @@
-"""Clocks: monotonic in production, virtual in tests and lockstep runs.
+"""The clock of the realtime loop: CLOCK_MONOTONIC with absolute-deadline sleeps.
 
-A fixed-rate loop asks ``now_ns()`` and ``sleep_until(t_ns)``; with :class:`VirtualClock`
-the sleep just moves time, so closed loops in tests never call ``time.sleep``.
+Lockstep runs and the in-process harness need no clock object: their time is the plant's
+virtual time, carried by the ClockTick messages (or passed directly), so closed loops in
+tests never call ``time.sleep``.
 """
 
 from __future__ import annotations
@@ -31,21 +32,3 @@ class MonotonicClock:
                 return
             if remaining > self.SPIN_NS:
                 time.sleep((remaining - self.SPIN_NS) / 1e9)
-
-
-class VirtualClock:
-    """Time that moves only when told to."""
-
-    def __init__(self, start_ns: int = 0):
-        self._now = start_ns
-
-    def now_ns(self) -> int:
-        return self._now
-
-    def sleep_until(self, t_ns: int) -> None:
-        self._now = max(self._now, t_ns)
-
-    def set(self, t_ns: int) -> None:
-        if t_ns < self._now:
-            raise ValueError(f"virtual time cannot go back ({t_ns} < {self._now})")
-        self._now = t_ns

@@ -23,7 +23,7 @@ import math
 from dataclasses import dataclass, field
 
 from controller.config import LawSettings, SafetySettings
-from controller.delay_line import EXTRAPOLATED, GAP, INTERPOLATED, UNAVAILABLE, DelayLine
+from controller.delay_line import EXTRAPOLATED, GAP, INTERPOLATED, DelayLine
 from controller.law import DelayedFeedbackGains, delayed_feedback
 from controller.stats import DurationHistogram
 from controller.wire import CommandSource
@@ -208,6 +208,3 @@ class ControllerCore:
             "sources": dict(self.source_counts),
             "latency_ms": self.latency.summary(),
         }
-
-
-__all__ = ["EXTRAPOLATED", "INTERPOLATED", "UNAVAILABLE", "ControllerCore", "TickResult"]

@@ -34,7 +34,6 @@ from controller.wire import CanFrame
 log = logging.getLogger(__name__)
 
 T = TypeVar("T")
-T_co = TypeVar("T_co", covariant=True)
 
 
 class Channel(Protocol[T]):
