@@ -32,17 +32,19 @@ class HilScenario:
     mode: str = "lockstep"
 
     def plant_config(self, overrides: dict[str, dict[str, Any]]) -> PlantConfig:
-        data = _merge(self.plant, overrides)
+        data = merge_sections(self.plant, overrides)
         data.setdefault("loop", {}).update(mode=self.mode, control_rate_hz=self.rate_hz)
         return from_mapping(PlantConfig, data)
 
     def controller_config(self, overrides: dict[str, dict[str, Any]]) -> ControllerConfig:
-        data = _merge(self.controller, overrides)
+        data = merge_sections(self.controller, overrides)
         data.setdefault("loop", {}).update(mode=self.mode, rate_hz=self.rate_hz)
         return from_mapping(ControllerConfig, data)
 
 
-def _merge(base: dict[str, dict[str, Any]], extra: dict[str, dict[str, Any]]) -> dict[str, Any]:
+def merge_sections(
+    base: dict[str, dict[str, Any]], extra: dict[str, dict[str, Any]]
+) -> dict[str, Any]:
     out: dict[str, Any] = {k: dict(v) for k, v in base.items()}
     for section, values in extra.items():
         out.setdefault(section, {}).update(values)

@@ -17,7 +17,7 @@ from controller.runtime import ControllerRuntime
 from controller.telemetry import TraceSink
 from controller.transport import CountingChannel, FaultInjector, InMemoryChannel
 from hil.metrics import summarize
-from hil.scenario import HilScenario
+from hil.scenario import CONTROLLER_SECTIONS, PLANT_SECTIONS, HilScenario, merge_sections
 from plant_emulator.emulator import PlantEmulator
 from plant_emulator.well import load_well
 
@@ -37,14 +37,17 @@ def run_virtual(
     tamper: Any = None,
 ) -> VirtualRun:
     """Run ``scenario``; ``tamper(t_ns, mwd_channel)`` may inject raw items each tick."""
-    extra = {"mwd": {"transport": transport}, **(overrides or {})}
-    plant_cfg = scenario.plant_config({k: v for k, v in extra.items() if k != "law"})
-    ctl_cfg = scenario.controller_config(
-        {
-            "mwd": {"transport": transport},
-            **{k: v for k, v in (overrides or {}).items() if k in ("law", "safety")},
-        }
-    )
+    overrides = overrides or {}
+    unknown = set(overrides) - set(PLANT_SECTIONS) - set(CONTROLLER_SECTIONS)
+    if unknown:
+        raise ValueError(f"overrides: unknown section [{sorted(unknown)[0]}]")
+    link = {"mwd": {"transport": transport}}
+
+    def sections(names: tuple[str, ...]) -> dict[str, dict[str, Any]]:
+        return {k: v for k, v in overrides.items() if k in names}
+
+    plant_cfg = scenario.plant_config(merge_sections(sections(PLANT_SECTIONS), link))
+    ctl_cfg = scenario.controller_config({**sections(CONTROLLER_SECTIONS), **link})
     well = load_well(plant_cfg.scenario.well or None)
     mwd_wire: InMemoryChannel[Any] = InMemoryChannel()
     surface: InMemoryChannel[bytes] = InMemoryChannel()

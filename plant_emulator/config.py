@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from controller.config import TraceSettings
 from controller.settings import require
 from controller.transport import FaultSettings
 from plant_emulator.actuator import ActuatorSettings
@@ -56,16 +57,11 @@ class PlantZenohSettings:
 
 
 @dataclass(frozen=True)
-class PlantTraceSettings:
-    rrd_path: str = "plant.rrd"
-    recording_id: str = "stickslip"
-    flush_rows: int = 2000
-    trace_path: str = ""  # .npz of the true signals, for the harness's metrics
-    stats_path: str = ""
-    epoch_ns: int = -1
+class PlantTraceSettings(TraceSettings):
+    """The controller's trace settings, plus the .npz of the true signals."""
 
-    def __post_init__(self) -> None:
-        require(self.flush_rows >= 1, "trace.flush_rows: must be >= 1")
+    rrd_path: str = "plant.rrd"
+    trace_path: str = ""  # .npz of the true signals, for the harness's metrics
 
 
 @dataclass(frozen=True)
