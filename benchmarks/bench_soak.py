@@ -3,7 +3,8 @@
 Reports lateness percentiles and overruns of the controller loop, each process's resident
 memory sampled every 10 s (growth from the second minute to the end: it must stay flat),
 and the size of the traces.  Baseline for the memory figure: the same processes' memory
-one minute in, measured in this run.
+one minute in, measured in this run; the slope is projected over a day (see
+:func:`memory_growth` for what counts as flat).
 
 Run: ``make bench-soak`` or ``.venv/bin/python benchmarks/bench_soak.py --minutes 10``.
 """
@@ -17,6 +18,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from hil.harness import HilSession
 from hil.scenario import scenario_from_mapping
 
@@ -26,6 +29,28 @@ def rss_mib(pid: int) -> float:
         if line.startswith("VmRSS:"):
             return int(line.split()[1]) / 1024.0
     return float("nan")
+
+
+def memory_growth(samples: list[dict[str, float]], name: str) -> dict[str, Any]:
+    """RSS from the first minute on: end against start, and the least-squares slope.
+
+    Flat means both the growth and the slope projected over a day stay under 1 % of the
+    resident size one minute in.
+    """
+    kept = [s for s in samples if s["t_s"] >= 60.0] or samples
+    t_min = np.array([s["t_s"] for s in kept]) / 60.0
+    rss = np.array([s[name] for s in kept])
+    slope = float(np.polyfit(t_min, rss, 1)[0]) if len(kept) > 1 else 0.0
+    first, last = float(rss[0]), float(rss[-1])
+    return {
+        "rss_mib_at_1min": first,
+        "rss_mib_at_end": last,
+        "growth_mib": last - first,
+        "growth_ratio": last / first,
+        "slope_mib_per_min": slope,
+        "projected_mib_per_day": slope * 1440.0,
+        "flat": abs(last - first) < 0.01 * first and abs(slope * 1440.0) < 0.01 * first,
+    }
 
 
 def main() -> None:
@@ -65,16 +90,7 @@ def main() -> None:
                 )
             summary = run.finish()
         trace_bytes = {p.name: p.stat().st_size for p in out.glob("*.rrd")}
-    after_first_minute = [s for s in samples if s["t_s"] >= 60.0] or samples
-    growth: dict[str, Any] = {}
-    for name in ("controller", "plant"):
-        first, last = after_first_minute[0][name], after_first_minute[-1][name]
-        growth[name] = {
-            "rss_mib_at_1min": first,
-            "rss_mib_at_end": last,
-            "growth_mib": last - first,
-            "growth_ratio": last / first,
-        }
+    growth = {name: memory_growth(samples, name) for name in ("controller", "plant")}
     print(
         json.dumps(
             {

@@ -115,6 +115,8 @@ class TraceSettings:
     recording_id: str = "stickslip"
     stats_path: str = ""
     flush_rows: int = 2000
+    # a footer indexes every chunk and the sink holds that index in memory until it closes
+    write_footer: bool = False
     epoch_ns: int = -1  # < 0: the process start; the harness sets one for every process
 
     def __post_init__(self) -> None:

@@ -1,7 +1,9 @@
 """The shape both services' ``main`` share: parse, configure logging, load settings, run.
 
 Exit status 0 after a clean stop, 2 for bad configuration (one line on stderr naming
-the key).  SIGTERM and SIGINT stop the service's loop through a ``threading.Event``.
+the key).  SIGTERM and SIGINT stop the service's loop through a ``threading.Event``;
+once the service has shut down they are ignored, so a stop that meets a service already
+on its way out still ends in status 0.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
 
-from controller.sdnotify import install_stop_handlers
+from controller.sdnotify import ignore_stop_signals, install_stop_handlers
 from controller.settings import SettingsError, load_settings
 from controller.transport import TransportConfigError
 
@@ -54,4 +56,5 @@ def service_main(
     except config_errors as exc:
         print(f"{prog}: config error: {exc}", file=sys.stderr)
         return 2
+    ignore_stop_signals()
     return 0

@@ -76,6 +76,17 @@ def install_stop_handlers(stop: threading.Event) -> None:
     signal.signal(signal.SIGINT, handler)
 
 
+def ignore_stop_signals() -> None:
+    """After the loop has ended and shut down: a stop request arriving now is already met.
+
+    While the interpreter finalises it gives handled signals their default action back, so
+    a SIGTERM in that window would turn a clean exit into death by signal; an ignored
+    signal keeps its disposition, and the exit status stays 0.
+    """
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def settle_memory() -> None:
     """After start-up: move every object made so far out of the garbage collector's view,
     so that collections during the loop are short (the loop allocates few objects)."""

@@ -70,7 +70,7 @@ def run(config: ControllerConfig, stop: threading.Event) -> dict[str, Any]:
         allow_remote=config.zenoh.allow_remote,
     )
     channels: list[Any] = []
-    trace = TraceSink(config.trace.rrd_path, config.trace.recording_id, config.trace.flush_rows)
+    trace = TraceSink.from_settings(config.trace)
     timing = LoopTiming()
     runtime: ControllerRuntime | None = None
     sync_timeouts = 0

@@ -19,6 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from controller.config import TraceSettings
+
 log = logging.getLogger(__name__)
 TIMELINE = "sim_time"
 APPLICATION_ID = "stickslip"
@@ -56,7 +58,9 @@ class SeriesBuffer:
 class TraceSink:
     """A Rerun recording streamed to ``path`` (empty path: tracing off)."""
 
-    def __init__(self, path: str, recording_id: str, flush_rows: int = 2000):
+    def __init__(
+        self, path: str, recording_id: str, flush_rows: int = 2000, write_footer: bool = False
+    ):
         self.path = path.replace("{start}", time.strftime("%Y%m%dT%H%M%SZ", time.gmtime()))
         self.flush_rows = flush_rows
         self.buffers: list[SeriesBuffer] = []
@@ -70,12 +74,18 @@ class TraceSink:
 
             self._rr = rr
             self._rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
-            self._rec.save(self.path)
+            self._rec.save(self.path, write_footer=write_footer)
             # column batches are built and sent off the control loop's thread
             self._sender = threading.Thread(
                 target=self._send_blocks, name="rerun-sender", daemon=True
             )
             self._sender.start()
+
+    @classmethod
+    def from_settings(cls, settings: TraceSettings) -> TraceSink:
+        return cls(
+            settings.rrd_path, settings.recording_id, settings.flush_rows, settings.write_footer
+        )
 
     @property
     def enabled(self) -> bool:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,13 +20,19 @@ class RrdContents:
 
 
 def read_rrd(path: str | Path, into: RrdContents | None = None) -> RrdContents:
-    """Every scalar series (t_ns, values sorted by time) and event of one file."""
+    """Every scalar series (t_ns, values sorted by time) and event of one file.
+
+    The file is scanned from start to end, so files with and without a footer read alike.
+    """
     os.environ.setdefault("RERUN_ANALYTICS", "0")
     import pyarrow as pa
     from rerun.chunk import RrdReader
 
     out = into if into is not None else RrdContents()
-    reader = RrdReader(str(path))
+    with warnings.catch_warnings():
+        # the services write no footer (see TraceSettings.write_footer); a scan is what we do
+        warnings.filterwarnings("ignore", message="RRD file has no footer")
+        reader = RrdReader(str(path))
     out.recording_ids += [e.recording_id for e in reader.recordings()]
     parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
     for chunk in reader.stream().to_chunks():

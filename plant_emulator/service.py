@@ -62,7 +62,7 @@ def run(config: PlantConfig, stop: threading.Event) -> dict[str, Any]:
     notifier = Notifier()
     apply_scheduling(config.loop.cpu_affinity, 0)
     zenoh = ZenohSession(listen=config.zenoh.listen, connect=config.zenoh.connect)
-    trace = TraceSink(config.trace.rrd_path, config.trace.recording_id, config.trace.flush_rows)
+    trace = TraceSink.from_settings(config.trace)
     trace.blueprint(BLUEPRINT)
     channels: list[Any] = []
     emulator: PlantEmulator | None = None

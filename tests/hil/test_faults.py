@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
+import json
 import math
+import os
+import signal
 import struct
 import time
 
@@ -152,11 +156,14 @@ def test_plant_killed_and_restarted_over_zenoh(tmp_path):
 
 
 def test_controller_restart_does_not_kick_the_top_drive(tmp_path):
-    with HilSession(_scenario("realtime", 16.0), "can", tmp_path) as run:
-        time.sleep(8.0)
+    # killed once the integral action has settled (about 10 s in): a kick is then not
+    # hidden in, or confused with, the loop's own approach; stopped well before the
+    # scenario's end
+    with HilSession(_scenario("realtime", 30.0), "can", tmp_path) as run:
+        time.sleep(12.0)
         killed_at = time.monotonic() - run.ready_at
         run.restart("controller")
-        time.sleep(7.0)
+        time.sleep(5.0)
         run.finish()
     data = np.load(tmp_path / "plant_trace.npz")
     t, omega, z = data["t"], data["top_drive_speed"], data["bit_speed"]
@@ -183,3 +190,16 @@ def test_sigterm_mid_run_leaves_complete_traces(tmp_path):
     for key in ("bit_speed_min", "bit_speed_max", "axial_p2p"):
         assert report[key] == pytest.approx(s[key], rel=0.05)
     assert report["stick_fraction"] == pytest.approx(s["stick_fraction"], abs=0.01)
+
+
+def test_a_stop_request_while_the_service_exits_by_itself_is_still_a_clean_exit(tmp_path):
+    # the lockstep plant ends by itself; SIGTERMs keep arriving while it shuts down
+    with HilSession(_scenario("lockstep", 2.0), "zenoh", tmp_path) as run:
+        plant = run.services["plant"]
+        plant.wait_for_line("DONE", 60.0)
+        while plant.process.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(plant.process.pid, signal.SIGTERM)
+            time.sleep(0.0005)
+        assert plant.process.returncode == 0
+        assert json.loads((tmp_path / "plant_stats.json").read_text())["steps"] > 0
