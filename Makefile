@@ -7,7 +7,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT ?= runs/demo
 
-.PHONY: demo test lint bench bench-services bench-soak figures clean
+.PHONY: demo test lint bench bench-services bench-soak bench-trace-memory figures clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -39,3 +39,6 @@ bench-services: $(STAMP)
 
 bench-soak: $(STAMP)
 	$(BIN)/python benchmarks/bench_soak.py --minutes 10
+
+bench-trace-memory: $(STAMP)
+	$(BIN)/python benchmarks/bench_trace_memory.py --minutes 120

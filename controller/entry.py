@@ -18,10 +18,11 @@ from typing import Any, TypeVar
 
 from controller.sdnotify import ignore_stop_signals, install_stop_handlers
 from controller.settings import SettingsError, load_settings
+from controller.telemetry import TraceFileError
 from controller.transport import TransportConfigError
 
 C = TypeVar("C")
-CONFIG_ERRORS: tuple[type[Exception], ...] = (SettingsError, TransportConfigError)
+CONFIG_ERRORS: tuple[type[Exception], ...] = (SettingsError, TransportConfigError, TraceFileError)
 
 
 def service_main(

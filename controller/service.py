@@ -63,14 +63,18 @@ def run(config: ControllerConfig, stop: threading.Event) -> dict[str, Any]:
     apply_scheduling(config.loop.cpu_affinity, config.loop.realtime_priority)
     epoch_ns = config.trace.epoch_ns if config.trace.epoch_ns >= 0 else time.monotonic_ns()
     notifier = Notifier()
-    zenoh = ZenohSession(
-        listen=config.zenoh.listen,
-        connect=config.zenoh.connect,
-        mode=config.zenoh.mode,
-        allow_remote=config.zenoh.allow_remote,
-    )
+    trace = TraceSink.from_settings(config.trace)  # first: an unwritable path is a config error
+    try:
+        zenoh = ZenohSession(
+            listen=config.zenoh.listen,
+            connect=config.zenoh.connect,
+            mode=config.zenoh.mode,
+            allow_remote=config.zenoh.allow_remote,
+        )
+    except BaseException:
+        trace.close()
+        raise
     channels: list[Any] = []
-    trace = TraceSink.from_settings(config.trace)
     timing = LoopTiming()
     runtime: ControllerRuntime | None = None
     sync_timeouts = 0
@@ -110,6 +114,7 @@ def run(config: ControllerConfig, stop: threading.Event) -> dict[str, Any]:
         "timing": timing.summary(),
         "sync_timeouts": sync_timeouts,
         **(runtime.stats() if runtime else {}),
+        "trace": trace.stats(),
     }
     if config.trace.stats_path:
         Path(config.trace.stats_path).write_text(json.dumps(stats, indent=2) + "\n")

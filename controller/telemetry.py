@@ -5,6 +5,7 @@ about half a microsecond a sample.  Every process of a run writes its own file w
 same ``recording_id``, so the viewer merges them.  Times are integer nanoseconds on the
 ``sim_time`` timeline (the run's clock from its epoch).  Events are text logs.  Nothing
 here spawns or serves a viewer; :meth:`TraceSink.close` flushes so the file is complete.
+A long-running service can rotate its files and keep only the newest.
 """
 
 from __future__ import annotations
@@ -14,7 +15,8 @@ import os
 import queue
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -55,26 +57,54 @@ class SeriesBuffer:
         self.rows = 0
 
 
+class TraceFileError(RuntimeError):
+    """The trace file cannot be opened (the message names ``trace.rrd_path``)."""
+
+
 class TraceSink:
-    """A Rerun recording streamed to ``path`` (empty path: tracing off)."""
+    """A Rerun recording streamed to ``path`` (empty path: tracing off).
+
+    ``{start}`` in the path becomes the UTC time the file was opened.  With ``rotate_s``
+    the sink opens a new file that often, between two column batches, so that every batch
+    lies whole in one file; with ``keep_files`` it then deletes the oldest files that
+    match the path's pattern beyond that many.
+    """
 
     def __init__(
-        self, path: str, recording_id: str, flush_rows: int = 2000, write_footer: bool = False
+        self,
+        path: str,
+        recording_id: str,
+        flush_rows: int = 2000,
+        write_footer: bool = False,
+        rotate_s: float = 0.0,
+        keep_files: int = 0,
+        wall_clock: Callable[[], float] = time.time,
     ):
-        self.path = path.replace("{start}", time.strftime("%Y%m%dT%H%M%SZ", time.gmtime()))
+        self.pattern = path
         self.flush_rows = flush_rows
+        self.write_footer = write_footer
+        self.rotate_s = rotate_s
+        self.keep_files = keep_files
+        self.wall_clock = wall_clock
         self.buffers: list[SeriesBuffer] = []
+        self.files: list[str] = []
         self._rec: Any = None
+        self._views: list[tuple[str, list[str]]] = []
+        self._opened_at = 0.0
         self.events_logged = 0
+        self.blocks_failed = 0
         self._blocks: queue.Queue[tuple[list[str], np.ndarray, np.ndarray] | None] = queue.Queue()
         self._sender: threading.Thread | None = None
-        if self.path:
+        self.path = ""
+        if path:
             os.environ.setdefault("RERUN_ANALYTICS", "0")
+            # the SDK warns at every file opened without a footer, which is our choice
+            os.environ.setdefault("RUST_LOG", "warn,re_log_encoding::rrd::file_sink=error")
             import rerun as rr
 
             self._rr = rr
             self._rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
-            self._rec.save(self.path, write_footer=write_footer)
+            self._open_file()
             # column batches are built and sent off the control loop's thread
             self._sender = threading.Thread(
                 target=self._send_blocks, name="rerun-sender", daemon=True
@@ -84,8 +114,44 @@ class TraceSink:
     @classmethod
     def from_settings(cls, settings: TraceSettings) -> TraceSink:
         return cls(
-            settings.rrd_path, settings.recording_id, settings.flush_rows, settings.write_footer
+            settings.rrd_path,
+            settings.recording_id,
+            settings.flush_rows,
+            settings.write_footer,
+            settings.rotate_minutes * 60.0,
+            settings.keep_files,
         )
+
+    def _open_file(self) -> None:
+        self._opened_at = self.wall_clock()
+        stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime(self._opened_at))
+        path = self.pattern.replace("{start}", stamp)
+        if path == self.path:
+            return
+        try:
+            self._rec.save(path, write_footer=self.write_footer)
+        except (RuntimeError, OSError) as exc:
+            raise TraceFileError(f"trace.rrd_path: cannot write {path}: {exc}") from None
+        self.path = path
+        self.files.append(path)
+        if self._views:
+            self._send_blueprint()
+        if self.keep_files:
+            self._delete_old_files()
+
+    def _delete_old_files(self) -> None:
+        stamp_glob = "[0-9]" * 8 + "T" + "[0-9]" * 6 + "Z"
+        pattern = Path(self.pattern.replace("{start}", stamp_glob))
+        files = sorted(pattern.parent.glob(pattern.name))
+        for old in files[: max(0, len(files) - self.keep_files)]:
+            if str(old) != self.path:
+                try:
+                    old.unlink()
+                except OSError as exc:
+                    log.warning("cannot delete old trace %s: %s", old, exc)
+
+    def stats(self) -> dict[str, Any]:
+        return {"files": list(self.files), "blocks_failed": self.blocks_failed}
 
     @property
     def enabled(self) -> bool:
@@ -103,13 +169,26 @@ class TraceSink:
     def _send_blocks(self) -> None:
         rr = self._rr
         while (block := self._blocks.get()) is not None:
-            paths, t_ns, values = block
-            times = rr.TimeColumn(TIMELINE, duration=t_ns.astype("timedelta64[ns]"))
-            for j, path in enumerate(paths):
-                self._rec.send_columns(
-                    path, indexes=[times], columns=rr.Scalars.columns(scalars=values[:, j])
-                )
-            self._blocks.task_done()
+            try:
+                if self.rotate_s and self.wall_clock() - self._opened_at >= self.rotate_s:
+                    self._rotate()
+                paths, t_ns, values = block
+                times = rr.TimeColumn(TIMELINE, duration=t_ns.astype("timedelta64[ns]"))
+                for j, path in enumerate(paths):
+                    self._rec.send_columns(
+                        path, indexes=[times], columns=rr.Scalars.columns(scalars=values[:, j])
+                    )
+            except Exception:
+                self.blocks_failed += 1
+                log.exception("trace block of %d rows not written", len(block[1]))
+            finally:
+                self._blocks.task_done()
+
+    def _rotate(self) -> None:
+        try:
+            self._open_file()
+        except TraceFileError as exc:
+            log.error("%s; still writing %s, next try in %g s", exc, self.path, self.rotate_s)
 
     def event(self, t_ns: int, text: str, level: str = "INFO", path: str = "events") -> None:
         self.events_logged += 1
@@ -121,11 +200,14 @@ class TraceSink:
 
     def blueprint(self, views: Sequence[tuple[str, Sequence[str]]]) -> None:
         """Time-series views, one per (title, entity paths), stacked vertically."""
-        if self._rec is None:
-            return
+        self._views = [(title, list(paths)) for title, paths in views]
+        if self._rec is not None:
+            self._send_blueprint()
+
+    def _send_blueprint(self) -> None:
         import rerun.blueprint as rrb
 
-        panels = [rrb.TimeSeriesView(name=title, contents=list(paths)) for title, paths in views]
+        panels = [rrb.TimeSeriesView(name=t, contents=paths) for t, paths in self._views]
         self._rec.send_blueprint(rrb.Blueprint(rrb.Vertical(*panels), collapse_panels=True))
 
     def flush(self) -> None:

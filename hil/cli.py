@@ -120,7 +120,7 @@ def _run_hil_command(args: argparse.Namespace) -> Any:
 def _run_review(args: argparse.Namespace) -> None:
     from hil.review import format_text, plot_dashboard, review
 
-    report, contents = review(args.target)
+    report, contents = review(*args.targets)
     if args.plot is not None:
         plot_dashboard(contents, args.plot, f"stickslip run {', '.join(report['recording_ids'])}")
         report["plot"] = str(args.plot)
@@ -220,7 +220,9 @@ def build_parser() -> argparse.ArgumentParser:
     hil_sub.add_parser("scenarios", help="list the built-in scenarios")
 
     p = sub.add_parser("review", help="metrics, events and timing of a run, from its .rrd files")
-    p.add_argument("target", type=Path, help="run directory or .rrd file")
+    p.add_argument(
+        "targets", type=Path, nargs="+", help="run directory or .rrd files (e.g. rotated ones)"
+    )
     p.add_argument("--plot", type=Path, default=None, help="PNG dashboard")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
 

@@ -367,6 +367,7 @@ def summarize_run(out: Path) -> dict[str, Any]:
             "sources",
             "sync_timeouts",
             "ticks",
+            "trace",
         )
     }
     summary["plant"] = plant

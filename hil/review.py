@@ -42,9 +42,10 @@ def _stats(values: np.ndarray) -> dict[str, float]:
     }
 
 
-def review(target: Path) -> tuple[dict[str, Any], RrdContents]:
+def review(*targets: Path) -> tuple[dict[str, Any], RrdContents]:
+    """One report from run directories and/or files, e.g. a service's rotated files."""
     contents = RrdContents()
-    files = rrd_files(target)
+    files = sorted({p for target in targets for p in rrd_files(Path(target))})
     for path in files:
         read_rrd(path, contents)
     report: dict[str, Any] = {

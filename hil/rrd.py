@@ -47,7 +47,11 @@ def read_rrd(path: str | Path, into: RrdContents | None = None) -> RrdContents:
             parts.setdefault(entity, []).append((t, values))
         elif "TextLog:text" in names:
             texts = batch.column(names.index("TextLog:text")).flatten().to_pylist()
-            levels = batch.column(names.index("TextLog:level")).flatten().to_pylist()
+            levels = (
+                batch.column(names.index("TextLog:level")).flatten().to_pylist()
+                if "TextLog:level" in names
+                else [""] * len(texts)
+            )
             out.events += [
                 (int(a), entity, str(lv), str(tx))
                 for a, lv, tx in zip(t, levels, texts, strict=True)

@@ -61,8 +61,12 @@ def run(config: PlantConfig, stop: threading.Event) -> dict[str, Any]:
     timeline_ns = config.trace.epoch_ns if config.trace.epoch_ns >= 0 else origin_ns
     notifier = Notifier()
     apply_scheduling(config.loop.cpu_affinity, 0)
-    zenoh = ZenohSession(listen=config.zenoh.listen, connect=config.zenoh.connect)
-    trace = TraceSink.from_settings(config.trace)
+    trace = TraceSink.from_settings(config.trace)  # first: an unwritable path is a config error
+    try:
+        zenoh = ZenohSession(listen=config.zenoh.listen, connect=config.zenoh.connect)
+    except BaseException:
+        trace.close()
+        raise
     trace.blueprint(BLUEPRINT)
     channels: list[Any] = []
     emulator: PlantEmulator | None = None
@@ -112,7 +116,7 @@ def run(config: PlantConfig, stop: threading.Event) -> dict[str, Any]:
         trace.close()
         zenoh.close()
         notifier.close()
-    stats = {**(emulator.stats() if emulator else {}), **extra}
+    stats = {**(emulator.stats() if emulator else {}), **extra, "trace": trace.stats()}
     if isinstance(mwd, FaultInjector):
         stats["link_faults"] = mwd.counts
     if config.trace.stats_path:

@@ -179,6 +179,11 @@ def test_sigterm_mid_run_leaves_complete_traces(tmp_path):
         s = run.finish()  # SIGTERM long before the scenario's end
     report, contents = review(tmp_path)
     assert report["ticks"] == s["controller"]["ticks"]
+    for process in ("plant", "controller"):
+        assert s[process]["trace"] == {
+            "files": [str(tmp_path / f"{process}.rrd")],
+            "blocks_failed": 0,
+        }
     assert len(contents.series["plant/bit_speed"][0]) == s["plant"]["steps"] + 1
     data = np.load(tmp_path / "plant_trace.npz")
     t_ns, z = contents.series["plant/bit_speed"]

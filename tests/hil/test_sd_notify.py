@@ -108,6 +108,9 @@ def test_a_stalled_loop_stops_the_watchdog(tmp_path):
         ("stickslip-plant", "mwd.dropout=2", "mwd.dropout"),
         ("stickslip-controller", 'zenoh.connect=["tcp/0.0.0.0:7447"]', "loopback"),
         ("stickslip-plant", "scenario.well=/nonexistent.toml", "cannot read"),
+        ("stickslip-controller", "trace.rotate_minutes=0.5", "trace.rotate_minutes"),
+        ("stickslip-plant", "trace.keep_files=4", "must contain {start}"),
+        ("stickslip-controller", "trace.rrd_path=/nonexistent/c.rrd", "trace.rrd_path"),
     ],
 )
 def test_bad_config_exits_2_with_a_clear_message(service, setting, named):
