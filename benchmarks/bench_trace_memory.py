@@ -1,15 +1,16 @@
 """Resident memory of the controller's runtime while it logs at 1 kHz to an ``.rrd`` file.
 
 The runtime is driven in-process on a virtual clock (no services, no sleeping), so that
-hours of 1 kHz logging take minutes.  Three variants, each in its own process, measured
-in the same run: no trace at all (the baseline), the default trace (no footer), and the
-trace with a Rerun footer, whose chunk index the SDK keeps in memory until the file
-closes.  Reported: RSS every ``--sample-minutes`` of virtual time, and the growth of each
-variant from its first sample after warm-up (a quarter of the run) to its end, in MiB and
-less the baseline's growth in the same run (the baseline grows too while the allocator
-settles), also as MiB per hour of logging.
+hours of 1 kHz logging take minutes.  Four variants, each in its own process, measured in
+the same run: no trace at all (the baseline), the default trace (no footer), the trace
+with a Rerun footer, whose chunk index the SDK keeps in memory until the file closes, and
+the default trace rotated every minute of wall time (about a quarter of an hour of the
+virtual clock here; the deploy configs rotate hourly).  Reported: RSS every
+``--sample-minutes`` of virtual time, and each variant's growth from its first sample
+after warm-up (a quarter of the run) to its end, in MiB, less the baseline's growth in
+the same run, and as MiB per hour of logging.
 
-Run: ``.venv/bin/python benchmarks/bench_trace_memory.py --minutes 60``.
+Run: ``make bench-trace-memory`` (120 virtual minutes, about ten minutes here).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-VARIANTS = ("no_trace", "trace", "trace_with_footer")
+VARIANTS = ("no_trace", "trace", "trace_with_footer", "trace_rotating")
 TICK_NS = 1_000_000
 
 
@@ -53,10 +54,13 @@ def drive(variant: str, minutes: float, sample_minutes: float, rrd_path: str) ->
         loop=LoopSettings(mode="lockstep", rate_hz=1000.0),
         mwd=MwdLinkSettings(transport="zenoh"),
     )
+    rotating = variant == "trace_rotating"
     trace = TraceSettings(
         rrd_path="" if variant == "no_trace" else rrd_path,
         recording_id="trace-memory",
         write_footer=variant == "trace_with_footer",
+        rotate_minutes=1.0 if rotating else 0.0,
+        keep_files=2 if rotating else 0,
     )
     mwd: InMemoryChannel[bytes] = InMemoryChannel()
     commands: InMemoryChannel[bytes] = InMemoryChannel()
@@ -107,7 +111,7 @@ def main() -> None:
                     "--sample-minutes",
                     str(args.sample_minutes),
                     "--rrd",
-                    str(Path(tmp) / f"{variant}.rrd"),
+                    str(Path(tmp) / f"{variant}-{{start}}.rrd"),
                 ],
                 stdout=subprocess.PIPE,
                 stderr=subprocess.DEVNULL,
