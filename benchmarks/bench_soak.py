@@ -1,9 +1,10 @@
 """Soak (not in CI): controller at 1 kHz and plant in realtime for ``--minutes`` (default 10).
 
 Reports lateness percentiles and overruns of the controller loop, each process's resident
-memory sampled every 10 s (growth from the second minute to the end: it must stay flat),
-and the size of the traces.  Baseline for the memory figure: the same processes' memory
-one minute in, measured in this run; the slope is projected over a day (see
+memory sampled every 10 s (growth from the second minute to the end, and over the second
+half: it must stay flat), and the size of the traces.  The traces rotate every
+``--rotate-minutes`` (the deploy configs: hourly).  Baseline for the memory figure: the
+same processes' memory one minute in, and half-way, measured in this run (see
 :func:`memory_growth` for what counts as flat).
 
 Run: ``make bench-soak`` or ``.venv/bin/python benchmarks/bench_soak.py --minutes 10``.
@@ -32,30 +33,36 @@ def rss_mib(pid: int) -> float:
 
 
 def memory_growth(samples: list[dict[str, float]], name: str) -> dict[str, Any]:
-    """RSS from the first minute on: end against start, and the least-squares slope.
+    """RSS from the first minute on: end against start, the second half alone, the slope.
 
-    Flat means the growth stays under 1 % of the resident size one minute in.  The slope
-    is reported but not judged: the allocator still settles in the first tens of minutes
-    (``benchmarks/bench_trace_memory.py`` runs long enough to show the plateau).
+    Flat means the second half of the run grows less than 0.5 % of the resident size: a
+    load burst early on may leave a step (memory the allocator keeps for reuse), a leak
+    keeps growing.  ``benchmarks/bench_trace_memory.py`` runs for hours of logging.
     """
     kept = [s for s in samples if s["t_s"] >= 60.0] or samples
     t_min = np.array([s["t_s"] for s in kept]) / 60.0
     rss = np.array([s[name] for s in kept])
     slope = float(np.polyfit(t_min, rss, 1)[0]) if len(kept) > 1 else 0.0
     first, last = float(rss[0]), float(rss[-1])
+    half = float(rss[len(rss) // 2])
     return {
         "rss_mib_at_1min": first,
+        "rss_mib_at_half": half,
         "rss_mib_at_end": last,
         "growth_mib": last - first,
         "growth_ratio": last / first,
+        "second_half_growth_mib": last - half,
         "slope_mib_per_min": slope,
-        "flat": abs(last - first) < 0.01 * first,
+        "flat": abs(last - half) < 0.005 * half,
     }
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--minutes", type=float, default=10.0)
+    parser.add_argument(
+        "--rotate-minutes", type=float, default=1.0, help="trace file rotation; 0: one file"
+    )
     args = parser.parse_args()
     seconds = args.minutes * 60.0
     scenario = scenario_from_mapping(
@@ -76,9 +83,20 @@ def main() -> None:
     samples: list[dict[str, float]] = []
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
-        # no .npz of the true signals: the plant would keep them in memory for 10 minutes
-        no_record = {"plant": {"trace": {"trace_path": ""}}}
-        with HilSession(scenario, "can", out, overrides=no_record) as run:
+        # as deployed, with time compressed: rotating files (every minute instead of every
+        # hour); no .npz of the true signals: the plant would keep them in memory
+        rotating = {"rotate_minutes": args.rotate_minutes}
+        overrides = {
+            "plant": {
+                "trace": {
+                    "trace_path": "",
+                    "rrd_path": str(out / "plant-{start}.rrd"),
+                    **rotating,
+                }
+            },
+            "controller": {"trace": {"rrd_path": str(out / "controller-{start}.rrd"), **rotating}},
+        }
+        with HilSession(scenario, "can", out, overrides=overrides) as run:
             pids = {name: run.services[name].process.pid for name in ("controller", "plant")}
             start = time.monotonic()
             while time.monotonic() - start < seconds:
@@ -90,7 +108,7 @@ def main() -> None:
                     }
                 )
             summary = run.finish()
-        trace_bytes = {p.name: p.stat().st_size for p in out.glob("*.rrd")}
+        trace_bytes = {p.name: p.stat().st_size for p in sorted(out.glob("*.rrd"))}
     growth = {name: memory_growth(samples, name) for name in ("controller", "plant")}
     print(
         json.dumps(

@@ -323,7 +323,7 @@ class HilSession:
             rate_hz=self.scenario.rate_hz,
             recording_id=self.layout.recording_id,
             wall_s={"startup": self.ready_at - self.started, "run": finished - self.ready_at},
-            rrd=[str(self.out / "plant.rrd"), str(self.out / "controller.rrd")],
+            rrd=[str(p) for p in sorted(self.out.glob("*.rrd"))],
         )
         (self.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         return summary
@@ -350,7 +350,7 @@ def summarize_run(out: Path) -> dict[str, Any]:
     else:
         from hil.review import review
 
-        report, _ = review(out / "plant.rrd")
+        report, _ = review(*sorted(out.glob("plant*.rrd")))
         summary = {key: report[key] for key in METRIC_KEYS}
     controller = json.loads((out / "controller_stats.json").read_text())
     plant = json.loads((out / "plant_stats.json").read_text())
