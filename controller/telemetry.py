@@ -67,7 +67,9 @@ class TraceSink:
     ``{start}`` in the path becomes the UTC time the file was opened.  With ``rotate_s``
     the sink opens a new file that often, between two column batches, so that every batch
     lies whole in one file; with ``keep_files`` it then deletes the oldest files that
-    match the path's pattern beyond that many.
+    match the path's pattern beyond that many.  The blueprint goes to the first file only:
+    the SDK keeps every blueprint it builds (about 0.5 MiB each), so re-sending one per
+    file would grow without end; later files open with the viewer's default layout.
     """
 
     def __init__(
@@ -89,7 +91,6 @@ class TraceSink:
         self.buffers: list[SeriesBuffer] = []
         self.files: list[str] = []
         self._rec: Any = None
-        self._views: list[tuple[str, list[str]]] = []
         self._opened_at = 0.0
         self.events_logged = 0
         self.blocks_failed = 0
@@ -134,8 +135,6 @@ class TraceSink:
             raise TraceFileError(f"trace.rrd_path: cannot write {path}: {exc}") from None
         self.path = path
         self.files.append(path)
-        if self._views:
-            self._send_blueprint()
         if self.keep_files:
             self._delete_old_files()
 
@@ -200,14 +199,11 @@ class TraceSink:
 
     def blueprint(self, views: Sequence[tuple[str, Sequence[str]]]) -> None:
         """Time-series views, one per (title, entity paths), stacked vertically."""
-        self._views = [(title, list(paths)) for title, paths in views]
-        if self._rec is not None:
-            self._send_blueprint()
-
-    def _send_blueprint(self) -> None:
+        if self._rec is None:
+            return
         import rerun.blueprint as rrb
 
-        panels = [rrb.TimeSeriesView(name=t, contents=paths) for t, paths in self._views]
+        panels = [rrb.TimeSeriesView(name=title, contents=list(paths)) for title, paths in views]
         self._rec.send_blueprint(rrb.Blueprint(rrb.Vertical(*panels), collapse_panels=True))
 
     def flush(self) -> None:

@@ -57,6 +57,8 @@ def read_rrd(path: str | Path, into: RrdContents | None = None) -> RrdContents:
                 for a, lv, tx in zip(t, levels, texts, strict=True)
             ]
     for entity, blocks in parts.items():
+        if entity in out.series:  # the same entity in an earlier file, e.g. a rotated one
+            blocks.insert(0, out.series[entity])
         t = np.concatenate([b[0] for b in blocks])
         v = np.concatenate([b[1] for b in blocks])
         order = np.argsort(t, kind="stable")

@@ -63,12 +63,12 @@ def test_rotation_splits_the_trace_between_batches_and_keeps_the_newest_files(tm
         "rotation",
         flush_rows=10,
         rotate_s=60.0,
-        keep_files=3,
+        keep_files=4,
         wall_clock=clock,
     )
     sink.blueprint([("speeds", ["a"])])
     series = sink.series(["a"])
-    for k in range(100):  # ten batches, a new file every third
+    for k in range(100):  # ten batches, a new file after every third
         series.append(k, [float(k)])
         if k % 10 == 9:
             sink.flush()
@@ -77,18 +77,18 @@ def test_rotation_splits_the_trace_between_batches_and_keeps_the_newest_files(tm
     sink.close()
     assert len(sink.files) == 4
     kept = sorted(tmp_path.glob("controller-2*.rrd"))
-    assert [str(p) for p in kept] == sink.files[-3:]
+    assert [str(p) for p in kept] == sink.files
     assert not stale.exists() and unrelated.exists()
     report, contents = review(*reversed(kept))
     assert report["files"] == [str(p) for p in kept]
     values = contents.series["a"][1]
-    assert np.array_equal(values, np.arange(len(values), dtype=float) + 100 - len(values))
-    assert len(values) % 10 == 0
-    for p in kept:
+    assert np.array_equal(values, np.arange(100.0))
+    assert [len(read_rrd(p).series["a"][1]) for p in kept] == [30, 30, 30, 10]
+    for i, p in enumerate(kept):
         assert read_rrd(p).recording_ids == ["rotation"]
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # no footer: said once per file
-            assert len(RrdReader(str(p)).blueprints()) == 1
+            assert len(RrdReader(str(p)).blueprints()) == (1 if i == 0 else 0)
     assert read_rrd(kept[-1]).events[-1][3] == "last words"
 
 
