@@ -68,8 +68,8 @@ class TraceSink:
     the sink opens a new file that often, between two column batches, so that every batch
     lies whole in one file; with ``keep_files`` it then deletes the oldest files that
     match the path's pattern beyond that many.  The blueprint goes to the first file only:
-    the SDK keeps every blueprint it builds (about 0.5 MiB each), so re-sending one per
-    file would grow without end; later files open with the viewer's default layout.
+    the SDK keeps every blueprint it builds, so re-sending one per file would grow without
+    end; later files open with the viewer's default layout.
     """
 
     def __init__(
