@@ -27,7 +27,7 @@ from controller.entry import service_main
 from controller.runtime import ControllerRuntime
 from controller.sdnotify import Notifier, apply_scheduling, settle_memory
 from controller.stats import DurationHistogram
-from controller.telemetry import TraceSink
+from controller.telemetry import open_trace
 from controller.transport import (
     CanSettings,
     ZenohSession,
@@ -63,17 +63,13 @@ def run(config: ControllerConfig, stop: threading.Event) -> dict[str, Any]:
     apply_scheduling(config.loop.cpu_affinity, config.loop.realtime_priority)
     epoch_ns = config.trace.epoch_ns if config.trace.epoch_ns >= 0 else time.monotonic_ns()
     notifier = Notifier()
-    trace = TraceSink.from_settings(config.trace)  # first: an unwritable path is a config error
-    try:
-        zenoh = ZenohSession(
-            listen=config.zenoh.listen,
-            connect=config.zenoh.connect,
-            mode=config.zenoh.mode,
-            allow_remote=config.zenoh.allow_remote,
-        )
-    except BaseException:
-        trace.close()
-        raise
+    zenoh = ZenohSession(
+        listen=config.zenoh.listen,
+        connect=config.zenoh.connect,
+        mode=config.zenoh.mode,
+        allow_remote=config.zenoh.allow_remote,
+    )
+    trace = open_trace(config.trace, zenoh)
     channels: list[Any] = []
     timing = LoopTiming()
     runtime: ControllerRuntime | None = None

@@ -228,3 +228,14 @@ class TraceSink:
                 except Exception:
                     log.debug("rerun disconnect failed", exc_info=True)
                 self._rec = None
+
+
+def open_trace(settings: TraceSettings, session: Any) -> TraceSink:
+    """A service's sink, opened after its Zenoh ``session`` so that a bad link config leaves
+    no file behind; if the file cannot be opened, the session is closed before the
+    :class:`TraceFileError` (a config error) propagates."""
+    try:
+        return TraceSink.from_settings(settings)
+    except BaseException:
+        session.close()
+        raise

@@ -28,7 +28,7 @@ import numpy as np
 
 from controller.entry import CONFIG_ERRORS, service_main
 from controller.sdnotify import Notifier, apply_scheduling, settle_memory
-from controller.telemetry import TraceSink
+from controller.telemetry import open_trace
 from controller.transport import (
     CanSettings,
     CountingChannel,
@@ -61,12 +61,8 @@ def run(config: PlantConfig, stop: threading.Event) -> dict[str, Any]:
     timeline_ns = config.trace.epoch_ns if config.trace.epoch_ns >= 0 else origin_ns
     notifier = Notifier()
     apply_scheduling(config.loop.cpu_affinity, 0)
-    trace = TraceSink.from_settings(config.trace)  # first: an unwritable path is a config error
-    try:
-        zenoh = ZenohSession(listen=config.zenoh.listen, connect=config.zenoh.connect)
-    except BaseException:
-        trace.close()
-        raise
+    zenoh = ZenohSession(listen=config.zenoh.listen, connect=config.zenoh.connect)
+    trace = open_trace(config.trace, zenoh)
     trace.blueprint(BLUEPRINT)
     channels: list[Any] = []
     emulator: PlantEmulator | None = None

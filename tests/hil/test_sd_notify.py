@@ -113,13 +113,15 @@ def test_a_stalled_loop_stops_the_watchdog(tmp_path):
         ("stickslip-controller", "trace.rrd_path=/nonexistent/c.rrd", "trace.rrd_path"),
     ],
 )
-def test_bad_config_exits_2_with_a_clear_message(service, setting, named):
+def test_bad_config_exits_2_with_a_clear_message(service, setting, named, tmp_path):
     result = subprocess.run(
         [*entry_point(service), "--set", setting],
         capture_output=True,
         text=True,
         timeout=60,
         check=False,
+        cwd=tmp_path,
     )
     assert result.returncode == 2
+    assert list(tmp_path.iterdir()) == []  # refused before any file is written
     assert named in result.stderr
