@@ -13,10 +13,10 @@ import time
 
 import numpy as np
 
-from hil.simulate import Scenario, simulate
-from hil.sweep import scenario_grid, sweep
+from controller.well import default_well
+from hil.studies.simulate import Scenario, simulate
+from hil.studies.sweep import scenario_grid, sweep
 from plant_emulator.reference import simulate_distributed
-from plant_emulator.well import default_well
 
 SIM_SECONDS = 60.0
 REPEATS = 7

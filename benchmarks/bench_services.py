@@ -26,11 +26,11 @@ import time
 from pathlib import Path
 from typing import Any
 
-from controller.clock import MonotonicClock
-from controller.stats import DurationHistogram
-from hil.harness import HilSession, run_hil
-from hil.scenario import load_scenario, scenario_from_mapping
-from hil.virtual_loop import run_virtual
+from controller.process.clock import MonotonicClock
+from controller.process.stats import DurationHistogram
+from hil.harness.scenario import load_scenario, scenario_from_mapping
+from hil.harness.session import HilSession, run_hil
+from hil.harness.virtual_loop import run_virtual
 
 # a bare loop "overruns" when it wakes so late that a tick's typical compute would not fit
 OVERRUN_MARGIN = 0.8

@@ -21,8 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from hil.harness import HilSession
-from hil.scenario import scenario_from_mapping
+from hil.harness.scenario import scenario_from_mapping
+from hil.harness.session import HilSession
 
 
 def rss_mib(pid: int) -> float:

@@ -46,7 +46,7 @@ def drive(variant: str, minutes: float, sample_minutes: float, rrd_path: str) ->
     )
     from controller.runtime import ControllerRuntime
     from controller.telemetry import TraceSink
-    from controller.transport import InMemoryChannel
+    from controller.transport.channel import InMemoryChannel
     from controller.wire import BitMeasurement
 
     config = ControllerConfig(

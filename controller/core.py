@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from controller.config import LawSettings, SafetySettings
 from controller.delay_line import EXTRAPOLATED, GAP, INTERPOLATED, DelayLine
 from controller.law import DelayedFeedbackGains, delayed_feedback
-from controller.stats import DurationHistogram
+from controller.process.stats import DurationHistogram
 from controller.wire import CommandSource
 
 REJECT_REASONS = ("non_finite", "out_of_range", "too_old", "future", "duplicate", "tool_fault")

@@ -12,7 +12,7 @@ from typing import Any
 
 from controller.config import ControllerConfig
 from controller.core import ControllerCore, TickResult
-from controller.stats import DurationHistogram
+from controller.process.stats import DurationHistogram
 from controller.telemetry import TraceSink
 from controller.wire import (
     MWD_STATUS_OK,

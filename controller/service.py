@@ -21,14 +21,14 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from controller.clock import MonotonicClock
 from controller.config import ControllerConfig
-from controller.entry import service_main
+from controller.process.clock import MonotonicClock
+from controller.process.entry import service_main
+from controller.process.notify import Notifier, apply_scheduling, settle_memory
+from controller.process.stats import DurationHistogram
 from controller.runtime import ControllerRuntime
-from controller.sdnotify import Notifier, apply_scheduling, settle_memory
-from controller.stats import DurationHistogram
 from controller.telemetry import open_trace
-from controller.transport import (
+from controller.transport.channel import (
     CanSettings,
     ZenohSession,
     open_can_channel,

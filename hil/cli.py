@@ -17,10 +17,10 @@ from typing import Any
 import numpy as np
 
 from controller.law import DelayedFeedbackGains
-from hil.metrics import summarize
-from hil.simulate import CONTROLLERS, TRACE_COLUMNS, Scenario, Trace, simulate
-from hil.sweep import scenario_grid, sweep
-from plant_emulator.well import Well, WellError, load_well
+from controller.well import Well, WellError, load_well
+from hil.studies.metrics import summarize
+from hil.studies.simulate import CONTROLLERS, TRACE_COLUMNS, Scenario, Trace, simulate
+from hil.studies.sweep import scenario_grid, sweep
 
 EXIT_USAGE = 2
 
@@ -71,7 +71,7 @@ def run_simulate(
     if csv_path is not None:
         write_csv(trace, csv_path)
     if plot_path is not None:
-        from hil.plots import plot_trace
+        from hil.studies.plots import plot_trace
 
         plot_trace(
             trace,
@@ -83,7 +83,7 @@ def run_simulate(
 
 
 def _run_synthesis_command(args: argparse.Namespace, well: Well) -> dict[str, Any]:
-    from hil import certify
+    from hil.certify import commands as certify
 
     if args.command == "synthesize":
         if args.omega_bound <= 0.0 or args.sigma <= 0.0:
@@ -108,17 +108,17 @@ def _run_synthesis_command(args: argparse.Namespace, well: Well) -> dict[str, An
 
 
 def _run_hil_command(args: argparse.Namespace) -> Any:
-    from hil.scenario import builtin_scenarios, load_scenario
+    from hil.harness.scenario import builtin_scenarios, load_scenario
 
     if args.hil_command == "scenarios":
         return builtin_scenarios()
-    from hil.harness import run_hil
+    from hil.harness.session import run_hil
 
     return run_hil(load_scenario(args.scenario), args.transport, args.out, args.mode, args.duration)
 
 
 def _run_review(args: argparse.Namespace) -> None:
-    from hil.review import format_text, plot_dashboard, review
+    from hil.review.report import format_text, plot_dashboard, review
 
     report, contents = review(*args.targets)
     if args.plot is not None:
@@ -274,11 +274,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         elif args.command == "review":
             _run_review(args)
         elif args.command == "demo":
-            from hil.demo import run_demo
+            from hil.studies.demo import run_demo
 
             write_json(run_demo(well, args.out), None)
         elif args.command == "figures":
-            from hil.figures import write_paper_figures
+            from hil.studies.figures import write_paper_figures
 
             table = write_paper_figures(well, args.out, args.duration)
             write_json(table, None)

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 from controller.config import TraceSettings
 from controller.settings import require
-from controller.transport import FaultSettings
+from controller.transport.channel import FaultSettings
 from plant_emulator.actuator import ActuatorSettings
 from plant_emulator.mwd import MwdSettings
 

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from controller.telemetry import TraceSink
+from controller.well import Well
 from controller.wire import (
     SurfaceSample,
     TopDriveCommand,
@@ -27,7 +28,6 @@ from plant_emulator.config import PlantConfig
 from plant_emulator.disturbance import bounded_disturbance
 from plant_emulator.mwd import MwdTool
 from plant_emulator.stepper import TRACE_COLUMNS, DrillstringStepper, PlantSample
-from plant_emulator.well import Well
 
 
 def _signals(sample: PlantSample) -> tuple[float, ...]:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import brentq
 
-from plant_emulator.well import Well
+from controller.well import Well
 
 
 def sliding_friction_coefficient(well: Well, z: np.ndarray | float) -> np.ndarray:

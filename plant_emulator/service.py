@@ -26,20 +26,20 @@ from typing import Any
 
 import numpy as np
 
-from controller.entry import CONFIG_ERRORS, service_main
-from controller.sdnotify import Notifier, apply_scheduling, settle_memory
+from controller.process.entry import CONFIG_ERRORS, service_main
+from controller.process.notify import Notifier, apply_scheduling, settle_memory
 from controller.telemetry import open_trace
-from controller.transport import (
+from controller.transport.channel import (
     CanSettings,
     CountingChannel,
     FaultInjector,
     ZenohSession,
     open_can_channel,
 )
+from controller.well import WellError, load_well
 from controller.wire import KEY_CLOCK, KEY_COMMAND, KEY_MWD, KEY_SURFACE, ClockTick
 from plant_emulator.config import PlantConfig
 from plant_emulator.emulator import TRACE_PATHS, PlantEmulator
-from plant_emulator.well import WellError, load_well
 
 log = logging.getLogger("stickslip.plant")
 
@@ -156,7 +156,7 @@ def _realtime(
     stop: threading.Event,
     epoch_ns: int,
 ) -> dict[str, Any]:
-    from controller.clock import MonotonicClock
+    from controller.process.clock import MonotonicClock
 
     clock = MonotonicClock()
     step_ns = round(emulator.step_s * 1e9)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from plant_emulator.well import Well, default_well
+from controller.well import Well, default_well
 
 
 @pytest.fixture(scope="session")

@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 
-from controller.transport import CanChannel, CanSettings, ZenohSession
+from controller.transport.channel import CanChannel, CanSettings, ZenohSession
 from controller.wire import (
     CAN_ID_BIT_SPEED,
     KEY_COMMAND,
@@ -22,9 +22,9 @@ from controller.wire import (
     CanFrame,
     encode_mwd_frames,
 )
-from hil.harness import HilSession, run_hil
-from hil.review import review
-from hil.scenario import scenario_from_mapping
+from hil.harness.scenario import scenario_from_mapping
+from hil.harness.session import HilSession, run_hil
+from hil.review.report import review
 
 
 def _scenario(mode="lockstep", duration=20.0, **sections):

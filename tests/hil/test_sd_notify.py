@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from hil.harness import entry_point, free_port
+from hil.harness.session import entry_point, free_port
 
 
 def _listen(path: Path) -> socket.socket:

@@ -7,12 +7,12 @@ import json
 import numpy as np
 import pytest
 
-from hil.harness import run_hil
-from hil.metrics import METRIC_KEYS
-from hil.rrd import read_rrd
-from hil.scenario import load_scenario, scenario_from_mapping
-from hil.simulate import Scenario, simulate
-from plant_emulator.well import default_well
+from controller.well import default_well
+from hil.harness.scenario import load_scenario, scenario_from_mapping
+from hil.harness.session import run_hil
+from hil.review.rrd import read_rrd
+from hil.studies.metrics import METRIC_KEYS
+from hil.studies.simulate import Scenario, simulate
 
 
 def test_lockstep_over_can_suppresses_stick_slip_and_writes_merged_traces(tmp_path):

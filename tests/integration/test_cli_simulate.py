@@ -8,7 +8,7 @@ import json
 import pytest
 
 from hil.cli import main
-from hil.metrics import METRIC_KEYS
+from hil.studies.metrics import METRIC_KEYS
 
 
 def test_simulate_writes_csv_summary_and_plot(tmp_path):

@@ -19,11 +19,11 @@ from controller.synthesis.solve import (
     synthesize_gains,
 )
 from controller.synthesis.verify import verify_certificate
-from hil.certify import run_analyze
+from hil.certify.commands import run_analyze
+from hil.certify.design_model import synthesis_model
+from hil.certify.envelope import check_envelope
 from hil.cli import main
-from hil.design_model import synthesis_model
-from hil.envelope import check_envelope
-from hil.simulate import Scenario, simulate
+from hil.studies.simulate import Scenario, simulate
 
 pytestmark = pytest.mark.solver
 

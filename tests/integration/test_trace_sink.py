@@ -10,8 +10,8 @@ from rerun.chunk import RrdReader
 
 from controller.config import TraceSettings
 from controller.telemetry import TraceSink
-from hil.review import review
-from hil.rrd import read_rrd
+from hil.review.report import review
+from hil.review.rrd import read_rrd
 
 
 @pytest.mark.parametrize("write_footer", [False, True])

@@ -12,8 +12,8 @@ import pytest
 from controller.synthesis.certificate import CertificateError, parse_certificate
 from controller.synthesis.phi import BLOCKS, block_sizes, phi_matrix
 from controller.synthesis.verify import verify_certificate
+from hil.certify.design_model import synthesis_model
 from hil.cli import main
-from hil.design_model import synthesis_model
 
 PRINTED = Path(__file__).resolve().parents[2] / "deploy" / "certificates" / "paper_printed.json"
 

@@ -11,7 +11,7 @@ import pytest
 
 from controller.config import ControllerConfig
 from controller.settings import load_settings
-from hil.harness import dump_toml
+from hil.harness.session import dump_toml
 from plant_emulator.config import PlantConfig
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -102,7 +102,7 @@ def test_dump_toml_round_trips():
 
 
 def test_rig_example_config_parses_and_needs_allow_remote():
-    from controller.transport import TransportConfigError, require_loopback_endpoint
+    from controller.transport.channel import TransportConfigError, require_loopback_endpoint
 
     rig = load_settings(ControllerConfig, ROOT / "deploy" / "config" / "controller-rig.toml")
     assert rig.zenoh.allow_remote is True

@@ -17,7 +17,7 @@ from controller.law import (
     delayed_feedback,
     top_drive_command,
 )
-from hil.simulate import Scenario, simulate
+from hil.studies.simulate import Scenario, simulate
 from plant_emulator.stepper import DrillstringStepper
 
 

@@ -7,7 +7,7 @@ import uuid
 
 import pytest
 
-from controller.transport import (
+from controller.transport.channel import (
     CanChannel,
     CanSettings,
     CountingChannel,
@@ -99,7 +99,7 @@ def test_can_channel_without_a_server_does_not_raise():
 
 
 def test_zenoh_pair_on_loopback():
-    from hil.harness import free_port
+    from hil.harness.session import free_port
 
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     a = ZenohSession(listen=[endpoint])

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from controller.well import WellError, load_well
 from hil.cli import main
-from plant_emulator.well import WellError, load_well
 
 
 def test_default_constants_match_the_paper(well):
@@ -31,7 +31,7 @@ def test_constants_cli_prints_json(capsys):
 
 
 def _default_text() -> str:
-    return resources.files("plant_emulator").joinpath("default_well.toml").read_text()
+    return resources.files("controller").joinpath("default_well.toml").read_text()
 
 
 def _write(tmp_path: Path, text: str) -> Path:

@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 
 from controller.wire import CommandSource
-from hil.metrics import METRIC_KEYS, summarize
-from hil.rrd import RrdContents, read_rrd
+from hil.review.rrd import RrdContents, read_rrd
+from hil.studies.metrics import METRIC_KEYS, summarize
 
 
 def rrd_files(target: Path) -> list[Path]:

@@ -6,10 +6,10 @@ import json
 from pathlib import Path
 from typing import Any
 
-from hil.metrics import summarize
-from hil.plots import plot_pair
-from hil.simulate import Scenario, Trace, simulate
-from plant_emulator.well import Well
+from controller.well import Well
+from hil.studies.metrics import summarize
+from hil.studies.plots import plot_pair
+from hil.studies.simulate import Scenario, Trace, simulate
 
 SETPOINTS = (10.0, 40.0)
 FIGURES = (

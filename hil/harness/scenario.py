@@ -82,7 +82,7 @@ def scenario_from_mapping(data: dict[str, Any], name: str) -> HilScenario:
 
 
 def builtin_scenarios() -> list[str]:
-    folder = resources.files("hil").joinpath("scenarios")
+    folder = resources.files("hil.harness").joinpath("scenarios")
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
@@ -95,7 +95,7 @@ def load_scenario(name_or_path: str) -> HilScenario:
             raise SettingsError(f"{path}: cannot read: {exc.strerror}") from None
         name = path.stem
     else:
-        resource = resources.files("hil").joinpath("scenarios", f"{name_or_path}.toml")
+        resource = resources.files("hil.harness").joinpath("scenarios", f"{name_or_path}.toml")
         if not resource.is_file():
             raise SettingsError(
                 f"unknown scenario {name_or_path!r}; built in: {', '.join(builtin_scenarios())}"

@@ -2,7 +2,7 @@
 
 The certificate speaks of x = z - z_bar, the bit speed's deviation from the closed
 loop's own equilibrium z_bar under the certificate's gains, with f the friction
-deviation T_nl(z) - T_nl(z_bar) (:mod:`hil.design_model`).  Each trial starts the
+deviation T_nl(z) - T_nl(z_bar) (:mod:`hil.certify.design_model`).  Each trial starts the
 drillstring from a random smooth history phi on [-2tau, 0] (the law having run on it
 too), adds the bounded disturbance |omega| <= sqrt(omega_bound) of the certificate, and
 checks ||x(t)||^2 <= e^{-sigma t} (alpha2/alpha1 ||phi||_h^2 - mu) + mu at every sample,
@@ -22,10 +22,10 @@ from scipy.optimize import brentq
 from controller.law import DelayedFeedbackGains
 from controller.synthesis.bounds import certificate_bounds
 from controller.synthesis.certificate import Certificate
-from hil.simulate import Scenario, simulate
+from controller.well import Well
+from hil.studies.simulate import Scenario, simulate
 from plant_emulator.friction import sliding_bit_torque
 from plant_emulator.stepper import DrillstringStepper
-from plant_emulator.well import Well
 
 
 def closed_loop_equilibrium(well: Well, omega0: float, k1: float) -> float:

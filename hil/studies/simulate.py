@@ -12,11 +12,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controller.law import DelayedFeedbackGains
-from hil.fast_loop import DERIVATIVE_MODES, run_delayed_feedback
+from controller.well import Well
+from hil.studies.fast_loop import DERIVATIVE_MODES, run_delayed_feedback
 from plant_emulator import kernel
 from plant_emulator.disturbance import bounded_disturbance
 from plant_emulator.stepper import DEFAULT_MAX_STEP_S, TRACE_COLUMNS, DrillstringStepper
-from plant_emulator.well import Well
 
 CONTROLLERS = ("none", "paper")
 

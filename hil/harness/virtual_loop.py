@@ -15,11 +15,11 @@ import numpy as np
 
 from controller.runtime import ControllerRuntime
 from controller.telemetry import TraceSink
-from controller.transport import CountingChannel, FaultInjector, InMemoryChannel
-from hil.metrics import summarize
-from hil.scenario import CONTROLLER_SECTIONS, PLANT_SECTIONS, HilScenario, merge_sections
+from controller.transport.channel import CountingChannel, FaultInjector, InMemoryChannel
+from controller.well import load_well
+from hil.harness.scenario import CONTROLLER_SECTIONS, PLANT_SECTIONS, HilScenario, merge_sections
+from hil.studies.metrics import summarize
 from plant_emulator.emulator import PlantEmulator
-from plant_emulator.well import load_well
 
 
 @dataclass

@@ -6,9 +6,9 @@ from collections.abc import Iterable
 from dataclasses import asdict
 from typing import Any
 
-from hil.metrics import summarize
-from hil.simulate import Scenario, simulate
-from plant_emulator.well import Well
+from controller.well import Well
+from hil.studies.metrics import summarize
+from hil.studies.simulate import Scenario, simulate
 
 
 def sweep(well: Well, scenarios: Iterable[Scenario]) -> list[dict[str, Any]]:

@@ -26,8 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from hil.metrics import METRIC_KEYS, summarize
-from hil.scenario import HilScenario
+from hil.harness.scenario import HilScenario
+from hil.studies.metrics import METRIC_KEYS, summarize
 
 READY_TIMEOUT_S = 60.0
 STOP_TIMEOUT_S = 10.0
@@ -348,7 +348,7 @@ def summarize_run(out: Path) -> dict[str, Any]:
         data = np.load(out / "plant_trace.npz")
         summary: dict[str, Any] = dict(summarize(data["t"], data["bit_speed"], data["axial_y"]))
     else:
-        from hil.review import review
+        from hil.review.report import review
 
         report, _ = review(*sorted(out.glob("plant*.rrd")))
         summary = {key: report[key] for key in METRIC_KEYS}

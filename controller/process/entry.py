@@ -16,10 +16,10 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
 
-from controller.sdnotify import ignore_stop_signals, install_stop_handlers
+from controller.process.notify import ignore_stop_signals, install_stop_handlers
 from controller.settings import SettingsError, load_settings
 from controller.telemetry import TraceFileError
-from controller.transport import TransportConfigError
+from controller.transport.channel import TransportConfigError
 
 C = TypeVar("C")
 CONFIG_ERRORS: tuple[type[Exception], ...] = (SettingsError, TransportConfigError, TraceFileError)

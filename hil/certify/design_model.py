@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from controller.synthesis.certificate import LinearModel
-from plant_emulator.well import Well
+from controller.well import Well
 
 
 def friction_deviation_bound(well: Well) -> float:

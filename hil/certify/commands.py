@@ -1,7 +1,7 @@
 """The synthesis subcommands: verify, synthesize, envelope, analyze (offline tools).
 
 They glue :mod:`controller.synthesis` to a well: a certificate without ``model`` takes
-the synthesis model of the well (:mod:`hil.design_model`).
+the synthesis model of the well (:mod:`hil.certify.design_model`).
 """
 
 from __future__ import annotations
@@ -18,9 +18,9 @@ from controller.synthesis.analysis import LoopParameters, analyse
 from controller.synthesis.bounds import certificate_bounds
 from controller.synthesis.certificate import Certificate, CertificateError, parse_certificate
 from controller.synthesis.verify import verify_certificate
-from hil.design_model import synthesis_model
-from hil.envelope import check_envelope, closed_loop_equilibrium
-from plant_emulator.well import Well
+from controller.well import Well
+from hil.certify.design_model import synthesis_model
+from hil.certify.envelope import check_envelope, closed_loop_equilibrium
 
 MISMATCH = 0.05
 

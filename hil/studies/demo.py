@@ -14,13 +14,13 @@ from typing import Any
 
 import numpy as np
 
-from hil.figures import write_paper_figures
-from hil.harness import run_hil
-from hil.metrics import summarize
-from hil.plots import plot_trace
-from hil.scenario import load_scenario
-from hil.simulate import Scenario, Trace, simulate
-from plant_emulator.well import Well
+from controller.well import Well
+from hil.harness.scenario import load_scenario
+from hil.harness.session import run_hil
+from hil.studies.figures import write_paper_figures
+from hil.studies.metrics import summarize
+from hil.studies.plots import plot_trace
+from hil.studies.simulate import Scenario, Trace, simulate
 
 DEMO_SCENARIO = "demo"
 FIGURE_DURATION_S = 40.0

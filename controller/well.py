@@ -150,7 +150,7 @@ def well_from_mapping(data: dict[str, Any], source: str = "<mapping>") -> Well:
 def load_well(path: str | Path | None = None) -> Well:
     """Load a well from a TOML file, or the paper's default well when ``path`` is None."""
     if path is None:
-        text = resources.files("plant_emulator").joinpath(DEFAULT_WELL_RESOURCE).read_text()
+        text = resources.files("controller").joinpath(DEFAULT_WELL_RESOURCE).read_text()
         source = "default well"
     else:
         try:

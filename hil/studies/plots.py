@@ -9,7 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
-from hil.simulate import Trace
+from hil.studies.simulate import Trace
 
 SIGNALS = {
     "bit_speed": ("bit speed z(t) [rad/s]", "bit_speed"),
