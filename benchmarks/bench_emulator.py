@@ -14,8 +14,8 @@ import time
 import numpy as np
 
 from controller.well import default_well
-from hil.studies.simulate import Scenario, simulate
-from hil.studies.sweep import scenario_grid, sweep
+from hil.studies.simulate import Case, simulate
+from hil.studies.sweep import case_grid, sweep
 from plant_emulator.reference import simulate_distributed
 
 SIM_SECONDS = 60.0
@@ -33,13 +33,13 @@ def _best_of(fn, repeats: int) -> float:
 
 def main() -> None:
     well = default_well()
-    simulate(well, Scenario(omega0=10.0, duration=1.0))  # compile / load the cache
-    simulate(well, Scenario(omega0=10.0, duration=1.0, controller="paper"))
+    simulate(well, Case(omega0=10.0, duration=1.0))  # compile / load the cache
+    simulate(well, Case(omega0=10.0, duration=1.0, controller="paper"))
     results = {}
     for controller in ("none", "paper"):
         best, median = _best_of(
             lambda c=controller: simulate(
-                well, Scenario(omega0=10.0, duration=SIM_SECONDS, controller=c)
+                well, Case(omega0=10.0, duration=SIM_SECONDS, controller=c)
             ),
             REPEATS,
         )
@@ -52,8 +52,8 @@ def main() -> None:
     start = time.perf_counter()
     rows = sweep(
         well,
-        scenario_grid(
-            Scenario(omega0=1.0, duration=SIM_SECONDS, controller="paper"),
+        case_grid(
+            Case(omega0=1.0, duration=SIM_SECONDS, controller="paper"),
             np.linspace(5.0, 60.0, 100),
         ),
     )

@@ -1,4 +1,5 @@
-"""Controller service configuration: TOML sections [law], [safety], [loop], [zenoh], [mwd], [trace].
+"""Controller service configuration: TOML sections [law], [safety], [loop], [zenoh], [can],
+[mwd], [trace].
 
 See ``deploy/config/controller.toml`` for a commented example and
 :mod:`controller.settings` for the precedence (defaults < file < ``--set`` overrides).
@@ -6,43 +7,72 @@ See ``deploy/config/controller.toml`` for a commented example and
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from typing import Any, ClassVar
 
-from controller.law import PAPER_K0, PAPER_K1
-from controller.settings import require
+from controller.laws import LAWS, KernelLaw, LawContext
+from controller.settings import SettingsError, from_mapping, require
+from controller.telemetry import TraceSettings
+from controller.transport.can import CanSettings
+from controller.transport.links import LINKS
+from controller.transport.zenoh import ZenohSettings
+from controller.well import WellError, load_well
 
-LAW_MODES = ("paper", "product")
 LOOP_MODES = ("realtime", "lockstep")
-MWD_TRANSPORTS = ("can", "zenoh")
 
 
 @dataclass(frozen=True)
 class LawSettings:
-    """``paper``: (26) literally, setpoint = Omega0.  ``product``: (26) about the requested
-    bit speed (setpoint) plus integral action and the stall guard."""
+    """The ``[law]`` table: which law (``mode``, any name in :data:`controller.laws.LAWS`),
+    what it is asked for, and the delay compensation every law shares.
+
+    Keys this table does not name are the law's own tuning (``k0``, ``k1``, ...): they are
+    checked against the law's ``Tuning`` dataclass and kept in ``tuning``.  ``tau`` is the
+    string's delay; 0 (the default) derives it from ``well`` (a well TOML; empty: the
+    paper's table), so a user's well gets its own tau unless the operator overrides it.
+    """
+
+    OPEN_FIELD: ClassVar[str] = "tuning"
 
     mode: str = "product"
-    k0: float = PAPER_K0
-    k1: float = PAPER_K1
     setpoint: float = 40.0
-    tau: float = 0.3718598929810013
-    integral_gain: float = 0.3
-    stall_guard_speed: float = 6.7
+    tau: float = 0.0
+    well: str = ""
     stick_threshold: float = 0.1
     # 100 ms: the centred fit is also the derivative filter that keeps the paper's gains
     # stable when the string's delay differs from tau (README, "Does the loop really work?")
     derivative_window_s: float = 0.1
     actuation_lead_s: float = -1.0  # < 0: half a control period (the actuator's hold)
+    tuning: Any = None
 
     def __post_init__(self) -> None:
-        require(self.mode in LAW_MODES, f"law.mode: one of {LAW_MODES}, got {self.mode!r}")
-        require(self.tau > 0, f"law.tau: must be > 0, got {self.tau}")
-        require(self.integral_gain >= 0, "law.integral_gain: must be >= 0")
-        require(self.stall_guard_speed >= 0, "law.stall_guard_speed: must be >= 0")
+        law = LAWS.get(self.mode)
+        require(law is not None, f"law.mode: one of {tuple(sorted(LAWS))}, got {self.mode!r}")
+        assert law is not None
+        raw = self.tuning if self.tuning is not None else {}
+        if not isinstance(raw, law.Tuning):
+            if not isinstance(raw, dict):
+                raise SettingsError(f"law.tuning: expected a table, got {raw!r}")
+            object.__setattr__(self, "tuning", from_mapping(law.Tuning, raw, "law"))
+        require(math.isfinite(self.tau) and self.tau >= 0, "law.tau: must be > 0 (0: from well)")
+        if self.tau == 0.0:
+            try:
+                tau = load_well(self.well or None).constants().tau
+            except WellError as exc:
+                raise SettingsError(f"law.well: {exc}") from None
+            object.__setattr__(self, "tau", tau)
         require(self.stick_threshold >= 0, "law.stick_threshold: must be >= 0")
         require(
             0 < self.derivative_window_s < self.tau, "law.derivative_window_s: must lie in (0, tau)"
         )
+
+    def context(self, safety: SafetySettings) -> LawContext:
+        return LawContext(self.setpoint, self.stick_threshold, safety.min_speed, safety.max_speed)
+
+    def build(self, safety: SafetySettings) -> KernelLaw:
+        """The configured law, ready to run."""
+        return LAWS[self.mode](self.tuning, self.context(safety))
 
 
 @dataclass(frozen=True)
@@ -86,54 +116,16 @@ class LoopSettings:
 
 
 @dataclass(frozen=True)
-class ZenohSettings:
-    """Explicit endpoints, no scouting.  Non-loopback endpoints need ``allow_remote``
-    (a rig whose Zenoh router is on the rig network); defaults and tests stay on loopback."""
-
-    listen: list[str] = field(default_factory=list)
-    connect: list[str] = field(default_factory=lambda: ["tcp/127.0.0.1:7447"])
-    mode: str = "peer"
-    allow_remote: bool = False
-
-
-@dataclass(frozen=True)
 class MwdLinkSettings:
+    """``transport``: the MWD link by name (:data:`controller.transport.links.LINKS`)."""
+
     transport: str = "can"
-    can_interface: str = "remote"
-    can_channel: str = "ws://127.0.0.1:54701/"
 
     def __post_init__(self) -> None:
         require(
-            self.transport in MWD_TRANSPORTS,
-            f"mwd.transport: one of {MWD_TRANSPORTS}, got {self.transport!r}",
+            self.transport in LINKS,
+            f"mwd.transport: one of {tuple(LINKS)}, got {self.transport!r}",
         )
-
-
-@dataclass(frozen=True)
-class TraceSettings:
-    rrd_path: str = "controller.rrd"
-    recording_id: str = "stickslip"
-    stats_path: str = ""
-    flush_rows: int = 2000
-    # a footer indexes every chunk and the sink holds that index in memory until it closes
-    write_footer: bool = False
-    rotate_minutes: float = 0.0  # > 0: a new file this often ({start} names each one)
-    keep_files: int = 0  # > 0: the newest files of rrd_path's pattern kept, older deleted
-    epoch_ns: int = -1  # < 0: the process start; the harness sets one for every process
-
-    def __post_init__(self) -> None:
-        require(self.flush_rows >= 1, "trace.flush_rows: must be >= 1")
-        require(
-            self.rotate_minutes == 0.0 or self.rotate_minutes >= 1.0,
-            f"trace.rotate_minutes: 0 (never) or >= 1, got {self.rotate_minutes!r}",
-        )
-        require(self.keep_files >= 0, "trace.keep_files: must be >= 0 (0 keeps every file)")
-        if self.rotate_minutes or self.keep_files:
-            require(
-                "{start}" in self.rrd_path,
-                "trace.rrd_path: must contain {start} when trace.rotate_minutes or "
-                f"trace.keep_files is set, got {self.rrd_path!r}",
-            )
 
 
 @dataclass(frozen=True)
@@ -143,4 +135,5 @@ class ControllerConfig:
     loop: LoopSettings = field(default_factory=LoopSettings)
     zenoh: ZenohSettings = field(default_factory=ZenohSettings)
     mwd: MwdLinkSettings = field(default_factory=MwdLinkSettings)
+    can: CanSettings = field(default_factory=CanSettings)
     trace: TraceSettings = field(default_factory=TraceSettings)

@@ -1,20 +1,18 @@
-"""One control period, without I/O: validate measurements, evaluate the law, apply safety.
+"""One control period, without I/O: the delay line, the law and safety, composed.
 
-The service feeds :meth:`ControllerCore.ingest` with every decoded measurement and calls
-:meth:`ControllerCore.tick` once per period with the clock's time.  The command pipeline:
+The runtime feeds :meth:`ControllerCore.ingest` with every decoded bit-speed sample and
+:meth:`ControllerCore.observe_surface` with every surface sample, and calls
+:meth:`ControllerCore.tick` once per period with the clock's time.  Per tick:
 
 1. z, z' at t - tau + lead from the delay line (``lead`` compensates the actuator's
    hold of the command over the next period);
-2. the law: ``paper`` is (26) literally, Omega = Omega0 + K0 z' + K1 (z - Omega0);
-   ``product`` tracks the requested bit speed z_ref with no steady-state error,
-   Omega = I + K0 z' + K1 (z - z_ref), I' = K_i (z_ref - z), and never holds the bit
-   stuck: while z <= stick_threshold the command stays at or above the stall-guard speed
-   (above W_ob R_b mu_sb / c_a the string torque must eventually break the bit free);
-3. a short gap around t - tau while samples still arrive -> hold the command; stale
-   data (none accepted for ``stale_timeout_s``) or latency above tau beyond the
-   extrapolation horizon -> the operator's fallback speed, recorded as an event; feedback
-   resumes, bumplessly, once the delay line covers t - tau again;
-4. saturation to [min_speed, max_speed] and the acceleration limit.
+2. the fallback policy (:mod:`controller.safety`) decides who commands: the law, a hold,
+   the fallback speed or start-up;
+3. the law (:mod:`controller.laws`, chosen by name) turns the delayed bit speed and the
+   surface signals into a target; on (re)engagement it starts bumplessly from the
+   command in force;
+4. the command limiter (finite, saturated, rate-limited) makes every target, whatever
+   its source, the command that is published.
 """
 
 from __future__ import annotations
@@ -23,12 +21,13 @@ import math
 from dataclasses import dataclass, field
 
 from controller.config import LawSettings, SafetySettings
-from controller.delay_line import EXTRAPOLATED, GAP, INTERPOLATED, DelayLine
-from controller.law import DelayedFeedbackGains, delayed_feedback
+from controller.delay_line import DelayLine
+from controller.laws import LawInputs
 from controller.process.stats import DurationHistogram
-from controller.wire import CommandSource
+from controller.safety import REJECT_REASONS, CommandLimiter, FallbackPolicy, MeasurementGate
+from controller.wire import MWD_STATUS_OK, CommandSource
 
-REJECT_REASONS = ("non_finite", "out_of_range", "too_old", "future", "duplicate", "tool_fault")
+__all__ = ["REJECT_REASONS", "ControllerCore", "TickResult"]
 
 
 @dataclass
@@ -40,6 +39,7 @@ class TickResult:
     zdot_delayed: float
     source: int
     events: list[str] = field(default_factory=list)
+    published: bool = True
 
 
 class ControllerCore:
@@ -49,84 +49,87 @@ class ControllerCore:
         safety: SafetySettings,
         period_s: float,
         initial_speed: float | None = None,
+        silent_until_heard: bool = False,
     ):
-        self.law = law
+        self.settings = law
         self.safety = safety
         self.period_s = period_s
-        self.gains = DelayedFeedbackGains(law.k0, law.k1)
+        self.law = law.build(safety)
         self.tau_ns = round(law.tau * 1e9)
         lead = law.actuation_lead_s if law.actuation_lead_s >= 0 else 0.5 * period_s
         self.lead_ns = round(lead * 1e9)
-        self.fallback_target = safety.fallback_speed if safety.fallback_speed >= 0 else law.setpoint
         self.delay_line = DelayLine(
             horizon_s=2.0 * law.tau + 1.0,
             window_s=law.derivative_window_s,
             max_extrapolation_s=safety.max_extrapolation_s,
         )
+        self.gate = MeasurementGate(safety, self.delay_line.horizon_ns)
+        self.policy = FallbackPolicy(safety, silent_until_heard)
+        self.fallback_target = safety.fallback_speed if safety.fallback_speed >= 0 else law.setpoint
         start = self.fallback_target if initial_speed is None else initial_speed
-        self.command = self._saturate(start)
-        self.integrator = self.command
-        self.engaged = False
-        self.fell_back = False
+        self.limiter = CommandLimiter(safety, start)
+        self.law.hold(self.limiter.command)
+        self.top_drive_speed: float | None = None
+        self.surface_speed = math.nan
+        self.surface_torque = math.nan
         self.stuck = False
-        self.stall_guard = False
-        self.last_accept_ns: int | None = None
-        self.accepted = 0
-        self.rejected = dict.fromkeys(REJECT_REASONS, 0)
         self.source_counts = dict.fromkeys(CommandSource.NAMES.values(), 0)
         self.latency = DurationHistogram(resolution_s=1e-5, limit_s=5.0)
         self.last_tick_ns: int | None = None
 
+    @property
+    def command(self) -> float:
+        return self.limiter.command
+
+    @property
+    def engaged(self) -> bool:
+        return self.policy.engaged
+
+    @property
+    def accepted(self) -> int:
+        return self.gate.accepted
+
+    @property
+    def rejected(self) -> dict[str, int]:
+        return self.gate.rejected
+
+    def observe_surface(self, top_drive_speed: float, surface_speed: float, torque: float) -> None:
+        """A surface sample: the top drive's speed, the string-top speed and torque."""
+        if not all(math.isfinite(v) for v in (top_drive_speed, surface_speed, torque)):
+            return
+        self.top_drive_speed = top_drive_speed
+        self.surface_speed, self.surface_torque = surface_speed, torque
+        self.limiter.measured(top_drive_speed)
+        if not self.policy.engaged:
+            self.law.hold(self.limiter.saturate(top_drive_speed))
+
     def set_initial_speed(self, speed: float) -> None:
         """Before feedback engages, hold the top drive where it is (bumpless start)."""
-        if not self.engaged and math.isfinite(speed):
-            self.command = self._saturate(speed)
-            self.integrator = self.command
+        self.observe_surface(speed, speed, 0.0)
 
     def reject(self, reason: str) -> None:
-        self.rejected[reason] += 1
+        self.gate.reject(reason)
 
-    def ingest(self, t_sample_ns: int, bit_speed: float, arrival_ns: int) -> bool:
-        """Validate one bit-speed sample and put it in the delay line; False if rejected."""
-        s = self.safety
-        if not math.isfinite(bit_speed):
-            self.reject("non_finite")
+    def ingest(
+        self, t_sample_ns: int, bit_speed: float, arrival_ns: int, status: int = MWD_STATUS_OK
+    ) -> bool:
+        """Check one bit-speed sample and put it in the delay line; False if refused."""
+        reason = self.gate.refusal(t_sample_ns, bit_speed, arrival_ns, status)
+        if reason is None and not self.delay_line.push(t_sample_ns, bit_speed):
+            reason = "duplicate"
+        if reason is not None:
+            self.gate.reject(reason)
             return False
-        if not s.bit_speed_min <= bit_speed <= s.bit_speed_max:
-            self.reject("out_of_range")
-            return False
-        if t_sample_ns > arrival_ns + int(s.future_tolerance_s * 1e9):
-            self.reject("future")
-            return False
-        if arrival_ns - t_sample_ns > self.delay_line.horizon_ns:
-            self.reject("too_old")
-            return False
-        if not self.delay_line.push(t_sample_ns, bit_speed):
-            self.reject("duplicate")
-            return False
-        self.accepted += 1
-        self.last_accept_ns = arrival_ns
+        self.gate.accept(arrival_ns)
         self.latency.add((arrival_ns - t_sample_ns) * 1e-9)
         return True
 
     def _fallback_speed(self) -> float:
-        """The operator's speed: configured, else Omega0 (paper) or the integrator (product).
-
-        In product mode the integrator holds the top-drive speed that kept the bit at the
-        requested speed: the operator's setpoint expressed as a top-drive speed.
-        """
+        """The operator's speed: configured, else the law's (Omega0 for ``paper``, the
+        integrator's top-drive speed for ``product``: the setpoint as a top-drive speed)."""
         if self.safety.fallback_speed >= 0:
             return self.safety.fallback_speed
-        if self.law.mode == "paper":
-            return self.law.setpoint
-        return self._saturate(self.integrator)
-
-    def _saturate(self, omega: float) -> float:
-        return min(max(omega, self.safety.min_speed), self.safety.max_speed)
-
-    def _rate_limit(self, target: float, dt: float) -> float:
-        step = self.safety.max_acceleration * dt
-        return min(max(target, self.command - step), self.command + step)
+        return self.limiter.saturate(self.law.fallback_speed())
 
     def tick(self, now_ns: int) -> TickResult:
         dt = (
@@ -135,65 +138,42 @@ class ControllerCore:
             else max((now_ns - self.last_tick_ns) * 1e-9, 0.0)
         )
         self.last_tick_ns = now_ns
-        events: list[str] = []
         value = self.delay_line.evaluate(now_ns - self.tau_ns + self.lead_ns)
-        stale = self.last_accept_ns is None or (
-            now_ns - self.last_accept_ns > self.safety.stale_timeout_s * 1e9
-        )
-        usable = value.kind == INTERPOLATED or (value.kind == EXTRAPOLATED and not stale)
+        decision = self.policy.decide(value, self.gate.stale(now_ns))
+        events = decision.events
         u = 0.0
-        if not usable and self.engaged and not stale and value.reason == GAP:
-            source, target = CommandSource.HOLD, self.command  # a short gap: hold
-        elif not usable:
-            if self.engaged:
-                reason = (
-                    f"stale data, nothing accepted for {self.safety.stale_timeout_s:g} s"
-                    if stale
-                    else "no sample after t - tau (link silent, or latency above tau)"
-                )
-                self.fallback_target = self._fallback_speed()
-                events.append(f"fallback to {self.fallback_target:g} rad/s: {reason}")
-                self.engaged = False
-                self.fell_back = True
-            source = CommandSource.FALLBACK if self.fell_back else CommandSource.STARTUP
-            target = self.fallback_target if self.fell_back else self.command
-        else:
-            u = delayed_feedback(self.gains, value.z, value.zdot, self.law.setpoint)
-            if not self.engaged:
-                events.append("feedback recovered" if self.fell_back else "feedback engaged")
-                self.engaged = True
-                self.integrator = self.command - u  # bumpless: the first target is the command
-            source = (
-                CommandSource.FEEDBACK if value.kind == INTERPOLATED else CommandSource.EXTRAPOLATED
-            )
-            target = self._law_target(value.z, u, dt, events)
-            if self.stall_guard:
+        target = self.command
+        source = decision.source
+        if decision.feedback:
+            x = LawInputs(value.z, value.zdot, self.surface_speed, self.surface_torque, dt)
+            if decision.engage:
+                self.law.start(self.command, x)
+            step = self.law.step(x)
+            target, u = step.target, step.u
+            events.extend(step.events)
+            if step.guarded:
                 source = CommandSource.STALL_GUARD
             self._track_stick(value.z, events)
-        command = self._rate_limit(self._saturate(target), dt)
-        self.command = command
+            if not math.isfinite(target):
+                decision = self.policy.lose_feedback(
+                    "the law gave a non-finite command (latched)", latch=True
+                )
+                source, u = decision.source, 0.0
+        if decision.fell_back:
+            self.fallback_target = self._fallback_speed()
+            events.append(f"fallback to {self.fallback_target:g} rad/s: {decision.fell_back}")
+        if source == CommandSource.FALLBACK:
+            target = self.fallback_target
+        elif source == CommandSource.STARTUP and self.top_drive_speed is not None:
+            target = self.top_drive_speed
+        command = self.limiter.limit(target, dt)
+        published = self.policy.publishes(source, self.top_drive_speed is not None)
+        self.limiter.commit(command, published)
         self.source_counts[CommandSource.NAMES[source]] += 1
-        return TickResult(now_ns, command, u, value.z, value.zdot, source, events)
-
-    def _law_target(self, z: float, u: float, dt: float, events: list[str]) -> float:
-        law = self.law
-        if law.mode == "paper":
-            return law.setpoint + u
-        target = self.integrator + u
-        saturated = not (self.safety.min_speed < target < self.safety.max_speed)
-        if not saturated:
-            self.integrator += law.integral_gain * (law.setpoint - z) * dt
-        guard = z <= law.stick_threshold and target < law.stall_guard_speed
-        if guard and not self.stall_guard:
-            events.append(f"stall guard: bit stuck, holding >= {law.stall_guard_speed:g} rad/s")
-        self.stall_guard = guard
-        if guard:
-            self.integrator = max(self.integrator, law.stall_guard_speed - u)
-            return law.stall_guard_speed
-        return target
+        return TickResult(now_ns, command, u, value.z, value.zdot, source, events, published)
 
     def _track_stick(self, z: float, events: list[str]) -> None:
-        stuck = z <= self.law.stick_threshold
+        stuck = z <= self.settings.stick_threshold
         if stuck and not self.stuck:
             events.append("stick detected")
         elif self.stuck and not stuck:
@@ -202,9 +182,10 @@ class ControllerCore:
 
     def counters(self) -> dict[str, object]:
         return {
-            "accepted": self.accepted,
-            "rejected": dict(self.rejected),
-            "rejected_total": sum(self.rejected.values()),
+            "accepted": self.gate.accepted,
+            "rejected": dict(self.gate.rejected),
+            "rejected_total": sum(self.gate.rejected.values()),
+            "non_finite_targets": self.limiter.non_finite_targets,
             "sources": dict(self.source_counts),
             "latency_ms": self.latency.summary(),
         }

@@ -13,19 +13,16 @@ from typing import Any
 from controller.config import ControllerConfig
 from controller.core import ControllerCore, TickResult
 from controller.process.stats import DurationHistogram
+from controller.process.timebase import Timebase
 from controller.telemetry import TraceSink
+from controller.transport.channel import Channel
+from controller.transport.links import mwd_link
 from controller.wire import (
-    MWD_STATUS_OK,
-    BitMeasurement,
-    CanFrame,
     CommandSource,
-    DecodedBitSpeed,
-    NonFiniteValueError,
+    DecodedLoads,
     SurfaceSample,
     TopDriveCommand,
     WireError,
-    decode_mwd_frame,
-    unwrap_timestamp_us,
 )
 
 log = logging.getLogger(__name__)
@@ -46,107 +43,107 @@ class ControllerRuntime:
     def __init__(
         self,
         config: ControllerConfig,
-        mwd: Any,
-        surface: Any,
-        command: Any,
+        mwd: Channel[Any],
+        surface: Channel[bytes] | None,
+        command: Channel[bytes],
         trace: TraceSink,
-        epoch_ns: int = 0,
+        timebase: Timebase | None = None,
     ):
         self.config = config
         self.period_s = 1.0 / config.loop.rate_hz
-        self.core = ControllerCore(config.law, config.safety, self.period_s)
+        self.core = ControllerCore(
+            config.law,
+            config.safety,
+            self.period_s,
+            silent_until_heard=config.loop.mode == "realtime",
+        )
         self.mwd = mwd
+        self.link = mwd_link(config.mwd.transport)
         self.surface = surface
         self.command_channel = command
         self.trace = trace
-        self.epoch_ns = epoch_ns
+        self.timebase = timebase or Timebase()
         self.series = trace.series(TRACE_PATHS)
         self.malformed = 0
         self.loads_frames = 0
         self.frames_received = 0
+        self.surface_received = 0
         self.ticks = 0
         self.last_latency_ms = 0.0
-        self.top_drive_speed: float | None = None
         self.measurement_to_command = DurationHistogram(resolution_s=1e-5, limit_s=5.0)
         self._pending_sample_ns: list[int] = []
         self.last_result: TickResult | None = None
 
     def poll_inputs(self, now_ns: int) -> int:
-        """Drain every channel; returns how many MWD items arrived."""
+        """Drain every channel, surface first; returns how many MWD items arrived."""
+        self._drain_surface()
         arrived = 0
         while (item := self.mwd.recv(0.0)) is not None:
             arrived += 1
             self._ingest_mwd(item, now_ns)
         self.frames_received += arrived
-        if self.surface is not None:
-            while (payload := self.surface.recv(0.0)) is not None:
-                try:
-                    sample = SurfaceSample.decode(payload)
-                except WireError:
-                    self.malformed += 1
-                    continue
-                self.top_drive_speed = sample.top_drive_speed
-                self.core.set_initial_speed(sample.top_drive_speed)
         return arrived
 
-    def wait_for_frames(self, expected: int, now_ns: int, timeout_s: float) -> bool:
-        """Lockstep: take MWD items until ``expected`` have arrived in all, or time runs out.
+    def _drain_surface(self) -> None:
+        if self.surface is None:
+            return
+        while (payload := self.surface.recv(0.0)) is not None:
+            self.surface_received += 1
+            try:
+                sample = SurfaceSample.decode(payload)
+            except WireError:
+                self.malformed += 1
+                continue
+            self.core.observe_surface(
+                sample.top_drive_speed, sample.surface_speed, sample.surface_torque
+            )
+
+    def wait_for(
+        self, mwd_expected: int, surface_expected: int, now_ns: int, timeout_s: float
+    ) -> bool:
+        """Lockstep: take items until the tick's announced counts have arrived, or time runs out.
 
         Returns False on a time-out; the missing items are then written off so that a lost
-        frame costs one time-out, not one per tick.
+        item costs one time-out, not one per tick.
         """
         deadline = time.monotonic() + timeout_s
-        while self.frames_received < expected and time.monotonic() < deadline:
-            item = self.mwd.recv(0.002)
-            if item is not None:
+        while True:
+            self._drain_surface()
+            while self.frames_received < mwd_expected and (item := self.mwd.recv(0.0)) is not None:
                 self.frames_received += 1
                 self._ingest_mwd(item, now_ns)
-        if self.frames_received < expected:
-            self.frames_received = expected
-            return False
-        return True
+            if self.frames_received >= mwd_expected and self.surface_received >= surface_expected:
+                return True
+            if time.monotonic() >= deadline:
+                self.frames_received = max(self.frames_received, mwd_expected)
+                self.surface_received = max(self.surface_received, surface_expected)
+                return False
+            if self.frames_received < mwd_expected:
+                item = self.mwd.recv(0.002)
+                if item is not None:
+                    self.frames_received += 1
+                    self._ingest_mwd(item, now_ns)
+            else:
+                time.sleep(0.0002)
 
     def _ingest_mwd(self, item: Any, now_ns: int) -> None:
-        if isinstance(item, CanFrame):
-            try:
-                decoded = decode_mwd_frame(item)
-            except WireError:
-                self.malformed += 1
-                return
-            if not isinstance(decoded, DecodedBitSpeed):
-                self.loads_frames += 1  # torque and WOB are for the rig display, not the law
-                return
-            if decoded.status != MWD_STATUS_OK:
-                self.core.reject("tool_fault")
-                return
-            t_sample = unwrap_timestamp_us(decoded.timestamp_us, now_ns)
-            z = decoded.bit_speed
-        else:
-            try:
-                m = BitMeasurement.decode(bytes(item))
-            except NonFiniteValueError:
-                self.core.reject("non_finite")
-                return
-            except WireError:
-                self.malformed += 1
-                return
-            t_sample, z = m.t_ns, m.bit_speed
-        if self.core.ingest(t_sample, z, now_ns):
-            self.last_latency_ms = (now_ns - t_sample) * 1e-6
-            self._pending_sample_ns.append(t_sample)
+        try:
+            reading = self.link.decode(item, now_ns)
+        except WireError:
+            self.malformed += 1
+            return
+        if isinstance(reading, DecodedLoads):
+            self.loads_frames += 1  # torque and WOB are for the rig display, not the law
+            return
+        if self.core.ingest(reading.t_ns, reading.bit_speed, now_ns, reading.status):
+            self.last_latency_ms = (now_ns - reading.t_ns) * 1e-6
+            self._pending_sample_ns.append(reading.t_ns)
 
     def step(self, now_ns: int, seq: int, lateness_s: float = 0.0) -> TickResult:
         """One control period at ``now_ns``: evaluate, publish, trace."""
         started = time.perf_counter()
         result = self.core.tick(now_ns)
-        # a (re)started controller that has not yet heard the top drive's speed stays silent
-        # in realtime: the top drive holds its last command, so a restart does not kick it
-        silent = (
-            result.source == CommandSource.STARTUP
-            and self.top_drive_speed is None
-            and self.config.loop.mode == "realtime"
-        )
-        if not silent:
+        if result.published:
             self.command_channel.send(
                 TopDriveCommand(now_ns, seq, result.command, result.source).encode()
             )
@@ -156,7 +153,7 @@ class ControllerRuntime:
         self._pending_sample_ns.clear()
         compute = time.perf_counter() - started
         self.ticks += 1
-        t_rel = now_ns - self.epoch_ns
+        t_rel = self.timebase.trace(now_ns)
         self.series.append(
             t_rel,
             (

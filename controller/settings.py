@@ -1,8 +1,10 @@
 """Frozen-dataclass settings from TOML, validated at start-up with errors naming the key.
 
 Precedence, written once: built-in defaults < the TOML file < command-line overrides
-(``section.key=value``).  Unknown sections or keys are errors (a typo must not pass
-silently); values are type-checked against the dataclass annotations; each dataclass
+(``section.key=value``).  Unknown sections or keys are errors that list the valid keys (a
+typo must not pass silently), except in a dataclass that names an ``OPEN_FIELD``: the keys
+it does not know go there as a mapping, for it to check (a law's own tuning).  Values are
+type-checked against the dataclass annotations; each dataclass
 validates its ranges in ``__post_init__`` and raises :class:`SettingsError`.
 """
 
@@ -63,11 +65,18 @@ def from_mapping(cls: type[S], data: dict[str, Any], prefix: str = "") -> S:
     """Build ``cls`` from a mapping, defaults filling what is absent."""
     hints = typing.get_type_hints(cls)
     known = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    for key in data:
-        if key not in known:
-            raise SettingsError(f"unknown setting {prefix + '.' if prefix else ''}{key}")
-    kwargs = {}
+    open_field = getattr(cls, "OPEN_FIELD", None)
+    rest = {k: v for k, v in data.items() if k not in known}
+    if rest and open_field is None:
+        key = next(iter(rest))
+        raise SettingsError(
+            f"unknown setting {prefix + '.' if prefix else ''}{key} "
+            f"(valid: {', '.join(sorted(known))})"
+        )
+    kwargs: dict[str, Any] = {open_field: rest} if open_field else {}
     for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+        if f.name == open_field:
+            continue
         if f.name in data:
             name = f"{prefix}.{f.name}" if prefix else f.name
             kwargs[f.name] = _coerce(data[f.name], hints[f.name], name)

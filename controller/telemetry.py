@@ -16,16 +16,45 @@ import queue
 import threading
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from controller.config import TraceSettings
+from controller.settings import require
 
 log = logging.getLogger(__name__)
 TIMELINE = "sim_time"
 APPLICATION_ID = "stickslip"
+
+
+@dataclass(frozen=True)
+class TraceSettings:
+    rrd_path: str = "controller.rrd"
+    recording_id: str = "stickslip"
+    stats_path: str = ""
+    flush_rows: int = 2000
+    # a footer indexes every chunk and the sink holds that index in memory until it closes
+    write_footer: bool = False
+    rotate_minutes: float = 0.0  # > 0: a new file this often ({start} names each one)
+    keep_files: int = 0  # > 0: the newest files of rrd_path's pattern kept, older deleted
+    epoch_ns: int = -1  # < 0: the process start; the harness sets one for every process
+
+    def __post_init__(self) -> None:
+        require(self.flush_rows >= 1, "trace.flush_rows: must be >= 1")
+        require(
+            self.rotate_minutes == 0.0 or self.rotate_minutes >= 1.0,
+            f"trace.rotate_minutes: 0 (never) or >= 1, got {self.rotate_minutes!r}",
+        )
+        require(self.keep_files >= 0, "trace.keep_files: must be >= 0 (0 keeps every file)")
+        if self.rotate_minutes or self.keep_files:
+            require(
+                "{start}" in self.rrd_path,
+                "trace.rrd_path: must contain {start} when trace.rotate_minutes or "
+                f"trace.keep_files is set, got {self.rrd_path!r}",
+            )
+
 
 
 class SeriesBuffer:

@@ -148,17 +148,20 @@ class TopDriveCommand(_Packed):
 
 @dataclass(frozen=True)
 class ClockTick(_Packed):
-    """Lockstep: the plant's time ``t_ns`` at tick ``seq`` and the MWD frames sent so far."""
+    """Lockstep: the plant's time ``t_ns`` at tick ``seq``, and the MWD items and surface
+    samples it has sent so far (the controller waits for both)."""
 
     MAGIC: ClassVar[bytes] = b"SSCK"
-    FORMAT: ClassVar[str] = "qQQ"
+    VERSION: ClassVar[int] = 2
+    FORMAT: ClassVar[str] = "qQQQ"
 
     t_ns: int
     seq: int
     mwd_frames_sent: int
+    surface_sent: int = 0
 
     def encode(self) -> bytes:
-        return self._pack(self.t_ns, self.seq, self.mwd_frames_sent)
+        return self._pack(self.t_ns, self.seq, self.mwd_frames_sent, self.surface_sent)
 
     @classmethod
     def decode(cls, payload: bytes) -> ClockTick:
@@ -228,6 +231,16 @@ class DecodedBitSpeed:
     timestamp_us: int
     bit_speed: float
     seq: int
+    status: int
+
+
+@dataclass(frozen=True)
+class BitReading:
+    """A bit-speed sample as any MWD link delivers it: taken at ``t_ns`` (full ns)."""
+
+    t_ns: int
+    seq: int
+    bit_speed: float  # NaN for a payload that carried a non-finite value
     status: int
 
 

@@ -23,6 +23,8 @@ install -d -m 0755 "$CONF_DIR"
 for cfg in controller.toml plant.toml; do
     [ -e "$CONF_DIR/$cfg" ] || install -m 0644 "$PREFIX/deploy/config/$cfg" "$CONF_DIR/$cfg"
 done
+# the well the rig config derives tau from: the paper's table until the operator's own
+[ -e "$CONF_DIR/well.toml" ] || install -m 0644 "$PREFIX/controller/default_well.toml" "$CONF_DIR/well.toml"
 for unit in "$PREFIX"/deploy/systemd/stickslip*; do
     sed "s|@PREFIX@|$PREFIX|g" "$unit" > "$UNIT_DIR/$(basename "$unit")"
     chmod 0644 "$UNIT_DIR/$(basename "$unit")"

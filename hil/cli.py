@@ -10,17 +10,25 @@ import argparse
 import json
 import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from controller.law import DelayedFeedbackGains
+from controller.config import SafetySettings
+from controller.settings import parse_override
 from controller.well import Well, WellError, load_well
 from hil.studies.metrics import summarize
-from hil.studies.simulate import CONTROLLERS, TRACE_COLUMNS, Scenario, Trace, simulate
-from hil.studies.sweep import scenario_grid, sweep
+from hil.studies.simulate import (
+    OPEN_LOOP,
+    TRACE_COLUMNS,
+    Case,
+    Signals,
+    controller_names,
+    simulate,
+)
+from hil.studies.sweep import case_grid, sweep
 
 EXIT_USAGE = 2
 
@@ -45,7 +53,7 @@ def write_json(data: Any, path: Path | None) -> None:
         path.write_text(text + "\n")
 
 
-def write_csv(trace: Trace, path: Path) -> None:
+def write_csv(trace: Signals, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     columns = trace.columns()
     table = np.column_stack([columns[name] for name in TRACE_COLUMNS])
@@ -58,7 +66,7 @@ def run_constants(well: Well) -> dict[str, float]:
 
 def run_simulate(
     well: Well,
-    scenario: Scenario,
+    scenario: Case,
     window: float | None,
     csv_path: Path | None,
     summary_path: Path | None,
@@ -68,6 +76,7 @@ def run_simulate(
     summary: dict[str, Any] = dict(summarize(trace.t, trace.bit_speed, trace.axial_y, window))
     summary["omega0"] = scenario.omega0
     summary["controller"] = scenario.controller
+    summary["setpoint"] = scenario.requested
     if csv_path is not None:
         write_csv(trace, csv_path)
     if plot_path is not None:
@@ -136,6 +145,36 @@ def _add_well(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_law(parser: argparse.ArgumentParser, default: str) -> None:
+    names = controller_names()
+    parser.add_argument(
+        "--controller",
+        choices=names,
+        default=default,
+        help=f"'none' (open loop) or a registered law (default: {default})",
+    )
+    parser.add_argument(
+        "--setpoint",
+        type=finite_float,
+        default=None,
+        help="requested bit speed [rad/s] (default: --omega0, the paper's Omega0)",
+    )
+    parser.add_argument("--k0", type=finite_float, default=None, help="gain K0 of (26)")
+    parser.add_argument("--k1", type=finite_float, default=None, help="gain K1 of (26)")
+    parser.add_argument(
+        "--tune",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="one key of the law's tuning, as in the [law] table (repeatable)",
+    )
+    parser.add_argument(
+        "--ideal-actuator",
+        action="store_true",
+        help="no command limiter (the paper's velocity source); default: the product's limits",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="stickslip", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -144,13 +183,13 @@ def build_parser() -> argparse.ArgumentParser:
     _add_well(p)
 
     p = sub.add_parser("simulate", help="in-process run in virtual time")
-    p.add_argument("--omega0", type=finite_float, required=True, help="setpoint Omega0 [rad/s]")
-    p.add_argument("--controller", choices=CONTROLLERS, default="none")
+    p.add_argument(
+        "--omega0", type=finite_float, required=True, help="top-drive speed at engagement [rad/s]"
+    )
+    _add_law(p, default="none")
     p.add_argument("--duration", type=finite_float, default=30.0, help="simulated seconds")
     p.add_argument("--disturbance", type=finite_float, default=0.0, help="bound W on |omega|")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--k0", type=finite_float, default=DelayedFeedbackGains().k0)
-    p.add_argument("--k1", type=finite_float, default=DelayedFeedbackGains().k1)
+    p.add_argument("--seed", type=int, default=0, help="seed of the disturbance")
     p.add_argument("--derivative", choices=("centered", "backward", "exact"), default="centered")
     p.add_argument("--max-step", type=finite_float, default=1e-3, help="largest plant step [s]")
     p.add_argument("--window", type=finite_float, default=None, help="metrics window [s]")
@@ -162,8 +201,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("sweep", help="batch of in-process runs over a range of setpoints")
     p.add_argument("--omega0-from", type=finite_float, required=True)
     p.add_argument("--omega0-to", type=finite_float, required=True)
-    p.add_argument("--count", type=int, default=12)
-    p.add_argument("--controller", choices=CONTROLLERS, default="paper")
+    p.add_argument("--count", type=int, default=12, help="number of engagement speeds")
+    _add_law(p, default="paper")
     p.add_argument("--duration", type=finite_float, default=60.0)
     p.add_argument("--disturbance", type=finite_float, default=0.0)
     p.add_argument("--out", type=Path, default=None, help="JSON file (default: stdout)")
@@ -237,51 +276,99 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _cmd_constants(args: argparse.Namespace, well: Well) -> None:
+    write_json(run_constants(well), None)
+
+
+def _tuning(args: argparse.Namespace) -> dict[str, Any]:
+    tuning: dict[str, Any] = {}
+    for text in args.tune:
+        keys, value = parse_override(text)
+        if len(keys) != 1:
+            raise ValueError(f"--tune {text!r}: expected KEY=VALUE")
+        tuning[keys[0]] = value
+    for name in ("k0", "k1"):
+        if getattr(args, name) is not None:
+            tuning[name] = getattr(args, name)
+    return tuning
+
+
+def _case(args: argparse.Namespace, omega0: float) -> Case:
+    case = Case(
+        omega0=omega0,
+        duration=args.duration,
+        controller=args.controller,
+        setpoint=args.setpoint,
+        tuning=_tuning(args),
+        derivative=getattr(args, "derivative", "centered"),
+        disturbance=args.disturbance,
+        seed=getattr(args, "seed", 0),
+        max_step=getattr(args, "max_step", 1e-3),
+        safety=None if args.ideal_actuator else SafetySettings(),
+    )
+    if case.controller != OPEN_LOOP:
+        case.law_settings(1.0)  # the tuning is checked now, with the law's own message
+    return case
+
+
+def _cmd_simulate(args: argparse.Namespace, well: Well) -> None:
+    case = _case(args, args.omega0)
+    run_simulate(well, case, args.window, args.csv, args.summary, args.plot)
+
+
+def _cmd_sweep(args: argparse.Namespace, well: Well) -> None:
+    if args.count < 1:
+        raise ValueError(f"--count must be >= 1, got {args.count}")
+    base = _case(args, args.omega0_from)
+    values = np.linspace(args.omega0_from, args.omega0_to, args.count)
+    write_json(sweep(well, case_grid(base, values)), args.out)
+
+
+def _cmd_certify(args: argparse.Namespace, well: Well) -> None:
+    write_json(_run_synthesis_command(args, well), None)
+
+
+def _cmd_hil(args: argparse.Namespace, well: Well) -> None:
+    write_json(_run_hil_command(args), None)
+
+
+def _cmd_review(args: argparse.Namespace, well: Well) -> None:
+    _run_review(args)
+
+
+def _cmd_demo(args: argparse.Namespace, well: Well) -> None:
+    from hil.studies.demo import run_demo
+
+    write_json(run_demo(well, args.out), None)
+
+
+def _cmd_figures(args: argparse.Namespace, well: Well) -> None:
+    from hil.studies.figures import write_paper_figures
+
+    write_json(write_paper_figures(well, args.out, args.duration), None)
+
+
+COMMANDS: dict[str, Callable[[argparse.Namespace, Well], None]] = {
+    "constants": _cmd_constants,
+    "simulate": _cmd_simulate,
+    "sweep": _cmd_sweep,
+    "verify": _cmd_certify,
+    "synthesize": _cmd_certify,
+    "envelope": _cmd_certify,
+    "analyze": _cmd_certify,
+    "hil": _cmd_hil,
+    "review": _cmd_review,
+    "demo": _cmd_demo,
+    "figures": _cmd_figures,
+}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         well = load_well(getattr(args, "well", None))
-        if args.command == "constants":
-            write_json(run_constants(well), None)
-        elif args.command == "simulate":
-            scenario = Scenario(
-                omega0=args.omega0,
-                duration=args.duration,
-                controller=args.controller,
-                gains=DelayedFeedbackGains(args.k0, args.k1),
-                derivative=args.derivative,
-                disturbance=args.disturbance,
-                seed=args.seed,
-                max_step=args.max_step,
-            )
-            run_simulate(well, scenario, args.window, args.csv, args.summary, args.plot)
-        elif args.command == "sweep":
-            if args.count < 1:
-                raise ValueError(f"--count must be >= 1, got {args.count}")
-            base = Scenario(
-                omega0=args.omega0_from,
-                duration=args.duration,
-                controller=args.controller,
-                disturbance=args.disturbance,
-            )
-            values = np.linspace(args.omega0_from, args.omega0_to, args.count)
-            write_json(sweep(well, scenario_grid(base, values)), args.out)
-        elif args.command in ("verify", "synthesize", "envelope", "analyze"):
-            write_json(_run_synthesis_command(args, well), None)
-        elif args.command == "hil":
-            write_json(_run_hil_command(args), None)
-        elif args.command == "review":
-            _run_review(args)
-        elif args.command == "demo":
-            from hil.studies.demo import run_demo
-
-            write_json(run_demo(well, args.out), None)
-        elif args.command == "figures":
-            from hil.studies.figures import write_paper_figures
-
-            table = write_paper_figures(well, args.out, args.duration)
-            write_json(table, None)
+        COMMANDS[args.command](args, well)
     except (WellError, ValueError, RuntimeError, OSError) as exc:
         print(f"stickslip: error: {exc}", file=sys.stderr)
         return EXIT_USAGE

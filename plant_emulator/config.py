@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from controller.config import TraceSettings
 from controller.settings import require
-from controller.transport.channel import FaultSettings
+from controller.telemetry import TraceSettings
+from controller.transport.can import CanSettings
+from controller.transport.faults import FaultSettings
+from controller.transport.zenoh import ZenohSettings
 from plant_emulator.actuator import ActuatorSettings
 from plant_emulator.mwd import MwdSettings
 
@@ -44,16 +46,9 @@ class PlantLoopSettings:
         )
 
 
-@dataclass(frozen=True)
-class CanLinkSettings:
-    interface: str = "remote"
-    channel: str = "ws://127.0.0.1:54701/"
-
-
-@dataclass(frozen=True)
-class PlantZenohSettings:
-    listen: list[str] = field(default_factory=lambda: ["tcp/127.0.0.1:7447"])
-    connect: list[str] = field(default_factory=list)
+def _plant_zenoh() -> ZenohSettings:
+    """The plant listens where the controller's default connects."""
+    return ZenohSettings(listen=["tcp/127.0.0.1:7447"], connect=[])
 
 
 @dataclass(frozen=True)
@@ -70,7 +65,7 @@ class PlantConfig:
     actuator: ActuatorSettings = field(default_factory=ActuatorSettings)
     mwd: MwdSettings = field(default_factory=MwdSettings)
     faults: FaultSettings = field(default_factory=FaultSettings)
-    can: CanLinkSettings = field(default_factory=CanLinkSettings)
+    can: CanSettings = field(default_factory=CanSettings)
     loop: PlantLoopSettings = field(default_factory=PlantLoopSettings)
-    zenoh: PlantZenohSettings = field(default_factory=PlantZenohSettings)
+    zenoh: ZenohSettings = field(default_factory=_plant_zenoh)
     trace: PlantTraceSettings = field(default_factory=PlantTraceSettings)

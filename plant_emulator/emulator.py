@@ -3,9 +3,8 @@
 Transport-agnostic like the controller's runtime: the service gives it Zenoh/CAN
 channels, the in-process harness in-memory ones.  It speaks the controller's wire
 protocol (:mod:`controller.wire`).  Time is the run's clock in ns from t = 0, the
-instant the bit engages; MWD timestamps add ``epoch_ns`` (CLOCK_MONOTONIC at that
-instant in realtime) and the trace adds ``trace_offset_ns`` (so that every process of a
-run shares the harness's timeline origin).
+instant the bit engages; messages and traces place it with the run's
+:class:`~controller.process.timebase.Timebase`.
 """
 
 from __future__ import annotations
@@ -15,14 +14,12 @@ from typing import Any
 
 import numpy as np
 
+from controller.process.timebase import Timebase
 from controller.telemetry import TraceSink
+from controller.transport.channel import Channel
+from controller.transport.links import mwd_link
 from controller.well import Well
-from controller.wire import (
-    SurfaceSample,
-    TopDriveCommand,
-    WireError,
-    encode_mwd_frames,
-)
+from controller.wire import SurfaceSample, TopDriveCommand, WireError
 from plant_emulator.actuator import TopDrive
 from plant_emulator.config import PlantConfig
 from plant_emulator.disturbance import bounded_disturbance
@@ -53,12 +50,11 @@ class PlantEmulator:
         self,
         config: PlantConfig,
         well: Well,
-        mwd_channel: Any,
-        surface: Any,
-        commands: Any,
+        mwd_channel: Channel[Any],
+        surface: Channel[bytes],
+        commands: Channel[bytes],
         trace: TraceSink,
-        epoch_ns: int = 0,
-        trace_offset_ns: int = 0,
+        timebase: Timebase | None = None,
         keep_records: bool = True,
     ):
         self.config = config
@@ -67,14 +63,15 @@ class PlantEmulator:
         self.stepper = DrillstringStepper(well, s.omega0, config.loop.max_step_s)
         self.step_s = self.stepper.grid.step
         self.top_drive = TopDrive(config.actuator, s.omega0)
-        self.mwd = MwdTool(config.mwd, epoch_ns)
+        self.timebase = timebase or Timebase()
+        self.mwd = MwdTool(config.mwd, self.timebase.origin_ns)
         self.mwd_channel = mwd_channel
+        self.link = mwd_link(config.mwd.transport)
         self.surface = surface
         self.commands = commands
         self.trace = trace
         self.series = trace.series(TRACE_PATHS)
-        self.epoch_ns = epoch_ns
-        self.trace_offset_ns = trace_offset_ns
+        self.surface_sent = 0
         self.keep_records = keep_records  # the true signals in memory, for .npz and metrics
         self.malformed_commands = 0
         self.last_command: TopDriveCommand | None = None
@@ -114,7 +111,8 @@ class PlantEmulator:
 
     def _trace(self, step_ns: int, sample: PlantSample) -> None:
         self.series.append(
-            step_ns + self.trace_offset_ns, (*_signals(sample), self.top_drive.target)
+            self.timebase.trace(self.timebase.absolute(step_ns)),
+            (*_signals(sample), self.top_drive.target),
         )
 
     def records(self) -> dict[str, np.ndarray]:
@@ -138,21 +136,21 @@ class PlantEmulator:
 
     def _deliver(self, t_ns: int) -> None:
         for m in self.mwd.due(t_ns):
-            if self.config.mwd.transport == "can":
-                frames = encode_mwd_frames(m)
-                with_loads = m.seq % self.config.mwd.loads_every == 0
-                for frame in frames if with_loads else frames[:1]:
-                    self.mwd_channel.send(frame)
-            else:
-                self.mwd_channel.send(m.encode())
+            with_loads = m.seq % self.config.mwd.loads_every == 0
+            for item in self.link.encode(m, with_loads):
+                self.mwd_channel.send(item)
 
     def publish_surface(self) -> None:
         s = self.stepper.sample()
         self.surface.send(
             SurfaceSample(
-                self.epoch_ns + self.t_ns, s.top_drive_speed, s.surface_speed, s.surface_torque
+                self.timebase.absolute(self.t_ns),
+                s.top_drive_speed,
+                s.surface_speed,
+                s.surface_torque,
             ).encode()
         )
+        self.surface_sent += 1
 
     def poll_commands(self, wanted_seq: int | None = None, timeout: float = 0.0) -> bool:
         """Apply every valid command waiting; True once the one for ``wanted_seq`` came."""

@@ -15,6 +15,7 @@ import random
 from dataclasses import dataclass
 
 from controller.settings import require
+from controller.transport.links import LINKS
 from controller.wire import BitMeasurement
 
 BIT_SPEED_RESOLUTION = 0.005  # rad/s, the DBC's BitSpeed factor
@@ -34,7 +35,9 @@ class MwdSettings:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        require(self.transport in ("can", "zenoh"), "mwd.transport: 'can' or 'zenoh'")
+        require(
+            self.transport in LINKS, f"mwd.transport: one of {tuple(LINKS)}, got {self.transport!r}"
+        )
         require(0 < self.sample_rate_hz <= 5000, "mwd.sample_rate_hz: must lie in (0, 5000]")
         require(self.latency_s >= 0 and self.jitter_s >= 0, "mwd.latency_s, jitter_s: >= 0")
         require(self.noise_rad_s >= 0, "mwd.noise_rad_s: must be >= 0")

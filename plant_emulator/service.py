@@ -1,12 +1,12 @@
 """``stickslip-plant``: the plant-emulator service (drillstring, top drive, MWD tool).
 
-realtime: the model is stepped on CLOCK_MONOTONIC (1 ms steps, caught up in batches if
-the process falls behind), commands are applied as they arrive, MWD samples leave at
-their delivery times, surface signals at ``surface_rate_hz``.
-lockstep: per control period the plant advances one period, sends what the MWD tool
-has delivered by then, publishes a ClockTick with the count of frames on the wire and
-waits for the controller's command for that tick (re-sending the tick if it goes
-unanswered, holding the last command after ``command_timeout_s``).
+realtime: the model is stepped on CLOCK_MONOTONIC (1 ms steps on the shared fixed-rate
+loop, caught up in batches if the process falls behind), commands are applied as they
+arrive, MWD samples leave at their delivery times, surface signals at
+``surface_rate_hz``.
+lockstep: the leading half of the handshake of :mod:`controller.process.lockstep`: per
+control period the plant advances one period, sends what the MWD tool has delivered by
+then and a surface sample, publishes a ClockTick and waits for the controller's command.
 
 READY on stdout / READY=1 once running; SIGTERM stops it (lockstep stops by itself after
 ``scenario.duration_s`` and prints DONE).  On exit the trace is flushed and the true
@@ -15,33 +15,26 @@ signals are written to ``trace.trace_path`` (.npz) for the harness's metrics.
 
 from __future__ import annotations
 
-import json
-import logging
 import sys
 import threading
-import time
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from controller.process.clock import MonotonicClock
 from controller.process.entry import CONFIG_ERRORS, service_main
-from controller.process.notify import Notifier, apply_scheduling, settle_memory
-from controller.telemetry import open_trace
-from controller.transport.channel import (
-    CanSettings,
-    CountingChannel,
-    FaultInjector,
-    ZenohSession,
-    open_can_channel,
-)
+from controller.process.fixed_rate import LoopTiming, run_fixed_rate
+from controller.process.lockstep import lead
+from controller.process.resources import ServiceResources, write_stats
+from controller.process.timebase import Timebase
+from controller.transport.channel import Channel, CountingChannel
+from controller.transport.faults import FaultInjector
+from controller.transport.links import LinkEnds, mwd_link
 from controller.well import WellError, load_well
-from controller.wire import KEY_CLOCK, KEY_COMMAND, KEY_MWD, KEY_SURFACE, ClockTick
+from controller.wire import KEY_CLOCK, KEY_COMMAND, KEY_SURFACE
 from plant_emulator.config import PlantConfig
 from plant_emulator.emulator import TRACE_PATHS, PlantEmulator
-
-log = logging.getLogger("stickslip.plant")
 
 BLUEPRINT = (
     (
@@ -57,132 +50,105 @@ BLUEPRINT = (
 def run(config: PlantConfig, stop: threading.Event) -> dict[str, Any]:
     well = load_well(config.scenario.well or None)
     lockstep = config.loop.mode == "lockstep"
-    origin_ns = 0 if lockstep else time.monotonic_ns()  # t = 0: the bit engages now
-    timeline_ns = config.trace.epoch_ns if config.trace.epoch_ns >= 0 else origin_ns
-    notifier = Notifier()
-    apply_scheduling(config.loop.cpu_affinity, 0)
-    zenoh = ZenohSession(listen=config.zenoh.listen, connect=config.zenoh.connect)
-    trace = open_trace(config.trace, zenoh)
-    trace.blueprint(BLUEPRINT)
-    channels: list[Any] = []
+    timebase = Timebase.for_run(lockstep, config.trace.epoch_ns)
     emulator: PlantEmulator | None = None
-    mwd: Any = None
+    mwd: Channel[Any] | None = None
     extra: dict[str, Any] = {}
-    try:
-        surface = zenoh.channel(KEY_SURFACE, publish=True, subscribe=False)
-        commands = zenoh.channel(KEY_COMMAND, publish=False, subscribe=True)
-        channels += [surface, commands]
-        if config.mwd.transport == "can":
-            base = open_can_channel(CanSettings(config.can.interface, config.can.channel))
-        else:
-            base = zenoh.channel(KEY_MWD, publish=True, subscribe=False)
-        wire: CountingChannel[Any] = CountingChannel(base)
-        mwd = FaultInjector(wire, config.faults) if config.faults.any() else wire
-        channels.append(mwd)
+    with ServiceResources(config.zenoh, config.trace, config.loop.cpu_affinity) as res:
+        res.trace.blueprint(BLUEPRINT)
+        surface = res.channel(KEY_SURFACE, publish=True, subscribe=False)
+        commands = res.channel(KEY_COMMAND, publish=False, subscribe=True)
+        link = mwd_link(config.mwd.transport)
+        ends = LinkEnds(config.can, res.zenoh)
+        wire: CountingChannel[Any] = CountingChannel(link.open(ends, True))
+        mwd = res.track(FaultInjector(wire, config.faults) if config.faults.any() else wire)
         emulator = PlantEmulator(
             config,
             well,
             mwd,
             surface,
             commands,
-            trace,
-            epoch_ns=origin_ns,
-            trace_offset_ns=0 if lockstep else origin_ns - timeline_ns,
+            res.trace,
+            timebase,
             keep_records=bool(config.trace.trace_path),
         )
-        if lockstep:
-            clock = zenoh.channel(KEY_CLOCK, publish=True, subscribe=False)
-            channels.append(clock)
-            settle_memory()
-            notifier.ready("lockstep")
-            print("READY", flush=True)
-            extra = _lockstep(config, emulator, clock, wire, notifier, stop)
-            print("DONE", flush=True)
-        else:
-            settle_memory()
-            notifier.ready("realtime")
-            print("READY", flush=True)
-            extra = _realtime(config, emulator, notifier, stop, origin_ns)
-    finally:
-        notifier.stopping()
-        if emulator is not None and config.trace.trace_path:
-            np.savez(config.trace.trace_path, **emulator.records())  # type: ignore[arg-type]
-        for channel in channels:
-            channel.close()
-        trace.close()
-        zenoh.close()
-        notifier.close()
-    stats = {**(emulator.stats() if emulator else {}), **extra, "trace": trace.stats()}
+        try:
+            if lockstep:
+                clock = res.channel(KEY_CLOCK, publish=True, subscribe=False)
+                res.ready("lockstep")
+                extra = _lockstep(config, emulator, clock, wire, res, stop)
+                print("DONE", flush=True)
+            else:
+                res.ready("realtime")
+                extra = _realtime(config, emulator, res, stop, timebase)
+        finally:
+            if config.trace.trace_path:
+                np.savez(config.trace.trace_path, **emulator.records())  # type: ignore[arg-type]
+    stats = {**emulator.stats(), **extra, "trace": res.trace.stats()}
     if isinstance(mwd, FaultInjector):
         stats["link_faults"] = mwd.counts
-    if config.trace.stats_path:
-        Path(config.trace.stats_path).write_text(json.dumps(stats, indent=2) + "\n")
+    write_stats(config.trace.stats_path, stats)
     return stats
 
 
 def _lockstep(
     config: PlantConfig,
     emulator: PlantEmulator,
-    clock: Any,
-    wire: CountingChannel,
-    notifier: Notifier,
+    clock: Channel[bytes],
+    wire: CountingChannel[Any],
+    res: ServiceResources,
     stop: threading.Event,
 ) -> dict[str, Any]:
-    period_ns = round(1e9 / config.loop.control_rate_hz)
-    end_ns = int(config.scenario.duration_s * 1e9)
-    t_ns, seq, timeouts, retries = 0, 0, 0, 0
-    while t_ns < end_ns and not stop.is_set():
-        t_ns += period_ns
+    def advance(t_ns: int) -> tuple[int, int]:
         emulator.advance_to(t_ns)
         emulator.publish_surface()
-        tick = ClockTick(t_ns, seq, wire.sent).encode()
-        answered = False
-        give_up = time.monotonic() + config.loop.command_timeout_s
-        while not answered and not stop.is_set() and time.monotonic() < give_up:
-            clock.send(tick)
-            answered = emulator.poll_commands(seq, timeout=config.loop.tick_retry_s)
-            retries += 0 if answered else 1
-        if not answered:
-            timeouts += 1
-        notifier.watchdog_if_due()
-        seq += 1
-    return {"ticks": seq, "command_timeouts": timeouts, "tick_retries": retries}
+        return wire.sent, emulator.surface_sent
+
+    def answered(seq: int, timeout: float) -> bool:
+        return emulator.poll_commands(seq, timeout=timeout)
+
+    stats = lead(
+        round(1e9 / config.loop.control_rate_hz),
+        int(config.scenario.duration_s * 1e9),
+        advance,
+        clock,
+        answered,
+        config.loop.tick_retry_s,
+        config.loop.command_timeout_s,
+        stop,
+        res.notifier.watchdog_if_due,
+    )
+    return stats.as_dict()
 
 
 def _realtime(
     config: PlantConfig,
     emulator: PlantEmulator,
-    notifier: Notifier,
+    res: ServiceResources,
     stop: threading.Event,
-    epoch_ns: int,
+    timebase: Timebase,
 ) -> dict[str, Any]:
-    from controller.process.clock import MonotonicClock
-
-    clock = MonotonicClock()
     step_ns = round(emulator.step_s * 1e9)
     surface_every = max(1, round(1.0 / (config.loop.surface_rate_hz * emulator.step_s)))
-    end_ns = int(config.scenario.duration_s * 1e9) if config.scenario.duration_s > 0 else None
-    deadline, wakes, behind = epoch_ns + step_ns, 0, 0
+    duration = config.scenario.duration_s
+    end_ns = int(duration * 1e9) if duration > 0 else None
+    timing = LoopTiming()
     last_surface = -1
-    while not stop.is_set():
-        clock.sleep_until(deadline)
-        now_rel = clock.now_ns() - epoch_ns
+
+    def tick(wake: int, lateness: float) -> bool:
+        nonlocal last_surface
+        now_rel = wake - timebase.origin_ns
         emulator.poll_commands()
         emulator.advance_to(now_rel)
         index = emulator.stepper.step_index // surface_every
         if index != last_surface:
             emulator.publish_surface()
             last_surface = index
-        wakes += 1
-        notifier.watchdog_if_due()
-        deadline += step_ns
-        lag = clock.now_ns() - deadline
-        if lag > 0:
-            behind += 1
-            deadline += (lag // step_ns + 1) * step_ns
-        if end_ns is not None and now_rel >= end_ns:
-            break
-    return {"wakes": wakes, "behind": behind}
+        res.notifier.watchdog_if_due()
+        return end_ns is None or now_rel < end_ns
+
+    run_fixed_rate(MonotonicClock(), step_ns, timebase.origin_ns + step_ns, tick, stop, timing)
+    return {"wakes": timing.ticks, "behind": timing.overruns}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -56,7 +56,7 @@ def run_synthesize(
     strongly_stable: bool = False,
     fixed_gains: tuple[float, float] | None = None,
 ) -> dict[str, Any]:
-    from controller.law import PAPER_K0, PAPER_K1
+    from controller.laws.paper import PAPER_K0, PAPER_K1
     from controller.synthesis.solve import (
         certify_gains,
         largest_sigma,

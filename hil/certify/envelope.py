@@ -19,11 +19,12 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
-from controller.law import DelayedFeedbackGains
+from controller.laws import LawContext
+from controller.laws.paper import PaperLaw, PaperTuning
 from controller.synthesis.bounds import certificate_bounds
 from controller.synthesis.certificate import Certificate
 from controller.well import Well
-from hil.studies.simulate import Scenario, simulate
+from hil.studies.simulate import Case, simulate
 from plant_emulator.friction import sliding_bit_torque
 from plant_emulator.stepper import DrillstringStepper
 
@@ -40,6 +41,16 @@ def closed_loop_equilibrium(well: Well, omega0: float, k1: float) -> float:
             f"no sliding equilibrium at Omega0 = {omega0} with K1 = {k1}: the law stalls the bit"
         )
     return float(brentq(residual, 1e-9, omega0, xtol=1e-12))
+
+
+def paper_commands(
+    k0: float, k1: float, omega0: float, z: np.ndarray, zdot: np.ndarray
+) -> np.ndarray:
+    """Omega of (26) for each (z(t - tau), z'(t - tau)), by the controller's own law."""
+    law = PaperLaw(PaperTuning(k0, k1), LawContext(omega0, 0.0, -math.inf, math.inf))
+    p, s = law.params, law.state
+    pairs = zip(z, zdot, strict=True)
+    return np.array([law.update(p, s, zi, di, 0.0, 0.0, 0.0) for zi, di in pairs])
 
 
 @dataclass(frozen=True)
@@ -91,13 +102,14 @@ def check_envelope(
         phi, dphi = history(t_hist)
         # the law has run on the history: Omega(theta) from z(theta - tau), z'(theta - tau)
         lag_phi, lag_dphi = history(t_hist - tau)
-        omega_hist = omega0 + k0 * lag_dphi + k1 * (z_bar + lag_phi - omega0)
+        omega_hist = paper_commands(k0, k1, omega0, z_bar + lag_phi, lag_dphi)
         stepper.set_history(z_bar + phi, dphi, omega_hist)
-        scenario = Scenario(
+        scenario = Case(
             omega0=omega0,
             duration=duration,
             controller="paper",
-            gains=DelayedFeedbackGains(k0, k1),
+            tuning={"k0": k0, "k1": k1},
+            safety=None,
             derivative="exact",
             disturbance=math.sqrt(cert.omega_bound),
             seed=seed + trial,

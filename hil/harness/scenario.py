@@ -24,7 +24,7 @@ CONTROLLER_SECTIONS = ("law", "safety")
 
 
 @dataclass(frozen=True)
-class HilScenario:
+class Scenario:
     name: str
     plant: dict[str, dict[str, Any]] = field(default_factory=dict)
     controller: dict[str, dict[str, Any]] = field(default_factory=dict)
@@ -36,8 +36,14 @@ class HilScenario:
         data.setdefault("loop", {}).update(mode=self.mode, control_rate_hz=self.rate_hz)
         return from_mapping(PlantConfig, data)
 
+    @property
+    def well(self) -> str:
+        """The scenario's well file ("" for the paper's): the plant's string and the law's tau."""
+        return str(self.plant.get("scenario", {}).get("well", ""))
+
     def controller_config(self, overrides: dict[str, dict[str, Any]]) -> ControllerConfig:
         data = merge_sections(self.controller, overrides)
+        data.setdefault("law", {}).setdefault("well", self.well)
         data.setdefault("loop", {}).update(mode=self.mode, rate_hz=self.rate_hz)
         return from_mapping(ControllerConfig, data)
 
@@ -51,7 +57,7 @@ def merge_sections(
     return out
 
 
-def scenario_from_mapping(data: dict[str, Any], name: str) -> HilScenario:
+def scenario_from_mapping(data: dict[str, Any], name: str) -> Scenario:
     plant: dict[str, dict[str, Any]] = {}
     controller: dict[str, dict[str, Any]] = {}
     loop = data.get("loop", {})
@@ -69,7 +75,7 @@ def scenario_from_mapping(data: dict[str, Any], name: str) -> HilScenario:
     unknown = set(loop) - {"rate_hz", "mode"}
     if unknown:
         raise SettingsError(f"{name}: unknown setting loop.{sorted(unknown)[0]}")
-    scenario = HilScenario(
+    scenario = Scenario(
         name,
         plant,
         controller,
@@ -86,7 +92,7 @@ def builtin_scenarios() -> list[str]:
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
-def load_scenario(name_or_path: str) -> HilScenario:
+def load_scenario(name_or_path: str) -> Scenario:
     path = Path(name_or_path)
     if path.suffix == ".toml" or path.exists():
         try:

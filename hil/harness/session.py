@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from hil.harness.scenario import HilScenario
+from hil.harness.scenario import Scenario
 from hil.studies.metrics import METRIC_KEYS, summarize
 
 READY_TIMEOUT_S = 60.0
@@ -170,7 +170,7 @@ class RunLayout:
 
 
 def service_configs(
-    scenario: HilScenario, transport: str, layout: RunLayout, duration: float | None
+    scenario: Scenario, transport: str, layout: RunLayout, duration: float | None
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """The plant's and the controller's config tables for this run."""
     d = layout.run_dir
@@ -192,7 +192,9 @@ def service_configs(
     }
     ctl: dict[str, dict[str, Any]] = {k: dict(v) for k, v in scenario.controller.items()}
     ctl["loop"] = {"mode": scenario.mode, "rate_hz": scenario.rate_hz}
-    ctl["mwd"] = {"transport": transport, "can_interface": "remote", "can_channel": can_channel}
+    ctl["mwd"] = {"transport": transport}
+    ctl["can"] = {"interface": "remote", "channel": can_channel}
+    ctl.setdefault("law", {}).setdefault("well", scenario.well)
     # the controller listens too, so that tools (and tests) can reach both peers directly
     ctl["zenoh"] = {
         "listen": [f"tcp/127.0.0.1:{layout.controller_zenoh_port}"],
@@ -217,7 +219,7 @@ class HilSession:
 
     def __init__(
         self,
-        scenario: HilScenario,
+        scenario: Scenario,
         transport: str,
         out: Path,
         mode: str | None = None,
@@ -225,7 +227,7 @@ class HilSession:
         overrides: dict[str, dict[str, dict[str, Any]]] | None = None,
     ):
         if mode is not None:
-            scenario = HilScenario(
+            scenario = Scenario(
                 scenario.name, scenario.plant, scenario.controller, scenario.rate_hz, mode
             )
         scenario.plant_config({})
@@ -330,7 +332,7 @@ class HilSession:
 
 
 def run_hil(
-    scenario: HilScenario,
+    scenario: Scenario,
     transport: str,
     out: Path,
     mode: str | None = None,

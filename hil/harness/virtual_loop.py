@@ -15,9 +15,10 @@ import numpy as np
 
 from controller.runtime import ControllerRuntime
 from controller.telemetry import TraceSink
-from controller.transport.channel import CountingChannel, FaultInjector, InMemoryChannel
+from controller.transport.channel import CountingChannel, InMemoryChannel
+from controller.transport.faults import FaultInjector
 from controller.well import load_well
-from hil.harness.scenario import CONTROLLER_SECTIONS, PLANT_SECTIONS, HilScenario, merge_sections
+from hil.harness.scenario import CONTROLLER_SECTIONS, PLANT_SECTIONS, Scenario, merge_sections
 from hil.studies.metrics import summarize
 from plant_emulator.emulator import PlantEmulator
 
@@ -31,7 +32,7 @@ class VirtualRun:
 
 
 def run_virtual(
-    scenario: HilScenario,
+    scenario: Scenario,
     transport: str = "can",
     overrides: dict[str, dict[str, Any]] | None = None,
     tamper: Any = None,

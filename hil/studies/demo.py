@@ -20,7 +20,7 @@ from hil.harness.session import run_hil
 from hil.studies.figures import write_paper_figures
 from hil.studies.metrics import summarize
 from hil.studies.plots import plot_trace
-from hil.studies.simulate import Scenario, Trace, simulate
+from hil.studies.simulate import Case, Signals, simulate
 
 DEMO_SCENARIO = "demo"
 FIGURE_DURATION_S = 40.0
@@ -31,13 +31,13 @@ def run_demo(well: Well, out: Path) -> dict[str, Any]:
     summary = run_hil(scenario, "can", out)
     omega0 = float(scenario.plant["scenario"]["omega0"])
     duration = float(scenario.plant["scenario"]["duration_s"])
-    open_loop = simulate(well, Scenario(omega0=omega0, duration=duration))
+    open_loop = simulate(well, Case(omega0=omega0, duration=duration))
     summary["open_loop_reference"] = {
         "omega0": omega0,
         **summarize(open_loop.t, open_loop.bit_speed, open_loop.axial_y),
     }
     data = np.load(out / "plant_trace.npz")
-    closed = Trace(
+    closed = Signals(
         t=data["t"],
         bit_speed=data["bit_speed"],
         top_drive_speed=data["top_drive_speed"],

@@ -1,65 +1,121 @@
-"""Compiled closed loop for sweeps: the drillstring kernel with the law (26) inside the loop.
+"""Compiled closed loop for studies: the drillstring kernel with any registered law inside.
 
-This mirrors :mod:`controller.law` sample for sample (a test steps the plant with the
-controller's own functions and compares) so that thousands of scenarios can run
-without a Python call per step.  The controller samples the bit speed on the plant's
-grid; z(t - tau) is the sample M steps back and z'(t - tau) is taken as ``derivative``
-says.
+The law's own kernels (:mod:`controller.laws.base`) and the command limiter
+(:func:`controller.safety.limit_command`) are compiled here as they are: the same code the
+controller runs interpreted, so there is no twin to keep in step (a test steps the plant
+with the interpreted law and compares sample by sample).  The study controller samples
+the bit speed on the plant's grid, so z(t - tau) is the sample M steps back; z'(t - tau) is
+taken as ``derivative`` says; it commands every ``control_every`` plant steps.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 from numba import njit
 
+from controller.laws import KernelLaw
+from controller.safety import limit_command
 from plant_emulator import kernel
 
 DERIVATIVE_MODES = {"centered": 0, "backward": 1, "exact": 2, "exact_late": 3}
 
+_limit = njit(cache=True)(limit_command)
+
 
 @njit(cache=True)
-def run_delayed_feedback(
+def centered_difference(before: float, after: float, spacing: float) -> float:
+    """z'(t) from z(t - spacing) and z(t + spacing): time-aligned, second order.
+
+    The law looks tau into the past, so the sample after t - tau is already known: the
+    centred difference is causal here, and real in frequency (gain sin(wh)/(wh)), so the
+    neutral coefficient d - b K0 of the closed loop stays between d and d - b K0.
+    """
+    return (after - before) / (2.0 * spacing)
+
+
+@njit(cache=True)
+def backward_difference(before: float, now: float, spacing: float) -> float:
+    """(z(t) - z(t - spacing)) / spacing: the derivative half a sample earlier."""
+    return (now - before) / spacing
+
+
+@njit(cache=True)
+def delayed_bit_speed(
+    hist: np.ndarray, k_next: int, m: int, h: float, derivative: int
+) -> tuple[float, float]:
+    """z and z' at t_{k+1} - m h from the plant's history, z' as ``derivative`` says.
+
+    0 centred difference about t - tau, 1 backward difference ending at t - tau, 2 the
+    plant's exact z'(t - tau) (an oracle no rig has), 3 the exact derivative one sample
+    late, z'(t - tau - h): the misalignment that breaks the neutral cancellation.
+    """
+    ring = hist.shape[1]
+    lag = (k_next - m) % ring
+    z = hist[kernel.H_Z, lag]
+    before = hist[kernel.H_Z, (k_next - m - 1) % ring]
+    if derivative == 0:
+        zdot = centered_difference(before, hist[kernel.H_Z, (k_next - m + 1) % ring], h)
+    elif derivative == 1:
+        zdot = backward_difference(before, z, h)
+    elif derivative == 2:
+        zdot = hist[kernel.H_ZDOT, lag]
+    else:
+        zdot = hist[kernel.H_ZDOT, (k_next - m - 1) % ring]
+    return z, zdot
+
+
+@njit(cache=True)
+def run_law_loop(
+    update: Any,
+    engage: Any,
     p: np.ndarray,
     hist: np.ndarray,
     scal: np.ndarray,
-    omega0: float,
-    k0: float,
-    k1: float,
+    law_p: np.ndarray,
+    law_s: np.ndarray,
+    limits: np.ndarray,
     derivative: int,
     lag_steps: int,
+    control_every: int,
+    initial: np.ndarray,
     disturbance: np.ndarray,
     out: np.ndarray,
 ) -> None:
-    """Advance ``len(disturbance)`` steps under the law (26).
+    """Advance ``len(disturbance)`` steps with the law commanding the top drive.
 
-    Omega(t) = Omega0 + K0 z'(t - tau) + K1 (z(t - tau) - Omega0).
-
-    ``derivative``: 0 centred difference about t - tau, 1 backward difference ending at
-    t - tau, 2 the plant's exact z'(t - tau) (an oracle no rig has), 3 the exact
-    derivative one sample late, z'(t - tau - h): the misalignment that breaks the
-    neutral cancellation d - b K0 ~ 0.  ``lag_steps`` is the controller's delay tau_c in
-    plant steps (the plant's own tau is ``P_M`` steps; they differ in mismatch studies).
+    ``limits`` = (min_speed, max_speed, max_acceleration) of the command limiter;
+    ``initial`` is the plant's current output row (the surface signals the law first
+    reads, and the top-drive speed it starts from, bumplessly).
     """
-    ring = hist.shape[1]
-    m = lag_steps
     h = p[kernel.P_H]
+    dt = control_every * h
+    command = initial[kernel.O_OMEGA]
+    surface_speed = initial[kernel.O_SURF_SPEED]
+    surface_torque = initial[kernel.O_SURF_TORQUE]
     row = np.empty(kernel.N_OUT)
     for i in range(disturbance.shape[0]):
-        k_next = int(scal[kernel.S_K]) + 1
-        lag = (k_next - m) % ring
-        z_lag = hist[kernel.H_Z, lag]
-        if derivative == 0:
-            zdot = (
-                hist[kernel.H_Z, (k_next - m + 1) % ring]
-                - hist[kernel.H_Z, (k_next - m - 1) % ring]
-            ) / (2.0 * h)
-        elif derivative == 1:
-            zdot = (z_lag - hist[kernel.H_Z, (k_next - m - 1) % ring]) / h
-        elif derivative == 2:
-            zdot = hist[kernel.H_ZDOT, lag]
-        else:
-            zdot = hist[kernel.H_ZDOT, (k_next - m - 1) % ring]
-        omega = omega0 + k0 * zdot + k1 * (z_lag - omega0)
-        kernel.advance(p, hist, scal, omega, disturbance[i], row)
+        if i % control_every == 0:
+            k_next = int(scal[kernel.S_K]) + 1
+            z, zdot = delayed_bit_speed(hist, k_next, lag_steps, h, derivative)
+            if i == 0:
+                engage(law_p, law_s, command, z, zdot, surface_speed, surface_torque)
+            target = update(law_p, law_s, z, zdot, surface_speed, surface_torque, dt)
+            command = _limit(target, command, dt, limits[0], limits[1], limits[2])
+        kernel.advance(p, hist, scal, command, disturbance[i], row)
+        surface_speed = row[kernel.O_SURF_SPEED]
+        surface_torque = row[kernel.O_SURF_TORQUE]
         for j in range(kernel.N_OUT):
             out[i, j] = row[j]
+
+
+_COMPILED: dict[type[KernelLaw], tuple[Callable[..., Any], Callable[..., Any]]] = {}
+
+
+def compiled_kernels(law: type[KernelLaw]) -> tuple[Callable[..., Any], Callable[..., Any]]:
+    """The law's ``update`` and ``engage``, compiled (cached on disk by numba)."""
+    if law not in _COMPILED:
+        _COMPILED[law] = (njit(cache=True)(law.update), njit(cache=True)(law.engage))
+    return _COMPILED[law]

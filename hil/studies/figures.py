@@ -9,7 +9,7 @@ from typing import Any
 from controller.well import Well
 from hil.studies.metrics import summarize
 from hil.studies.plots import plot_pair
-from hil.studies.simulate import Scenario, Trace, simulate
+from hil.studies.simulate import Case, Signals, simulate
 
 SETPOINTS = (10.0, 40.0)
 FIGURES = (
@@ -24,9 +24,9 @@ FIGURES = (
 
 def write_paper_figures(well: Well, out: Path, duration: float) -> dict[str, Any]:
     """Write the six PNGs, ``metrics.json`` and ``metrics.md`` into ``out``; return the table."""
-    traces: dict[tuple[str, float], Trace] = {
+    traces: dict[tuple[str, float], Signals] = {
         (controller, omega0): simulate(
-            well, Scenario(omega0=omega0, duration=duration, controller=controller)
+            well, Case(omega0=omega0, duration=duration, controller=controller, safety=None)
         )
         for controller in ("none", "paper")
         for omega0 in SETPOINTS

@@ -9,7 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
-from hil.studies.simulate import Trace
+from hil.studies.simulate import Signals
 
 SIGNALS = {
     "bit_speed": ("bit speed z(t) [rad/s]", "bit_speed"),
@@ -18,7 +18,7 @@ SIGNALS = {
 }
 
 
-def plot_trace(trace: Trace, path: Path, title: str) -> None:
+def plot_trace(trace: Signals, path: Path, title: str) -> None:
     """Bit and top-drive speed, torque on bit and axial y of one run."""
     fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
     axes[0].plot(trace.t, trace.top_drive_speed, lw=0.8, color="tab:gray", label="top drive Omega")
@@ -40,7 +40,7 @@ def plot_trace(trace: Trace, path: Path, title: str) -> None:
 
 
 def plot_pair(
-    left: Trace, right: Trace, signal: str, path: Path, title: str, labels: tuple[str, str]
+    left: Signals, right: Signals, signal: str, path: Path, title: str, labels: tuple[str, str]
 ) -> None:
     """One of the paper's figures: panel (a) and (b) side by side."""
     ylabel, attr = SIGNALS[signal]

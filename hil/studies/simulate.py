@@ -1,45 +1,66 @@
-"""In-process simulation in virtual time: the drillstring with no controller or the law (26).
+"""In-process simulation in virtual time: the drillstring open loop or under any registered law.
 
-No transports and no wall clock: a 60 s scenario takes a few milliseconds, so the same
-function serves the CLI, the figures and batch sweeps.
+No transports and no wall clock: a 60 s case takes milliseconds, so the same function
+serves the CLI, the figures and batch sweeps.  The law runs compiled inside the plant's
+loop (:mod:`hil.studies.fast_loop`), sampling the bit speed on the plant's grid; for the
+real controller runtime with its delay line, links and safety states, run a scenario in
+virtual time (:func:`hil.harness.virtual_loop.run_virtual`).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from controller.law import DelayedFeedbackGains
+from controller.config import LawSettings, SafetySettings
+from controller.laws import LAWS
 from controller.well import Well
-from hil.studies.fast_loop import DERIVATIVE_MODES, run_delayed_feedback
+from hil.studies.fast_loop import DERIVATIVE_MODES, compiled_kernels, run_law_loop
 from plant_emulator import kernel
 from plant_emulator.disturbance import bounded_disturbance
 from plant_emulator.stepper import DEFAULT_MAX_STEP_S, TRACE_COLUMNS, DrillstringStepper
 
-CONTROLLERS = ("none", "paper")
+OPEN_LOOP = "none"
+
+
+def controller_names() -> tuple[str, ...]:
+    """``none`` (Omega = Omega0) and every registered law."""
+    return (OPEN_LOOP, *sorted(LAWS))
 
 
 @dataclass(frozen=True)
-class Scenario:
-    """One in-process run.  ``controller`` is ``none`` (Omega = Omega0) or ``paper`` (26)."""
+class Case:
+    """One offline run: the bit engages at t = 0 with the top drive at ``omega0``.
+
+    ``controller`` is ``none`` or a law name; ``setpoint`` is the requested bit speed (the
+    law's ``setpoint``; default ``omega0``, which is (26)'s Omega0); ``tuning`` the law's
+    own keys (e.g. ``{"k0": ..., "k1": ...}``); ``safety`` the command limiter (default: the
+    controller's ``[safety]`` defaults; None: the paper's ideal velocity source, no limits).
+    ``controller_tau`` makes the law's delay differ from the string's.
+    """
 
     omega0: float
     duration: float = 30.0
-    controller: str = "none"
-    gains: DelayedFeedbackGains = field(default_factory=DelayedFeedbackGains)
+    controller: str = OPEN_LOOP
+    setpoint: float | None = None
+    tuning: dict[str, Any] = field(default_factory=dict)
     derivative: str = "centered"
     disturbance: float = 0.0
     seed: int = 0
     max_step: float = DEFAULT_MAX_STEP_S
     controller_tau: float | None = None
+    safety: SafetySettings | None = field(default_factory=SafetySettings)
 
     def __post_init__(self) -> None:
         for name in ("omega0", "duration", "disturbance", "max_step"):
             value = getattr(self, name)
             if not math.isfinite(value):
                 raise ValueError(f"{name} must be finite, got {value!r}")
+        if self.setpoint is not None and not math.isfinite(self.setpoint):
+            raise ValueError(f"setpoint must be finite, got {self.setpoint!r}")
         if self.duration <= 0.0:
             raise ValueError(f"duration must be > 0, got {self.duration}")
         if self.disturbance < 0.0:
@@ -50,16 +71,31 @@ class Scenario:
             math.isfinite(self.controller_tau) and self.controller_tau > 0.0
         ):
             raise ValueError(f"controller_tau must be > 0, got {self.controller_tau!r}")
-        if self.controller not in CONTROLLERS:
-            raise ValueError(f"controller must be one of {CONTROLLERS}, got {self.controller!r}")
+        if self.controller not in controller_names():
+            raise ValueError(
+                f"controller must be one of {controller_names()}, got {self.controller!r}"
+            )
         if self.derivative not in DERIVATIVE_MODES:
             raise ValueError(
                 f"derivative must be one of {tuple(DERIVATIVE_MODES)}, got {self.derivative!r}"
             )
 
+    @property
+    def requested(self) -> float:
+        return self.omega0 if self.setpoint is None else self.setpoint
+
+    def law_settings(self, tau: float) -> LawSettings:
+        """The ``[law]`` table this case runs, as the controller service would read it."""
+        return LawSettings(
+            mode=self.controller,
+            setpoint=self.requested,
+            tau=self.controller_tau or tau,
+            tuning=dict(self.tuning),
+        )
+
 
 @dataclass(frozen=True)
-class Trace:
+class Signals:
     """Sampled signals of a run, one entry per plant step (t = 0 included)."""
 
     t: np.ndarray
@@ -75,45 +111,70 @@ class Trace:
         return {name: getattr(self, name) for name in TRACE_COLUMNS}
 
 
-def simulate(well: Well, scenario: Scenario, stepper: DrillstringStepper | None = None) -> Trace:
-    """Run ``scenario`` on ``well`` from the engagement of the bit at t = 0.
+def simulate(well: Well, case: Case, stepper: DrillstringStepper | None = None) -> Signals:
+    """Run ``case`` on ``well`` from the engagement of the bit at t = 0.
 
     A prepared ``stepper`` (for instance one given an initial history) replaces the
-    default start.  ``controller_tau`` makes the law's delay differ from the string's.
+    default start.
     """
     if stepper is None:
-        stepper = DrillstringStepper(well, scenario.omega0, scenario.max_step)
+        stepper = DrillstringStepper(well, case.omega0, case.max_step)
     step = stepper.grid.step
     lag = stepper.grid.steps_per_delay
-    if scenario.controller_tau is not None:
-        lag = max(2, round(scenario.controller_tau / step))
+    if case.controller_tau is not None:
+        lag = max(2, round(case.controller_tau / step))
         if lag + 2 > stepper.grid.steps_per_round_trip:
             raise ValueError("controller_tau must stay below twice the string's delay")
-    n_steps = math.ceil(scenario.duration / step)
-    disturbance = bounded_disturbance(n_steps, step, scenario.disturbance, scenario.seed)
+    n_steps = math.ceil(case.duration / step)
+    disturbance = bounded_disturbance(n_steps, step, case.disturbance, case.seed)
     initial = stepper.current_row()
-    if scenario.controller == "none":
-        rows = stepper.run(np.full(n_steps, scenario.omega0), disturbance)
+    if case.controller == OPEN_LOOP:
+        rows = stepper.run(np.full(n_steps, case.omega0), disturbance)
     else:
         rows = np.empty((n_steps, kernel.N_OUT))
-        run_delayed_feedback(
-            stepper.params,
-            stepper.history,
-            stepper.scalars,
-            scenario.omega0,
-            scenario.gains.k0,
-            scenario.gains.k1,
-            DERIVATIVE_MODES[scenario.derivative],
-            lag,
-            disturbance,
-            rows,
-        )
+        run_law(stepper, case, lag, disturbance, rows)
     rows = np.vstack([initial[None, :], rows])
-    return trace_from_rows(step, rows)
+    return signals_from_rows(step, rows)
 
 
-def trace_from_rows(step: float, rows: np.ndarray) -> Trace:
-    return Trace(
+def run_law(
+    stepper: DrillstringStepper,
+    case: Case,
+    lag_steps: int,
+    disturbance: np.ndarray,
+    out: np.ndarray,
+    control_every: int = 1,
+) -> None:
+    """Advance ``stepper`` under the case's law, compiled; rows into ``out``."""
+    safety = case.safety
+    limits = (
+        np.array([-math.inf, math.inf, math.inf])
+        if safety is None
+        else np.array([safety.min_speed, safety.max_speed, safety.max_acceleration])
+    )
+    context_safety = SafetySettings(-1e300, 1e300) if safety is None else safety
+    law = case.law_settings(stepper.constants.tau).build(context_safety)
+    update, engage = compiled_kernels(type(law))
+    run_law_loop(
+        update,
+        engage,
+        stepper.params,
+        stepper.history,
+        stepper.scalars,
+        law.params,
+        law.state,
+        limits,
+        DERIVATIVE_MODES[case.derivative],
+        lag_steps,
+        control_every,
+        stepper.current_row(),
+        disturbance,
+        out,
+    )
+
+
+def signals_from_rows(step: float, rows: np.ndarray) -> Signals:
+    return Signals(
         t=np.arange(rows.shape[0]) * step,
         bit_speed=rows[:, kernel.O_Z],
         top_drive_speed=rows[:, kernel.O_OMEGA],

@@ -3,36 +3,32 @@
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import asdict
+from dataclasses import replace
 from typing import Any
 
 from controller.well import Well
 from hil.studies.metrics import summarize
-from hil.studies.simulate import Scenario, simulate
+from hil.studies.simulate import Case, simulate
 
 
-def sweep(well: Well, scenarios: Iterable[Scenario]) -> list[dict[str, Any]]:
+def sweep(well: Well, cases: Iterable[Case]) -> list[dict[str, Any]]:
     """Run every scenario and return its parameters beside its metrics."""
     rows = []
-    for scenario in scenarios:
-        trace = simulate(well, scenario)
+    for case in cases:
+        trace = simulate(well, case)
         row: dict[str, Any] = {
-            "omega0": scenario.omega0,
-            "controller": scenario.controller,
-            "k0": scenario.gains.k0,
-            "k1": scenario.gains.k1,
-            "disturbance": scenario.disturbance,
-            "seed": scenario.seed,
+            "omega0": case.omega0,
+            "controller": case.controller,
+            "setpoint": case.requested,
+            **case.tuning,
+            "disturbance": case.disturbance,
+            "seed": case.seed,
         }
         row.update(summarize(trace.t, trace.bit_speed, trace.axial_y))
         rows.append(row)
     return rows
 
 
-def scenario_grid(base: Scenario, omega0_values: Iterable[float]) -> list[Scenario]:
-    """Copies of ``base`` at each setpoint."""
-    fields = asdict(base)
-    fields.pop("omega0")
-    gains = base.gains
-    fields.pop("gains")
-    return [Scenario(omega0=w, gains=gains, **fields) for w in omega0_values]
+def case_grid(base: Case, omega0_values: Iterable[float]) -> list[Case]:
+    """Copies of ``base`` at each engagement speed."""
+    return [replace(base, omega0=w) for w in omega0_values]

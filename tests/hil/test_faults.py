@@ -13,7 +13,8 @@ import time
 import numpy as np
 import pytest
 
-from controller.transport.channel import CanChannel, CanSettings, ZenohSession
+from controller.transport.can import CanChannel, CanSettings
+from controller.transport.zenoh import ZenohSession, ZenohSettings
 from controller.wire import (
     CAN_ID_BIT_SPEED,
     KEY_COMMAND,
@@ -92,10 +93,12 @@ def test_malformed_frames_and_payloads_are_counted(tmp_path):
     with HilSession(_scenario("realtime", 10.0), "can", tmp_path) as run:
         can = CanChannel(CanSettings("remote", f"ws://127.0.0.1:{run.layout.can_port}/"))
         zenoh = ZenohSession(
-            connect=[
-                f"tcp/127.0.0.1:{run.layout.zenoh_port}",
-                f"tcp/127.0.0.1:{run.layout.controller_zenoh_port}",
-            ]
+            ZenohSettings(
+                connect=[
+                    f"tcp/127.0.0.1:{run.layout.zenoh_port}",
+                    f"tcp/127.0.0.1:{run.layout.controller_zenoh_port}",
+                ]
+            )
         )
         surface = zenoh.channel(KEY_SURFACE, subscribe=False)
         commands = zenoh.channel(KEY_COMMAND, subscribe=False)

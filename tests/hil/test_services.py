@@ -12,7 +12,7 @@ from hil.harness.scenario import load_scenario, scenario_from_mapping
 from hil.harness.session import run_hil
 from hil.review.rrd import read_rrd
 from hil.studies.metrics import METRIC_KEYS
-from hil.studies.simulate import Scenario, simulate
+from hil.studies.simulate import Case, simulate
 
 
 def test_lockstep_over_can_suppresses_stick_slip_and_writes_merged_traces(tmp_path):
@@ -22,7 +22,7 @@ def test_lockstep_over_can_suppresses_stick_slip_and_writes_merged_traces(tmp_pa
     assert summary["stick_slip"] is False
     assert summary["bit_speed_mean"] == pytest.approx(8.0, rel=0.02)
     # the same engagement without control stick-slips and bounces
-    open_loop = simulate(default_well(), Scenario(omega0=10.0, duration=20.0))
+    open_loop = simulate(default_well(), Case(omega0=10.0, duration=20.0))
     tail = open_loop.t > 10.0
     assert open_loop.stuck[tail].mean() > 0.3
     # the engagement kick is still decaying (damping time 4.6 s), bit bounce is not
@@ -56,7 +56,9 @@ def test_lockstep_over_zenoh_equals_the_in_process_simulation(tmp_path):
     )
     run_hil(scenario, "zenoh", tmp_path)
     data = np.load(tmp_path / "plant_trace.npz")
-    ref = simulate(default_well(), Scenario(omega0=40.0, duration=20.0, controller="paper"))
+    ref = simulate(
+        default_well(), Case(omega0=40.0, duration=20.0, controller="paper", safety=None)
+    )
     z_ref = np.interp(data["t"], ref.t, ref.bit_speed)
     rms = float(np.sqrt(np.mean((data["bit_speed"] - z_ref) ** 2)))
     assert rms < 0.01 * float(np.ptp(z_ref))

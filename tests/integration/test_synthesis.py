@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from controller.law import PAPER_K0, PAPER_K1, DelayedFeedbackGains
+from controller.laws.paper import PAPER_K0, PAPER_K1
 from controller.synthesis.bounds import certificate_bounds
 from controller.synthesis.certificate import LinearModel
 from controller.synthesis.solve import (
@@ -23,7 +23,7 @@ from hil.certify.commands import run_analyze
 from hil.certify.design_model import synthesis_model
 from hil.certify.envelope import check_envelope
 from hil.cli import main
-from hil.studies.simulate import Scenario, simulate
+from hil.studies.simulate import Case, simulate
 
 pytestmark = pytest.mark.solver
 
@@ -121,13 +121,14 @@ def test_analysis_and_simulation_agree_on_delay_mismatch(well, paper_certificate
     def swing(k0, controller_tau):
         trace = simulate(
             well,
-            Scenario(
+            Case(
                 omega0=40.0,
                 duration=25.0,
                 controller="paper",
-                gains=DelayedFeedbackGains(k0, PAPER_K1),
+                tuning={"k0": k0, "k1": PAPER_K1},
                 disturbance=0.1,
                 controller_tau=controller_tau,
+                safety=None,
             ),
         )
         return float(np.ptp(trace.top_drive_speed[trace.t > 20.0]))

@@ -8,7 +8,7 @@ import pytest
 from controller.wire import CAN_ID_BIT_SPEED, CanFrame
 from hil.harness.scenario import load_scenario, scenario_from_mapping
 from hil.harness.virtual_loop import run_virtual
-from hil.studies.simulate import Scenario, simulate
+from hil.studies.simulate import Case, simulate
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +33,7 @@ def test_product_controller_removes_stick_slip_and_tracks_the_request(demo):
     assert run.summary["stick_slip"] is False
     assert run.summary["bit_speed_mean"] == pytest.approx(8.0, rel=0.01)
     assert run.summary["bit_speed_max"] - run.summary["bit_speed_min"] < 0.2
-    open_loop = simulate(run.plant.well, Scenario(omega0=10.0, duration=60.0))
+    open_loop = simulate(run.plant.well, Case(omega0=10.0, duration=60.0))
     assert open_loop.stuck[len(open_loop.t) // 2 :].mean() > 0.3
     assert run.controller.malformed == 0
 
@@ -60,7 +60,9 @@ def test_virtual_loop_matches_in_process_simulation():
         mwd={"latency_s": 0.02},
     )
     run = run_virtual(sc, "can")
-    ref = simulate(run.plant.well, Scenario(omega0=40.0, duration=20.0, controller="paper"))
+    ref = simulate(
+        run.plant.well, Case(omega0=40.0, duration=20.0, controller="paper", safety=None)
+    )
     z_ref = np.interp(run.records["t"], ref.t, ref.bit_speed)
     rms = np.sqrt(np.mean((run.records["bit_speed"] - z_ref) ** 2))
     assert rms < 0.01 * np.ptp(z_ref)
@@ -117,6 +119,17 @@ def _longer_well(tmp_path, factor):
     return str(path)
 
 
+PAPER_TAU = 0.3718598929810013
+
+
+def test_the_law_takes_tau_from_the_scenarios_well_unless_set(tmp_path):
+    well = _longer_well(tmp_path, 1.05)
+    derived = _scenario(scenario={"well": well}).controller_config({})
+    assert derived.law.tau == pytest.approx(1.05 * PAPER_TAU, rel=1e-9)
+    pinned = _scenario(scenario={"well": well}, law={"tau": PAPER_TAU}).controller_config({})
+    assert pinned.law.tau == PAPER_TAU
+
+
 def test_a_wide_derivative_window_keeps_the_loop_stable_when_tau_is_wrong(tmp_path):
     """The string 5 % longer than the controller's tau: |d| + |b K0| > 1 with the paper's
     gains, so a narrow (40 ms) fit lets a neutral root chain grow; the default 100 ms
@@ -127,7 +140,8 @@ def test_a_wide_derivative_window_keeps_the_loop_stable_when_tau_is_wrong(tmp_pa
         run = run_virtual(
             _scenario(
                 scenario={"well": well, "duration_s": 90.0},
-                law={"setpoint": 30.0, "derivative_window_s": window},
+                # tau set by hand to the paper's well: the operator's estimate is 5 % short
+                law={"setpoint": 30.0, "derivative_window_s": window, "tau": PAPER_TAU},
             ),
             "can",
         )

@@ -9,7 +9,7 @@ import pytest
 
 from controller.config import LawSettings, SafetySettings
 from controller.core import ControllerCore
-from controller.law import DelayedFeedbackGains, top_drive_command
+from controller.laws.paper import PAPER_K0, PAPER_K1
 from controller.wire import CommandSource
 
 MS = 1_000_000
@@ -72,7 +72,7 @@ def test_paper_mode_is_law_26_when_clean():
     core = _core(mode="paper", max_acceleration=1e6)
     results = _run(core, 0, 2000, z=lambda t: 12.0 + 0.001 * t)
     last = results[-1]
-    expected = top_drive_command(DelayedFeedbackGains(), last.z_delayed, last.zdot_delayed, 10.0)
+    expected = 10.0 + PAPER_K0 * last.zdot_delayed + PAPER_K1 * (last.z_delayed - 10.0)
     assert last.command == pytest.approx(expected, abs=1e-9)
     assert last.zdot_delayed == pytest.approx(1.0, abs=1e-6)  # 0.001 rad/s per ms
 
@@ -105,7 +105,7 @@ def test_saturation_and_rate_limit():
 def test_product_mode_never_holds_the_bit_stuck_but_paper_mode_does():
     product = _run(_core("product", setpoint=3.0, max_acceleration=1e6), 0, 3000, z=lambda t: 0.0)
     paper = _run(_core("paper", max_acceleration=1e6), 0, 3000, z=lambda t: 0.0)
-    assert all(r.command >= LawSettings().stall_guard_speed for r in product[-100:])
+    assert all(r.command >= LawSettings().tuning.stall_guard_speed for r in product[-100:])
     assert any("stall guard" in e for r in product for e in r.events)
     assert any("stick detected" in e for r in product for e in r.events)
     # (26) literally: Omega = Omega0 (1 - K1) = 6.02 rad/s, below break-away

@@ -91,7 +91,7 @@ def test_example_configs_load_and_stay_on_loopback():
     ]
     assert endpoints and all("127.0.0.1" in e for e in endpoints)
     assert controller.trace.rrd_path.startswith("/var/lib/stickslip/")
-    assert "127.0.0.1" in controller.mwd.can_channel
+    assert "127.0.0.1" in controller.can.channel
 
 
 def test_dump_toml_round_trips():
@@ -104,9 +104,14 @@ def test_dump_toml_round_trips():
 def test_rig_example_config_parses_and_needs_allow_remote():
     from controller.transport.channel import TransportConfigError, require_loopback_endpoint
 
-    rig = load_settings(ControllerConfig, ROOT / "deploy" / "config" / "controller-rig.toml")
+    rig = load_settings(
+        ControllerConfig,
+        ROOT / "deploy" / "config" / "controller-rig.toml",
+        [f"law.well={ROOT / 'controller' / 'default_well.toml'}"],  # install.sh puts it there
+    )
+    assert rig.law.tau == pytest.approx(0.3718598929810013, rel=1e-12)
     assert rig.zenoh.allow_remote is True
-    assert rig.mwd.can_interface == "socketcan"
+    assert rig.can.interface == "socketcan"
     with pytest.raises(TransportConfigError):
         require_loopback_endpoint(rig.zenoh.connect[0])
 

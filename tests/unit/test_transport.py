@@ -7,17 +7,15 @@ import uuid
 
 import pytest
 
+from controller.transport.can import CanChannel, CanSettings
 from controller.transport.channel import (
-    CanChannel,
-    CanSettings,
     CountingChannel,
-    FaultInjector,
-    FaultSettings,
     InMemoryChannel,
     TransportConfigError,
-    ZenohSession,
     require_loopback_endpoint,
 )
+from controller.transport.faults import FaultInjector, FaultSettings
+from controller.transport.zenoh import ZenohSession, ZenohSettings
 from controller.wire import CanFrame
 
 
@@ -102,8 +100,8 @@ def test_zenoh_pair_on_loopback():
     from hil.harness.session import free_port
 
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    a = ZenohSession(listen=[endpoint])
-    b = ZenohSession(connect=[endpoint])
+    a = ZenohSession(ZenohSettings(listen=[endpoint], connect=[]))
+    b = ZenohSession(ZenohSettings(connect=[endpoint]))
     try:
         pub = a.channel("stickslip/test", subscribe=False)
         sub = b.channel("stickslip/test", publish=False)

@@ -1,0 +1,150 @@
+"""The control-law seam: what a law reads, what it returns, and the registry by name.
+
+A law turns what the controller knows at one control period into a top-drive speed
+target (eq. (6): Omega(t) = Omega0 + u(t)).  It reads (:class:`LawInputs`) the bit speed
+and its derivative at t - tau (delay-compensated by the controller), the string-top
+speed and surface torque, and the period; it returns (:class:`LawStep`) the target, the
+feedback term u for the trace, whether a guard of the law overrode the feedback, and its
+events.  Safety (measurement checks, fallback, saturation and the acceleration limit) is
+not the law's job: :mod:`controller.safety` applies it to every target whatever the law.
+
+The maths of a law is written once, as pure functions on two float arrays (``p`` the
+parameters, ``s`` the state) in the subset of Python that numba compiles:
+``update(p, s, z, zdot, surface_speed, surface_torque, dt) -> target`` and
+``engage(p, s, command, z, zdot, surface_speed, surface_torque)`` (bumpless start: the
+first target equals ``command``).  The controller runs them interpreted through
+:class:`KernelLaw`; the offline study loop (:mod:`hil.studies.fast_loop`) compiles the very
+same functions.  State slot :data:`S_U` holds the last u and :data:`S_GUARD` is 1 while a
+guard overrides the feedback.
+
+A new law is one module with a :class:`KernelLaw` subclass and its ``@register``; nothing
+else names it: the service config (``[law] mode``), ``stickslip simulate --controller``,
+sweeps and scenarios all look it up in :data:`LAWS`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, ClassVar, NamedTuple, TypeVar
+
+import numpy as np
+
+S_U = 0
+S_GUARD = 1
+N_COMMON_STATE = 2
+
+UpdateKernel = Callable[[np.ndarray, np.ndarray, float, float, float, float, float], float]
+EngageKernel = Callable[[np.ndarray, np.ndarray, float, float, float, float, float], None]
+
+
+class LawInputs(NamedTuple):
+    """What a law reads at one control period (SI units: rad/s, rad/s^2, N m, s)."""
+
+    z: float  # bit speed at t - tau (+ the actuation lead)
+    zdot: float  # its derivative at the same instant
+    surface_speed: float  # string-top speed, now
+    surface_torque: float  # torque between top drive and string, now
+    dt: float  # time since the previous period
+
+
+@dataclass(frozen=True)
+class LawStep:
+    target: float
+    u: float
+    guarded: bool
+    events: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class LawContext:
+    """What every law may know besides its own tuning: the request and the drive's range."""
+
+    setpoint: float
+    stick_threshold: float
+    min_speed: float
+    max_speed: float
+
+
+class KernelLaw:
+    """A law whose maths is the pair of pure kernels ``update`` and ``engage``.
+
+    Subclasses set ``name``, ``Tuning`` (a frozen dataclass of the law's own settings,
+    read from the ``[law]`` table), ``STATE_SIZE``, ``pack`` (tuning and context to the
+    parameter vector) and the two kernels as static methods.
+    """
+
+    name: ClassVar[str]
+    Tuning: ClassVar[type[Any]]
+    STATE_SIZE: ClassVar[int] = N_COMMON_STATE
+    reads_bit_speed: ClassVar[bool] = True
+
+    def __init__(self, tuning: Any, context: LawContext):
+        self.tuning = tuning
+        self.context = context
+        self.params = np.asarray(self.pack(tuning, context), dtype=float)
+        self.state = np.zeros(self.STATE_SIZE)
+
+    @staticmethod
+    def pack(tuning: Any, context: LawContext) -> Sequence[float]:
+        raise NotImplementedError
+
+    @staticmethod
+    def update(
+        p: np.ndarray, s: np.ndarray, z: float, zdot: float, v: float, torque: float, dt: float
+    ) -> float:
+        raise NotImplementedError
+
+    @staticmethod
+    def engage(
+        p: np.ndarray,
+        s: np.ndarray,
+        command: float,
+        z: float,
+        zdot: float,
+        v: float,
+        torque: float,
+    ) -> None:
+        raise NotImplementedError
+
+    def start(self, command: float, x: LawInputs) -> None:
+        """Feedback begins (or resumes) with the top drive at ``command``: bumpless."""
+        self.engage(self.params, self.state, command, x.z, x.zdot, x.surface_speed,
+                    x.surface_torque)
+
+    def step(self, x: LawInputs) -> LawStep:
+        was_guarded = self.state[S_GUARD] > 0.5
+        target = self.update(self.params, self.state, *x)
+        guarded = bool(self.state[S_GUARD] > 0.5)
+        events = (self.guard_event(),) if guarded and not was_guarded else ()
+        return LawStep(float(target), float(self.state[S_U]), guarded, events)
+
+    def guard_event(self) -> str:
+        return f"{self.name}: guard engaged"
+
+    def hold(self, command: float) -> None:
+        """Feedback is not running and the top drive is at ``command`` (start-up, fallback)."""
+
+    def fallback_speed(self) -> float:
+        """The operator's speed when feedback is lost: by default the requested speed."""
+        return self.context.setpoint
+
+
+L = TypeVar("L", bound=type[KernelLaw])
+LAWS: dict[str, type[KernelLaw]] = {}
+
+
+def register(cls: L) -> L:
+    """Make a law selectable by its ``name`` everywhere a law is chosen."""
+    if not dataclasses.is_dataclass(cls.Tuning):
+        raise TypeError(f"law {cls.name!r}: Tuning must be a dataclass")
+    LAWS[cls.name] = cls
+    return cls
+
+
+def law_class(name: str) -> type[KernelLaw]:
+    try:
+        return LAWS[name]
+    except KeyError:
+        raise ValueError(f"unknown law {name!r}; registered: {', '.join(sorted(LAWS))}") from None

@@ -1,0 +1,115 @@
+"""The lockstep handshake, both halves: the plant leads virtual time, the controller follows.
+
+Per control period the plant advances one period, sends what its MWD tool has delivered
+and a surface sample, then publishes a :class:`~controller.wire.ClockTick` carrying the
+time, the tick's sequence number and how many MWD items and surface samples it has put on
+the wire so far; it waits for the controller's command for that tick, re-sending the tick
+every ``retry_s`` and holding the last command after ``timeout_s``.
+
+The controller takes a tick only if it is the next one (a repeat is answered with the
+command already computed for it; anything else is counted as an invalid tick), waits until
+every announced item has arrived (or ``sync_timeout_s``), then computes.  Waiting for the
+surface sample as for the MWD items is what makes a lockstep run reproducible: the two
+travel on different keys and may be delivered in either order.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from controller.transport.channel import Channel
+from controller.wire import ClockTick, WireError
+
+
+@dataclass
+class LeaderStats:
+    ticks: int = 0
+    command_timeouts: int = 0
+    tick_retries: int = 0
+
+    def as_dict(self) -> dict[str, int]:
+        return {
+            "ticks": self.ticks,
+            "command_timeouts": self.command_timeouts,
+            "tick_retries": self.tick_retries,
+        }
+
+
+def lead(
+    period_ns: int,
+    end_ns: int,
+    advance: Callable[[int], tuple[int, int]],
+    clock: Channel[bytes],
+    answered: Callable[[int, float], bool],
+    retry_s: float,
+    timeout_s: float,
+    stop: threading.Event,
+    each_tick: Callable[[], None] = lambda: None,
+) -> LeaderStats:
+    """The plant's half: ``advance(t_ns) -> (mwd_items_sent, surface_sent)``;
+    ``answered(seq, timeout) -> bool`` once the command for ``seq`` has been applied."""
+    stats = LeaderStats()
+    t_ns = 0
+    while t_ns < end_ns and not stop.is_set():
+        t_ns += period_ns
+        mwd_sent, surface_sent = advance(t_ns)
+        tick = ClockTick(t_ns, stats.ticks, mwd_sent, surface_sent).encode()
+        done = False
+        give_up = time.monotonic() + timeout_s
+        while not done and not stop.is_set() and time.monotonic() < give_up:
+            clock.send(tick)
+            done = answered(stats.ticks, retry_s)
+            stats.tick_retries += 0 if done else 1
+        if not done:
+            stats.command_timeouts += 1
+        each_tick()
+        stats.ticks += 1
+    return stats
+
+
+@dataclass
+class FollowerStats:
+    ticks: int = 0
+    sync_timeouts: int = 0
+    invalid_ticks: int = 0
+    malformed: int = 0
+
+
+def follow(
+    clock: Channel[bytes],
+    wait_for: Callable[[ClockTick, float], bool],
+    step: Callable[[ClockTick], None],
+    resend: Callable[[int], None],
+    sync_timeout_s: float,
+    stop: threading.Event,
+    each_poll: Callable[[], None] = lambda: None,
+) -> FollowerStats:
+    """The controller's half: ``wait_for(tick, timeout) -> bool`` until the announced items
+    have arrived; ``step(tick)`` computes and publishes; ``resend(seq)`` repeats a command."""
+    stats = FollowerStats()
+    last_seq, last_t = -1, -1
+    while not stop.is_set():
+        payload = clock.recv(0.2)
+        each_poll()
+        if payload is None:
+            continue
+        try:
+            tick = ClockTick.decode(payload)
+        except WireError:
+            stats.malformed += 1
+            continue
+        if tick.seq == last_seq:
+            resend(tick.seq)
+            continue
+        if tick.seq != last_seq + 1 or tick.t_ns <= last_t:
+            stats.invalid_ticks += 1
+            continue
+        if not wait_for(tick, sync_timeout_s):
+            stats.sync_timeouts += 1
+        step(tick)
+        stats.ticks += 1
+        last_seq, last_t = tick.seq, tick.t_ns
+    return stats

@@ -1,0 +1,75 @@
+"""What every service opens at start and must close whatever happens, in one place.
+
+Order matters: scheduling before any thread exists (Zenoh's and Rerun's threads inherit
+the core and the policy), the Zenoh session before the trace (a refused link config leaves
+no file behind), and on the way out STOPPING=1 first, then channels, trace (flushed),
+session and the notify socket.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+from controller.process.notify import Notifier, apply_scheduling, settle_memory
+from controller.telemetry import TraceSettings, TraceSink, open_trace
+from controller.transport.channel import Channel
+from controller.transport.zenoh import ZenohChannel, ZenohSession, ZenohSettings
+
+
+class ServiceResources:
+    def __init__(
+        self,
+        zenoh: ZenohSettings,
+        trace: TraceSettings,
+        cpu_affinity: list[int],
+        realtime_priority: int = 0,
+    ):
+        apply_scheduling(cpu_affinity, realtime_priority)
+        self.notifier = Notifier()
+        self.channels: list[Channel[Any]] = []
+        try:
+            self.zenoh = ZenohSession(zenoh)
+        except BaseException:
+            self.notifier.close()
+            raise
+        self.trace: TraceSink = open_trace(trace, self.zenoh)
+
+    def channel(self, key: str, publish: bool, subscribe: bool) -> ZenohChannel:
+        return self.track(self.zenoh.channel(key, publish=publish, subscribe=subscribe))
+
+    def track(self, channel: Any) -> Any:
+        self.channels.append(channel)
+        return channel
+
+    def ready(self, detail: str) -> None:
+        """The loop is about to run: READY=1 to systemd and READY on stdout."""
+        settle_memory()
+        self.notifier.ready(detail)
+        print("READY", flush=True)
+
+    def close(self) -> None:
+        self.notifier.stopping()
+        for channel in self.channels:
+            channel.close()
+        self.trace.close()
+        self.zenoh.close()
+        self.notifier.close()
+
+    def __enter__(self) -> ServiceResources:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+
+def write_stats(path: str, stats: dict[str, Any]) -> None:
+    if path:
+        Path(path).write_text(json.dumps(stats, indent=2) + "\n")

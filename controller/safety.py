@@ -1,0 +1,176 @@
+"""Safety in one place: the measurement gate, the command limiter and the fallback policy.
+
+* :class:`MeasurementGate` checks every bit-speed sample before it reaches the delay line
+  (tool fault, NaN or infinite, outside ``[bit_speed_min, bit_speed_max]``, taken in the
+  future beyond ``future_tolerance_s``, older than the delay line's horizon) and owns the
+  counts of what it refused, by reason.
+* :class:`CommandLimiter` turns any target into the command that is published: a
+  non-finite target is refused (the previous command stands, counted), then saturation to
+  ``[min_speed, max_speed]`` and the acceleration limit, relative to the last command
+  published, or before the first one to the top drive's measured speed.  It is applied to
+  every command, whatever its source (feedback, hold, fallback, start-up).  The maths is
+  :func:`limit_command`, pure, which the offline study loop compiles too.
+* :class:`FallbackPolicy` decides who commands each period: the law (the delay line covers
+  t - tau, interpolated or extrapolated within the horizon), a hold (a short gap around
+  t - tau while samples still arrive), the operator's fallback speed (nothing accepted for
+  ``stale_timeout_s``, latency above tau beyond the extrapolation horizon; or, latched
+  until restart, a law that produced a non-finite target), or start-up (feedback not yet
+  engaged: hold the top drive where it is).  A (re)started controller in realtime
+  publishes nothing until it has heard the top drive's speed, so that a restart does not
+  kick the drive.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from controller.config import SafetySettings
+from controller.delay_line import EXTRAPOLATED, GAP, INTERPOLATED, DelayedValue
+from controller.wire import MWD_STATUS_OK, CommandSource
+
+REJECT_REASONS = ("non_finite", "out_of_range", "too_old", "future", "duplicate", "tool_fault")
+
+
+class MeasurementGate:
+    """Checks each sample; counts accepted ones and rejections by reason."""
+
+    def __init__(self, safety: SafetySettings, horizon_ns: int):
+        self.safety = safety
+        self.horizon_ns = horizon_ns
+        self.future_ns = int(safety.future_tolerance_s * 1e9)
+        self.accepted = 0
+        self.last_accept_ns: int | None = None
+        self.rejected = dict.fromkeys(REJECT_REASONS, 0)
+
+    def refusal(self, t_sample_ns: int, value: float, arrival_ns: int, status: int) -> str | None:
+        """The reason to refuse a sample, or None if it may enter the delay line."""
+        s = self.safety
+        if status != MWD_STATUS_OK:
+            return "tool_fault"
+        if not math.isfinite(value):
+            return "non_finite"
+        if not s.bit_speed_min <= value <= s.bit_speed_max:
+            return "out_of_range"
+        if t_sample_ns > arrival_ns + self.future_ns:
+            return "future"
+        if arrival_ns - t_sample_ns > self.horizon_ns:
+            return "too_old"
+        return None
+
+    def reject(self, reason: str) -> None:
+        self.rejected[reason] += 1
+
+    def accept(self, arrival_ns: int) -> None:
+        self.accepted += 1
+        self.last_accept_ns = arrival_ns
+
+    def stale(self, now_ns: int) -> bool:
+        return self.last_accept_ns is None or (
+            now_ns - self.last_accept_ns > self.safety.stale_timeout_s * 1e9
+        )
+
+
+def limit_command(
+    target: float, previous: float, dt: float, lo: float, hi: float, max_acceleration: float
+) -> float:
+    """Saturate ``target`` to [lo, hi], then move at most ``max_acceleration * dt`` from
+    ``previous`` (itself in [lo, hi]).  Pure; compiled by the offline study loop too."""
+    saturated = min(max(target, lo), hi)
+    step = max_acceleration * dt
+    return min(max(saturated, previous - step), previous + step)
+
+
+class CommandLimiter:
+    """The last gate before a command is published; see :func:`limit_command`."""
+
+    def __init__(self, safety: SafetySettings, initial: float):
+        self.safety = safety
+        self.command = self.saturate(initial)
+        self.published = False
+        self.non_finite_targets = 0
+
+    def saturate(self, value: float) -> float:
+        return min(max(value, self.safety.min_speed), self.safety.max_speed)
+
+    def measured(self, top_drive_speed: float) -> None:
+        """The top drive's speed as measured: the reference until a command is published."""
+        if not self.published and math.isfinite(top_drive_speed):
+            self.command = self.saturate(top_drive_speed)
+
+    def limit(self, target: float, dt: float) -> float:
+        s = self.safety
+        if not math.isfinite(target):
+            self.non_finite_targets += 1
+            target = self.command
+        return limit_command(
+            target, self.command, dt, s.min_speed, s.max_speed, s.max_acceleration
+        )
+
+    def commit(self, command: float, published: bool) -> None:
+        if published or not self.published:
+            self.command = command
+        self.published = self.published or published
+
+
+@dataclass
+class Decision:
+    source: int
+    engage: bool = False
+    fell_back: str = ""  # the reason, when feedback was lost this period
+    events: list[str] = field(default_factory=list)
+
+    @property
+    def feedback(self) -> bool:
+        return self.source in (CommandSource.FEEDBACK, CommandSource.EXTRAPOLATED)
+
+
+class FallbackPolicy:
+    """Who commands this period; see the module docstring."""
+
+    def __init__(self, safety: SafetySettings, silent_until_heard: bool):
+        self.safety = safety
+        self.silent_until_heard = silent_until_heard
+        self.engaged = False
+        self.fell_back = False
+        self.latched = ""  # a fault that keeps the fallback until restart
+
+    def decide(self, value: DelayedValue, stale: bool) -> Decision:
+        if self.latched:
+            return Decision(CommandSource.FALLBACK)
+        usable = value.kind == INTERPOLATED or (value.kind == EXTRAPOLATED and not stale)
+        if usable:
+            engage = not self.engaged
+            source = (
+                CommandSource.FEEDBACK if value.kind == INTERPOLATED else CommandSource.EXTRAPOLATED
+            )
+            decision = Decision(source, engage=engage)
+            if engage:
+                decision.events.append(
+                    "feedback recovered" if self.fell_back else "feedback engaged"
+                )
+            self.engaged = True
+            return decision
+        if self.engaged and not stale and value.reason == GAP:
+            return Decision(CommandSource.HOLD)
+        if self.engaged:
+            reason = (
+                f"stale data, nothing accepted for {self.safety.stale_timeout_s:g} s"
+                if stale
+                else "no sample after t - tau (link silent, or latency above tau)"
+            )
+            return self.lose_feedback(reason)
+        return Decision(CommandSource.FALLBACK if self.fell_back else CommandSource.STARTUP)
+
+    def lose_feedback(self, reason: str, latch: bool = False) -> Decision:
+        """Feedback ends now; a latched loss keeps the fallback until the service restarts."""
+        if latch:
+            self.latched = reason
+        self.engaged = False
+        self.fell_back = True
+        return Decision(CommandSource.FALLBACK, fell_back=reason)
+
+    def publishes(self, source: int, top_drive_heard: bool) -> bool:
+        return not (
+            self.silent_until_heard and source == CommandSource.STARTUP and not top_drive_heard
+        )
