@@ -68,6 +68,7 @@ class ControllerRuntime:
         self.loads_frames = 0
         self.frames_received = 0
         self.surface_received = 0
+        self.last_surface_ns = -1
         self.ticks = 0
         self.last_latency_ms = 0.0
         self.measurement_to_command = DurationHistogram(resolution_s=1e-5, limit_s=5.0)
@@ -94,17 +95,17 @@ class ControllerRuntime:
             except WireError:
                 self.malformed += 1
                 continue
+            self.last_surface_ns = max(self.last_surface_ns, sample.t_ns)
             self.core.observe_surface(
                 sample.top_drive_speed, sample.surface_speed, sample.surface_torque
             )
 
-    def wait_for(
-        self, mwd_expected: int, surface_expected: int, now_ns: int, timeout_s: float
-    ) -> bool:
-        """Lockstep: take items until the tick's announced counts have arrived, or time runs out.
+    def wait_for(self, mwd_expected: int, now_ns: int, timeout_s: float) -> bool:
+        """Lockstep: take items until the tick's MWD items and its surface sample (the first
+        taken after the previous tick) have arrived, or time runs out.
 
-        Returns False on a time-out; the missing items are then written off so that a lost
-        item costs one time-out, not one per tick.
+        Returns False on a time-out; the missing MWD items are then written off so that a
+        lost item costs one time-out, not one per tick.
         """
         deadline = time.monotonic() + timeout_s
         while True:
@@ -112,11 +113,12 @@ class ControllerRuntime:
             while self.frames_received < mwd_expected and (item := self.mwd.recv(0.0)) is not None:
                 self.frames_received += 1
                 self._ingest_mwd(item, now_ns)
-            if self.frames_received >= mwd_expected and self.surface_received >= surface_expected:
+            previous = self.core.last_tick_ns
+            surface_in = self.surface is None or self.last_surface_ns > (previous or -1)
+            if self.frames_received >= mwd_expected and surface_in:
                 return True
             if time.monotonic() >= deadline:
                 self.frames_received = max(self.frames_received, mwd_expected)
-                self.surface_received = max(self.surface_received, surface_expected)
                 return False
             if self.frames_received < mwd_expected:
                 item = self.mwd.recv(0.002)

@@ -117,7 +117,7 @@ def _lockstep(
         timing.compute.add(time.perf_counter() - started)
 
     def wait_for(tick: ClockTick, timeout: float) -> bool:
-        return runtime.wait_for(tick.mwd_frames_sent, tick.surface_sent, tick.t_ns, timeout)
+        return runtime.wait_for(tick.mwd_frames_sent, tick.t_ns, timeout)
 
     return follow(
         clock,

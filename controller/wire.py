@@ -148,20 +148,18 @@ class TopDriveCommand(_Packed):
 
 @dataclass(frozen=True)
 class ClockTick(_Packed):
-    """Lockstep: the plant's time ``t_ns`` at tick ``seq``, and the MWD items and surface
-    samples it has sent so far (the controller waits for both)."""
+    """Lockstep: the plant's time ``t_ns`` at tick ``seq`` and the MWD items sent so far
+    (the controller waits for them, and for the tick's surface sample)."""
 
     MAGIC: ClassVar[bytes] = b"SSCK"
-    VERSION: ClassVar[int] = 2
-    FORMAT: ClassVar[str] = "qQQQ"
+    FORMAT: ClassVar[str] = "qQQ"
 
     t_ns: int
     seq: int
     mwd_frames_sent: int
-    surface_sent: int = 0
 
     def encode(self) -> bytes:
-        return self._pack(self.t_ns, self.seq, self.mwd_frames_sent, self.surface_sent)
+        return self._pack(self.t_ns, self.seq, self.mwd_frames_sent)
 
     @classmethod
     def decode(cls, payload: bytes) -> ClockTick:

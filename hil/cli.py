@@ -21,6 +21,7 @@ from controller.settings import parse_override
 from controller.well import Well, WellError, load_well
 from hil.studies.metrics import summarize
 from hil.studies.simulate import (
+    ENGINES,
     OPEN_LOOP,
     TRACE_COLUMNS,
     Case,
@@ -77,6 +78,8 @@ def run_simulate(
     summary["omega0"] = scenario.omega0
     summary["controller"] = scenario.controller
     summary["setpoint"] = scenario.requested
+    if scenario.controller != OPEN_LOOP:
+        summary["engine"] = scenario.engine
     if csv_path is not None:
         write_csv(trace, csv_path)
     if plot_path is not None:
@@ -145,7 +148,7 @@ def _add_well(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _add_law(parser: argparse.ArgumentParser, default: str) -> None:
+def _add_law(parser: argparse.ArgumentParser, default: str, engine: str) -> None:
     names = controller_names()
     parser.add_argument(
         "--controller",
@@ -169,6 +172,17 @@ def _add_law(parser: argparse.ArgumentParser, default: str) -> None:
         help="one key of the law's tuning, as in the [law] table (repeatable)",
     )
     parser.add_argument(
+        "--engine",
+        choices=ENGINES,
+        default=engine,
+        help="runtime: the controller's own runtime in lockstep with the plant (the offline "
+        "twin of a HIL run); compiled: the law inside the compiled plant loop, for speed "
+        f"(default: {engine})",
+    )
+    parser.add_argument(
+        "--rate-hz", type=finite_float, default=200.0, help="control rate of the runtime engine"
+    )
+    parser.add_argument(
         "--ideal-actuator",
         action="store_true",
         help="no command limiter (the paper's velocity source); default: the product's limits",
@@ -186,7 +200,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--omega0", type=finite_float, required=True, help="top-drive speed at engagement [rad/s]"
     )
-    _add_law(p, default="none")
+    _add_law(p, default="none", engine="runtime")
     p.add_argument("--duration", type=finite_float, default=30.0, help="simulated seconds")
     p.add_argument("--disturbance", type=finite_float, default=0.0, help="bound W on |omega|")
     p.add_argument("--seed", type=int, default=0, help="seed of the disturbance")
@@ -202,7 +216,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--omega0-from", type=finite_float, required=True)
     p.add_argument("--omega0-to", type=finite_float, required=True)
     p.add_argument("--count", type=int, default=12, help="number of engagement speeds")
-    _add_law(p, default="paper")
+    _add_law(p, default="paper", engine="compiled")
     p.add_argument("--duration", type=finite_float, default=60.0)
     p.add_argument("--disturbance", type=finite_float, default=0.0)
     p.add_argument("--out", type=Path, default=None, help="JSON file (default: stdout)")
@@ -305,6 +319,8 @@ def _case(args: argparse.Namespace, omega0: float) -> Case:
         seed=getattr(args, "seed", 0),
         max_step=getattr(args, "max_step", 1e-3),
         safety=None if args.ideal_actuator else SafetySettings(),
+        engine=args.engine,
+        rate_hz=args.rate_hz,
     )
     if case.controller != OPEN_LOOP:
         case.law_settings(1.0)  # the tuning is checked now, with the law's own message

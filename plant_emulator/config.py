@@ -14,7 +14,9 @@ from plant_emulator.mwd import MwdSettings
 
 
 @dataclass(frozen=True)
-class ScenarioSettings:
+class RunSettings:
+    """The ``[scenario]`` table: the run the plant plays (its name is the scenario files')."""
+
     omega0: float = 40.0  # top-drive speed when the bit engages, rad/s
     duration_s: float = 60.0  # lockstep: the run's length; realtime: < 0 runs until stopped
     disturbance: float = 0.0  # bound W on |omega| of (3)
@@ -61,7 +63,7 @@ class PlantTraceSettings(TraceSettings):
 
 @dataclass(frozen=True)
 class PlantConfig:
-    scenario: ScenarioSettings = field(default_factory=ScenarioSettings)
+    scenario: RunSettings = field(default_factory=RunSettings)
     actuator: ActuatorSettings = field(default_factory=ActuatorSettings)
     mwd: MwdSettings = field(default_factory=MwdSettings)
     faults: FaultSettings = field(default_factory=FaultSettings)

@@ -99,10 +99,10 @@ def _lockstep(
     res: ServiceResources,
     stop: threading.Event,
 ) -> dict[str, Any]:
-    def advance(t_ns: int) -> tuple[int, int]:
+    def advance(t_ns: int) -> int:
         emulator.advance_to(t_ns)
         emulator.publish_surface()
-        return wire.sent, emulator.surface_sent
+        return wire.sent
 
     def answered(seq: int, timeout: float) -> bool:
         return emulator.poll_commands(seq, timeout=timeout)
@@ -111,6 +111,7 @@ def _lockstep(
         round(1e9 / config.loop.control_rate_hz),
         int(config.scenario.duration_s * 1e9),
         advance,
+        emulator.publish_surface,
         clock,
         answered,
         config.loop.tick_retry_s,

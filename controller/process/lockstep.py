@@ -1,16 +1,19 @@
 """The lockstep handshake, both halves: the plant leads virtual time, the controller follows.
 
 Per control period the plant advances one period, sends what its MWD tool has delivered
-and a surface sample, then publishes a :class:`~controller.wire.ClockTick` carrying the
-time, the tick's sequence number and how many MWD items and surface samples it has put on
-the wire so far; it waits for the controller's command for that tick, re-sending the tick
-every ``retry_s`` and holding the last command after ``timeout_s``.
+and a surface sample (its newest step, taken after the previous tick), then publishes a
+:class:`~controller.wire.ClockTick` carrying the time, the tick's sequence number and how
+many MWD items it has put on the wire so far; it waits for the controller's command for
+that tick, re-sending the surface sample and the tick every ``retry_s`` and holding the
+last command after ``timeout_s``.
 
 The controller takes a tick only if it is the next one (a repeat is answered with the
 command already computed for it; anything else is counted as an invalid tick), waits until
-every announced item has arrived (or ``sync_timeout_s``), then computes.  Waiting for the
-surface sample as for the MWD items is what makes a lockstep run reproducible: the two
-travel on different keys and may be delivered in either order.
+the announced MWD items and the tick's surface sample have arrived (or
+``sync_timeout_s``), then computes.  Waiting for the surface sample as for the MWD items
+is what makes a lockstep run reproducible: the two travel on different keys, and the
+first surface samples may be published before the controller's subscription is matched
+(hence the re-send, which is idempotent: the same sample again).
 """
 
 from __future__ import annotations
@@ -41,7 +44,8 @@ class LeaderStats:
 def lead(
     period_ns: int,
     end_ns: int,
-    advance: Callable[[int], tuple[int, int]],
+    advance: Callable[[int], int],
+    republish: Callable[[], None],
     clock: Channel[bytes],
     answered: Callable[[int, float], bool],
     retry_s: float,
@@ -49,20 +53,23 @@ def lead(
     stop: threading.Event,
     each_tick: Callable[[], None] = lambda: None,
 ) -> LeaderStats:
-    """The plant's half: ``advance(t_ns) -> (mwd_items_sent, surface_sent)``;
-    ``answered(seq, timeout) -> bool`` once the command for ``seq`` has been applied."""
+    """The plant's half: ``advance(t_ns) -> mwd_items_sent`` (surface sample included);
+    ``republish()`` sends the tick's surface sample again; ``answered(seq, timeout) -> bool``
+    once the command for ``seq`` has been applied."""
     stats = LeaderStats()
     t_ns = 0
     while t_ns < end_ns and not stop.is_set():
         t_ns += period_ns
-        mwd_sent, surface_sent = advance(t_ns)
-        tick = ClockTick(t_ns, stats.ticks, mwd_sent, surface_sent).encode()
-        done = False
+        tick = ClockTick(t_ns, stats.ticks, advance(t_ns)).encode()
+        done, attempts = False, 0
         give_up = time.monotonic() + timeout_s
         while not done and not stop.is_set() and time.monotonic() < give_up:
+            if attempts:
+                republish()
+                stats.tick_retries += 1
             clock.send(tick)
+            attempts += 1
             done = answered(stats.ticks, retry_s)
-            stats.tick_retries += 0 if done else 1
         if not done:
             stats.command_timeouts += 1
         each_tick()

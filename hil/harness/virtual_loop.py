@@ -13,13 +13,15 @@ from typing import Any
 
 import numpy as np
 
+from controller.config import ControllerConfig
 from controller.runtime import ControllerRuntime
 from controller.telemetry import TraceSink
 from controller.transport.channel import CountingChannel, InMemoryChannel
 from controller.transport.faults import FaultInjector
-from controller.well import load_well
+from controller.well import Well, load_well
 from hil.harness.scenario import CONTROLLER_SECTIONS, PLANT_SECTIONS, Scenario, merge_sections
 from hil.studies.metrics import summarize
+from plant_emulator.config import PlantConfig
 from plant_emulator.emulator import PlantEmulator
 
 
@@ -49,7 +51,14 @@ def run_virtual(
 
     plant_cfg = scenario.plant_config(merge_sections(sections(PLANT_SECTIONS), link))
     ctl_cfg = scenario.controller_config({**sections(CONTROLLER_SECTIONS), **link})
-    well = load_well(plant_cfg.scenario.well or None)
+    return run_in_process(plant_cfg, ctl_cfg, load_well(plant_cfg.scenario.well or None), tamper)
+
+
+def run_in_process(
+    plant_cfg: PlantConfig, ctl_cfg: ControllerConfig, well: Well, tamper: Any = None
+) -> VirtualRun:
+    """The plant and the controller runtime over in-memory channels, lockstep at the
+    controller's rate (the ClockTick handshake reduced to direct calls, in its order)."""
     mwd_wire: InMemoryChannel[Any] = InMemoryChannel()
     surface: InMemoryChannel[bytes] = InMemoryChannel()
     commands: InMemoryChannel[bytes] = InMemoryChannel()
@@ -58,7 +67,7 @@ def run_virtual(
     off = TraceSink("", "virtual")
     plant = PlantEmulator(plant_cfg, well, mwd_out, surface, commands, off)
     runtime = ControllerRuntime(ctl_cfg, mwd_wire, surface, commands, off)
-    period_ns = round(1e9 / scenario.rate_hz)
+    period_ns = round(1e9 / ctl_cfg.loop.rate_hz)
     end_ns = int(plant_cfg.scenario.duration_s * 1e9)
     t_ns, seq = 0, 0
     while t_ns < end_ns:

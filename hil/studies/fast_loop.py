@@ -111,11 +111,18 @@ def run_law_loop(
             out[i, j] = row[j]
 
 
-_COMPILED: dict[type[KernelLaw], tuple[Callable[..., Any], Callable[..., Any]]] = {}
+# numba's on-disk index of a function pickles the types of its arguments, here the law's
+# kernels: an index naming a module other processes cannot import (a law defined in a test
+# or a notebook) would break every later load, so such laws get an in-memory twin.
+_run_law_loop_in_memory = njit(run_law_loop.py_func)
+_COMPILED: dict[type[KernelLaw], tuple[Callable[..., Any], ...]] = {}
 
 
-def compiled_kernels(law: type[KernelLaw]) -> tuple[Callable[..., Any], Callable[..., Any]]:
-    """The law's ``update`` and ``engage``, compiled (cached on disk by numba)."""
+def compiled_loop(law: type[KernelLaw]) -> tuple[Callable[..., Any], ...]:
+    """The loop and the law's ``update`` and ``engage``, compiled (cached on disk by numba
+    for the laws shipped in :mod:`controller.laws`)."""
     if law not in _COMPILED:
-        _COMPILED[law] = (njit(cache=True)(law.update), njit(cache=True)(law.engage))
+        shipped = law.__module__.startswith("controller.laws.")
+        loop = run_law_loop if shipped else _run_law_loop_in_memory
+        _COMPILED[law] = (loop, njit(cache=shipped)(law.update), njit(cache=shipped)(law.engage))
     return _COMPILED[law]

@@ -1,10 +1,14 @@
 """In-process simulation in virtual time: the drillstring open loop or under any registered law.
 
-No transports and no wall clock: a 60 s case takes milliseconds, so the same function
-serves the CLI, the figures and batch sweeps.  The law runs compiled inside the plant's
-loop (:mod:`hil.studies.fast_loop`), sampling the bit speed on the plant's grid; for the
-real controller runtime with its delay line, links and safety states, run a scenario in
-virtual time (:func:`hil.harness.virtual_loop.run_virtual`).
+No transports and no wall clock.  Two engines run a law:
+
+* ``runtime`` (the CLI's default): the controller's own runtime (delay line, safety,
+  command limiter, the MWD link's codec) at ``rate_hz``, fed by the emulated MWD tool at
+  its defaults (200 Hz, 20 ms latency), in lockstep with the plant: the offline twin of a
+  lockstep HIL run; a 60 s case takes about a second;
+* ``compiled`` (the Python default, for figures and sweeps): the law's own kernels compiled
+  inside the plant's loop (:mod:`hil.studies.fast_loop`), sampling the bit speed on the
+  plant's grid with no link at all; a 60 s case takes milliseconds.
 """
 
 from __future__ import annotations
@@ -15,15 +19,17 @@ from typing import Any
 
 import numpy as np
 
-from controller.config import LawSettings, SafetySettings
+from controller.config import ControllerConfig, LawSettings, LoopSettings, SafetySettings
 from controller.laws import LAWS
 from controller.well import Well
-from hil.studies.fast_loop import DERIVATIVE_MODES, compiled_kernels, run_law_loop
+from hil.studies.fast_loop import DERIVATIVE_MODES, compiled_loop
 from plant_emulator import kernel
+from plant_emulator.config import PlantConfig, PlantLoopSettings, RunSettings
 from plant_emulator.disturbance import bounded_disturbance
 from plant_emulator.stepper import DEFAULT_MAX_STEP_S, TRACE_COLUMNS, DrillstringStepper
 
 OPEN_LOOP = "none"
+ENGINES = ("compiled", "runtime")
 
 
 def controller_names() -> tuple[str, ...]:
@@ -39,7 +45,8 @@ class Case:
     law's ``setpoint``; default ``omega0``, which is (26)'s Omega0); ``tuning`` the law's
     own keys (e.g. ``{"k0": ..., "k1": ...}``); ``safety`` the command limiter (default: the
     controller's ``[safety]`` defaults; None: the paper's ideal velocity source, no limits).
-    ``controller_tau`` makes the law's delay differ from the string's.
+    ``controller_tau`` makes the law's delay differ from the string's.  ``engine`` and
+    ``rate_hz`` (the runtime engine's control rate) are described in the module docstring.
     """
 
     omega0: float
@@ -53,6 +60,8 @@ class Case:
     max_step: float = DEFAULT_MAX_STEP_S
     controller_tau: float | None = None
     safety: SafetySettings | None = field(default_factory=SafetySettings)
+    engine: str = "compiled"
+    rate_hz: float = 200.0
 
     def __post_init__(self) -> None:
         for name in ("omega0", "duration", "disturbance", "max_step"):
@@ -75,6 +84,10 @@ class Case:
             raise ValueError(
                 f"controller must be one of {controller_names()}, got {self.controller!r}"
             )
+        if self.engine not in ENGINES:
+            raise ValueError(f"engine must be one of {ENGINES}, got {self.engine!r}")
+        if not (math.isfinite(self.rate_hz) and 1.0 <= self.rate_hz <= 5000.0):
+            raise ValueError(f"rate_hz must lie in [1, 5000], got {self.rate_hz!r}")
         if self.derivative not in DERIVATIVE_MODES:
             raise ValueError(
                 f"derivative must be one of {tuple(DERIVATIVE_MODES)}, got {self.derivative!r}"
@@ -117,6 +130,10 @@ def simulate(well: Well, case: Case, stepper: DrillstringStepper | None = None) 
     A prepared ``stepper`` (for instance one given an initial history) replaces the
     default start.
     """
+    if case.engine == "runtime" and case.controller != OPEN_LOOP:
+        if stepper is not None:
+            raise ValueError("a prepared stepper needs the compiled engine")
+        return _simulate_runtime(well, case)
     if stepper is None:
         stepper = DrillstringStepper(well, case.omega0, case.max_step)
     step = stepper.grid.step
@@ -154,8 +171,8 @@ def run_law(
     )
     context_safety = SafetySettings(-1e300, 1e300) if safety is None else safety
     law = case.law_settings(stepper.constants.tau).build(context_safety)
-    update, engage = compiled_kernels(type(law))
-    run_law_loop(
+    loop, update, engage = compiled_loop(type(law))
+    loop(
         update,
         engage,
         stepper.params,
@@ -171,6 +188,33 @@ def run_law(
         disturbance,
         out,
     )
+
+
+def _simulate_runtime(well: Well, case: Case) -> Signals:
+    from hil.harness.virtual_loop import run_in_process
+
+    tau = well.constants().tau
+    if case.derivative != "centered":
+        raise ValueError("the runtime engine takes z'(t - tau) from its delay line's centred fit")
+    plant = PlantConfig(
+        scenario=RunSettings(
+            omega0=case.omega0,
+            duration_s=case.duration,
+            disturbance=case.disturbance,
+            seed=case.seed,
+        ),
+        loop=PlantLoopSettings(
+            mode="lockstep", control_rate_hz=case.rate_hz, max_step_s=case.max_step
+        ),
+    )
+    controller = ControllerConfig(
+        law=case.law_settings(tau),
+        safety=case.safety or SafetySettings(-1e300, 1e300, max_acceleration=1e300),
+        loop=LoopSettings(mode="lockstep", rate_hz=case.rate_hz),
+    )
+    records = run_in_process(plant, controller, well).records
+    stuck = records["bit_speed"] == 0.0
+    return Signals(**{name: records[name] for name in TRACE_COLUMNS}, stuck=stuck)
 
 
 def signals_from_rows(step: float, rows: np.ndarray) -> Signals:

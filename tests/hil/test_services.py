@@ -71,3 +71,26 @@ def test_realtime_over_zenoh_runs_on_the_wall_clock(tmp_path):
     assert timing["lateness_ms"]["count"] == timing["ticks"]
     assert summary["plant"]["commands_applied"] > 0.8 * timing["ticks"]
     assert summary["latency_ms"]["p50"] == pytest.approx(50.0, abs=10.0)  # the MWD's 50 ms
+
+
+def test_two_lockstep_demo_runs_are_bit_identical_and_match_simulate(tmp_path):
+    """The demo twice over virtual CAN: equal metrics to the byte and equal traces, value
+    for value; and the offline ``simulate --controller product`` of the same case agrees."""
+    runs = [run_hil(load_scenario("demo"), "can", tmp_path / f"run{i}") for i in (1, 2)]
+    metrics = [json.dumps({k: s[k] for k in METRIC_KEYS}, sort_keys=True) for s in runs]
+    assert metrics[0] == metrics[1]
+    planted = [np.load(tmp_path / f"run{i}" / "plant_trace.npz") for i in (1, 2)]
+    for name in ("bit_speed", "top_drive_speed", "torque_on_bit", "axial_y", "surface_torque"):
+        assert np.array_equal(planted[0][name], planted[1][name]), name
+    traces = [read_rrd(tmp_path / f"run{i}" / "controller.rrd") for i in (1, 2)]
+    for path in ("controller/command", "controller/u", "controller/z_delayed", "controller/source"):
+        (t1, v1), (t2, v2) = traces[0].series[path], traces[1].series[path]
+        assert np.array_equal(t1, t2) and np.array_equal(v1, v2), path
+    assert runs[0]["controller"]["sync_timeouts"] == 0
+    offline = simulate(
+        default_well(),
+        Case(omega0=10.0, setpoint=8.0, duration=60.0, controller="product", engine="runtime"),
+    )
+    z = planted[0]["bit_speed"]
+    z_offline = np.interp(planted[0]["t"], offline.t, offline.bit_speed)
+    assert float(np.sqrt(np.mean((z - z_offline) ** 2))) < 0.01 * float(np.ptp(z))
