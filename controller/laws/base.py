@@ -10,8 +10,8 @@ not the law's job: :mod:`controller.safety` applies it to every target whatever 
 
 The maths of a law is written once, as pure functions on two float arrays (``p`` the
 parameters, ``s`` the state) in the subset of Python that numba compiles:
-``update(p, s, z, zdot, surface_speed, surface_torque, dt) -> target`` and
-``engage(p, s, command, z, zdot, surface_speed, surface_torque)`` (bumpless start: the
+``update(p, s, z, zdot, v, tq, dt) -> target`` and ``engage(p, s, command, z, zdot, v, tq)``
+(v the string-top speed, tq the surface torque) (bumpless start: the
 first target equals ``command``).  The controller runs them interpreted through
 :class:`KernelLaw`; the offline study loop (:mod:`hil.studies.fast_loop`) compiles the very
 same functions.  State slot :data:`S_U` holds the last u and :data:`S_GUARD` is 1 while a
@@ -34,6 +34,7 @@ import numpy as np
 S_U = 0
 S_GUARD = 1
 N_COMMON_STATE = 2
+Vec = np.ndarray  # a law's parameter or state vector
 
 UpdateKernel = Callable[[np.ndarray, np.ndarray, float, float, float, float, float], float]
 EngageKernel = Callable[[np.ndarray, np.ndarray, float, float, float, float, float], None]
@@ -91,21 +92,11 @@ class KernelLaw:
         raise NotImplementedError
 
     @staticmethod
-    def update(
-        p: np.ndarray, s: np.ndarray, z: float, zdot: float, v: float, torque: float, dt: float
-    ) -> float:
+    def update(p: Vec, s: Vec, z: float, zdot: float, v: float, tq: float, dt: float) -> float:
         raise NotImplementedError
 
     @staticmethod
-    def engage(
-        p: np.ndarray,
-        s: np.ndarray,
-        command: float,
-        z: float,
-        zdot: float,
-        v: float,
-        torque: float,
-    ) -> None:
+    def engage(p: Vec, s: Vec, command: float, z: float, zdot: float, v: float, tq: float) -> None:
         raise NotImplementedError
 
     def start(self, command: float, x: LawInputs) -> None:

@@ -16,9 +16,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import numpy as np
-
-from controller.laws.base import S_GUARD, S_U, KernelLaw, LawContext, register
+from controller.laws.base import S_GUARD, S_U, KernelLaw, LawContext, Vec, register
 from controller.settings import require
 
 PAPER_K0 = -0.1264
@@ -50,22 +48,12 @@ class PaperLaw(KernelLaw):
         return (tuning.k0, tuning.k1, context.setpoint)
 
     @staticmethod
-    def update(
-        p: np.ndarray, s: np.ndarray, z: float, zdot: float, v: float, torque: float, dt: float
-    ) -> float:
+    def update(p: Vec, s: Vec, z: float, zdot: float, v: float, tq: float, dt: float) -> float:
         u = p[P_K0] * zdot + p[P_K1] * (z - p[P_SETPOINT])
         s[S_U] = u
         s[S_GUARD] = 0.0
         return p[P_SETPOINT] + u
 
     @staticmethod
-    def engage(
-        p: np.ndarray,
-        s: np.ndarray,
-        command: float,
-        z: float,
-        zdot: float,
-        v: float,
-        torque: float,
-    ) -> None:
+    def engage(p: Vec, s: Vec, command: float, z: float, zdot: float, v: float, tq: float) -> None:
         s[S_GUARD] = 0.0

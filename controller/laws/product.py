@@ -19,9 +19,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import numpy as np
-
-from controller.laws.base import S_GUARD, S_U, KernelLaw, LawContext, register
+from controller.laws.base import S_GUARD, S_U, KernelLaw, LawContext, Vec, register
 from controller.laws.paper import PAPER_K0, PAPER_K1
 from controller.settings import require
 
@@ -68,9 +66,7 @@ class ProductLaw(KernelLaw):
         )
 
     @staticmethod
-    def update(
-        p: np.ndarray, s: np.ndarray, z: float, zdot: float, v: float, torque: float, dt: float
-    ) -> float:
+    def update(p: Vec, s: Vec, z: float, zdot: float, v: float, tq: float, dt: float) -> float:
         u = p[P_K0] * zdot + p[P_K1] * (z - p[P_SETPOINT])
         s[S_U] = u
         target = s[S_I] + u
@@ -84,15 +80,7 @@ class ProductLaw(KernelLaw):
         return target
 
     @staticmethod
-    def engage(
-        p: np.ndarray,
-        s: np.ndarray,
-        command: float,
-        z: float,
-        zdot: float,
-        v: float,
-        torque: float,
-    ) -> None:
+    def engage(p: Vec, s: Vec, command: float, z: float, zdot: float, v: float, tq: float) -> None:
         s[S_I] = command - (p[P_K0] * zdot + p[P_K1] * (z - p[P_SETPOINT]))
         s[S_GUARD] = 0.0
 

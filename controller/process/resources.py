@@ -10,16 +10,15 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from types import TracebackType
 from typing import Any
 
 from controller.process.notify import Notifier, apply_scheduling, settle_memory
 from controller.telemetry import TraceSettings, TraceSink, open_trace
-from controller.transport.channel import Channel
+from controller.transport.channel import Channel, Closes
 from controller.transport.zenoh import ZenohChannel, ZenohSession, ZenohSettings
 
 
-class ServiceResources:
+class ServiceResources(Closes):
     def __init__(
         self,
         zenoh: ZenohSettings,
@@ -58,16 +57,6 @@ class ServiceResources:
         self.zenoh.close()
         self.notifier.close()
 
-    def __enter__(self) -> ServiceResources:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
 
 def write_stats(path: str, stats: dict[str, Any]) -> None:

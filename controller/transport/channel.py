@@ -16,6 +16,7 @@ from types import TracebackType
 from typing import Generic, Protocol, TypeVar
 
 T = TypeVar("T")
+C = TypeVar("C", bound="Closes")
 
 
 class Channel(Protocol[T]):
@@ -26,8 +27,10 @@ class Channel(Protocol[T]):
     def close(self) -> None: ...
 
 
-class ContextChannel(Generic[T]):
-    def __enter__(self) -> ContextChannel[T]:
+class Closes:
+    """``with`` closes it, whatever happens inside."""
+
+    def __enter__(self: C) -> C:
         return self
 
     def __exit__(
@@ -40,6 +43,10 @@ class ContextChannel(Generic[T]):
 
     def close(self) -> None:  # pragma: no cover - overridden
         pass
+
+
+class ContextChannel(Closes, Generic[T]):
+    """The base of the channels here: a context manager that closes the channel."""
 
 
 class TransportConfigError(ValueError):
