@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from controller.well import Well
-from hil.studies.metrics import summarize
+from hil.studies.metrics import METRIC_KEYS, summarize
 from hil.studies.plots import plot_pair
 from hil.studies.simulate import Case, Signals, simulate
 
@@ -46,15 +46,7 @@ def write_paper_figures(well: Well, out: Path, duration: float) -> dict[str, Any
 
 
 def _markdown(table: dict[str, dict[str, Any]], duration: float) -> str:
-    keys = (
-        "stick_fraction",
-        "bit_speed_min",
-        "bit_speed_max",
-        "bit_speed_mean",
-        "ssi",
-        "axial_p2p",
-        "stick_slip",
-    )
+    keys = tuple(k for k in METRIC_KEYS if k != "window_s")
     lines = [
         f"Metrics over the last half of {duration:g} s runs (controller@Omega0).",
         "",

@@ -116,3 +116,34 @@ def test_product_mode_integrates_toward_the_requested_speed():
     core = _core("product", max_acceleration=1e6)
     results = _run(core, 0, 4000, z=lambda t: 8.0)  # bit slower than requested
     assert results[-1].command > results[len(results) // 2].command
+
+
+def test_a_spoofed_surface_sample_cannot_jump_the_command_in_startup_or_fallback():
+    """The limiter works from the last command published, whatever the source."""
+    core = _core(max_acceleration=60.0)
+    core.set_initial_speed(0.0)
+    first = core.tick(0)  # start-up, holding the top drive at 0
+    assert first.source == CommandSource.STARTUP and first.command == 0.0
+    core.observe_surface(120.0, 120.0, 0.0)  # a forged sample: the drive "is" at 120
+    second = core.tick(5 * MS)
+    assert second.command == pytest.approx(60.0 * PERIOD)  # 0.3 rad/s, not 120
+    # in fallback alike: feedback, then the link dies, then a forged sample
+    _run(core, 5, 3000)
+    gap = [core.tick(now * MS) for now in range(3000, 4000, 5)]
+    assert gap[-1].source == CommandSource.FALLBACK
+    before = gap[-1].command
+    core.observe_surface(120.0, 120.0, 0.0)
+    assert abs(core.tick(4000 * MS).command - before) <= 60.0 * PERIOD + 1e-12
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered")
+def test_a_law_that_gives_a_non_finite_command_latches_the_fallback():
+    law = LawSettings(mode="paper", setpoint=10.0, tuning={"k0": 1e307, "k1": 1e307})
+    core = ControllerCore(law, SafetySettings(max_acceleration=1e6), PERIOD)
+    results = _run(core, 0, 2000, z=lambda t: 200.0)  # K1 (z - 10) overflows to inf
+    assert all(math.isfinite(r.command) for r in results)
+    assert all(0.0 <= r.command <= SafetySettings().max_speed for r in results)
+    latched = [e for r in results for e in r.events if "non-finite" in e]
+    assert len(latched) == 1  # one event, no flood
+    assert results[-1].source == CommandSource.FALLBACK
+    assert results[-1].command == pytest.approx(10.0)
