@@ -67,7 +67,6 @@ class ControllerRuntime:
         self.malformed = 0
         self.loads_frames = 0
         self.frames_received = 0
-        self.surface_received = 0
         self.last_surface_ns = -1
         self.ticks = 0
         self.last_latency_ms = 0.0
@@ -89,7 +88,6 @@ class ControllerRuntime:
         if self.surface is None:
             return
         while (payload := self.surface.recv(0.0)) is not None:
-            self.surface_received += 1
             try:
                 sample = SurfaceSample.decode(payload)
             except WireError:

@@ -71,7 +71,6 @@ class PlantEmulator:
         self.commands = commands
         self.trace = trace
         self.series = trace.series(TRACE_PATHS)
-        self.surface_sent = 0
         self.keep_records = keep_records  # the true signals in memory, for .npz and metrics
         self.malformed_commands = 0
         self.last_command: TopDriveCommand | None = None
@@ -150,7 +149,6 @@ class PlantEmulator:
                 s.surface_torque,
             ).encode()
         )
-        self.surface_sent += 1
 
     def poll_commands(self, wanted_seq: int | None = None, timeout: float = 0.0) -> bool:
         """Apply every valid command waiting; True once the one for ``wanted_seq`` came."""

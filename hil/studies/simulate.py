@@ -30,6 +30,8 @@ from plant_emulator.stepper import DEFAULT_MAX_STEP_S, TRACE_COLUMNS, Drillstrin
 
 OPEN_LOOP = "none"
 ENGINES = ("compiled", "runtime")
+# no command limiter: limits no command reaches (the paper's ideal velocity source)
+IDEAL_ACTUATOR = SafetySettings(-1e300, 1e300, max_acceleration=1e300)
 
 
 def controller_names() -> tuple[str, ...]:
@@ -163,14 +165,9 @@ def run_law(
     control_every: int = 1,
 ) -> None:
     """Advance ``stepper`` under the case's law, compiled; rows into ``out``."""
-    safety = case.safety
-    limits = (
-        np.array([-math.inf, math.inf, math.inf])
-        if safety is None
-        else np.array([safety.min_speed, safety.max_speed, safety.max_acceleration])
-    )
-    context_safety = SafetySettings(-1e300, 1e300) if safety is None else safety
-    law = case.law_settings(stepper.constants.tau).build(context_safety)
+    safety = case.safety or IDEAL_ACTUATOR
+    limits = np.array([safety.min_speed, safety.max_speed, safety.max_acceleration])
+    law = case.law_settings(stepper.constants.tau).build(safety)
     loop, update, engage = compiled_loop(type(law))
     loop(
         update,
@@ -209,7 +206,7 @@ def _simulate_runtime(well: Well, case: Case) -> Signals:
     )
     controller = ControllerConfig(
         law=case.law_settings(tau),
-        safety=case.safety or SafetySettings(-1e300, 1e300, max_acceleration=1e300),
+        safety=case.safety or IDEAL_ACTUATOR,
         loop=LoopSettings(mode="lockstep", rate_hz=case.rate_hz),
     )
     records = run_in_process(plant, controller, well).records
