@@ -17,7 +17,7 @@ from controller.telemetry import TraceSettings
 from controller.transport.can import CanSettings
 from controller.transport.links import LINKS
 from controller.transport.zenoh import ZenohSettings
-from controller.well import WellError, load_well
+from controller.well import Well, WellError, default_well, load_well
 
 LOOP_MODES = ("realtime", "lockstep")
 
@@ -58,7 +58,7 @@ class LawSettings:
         require(math.isfinite(self.tau) and self.tau >= 0, "law.tau: must be > 0 (0: from well)")
         if self.tau == 0.0:
             try:
-                tau = load_well(self.well or None).constants().tau
+                tau = (load_well(self.well) if self.well else default_well()).constants().tau
             except WellError as exc:
                 raise SettingsError(f"law.well: {exc}") from None
             object.__setattr__(self, "tau", tau)
@@ -67,12 +67,25 @@ class LawSettings:
             0 < self.derivative_window_s < self.tau, "law.derivative_window_s: must lie in (0, tau)"
         )
 
-    def context(self, safety: SafetySettings) -> LawContext:
-        return LawContext(self.setpoint, self.stick_threshold, safety.min_speed, safety.max_speed)
+    def context(self, safety: SafetySettings, well: Well | None = None) -> LawContext:
+        """What the law knows: ``well`` (default: the ``well`` key's file) and ``tau``."""
+        if well is None:
+            try:
+                well = load_well(self.well) if self.well else default_well()
+            except WellError as exc:
+                raise SettingsError(f"law.well: {exc}") from None
+        return LawContext(
+            self.setpoint,
+            self.stick_threshold,
+            safety.min_speed,
+            safety.max_speed,
+            well,
+            self.tau,
+        )
 
-    def build(self, safety: SafetySettings) -> KernelLaw:
-        """The configured law, ready to run."""
-        return LAWS[self.mode](self.tuning, self.context(safety))
+    def build(self, safety: SafetySettings, well: Well | None = None) -> KernelLaw:
+        """The configured law, ready to run, tuned for ``well`` (default: the ``well`` key)."""
+        return LAWS[self.mode](self.tuning, self.context(safety, well))
 
 
 @dataclass(frozen=True)

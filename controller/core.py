@@ -21,10 +21,17 @@ import math
 from dataclasses import dataclass, field
 
 from controller.config import LawSettings, SafetySettings
-from controller.delay_line import DelayLine
+from controller.delay_line import INTERPOLATED, UNAVAILABLE, DelayedValue, DelayLine
 from controller.laws import LawInputs
 from controller.process.stats import DurationHistogram
-from controller.safety import REJECT_REASONS, CommandLimiter, FallbackPolicy, MeasurementGate
+from controller.safety import (
+    REJECT_REASONS,
+    SURFACE_SILENT,
+    CommandLimiter,
+    FallbackPolicy,
+    MeasurementGate,
+)
+from controller.well import Well
 from controller.wire import MWD_STATUS_OK, CommandSource
 
 __all__ = ["REJECT_REASONS", "ControllerCore", "TickResult"]
@@ -50,11 +57,12 @@ class ControllerCore:
         period_s: float,
         initial_speed: float | None = None,
         silent_until_heard: bool = False,
+        well: Well | None = None,
     ):
         self.settings = law
         self.safety = safety
         self.period_s = period_s
-        self.law = law.build(safety)
+        self.law = law.build(safety, well)
         self.tau_ns = round(law.tau * 1e9)
         lead = law.actuation_lead_s if law.actuation_lead_s >= 0 else 0.5 * period_s
         self.lead_ns = round(lead * 1e9)
@@ -72,6 +80,7 @@ class ControllerCore:
         self.top_drive_speed: float | None = None
         self.surface_speed = math.nan
         self.surface_torque = math.nan
+        self.last_surface_ns: int | None = None
         self.stuck = False
         self.source_counts = dict.fromkeys(CommandSource.NAMES.values(), 0)
         self.latency = DurationHistogram(resolution_s=1e-5, limit_s=5.0)
@@ -93,10 +102,15 @@ class ControllerCore:
     def rejected(self) -> dict[str, int]:
         return self.gate.rejected
 
-    def observe_surface(self, top_drive_speed: float, surface_speed: float, torque: float) -> None:
-        """A surface sample: the top drive's speed, the string-top speed and torque."""
+    def observe_surface(
+        self, top_drive_speed: float, surface_speed: float, torque: float, at_ns: int | None = None
+    ) -> None:
+        """A surface sample (the top drive's speed, the string-top speed and torque),
+        taken in at ``at_ns`` on the controller's clock."""
         if not all(math.isfinite(v) for v in (top_drive_speed, surface_speed, torque)):
             return
+        if at_ns is not None:
+            self.last_surface_ns = at_ns
         self.top_drive_speed = top_drive_speed
         self.surface_speed, self.surface_torque = surface_speed, torque
         self.limiter.measured(top_drive_speed)
@@ -138,8 +152,8 @@ class ControllerCore:
             else max((now_ns - self.last_tick_ns) * 1e-9, 0.0)
         )
         self.last_tick_ns = now_ns
-        value = self.delay_line.evaluate(now_ns - self.tau_ns + self.lead_ns)
-        decision = self.policy.decide(value, self.gate.stale(now_ns))
+        value, stale = self._law_inputs(now_ns)
+        decision = self.policy.decide(value, stale)
         events = decision.events
         u = 0.0
         target = self.command
@@ -171,6 +185,21 @@ class ControllerCore:
         self.limiter.commit(command, published)
         self.source_counts[CommandSource.NAMES[source]] += 1
         return TickResult(now_ns, command, u, value.z, value.zdot, source, events, published)
+
+    def _law_inputs(self, now_ns: int) -> tuple[DelayedValue, bool]:
+        """z, z' at t - tau (NaN for a law on surface signals alone) and whether the data
+        the law reads is stale; a law that reads the surface signals also needs one within
+        ``stale_timeout_s``."""
+        if self.law.reads_bit_speed:
+            value = self.delay_line.evaluate(now_ns - self.tau_ns + self.lead_ns)
+            stale = self.gate.stale(now_ns)
+        else:
+            value, stale = DelayedValue(math.nan, math.nan, INTERPOLATED, 1), False
+        heard = self.last_surface_ns
+        silent = heard is None or now_ns - heard > self.safety.stale_timeout_s * 1e9
+        if self.law.reads_surface and silent:
+            return DelayedValue(math.nan, math.nan, UNAVAILABLE, 0, SURFACE_SILENT), stale
+        return value, stale
 
     def _track_stick(self, z: float, events: list[str]) -> None:
         stuck = z <= self.settings.stick_threshold

@@ -17,6 +17,7 @@ from controller.process.timebase import Timebase
 from controller.telemetry import TraceSink
 from controller.transport.channel import Channel
 from controller.transport.links import mwd_link
+from controller.well import Well
 from controller.wire import (
     CommandSource,
     DecodedLoads,
@@ -48,6 +49,7 @@ class ControllerRuntime:
         command: Channel[bytes],
         trace: TraceSink,
         timebase: Timebase | None = None,
+        well: Well | None = None,
     ):
         self.config = config
         self.period_s = 1.0 / config.loop.rate_hz
@@ -56,6 +58,7 @@ class ControllerRuntime:
             config.safety,
             self.period_s,
             silent_until_heard=config.loop.mode == "realtime",
+            well=well,
         )
         self.mwd = mwd
         self.link = mwd_link(config.mwd.transport)
@@ -76,7 +79,7 @@ class ControllerRuntime:
 
     def poll_inputs(self, now_ns: int) -> int:
         """Drain every channel, surface first; returns how many MWD items arrived."""
-        self._drain_surface()
+        self._drain_surface(now_ns)
         arrived = 0
         while (item := self.mwd.recv(0.0)) is not None:
             arrived += 1
@@ -84,7 +87,7 @@ class ControllerRuntime:
         self.frames_received += arrived
         return arrived
 
-    def _drain_surface(self) -> None:
+    def _drain_surface(self, now_ns: int) -> None:
         if self.surface is None:
             return
         while (payload := self.surface.recv(0.0)) is not None:
@@ -95,7 +98,7 @@ class ControllerRuntime:
                 continue
             self.last_surface_ns = max(self.last_surface_ns, sample.t_ns)
             self.core.observe_surface(
-                sample.top_drive_speed, sample.surface_speed, sample.surface_torque
+                sample.top_drive_speed, sample.surface_speed, sample.surface_torque, now_ns
             )
 
     def wait_for(self, mwd_expected: int, now_ns: int, timeout_s: float) -> bool:
@@ -107,7 +110,7 @@ class ControllerRuntime:
         """
         deadline = time.monotonic() + timeout_s
         while True:
-            self._drain_surface()
+            self._drain_surface(now_ns)
             while self.frames_received < mwd_expected and (item := self.mwd.recv(0.0)) is not None:
                 self.frames_received += 1
                 self._ingest_mwd(item, now_ns)

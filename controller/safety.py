@@ -11,7 +11,8 @@
   every command, whatever its source (feedback, hold, fallback, start-up).  The maths is
   :func:`limit_command`, pure, which the offline study loop compiles too.
 * :class:`FallbackPolicy` decides who commands each period: the law (the delay line covers
-  t - tau, interpolated or extrapolated within the horizon), a hold (a short gap around
+  t - tau, interpolated or extrapolated within the horizon, and a law that reads the
+  surface signals has one within ``stale_timeout_s``), a hold (a short gap around
   t - tau while samples still arrive), the operator's fallback speed (nothing accepted for
   ``stale_timeout_s``, latency above tau beyond the extrapolation horizon; or, latched
   until restart, a law that produced a non-finite target), or start-up (feedback not yet
@@ -29,6 +30,7 @@ from controller.config import SafetySettings
 from controller.delay_line import EXTRAPOLATED, GAP, INTERPOLATED, DelayedValue
 from controller.wire import MWD_STATUS_OK, CommandSource
 
+SURFACE_SILENT = "surface_silent"  # a law that reads the surface signals has none fresh
 REJECT_REASONS = ("non_finite", "out_of_range", "too_old", "future", "duplicate", "tool_fault")
 
 
@@ -103,9 +105,7 @@ class CommandLimiter:
         if not math.isfinite(target):
             self.non_finite_targets += 1
             target = self.command
-        return limit_command(
-            target, self.command, dt, s.min_speed, s.max_speed, s.max_acceleration
-        )
+        return limit_command(target, self.command, dt, s.min_speed, s.max_speed, s.max_acceleration)
 
     def commit(self, command: float, published: bool) -> None:
         if published or not self.published:
@@ -154,11 +154,13 @@ class FallbackPolicy:
         if self.engaged and not stale and value.reason == GAP:
             return Decision(CommandSource.HOLD)
         if self.engaged:
-            reason = (
-                f"stale data, nothing accepted for {self.safety.stale_timeout_s:g} s"
-                if stale
-                else "no sample after t - tau (link silent, or latency above tau)"
-            )
+            timeout = self.safety.stale_timeout_s
+            if value.reason == SURFACE_SILENT:
+                reason = f"no surface sample for {timeout:g} s"
+            elif stale:
+                reason = f"stale data, nothing accepted for {timeout:g} s"
+            else:
+                reason = "no sample after t - tau (link silent, or latency above tau)"
             return self.lose_feedback(reason)
         return Decision(CommandSource.FALLBACK if self.fell_back else CommandSource.STARTUP)
 

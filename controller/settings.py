@@ -123,3 +123,11 @@ def load_settings(cls: type[S], path: str | Path | None, overrides: list[str] | 
 def require(condition: bool, message: str) -> None:
     if not condition:
         raise SettingsError(message)
+
+
+def require_in(name: str, value: float, lo: float, hi: float, lo_open: bool = False) -> None:
+    """``value`` finite and in [lo, hi] ((lo, hi] with ``lo_open``), else an error naming
+    ``name`` and the bound."""
+    inside = math.isfinite(value) and (lo < value if lo_open else lo <= value) and value <= hi
+    left = "(" if lo_open else "["
+    require(inside, f"{name}: must lie in {left}{lo:g}, {hi:g}], got {value!r}")

@@ -56,7 +56,6 @@ class TraceSettings:
             )
 
 
-
 class SeriesBuffer:
     """Rows of scalars for a set of entity paths, sent every ``capacity`` rows."""
 

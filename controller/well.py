@@ -15,12 +15,15 @@ form (7)::
 
 from __future__ import annotations
 
+import functools
 import math
 import tomllib
 from dataclasses import asdict, dataclass, fields
 from importlib import resources
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 DEFAULT_WELL_RESOURCE = "default_well.toml"
 
@@ -165,9 +168,43 @@ def load_well(path: str | Path | None = None) -> Well:
     return well_from_mapping(data, source)
 
 
+def sliding_friction_coefficient(well: Well, z: np.ndarray | float) -> np.ndarray:
+    """mu_b(z) of (5)."""
+    speed = np.abs(np.asarray(z, dtype=float))
+    decay = np.exp(-well.stribeck_decay * speed / well.stribeck_velocity_rad_s)
+    return well.mu_coulomb + (well.mu_static - well.mu_coulomb) * decay
+
+
+def sliding_bit_torque(well: Well, z: np.ndarray | float) -> np.ndarray:
+    """T(z) of (4) for a sliding bit (sign(0) = 0)."""
+    z_arr = np.asarray(z, dtype=float)
+    dry = well.weight_on_bit_n * well.bit_radius_m * sliding_friction_coefficient(well, z_arr)
+    return well.bit_viscous_damping_n_m_s * z_arr + dry * np.sign(z_arr)
+
+
+@functools.cache
 def default_well() -> Well:
     """The paper's parameter table."""
     return load_well(None)
+
+
+def first_torsional_mode(well: Well) -> float:
+    """The first torsional mode [rad/s] of the string with the top held and the BHA free.
+
+    The string (delay tau, impedance zeta) with the lumped BHA inertia I_B at the bit has
+    its lowest natural frequency at the first root of tan(w tau) = Psi / w, Psi = zeta / I_B
+    (the top clamped: the velocity source of (6)).  On the paper's well it is 2.504 rad/s
+    (0.398 Hz), well below 1/(4 tau) because I_B is comparable to the string's I L.
+    """
+    c = well.constants()
+    lo, hi = 1e-9, 0.5 * math.pi / c.tau * (1.0 - 1e-12)
+    for _ in range(200):  # tan(w tau) - Psi / w rises from -inf to +inf on (0, pi / 2 tau)
+        mid = 0.5 * (lo + hi)
+        if math.tan(mid * c.tau) - c.psi / mid > 0.0:
+            hi = mid
+        else:
+            lo = mid
+    return 0.5 * (lo + hi)
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,8 @@ import numpy as np
 from controller.config import SafetySettings
 from controller.settings import parse_override
 from controller.well import Well, WellError, load_well
-from hil.studies.metrics import summarize
+from hil.studies.compare import CASES, CONTROLLERS, DURATION_S, ENGAGEMENT_SPEED, SETPOINTS
+from hil.studies.metrics import summarize, tracking
 from hil.studies.simulate import (
     ENGINES,
     OPEN_LOOP,
@@ -75,6 +76,10 @@ def run_simulate(
 ) -> dict[str, Any]:
     trace = simulate(well, scenario)
     summary: dict[str, Any] = dict(summarize(trace.t, trace.bit_speed, trace.axial_y, window))
+    if scenario.requested > 0.0:
+        summary.update(
+            tracking(trace.t, trace.bit_speed, trace.surface_torque, scenario.requested, window)
+        )
     summary["omega0"] = scenario.omega0
     summary["controller"] = scenario.controller
     summary["setpoint"] = scenario.requested
@@ -180,7 +185,11 @@ def _add_law(parser: argparse.ArgumentParser, default: str, engine: str) -> None
         f"(default: {engine})",
     )
     parser.add_argument(
-        "--rate-hz", type=finite_float, default=200.0, help="control rate of the runtime engine"
+        "--rate-hz",
+        type=finite_float,
+        default=None,
+        help="control rate [Hz] (default: 200 for the runtime engine, every plant step for "
+        "the compiled one)",
     )
     parser.add_argument(
         "--ideal-actuator",
@@ -283,6 +292,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=Path("runs/demo"))
     _add_well(p)
 
+    p = sub.add_parser(
+        "compare",
+        help="head-to-head: our laws against the rigs' soft-torque baselines",
+        description="Every controller at every requested bit speed and case, from engagement "
+        "at 10 rad/s for 60 s, metrics over the last 30 s: compare.json, compare.md, plots.",
+    )
+    p.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), metavar="LAW")
+    p.add_argument("--setpoints", nargs="+", default=[f"{z:g}" for z in SETPOINTS], metavar="RAD_S")
+    p.add_argument(
+        "--cases",
+        nargs="+",
+        default=["nominal", "inertia"],
+        metavar="CASE",
+        help=f"any of {', '.join(CASES)} (default: nominal inertia)",
+    )
+    p.add_argument("--engine", choices=ENGINES, default="compiled")
+    p.add_argument("--workers", type=int, default=0, help="processes (default: one per core)")
+    p.add_argument("--out", type=Path, required=True)
+    _add_well(p)
+
     p = sub.add_parser("figures", help="the paper's figures 2-7 and their metrics")
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--duration", type=finite_float, default=40.0)
@@ -358,6 +387,40 @@ def _cmd_demo(args: argparse.Namespace, well: Well) -> None:
     write_json(run_demo(well, args.out), None)
 
 
+def _listed(values: Sequence[str]) -> list[str]:
+    """``a b`` or ``a,b``: the items of a list flag."""
+    return [item for value in values for item in value.split(",") if item]
+
+
+def _cmd_compare(args: argparse.Namespace, well: Well) -> None:
+    from hil.studies.compare import print_progress, run_compare
+    from hil.studies.compare_report import write_report
+
+    setpoints = []
+    for text in _listed(args.setpoints):
+        try:
+            setpoints.append(finite_float(text))
+        except argparse.ArgumentTypeError as exc:
+            raise ValueError(f"--setpoints: {exc}") from None
+    if args.workers < 0:
+        raise ValueError(f"--workers must be >= 0, got {args.workers}")
+    rows, traces = run_compare(
+        well,
+        _listed(args.controllers),
+        setpoints,
+        _listed(args.cases),
+        workers=args.workers or None,
+        progress=print_progress,
+        engine=args.engine,
+    )
+    header = (
+        f"Well: {args.well or 'the paper table'}; engine {args.engine}; engagement at "
+        f"{ENGAGEMENT_SPEED:g} rad/s, {DURATION_S:g} s runs, metrics over the last half. "
+        "Reproduce: `stickslip compare` with the same flags."
+    )
+    write_json(write_report(rows, traces, args.out, header), None)
+
+
 def _cmd_figures(args: argparse.Namespace, well: Well) -> None:
     from hil.studies.figures import write_paper_figures
 
@@ -376,6 +439,7 @@ COMMANDS: dict[str, Callable[[argparse.Namespace, Well], None]] = {
     "review": _cmd_review,
     "demo": _cmd_demo,
     "figures": _cmd_figures,
+    "compare": _cmd_compare,
 }
 
 

@@ -39,7 +39,9 @@ class TopDrive:
         self.target = self._clip(omega)
         return True
 
-    def advance(self, dt: float) -> float:
+    def advance(self, dt: float, upgoing: float = 0.0) -> float:
+        """The speed at the end of the next step ``dt`` (``upgoing``, the string's wave at
+        the top, moves a drive with inertia; this velocity source ignores it)."""
         step = self.settings.max_acceleration * dt
         self.speed += min(max(self.target - self.speed, -step), step)
         return self.speed

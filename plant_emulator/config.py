@@ -11,6 +11,7 @@ from controller.transport.faults import FaultSettings
 from controller.transport.zenoh import ZenohSettings
 from plant_emulator.actuator import ActuatorSettings
 from plant_emulator.mwd import MwdSettings
+from plant_emulator.top_drive import TopDriveSettings
 
 
 @dataclass(frozen=True)
@@ -65,6 +66,7 @@ class PlantTraceSettings(TraceSettings):
 class PlantConfig:
     scenario: RunSettings = field(default_factory=RunSettings)
     actuator: ActuatorSettings = field(default_factory=ActuatorSettings)
+    top_drive: TopDriveSettings = field(default_factory=TopDriveSettings)
     mwd: MwdSettings = field(default_factory=MwdSettings)
     faults: FaultSettings = field(default_factory=FaultSettings)
     can: CanSettings = field(default_factory=CanSettings)

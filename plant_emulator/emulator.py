@@ -20,11 +20,11 @@ from controller.transport.channel import Channel
 from controller.transport.links import mwd_link
 from controller.well import Well
 from controller.wire import SurfaceSample, TopDriveCommand, WireError
-from plant_emulator.actuator import TopDrive
 from plant_emulator.config import PlantConfig
 from plant_emulator.disturbance import bounded_disturbance
 from plant_emulator.mwd import MwdTool
 from plant_emulator.stepper import TRACE_COLUMNS, DrillstringStepper, PlantSample
+from plant_emulator.top_drive import make_top_drive
 
 
 def _signals(sample: PlantSample) -> tuple[float, ...]:
@@ -62,7 +62,9 @@ class PlantEmulator:
         s = config.scenario
         self.stepper = DrillstringStepper(well, s.omega0, config.loop.max_step_s)
         self.step_s = self.stepper.grid.step
-        self.top_drive = TopDrive(config.actuator, s.omega0)
+        self.top_drive = make_top_drive(
+            config.top_drive, config.actuator, self.stepper.params, s.omega0
+        )
         self.timebase = timebase or Timebase()
         self.mwd = MwdTool(config.mwd, self.timebase.origin_ns)
         self.mwd_channel = mwd_channel
@@ -122,7 +124,7 @@ class PlantEmulator:
     def advance_to(self, t_ns: int) -> None:
         """Step the drillstring up to ``t_ns`` and send every MWD sample due by then."""
         while (self.stepper.step_index + 1) * self.step_s * 1e9 <= t_ns + 1:
-            omega = self.top_drive.advance(self.step_s)
+            omega = self.top_drive.advance(self.step_s, self.stepper.upgoing_next())
             sample = self.stepper.step(omega, self._disturbance_at(self.stepper.step_index + 1))
             step_ns = self.t_ns
             self.mwd.observe(

@@ -10,24 +10,11 @@ the functions here give the torque of a sliding bit.
 
 from __future__ import annotations
 
-import numpy as np
 from scipy.optimize import brentq
 
-from controller.well import Well
+from controller.well import Well, sliding_bit_torque, sliding_friction_coefficient
 
-
-def sliding_friction_coefficient(well: Well, z: np.ndarray | float) -> np.ndarray:
-    """mu_b(z) of (5)."""
-    speed = np.abs(np.asarray(z, dtype=float))
-    decay = np.exp(-well.stribeck_decay * speed / well.stribeck_velocity_rad_s)
-    return well.mu_coulomb + (well.mu_static - well.mu_coulomb) * decay
-
-
-def sliding_bit_torque(well: Well, z: np.ndarray | float) -> np.ndarray:
-    """T(z) of (4) for a sliding bit (sign(0) = 0)."""
-    z_arr = np.asarray(z, dtype=float)
-    dry = well.weight_on_bit_n * well.bit_radius_m * sliding_friction_coefficient(well, z_arr)
-    return well.bit_viscous_damping_n_m_s * z_arr + dry * np.sign(z_arr)
+__all__ = ["sliding_bit_torque", "sliding_friction_coefficient", "steady_bit_speed"]
 
 
 def steady_bit_speed(well: Well, omega0: float) -> float:

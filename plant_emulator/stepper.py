@@ -15,6 +15,7 @@ import numpy as np
 from controller.well import Well
 from plant_emulator import kernel
 from plant_emulator.friction import sliding_bit_torque
+from plant_emulator.top_drive import upgoing_next
 
 DEFAULT_MAX_STEP_S = 1e-3
 # the columns a trace of the drillstring has, in CSV and .npz order (PlantSample's names)
@@ -182,6 +183,10 @@ class DrillstringStepper:
     def current_row(self) -> np.ndarray:
         """The current outputs as a kernel row (see ``kernel.O_*``)."""
         return self._row.copy()
+
+    def upgoing_next(self) -> float:
+        """The up-going wave phi' at the top at the end of the next step (already known)."""
+        return float(upgoing_next(self.params, self.history, self.scalars))
 
     def sample(self) -> PlantSample:
         """The current outputs, without advancing."""

@@ -1,6 +1,6 @@
 """Control laws by name (:data:`LAWS`); see :mod:`controller.laws.base` for the seam."""
 
-from controller.laws import paper, product
+from controller.laws import paper, paper_pi, product, softspeed, softtorque, stiff, ztorque
 from controller.laws.base import (
     LAWS,
     KernelLaw,
@@ -19,6 +19,11 @@ __all__ = [
     "LawStep",
     "law_class",
     "paper",
+    "paper_pi",
     "product",
     "register",
+    "softspeed",
+    "softtorque",
+    "stiff",
+    "ztorque",
 ]

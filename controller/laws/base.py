@@ -26,10 +26,12 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, ClassVar, NamedTuple, TypeVar
 
 import numpy as np
+
+from controller.well import Well, default_well
 
 S_U = 0
 S_GUARD = 1
@@ -60,12 +62,21 @@ class LawStep:
 
 @dataclass(frozen=True)
 class LawContext:
-    """What every law may know besides its own tuning: the request and the drive's range."""
+    """What every law may know besides its own tuning: the request, the drive's range and
+    the well as the controller believes it to be (``tau``: its delay estimate; 0: the
+    well's own).  Tuning rules are written in the well's quantities (zeta, c_a, the first
+    torsional mode), so a user's well gets its own gains."""
 
     setpoint: float
     stick_threshold: float
     min_speed: float
     max_speed: float
+    well: Well = field(default_factory=default_well)
+    tau: float = 0.0
+
+    @property
+    def delay(self) -> float:
+        return self.tau if self.tau > 0.0 else self.well.constants().tau
 
 
 class KernelLaw:
@@ -79,7 +90,8 @@ class KernelLaw:
     name: ClassVar[str]
     Tuning: ClassVar[type[Any]]
     STATE_SIZE: ClassVar[int] = N_COMMON_STATE
-    reads_bit_speed: ClassVar[bool] = True
+    reads_bit_speed: ClassVar[bool] = True  # z, z'(t - tau) from the MWD link
+    reads_surface: ClassVar[bool] = False  # string-top speed and surface torque
 
     def __init__(self, tuning: Any, context: LawContext):
         self.tuning = tuning
@@ -101,8 +113,9 @@ class KernelLaw:
 
     def start(self, command: float, x: LawInputs) -> None:
         """Feedback begins (or resumes) with the top drive at ``command``: bumpless."""
-        self.engage(self.params, self.state, command, x.z, x.zdot, x.surface_speed,
-                    x.surface_torque)
+        self.engage(
+            self.params, self.state, command, x.z, x.zdot, x.surface_speed, x.surface_torque
+        )
 
     def step(self, x: LawInputs) -> LawStep:
         was_guarded = self.state[S_GUARD] > 0.5

@@ -1,16 +1,36 @@
-"""``product``: (26) about the requested bit speed, with integral action and a stall guard.
+"""``product``: delayed bit-speed feedback on a top that matches the string's impedance.
 
-    Omega(t) = I(t) + K0 z'(t - tau) + K1 (z(t - tau) - z_ref),   I' = K_i (z_ref - z(t - tau))
+The top drive commands the down-going torsional wave itself.  With phi' the up-going wave
+measured at the top from surface speed and torque (:mod:`.terms`), the command
 
-tracks the requested bit speed z_ref (``setpoint``) with no steady-state error, which (26)
-cannot (the coupling c_a is viscous).  The integrator stops while the target is saturated
-(anti-windup).  The stall guard: while the bit is stuck (z <= ``stick_threshold``) the
-target never goes below ``stall_guard_speed``; above W_ob R_b mu_sb / c_a (6.06 rad/s on
-the default well) the string torque must eventually break the bit free, where the
-literal (26) holds it stuck for ever at Omega0 (1 - K1).  On engagement the integrator is
-set so that the first target is the top drive's present speed (bumpless), and while
-feedback is not running it follows the top drive, so that the fallback speed (the
-integrator) is the setpoint expressed as a top-drive speed.
+    Omega(t) = (psi(t) + Upsilon phi'(t)) / c                                (wave command)
+
+makes the down-going wave leaving the top exactly psi(t) (BC (2) with the source (6)): the
+top absorbs every wave coming up, so the neutral term Upsilon of (3) vanishes and the bit
+sees b(t) = psi(t - tau) through a string that is, from the bit, a damper of impedance
+zeta.  The bit's own equation then reads I_B z' = zeta (2 b - z) - T(z) (sec. 2), stable
+wherever the Stribeck slope T'(z) > -zeta (z > 2.905 rad/s on the paper's well).
+
+psi is chosen from the delay-compensated bit speed z(t - tau), z'(t - tau), as in (26):
+
+    psi = z_ref / 2 + lambda T(z_ref) / (2 zeta) + I + K_p (z_ref - z(t - tau)) - K_d z'(t - tau),
+    I'  = K_i (z_ref - z(t - tau)),
+
+the first two terms the wave that holds the bit at z_ref in steady state (T of (4)-(5) on
+the nominal well, scaled by the friction estimate lambda), I the integral action that
+removes what the model misses.
+
+Break-away: a stuck bit (z(t - tau) <= ``stick_threshold``) needs b above the static
+torque W_ob R_b mu_sb / (2 zeta).  psi is set to ``preload`` times that level and ramped at
+``ramp_rate`` until the bit slips, so the string is twisted no further than breaking the
+bit free takes (the surface torque peaks at the static torque plus 2 zeta tau ramp_rate);
+the wave the bit broke free on, psi 2 tau before the slip is seen, measures the friction:
+lambda = b_break / b_break(nominal), which schedules the steady-state wave (WOB changes
+scale friction as a whole).  After the slip psi returns at once to the steady-state wave,
+which the bit approaches from above, without overshooting into the unstable range.
+
+On engagement the wave in force is kept (bumpless) and handed over to the law within
+``handover_s``; while feedback is not running the law follows the top drive.
 """
 
 from __future__ import annotations
@@ -20,75 +40,245 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from controller.laws.base import S_GUARD, S_U, KernelLaw, LawContext, Vec, register
-from controller.laws.paper import PAPER_K0, PAPER_K1
-from controller.settings import require
+from controller.laws.terms import StringTerms
+from controller.settings import SettingsError, require_in
+from controller.well import Well, sliding_bit_torque
 
-P_K0, P_K1, P_SETPOINT, P_KI, P_GUARD, P_STICK, P_MIN, P_MAX = range(8)
-S_I = 2
+(
+    P_SETPOINT,
+    P_ZETA,
+    P_UPS,
+    P_C,
+    P_HOLD,
+    P_BREAK,
+    P_PRELOAD,
+    P_RAMP,
+    P_KP,
+    P_KD,
+    P_KI,
+    P_TAU,
+    P_STICK,
+    P_MIN,
+    P_MAX,
+    P_HANDOVER,
+    P_FRIC,
+    P_BAND,
+    P_LP,
+    P_CB,
+    P_DRY_C,
+    P_DRY_S,
+    P_DECAY,
+    P_LAMBDA_T,
+    P_CAP,
+) = range(25)
+(S_PSI, S_I, S_LAMBDA, S_OFFSET, S_RAMP_T, S_UP, S_START, S_SLIDE_T, S_APPROACH, S_STALL_T) = range(
+    2, 12
+)
+LAMBDA_MIN, LAMBDA_MAX = 0.3, 3.0  # friction scale: what a WOB change can do
+STALLED_SHARE = 0.1  # |z'| below this share of the band per s for 2 tau: not coming in
+SLIP_MARGIN_S = 0.15  # a slip this long after the first wave arrived was on the ramp
+MAX_PHASE_DELAY = 0.9  # rad: the loop delay 2 tau may cost at most this much phase at crossover
+
+
+def bit_pole(well: Well, z: float) -> float:
+    """(zeta + T'(z)) / I_B [1/s]: the bit's own rate at speed z under a matched top,
+    negative below the speed where the Stribeck slope T'(z) reaches -zeta."""
+    c = well.constants()
+    wr = well.weight_on_bit_n * well.bit_radius_m
+    decay = well.stribeck_decay / well.stribeck_velocity_rad_s
+    slope = well.bit_viscous_damping_n_m_s - wr * (well.mu_static - well.mu_coulomb) * decay * (
+        math.exp(-decay * abs(z))
+    )
+    return (c.impedance + slope) / well.bha_inertia_kg_m2
+
+
+def proportional_gain(context: LawContext, bandwidth: float) -> float:
+    """K_p that puts the crossover of the bit-speed loop at ``bandwidth``: the loop is
+    K_p (2 zeta / I_B) / (s + p) e^{-2 tau s}, p the bit's pole at z_ref (:func:`bit_pole`),
+    so the gain is scheduled on the friction's slope at the request."""
+    well = context.well
+    pole = bit_pole(well, context.setpoint)
+    plant_gain = 2.0 * well.constants().impedance / well.bha_inertia_kg_m2
+    return bandwidth * math.hypot(bandwidth, pole) / plant_gain
 
 
 @dataclass(frozen=True)
 class ProductTuning:
-    k0: float = PAPER_K0
-    k1: float = PAPER_K1
-    integral_gain: float = 0.3  # K_i [1/s]
-    stall_guard_speed: float = 6.7  # rad/s, above W_ob R_b mu_sb / c_a
+    bandwidth: float = 0.8  # rad/s, crossover of the bit-speed loop (delay 2 tau)
+    integral_ratio: float = 0.25  # PI zero as a share of the bandwidth
+    kd: float = 0.0  # s, derivative time on z'(t - tau)
+    preload: float = 0.9  # share of the nominal break-away wave set at once on a stuck bit
+    ramp_rate: float = 1.0  # rad/s per s on psi while the bit is stuck
+    handover_s: float = 0.5
+    integral_band: float = 0.1  # integrate within this share of z_ref
+    absorb_bandwidth_hz: float = 10.0  # low-pass corner of the measured up-going wave
+    friction_time_s: float = 2.0  # time constant of the friction estimate while sliding
+    torque_margin: float = 0.02  # surface torque cap above the measured break-away torque
 
     def __post_init__(self) -> None:
-        for name in ("k0", "k1"):
-            value = getattr(self, name)
-            require(math.isfinite(value), f"law.{name}: must be finite, got {value!r}")
-        require(self.integral_gain >= 0, "law.integral_gain: must be >= 0")
-        require(self.stall_guard_speed >= 0, "law.stall_guard_speed: must be >= 0")
+        for name, lo, hi, lo_open in _TUNING_RANGES:
+            require_in(f"law.{name}", getattr(self, name), lo, hi, lo_open)
+
+
+# key, lower and upper bound, lower bound excluded
+_TUNING_RANGES = (
+    ("bandwidth", 0.0, 10.0, True),
+    ("integral_ratio", 0.0, 1.0, False),
+    ("kd", 0.0, 1.0, False),
+    ("preload", 0.0, 1.0, False),
+    ("ramp_rate", 0.0, 100.0, True),
+    ("handover_s", 0.0, 60.0, True),
+    ("integral_band", 0.0, 1.0, True),
+    ("absorb_bandwidth_hz", 0.0, 100.0, True),
+    ("friction_time_s", 0.0, 600.0, True),
+    ("torque_margin", 0.0, 1.0, False),
+)
 
 
 @register
 class ProductLaw(KernelLaw):
     name = "product"
     Tuning = ProductTuning
-    STATE_SIZE = 3
+    STATE_SIZE = 12
+    reads_surface = True
 
     def __init__(self, tuning: ProductTuning, context: LawContext):
         super().__init__(tuning, context)
-        self.state[S_I] = context.setpoint
+        self.state[S_LAMBDA] = 1.0
 
     @staticmethod
     def pack(tuning: ProductTuning, context: LawContext) -> Sequence[float]:
+        terms = StringTerms.of(context)
+        well = context.well
+        zeta = terms.impedance
+        loop_delay = 2.0 * context.delay
+        if tuning.bandwidth * loop_delay > MAX_PHASE_DELAY:
+            raise SettingsError(
+                f"law.bandwidth: {tuning.bandwidth:g} rad/s is above the stable bound "
+                f"{MAX_PHASE_DELAY:g} / (2 tau) = {MAX_PHASE_DELAY / loop_delay:.3g} rad/s "
+                "for this well"
+            )
+        kp = proportional_gain(context, tuning.bandwidth)
         return (
-            tuning.k0,
-            tuning.k1,
             context.setpoint,
-            tuning.integral_gain,
-            tuning.stall_guard_speed,
+            zeta,
+            terms.upsilon,
+            terms.transmission,
+            0.5 * context.setpoint,
+            terms.static_torque / (2.0 * zeta),
+            tuning.preload,
+            tuning.ramp_rate,
+            kp,
+            kp * tuning.kd,
+            kp * tuning.integral_ratio * tuning.bandwidth,
+            context.delay,
             context.stick_threshold,
             context.min_speed,
             context.max_speed,
+            tuning.handover_s,
+            float(sliding_bit_torque(context.well, context.setpoint)) / (2.0 * zeta),
+            tuning.integral_band,
+            1.0 / (2.0 * math.pi * tuning.absorb_bandwidth_hz),
+            well.bit_viscous_damping_n_m_s,
+            terms.coulomb_torque,
+            terms.static_torque - terms.coulomb_torque,
+            well.stribeck_decay / well.stribeck_velocity_rad_s,
+            tuning.friction_time_s,
+            2.0 * (1.0 + tuning.torque_margin),
         )
 
     @staticmethod
     def update(p: Vec, s: Vec, z: float, zdot: float, v: float, tq: float, dt: float) -> float:
-        u = p[P_K0] * zdot + p[P_K1] * (z - p[P_SETPOINT])
-        s[S_U] = u
-        target = s[S_I] + u
-        if p[P_MIN] < target < p[P_MAX]:
-            s[S_I] += p[P_KI] * (p[P_SETPOINT] - z) * dt
-        if z <= p[P_STICK] and target < p[P_GUARD]:
-            s[S_GUARD] = 1.0
-            s[S_I] = max(s[S_I], p[P_GUARD] - u)
-            return p[P_GUARD]
-        s[S_GUARD] = 0.0
+        s[S_UP] += (0.5 * (v - tq / p[P_ZETA]) - s[S_UP]) * dt / (p[P_LP] + dt)
+        band = p[P_BAND] * p[P_SETPOINT]
+        if z <= p[P_STICK]:
+            if s[S_GUARD] < 0.5:
+                s[S_GUARD] = 1.0
+                s[S_RAMP_T] = 0.0
+                s[S_OFFSET] = 0.0
+                hold = p[P_HOLD] + s[S_LAMBDA] * p[P_FRIC]
+                level = s[S_LAMBDA] * p[P_BREAK]
+                # a stuck bit reflects the wave whole: the top's torque in 2 tau is twice it
+                top = 0.5 * p[P_CAP] * level
+                s[S_PSI] = max(s[S_PSI], min(max(p[P_PRELOAD] * level, hold), top))
+                s[S_START] = s[S_PSI]
+                s[S_SLIDE_T] = 0.0
+            else:
+                s[S_RAMP_T] += dt
+                s[S_PSI] += p[P_RAMP] * dt
+            psi = s[S_PSI]
+        else:
+            if s[S_GUARD] > 0.5:  # the bit slipped tau ago, on the wave sent 2 tau ago
+                s[S_GUARD] = 0.0
+                ramped = s[S_RAMP_T] - 2.0 * p[P_TAU]
+                seen = s[S_START] + p[P_RAMP] * max(ramped, 0.0)
+                if ramped >= SLIP_MARGIN_S:  # it slipped on the ramp: seen is the static level
+                    scale = seen / p[P_BREAK]
+                else:  # it slipped on the first wave: the static level is at most that
+                    scale = min(s[S_LAMBDA], seen / p[P_BREAK])
+                s[S_LAMBDA] = min(max(scale, LAMBDA_MIN), LAMBDA_MAX)
+                s[S_I] = 0.0
+                s[S_APPROACH] = 1.0
+            s[S_SLIDE_T] += dt
+            steady = s[S_SLIDE_T] >= 2.0 * p[P_TAU] and abs(zdot) <= band
+            if steady:  # sliding steadily: the surface torque is the bit's
+                nominal = p[P_CB] * z + p[P_DRY_C] + p[P_DRY_S] * math.exp(-p[P_DECAY] * z)
+                scale = min(max(tq / nominal, LAMBDA_MIN), LAMBDA_MAX)
+                s[S_LAMBDA] += (scale - s[S_LAMBDA]) * dt / (p[P_LAMBDA_T] + dt)
+            error = p[P_SETPOINT] - z
+            # integrate near the request, or where the bit has stalled short of it
+            if abs(zdot) <= STALLED_SHARE * band:
+                s[S_STALL_T] += dt
+            else:
+                s[S_STALL_T] = 0.0
+            stalled = s[S_STALL_T] >= 2.0 * p[P_TAU]
+            integrate = abs(error) <= band or stalled
+            if integrate:
+                s[S_APPROACH] = 0.0
+            # on the way in after a slip or engagement the steady-state wave alone brings the
+            # bit to the request (the delayed P would overshoot); P fades in over 2 bands
+            fade = 1.0
+            if s[S_APPROACH] > 0.5:
+                fade = min(max(2.0 - abs(error) / band, 0.0), 1.0)
+            error = min(max(error, -band), band) * fade
+            if integrate and p[P_MIN] < s[S_PSI] / p[P_C] < p[P_MAX]:
+                s[S_I] += p[P_KI] * error * dt
+            psi = (
+                p[P_HOLD]
+                + s[S_LAMBDA] * p[P_FRIC]
+                + s[S_I]
+                + p[P_KP] * error
+                - p[P_KD] * zdot
+                + s[S_OFFSET]
+            )
+            s[S_OFFSET] -= s[S_OFFSET] * dt / (p[P_HANDOVER] + dt)
+            # the top's torque zeta (psi - phi') stays below the measured break-away torque
+            psi = min(psi, p[P_CAP] * s[S_LAMBDA] * p[P_BREAK] + s[S_UP])
+            s[S_PSI] = psi
+        target = (psi + p[P_UPS] * s[S_UP]) / p[P_C]
+        s[S_U] = target - p[P_SETPOINT]
         return target
 
     @staticmethod
     def engage(p: Vec, s: Vec, command: float, z: float, zdot: float, v: float, tq: float) -> None:
-        s[S_I] = command - (p[P_K0] * zdot + p[P_K1] * (z - p[P_SETPOINT]))
+        upgoing = 0.5 * (v - tq / p[P_ZETA])
+        s[S_UP] = upgoing
+        psi_now = p[P_C] * command - p[P_UPS] * upgoing
         s[S_GUARD] = 0.0
+        s[S_I] = 0.0
+        s[S_SLIDE_T] = 0.0
+        s[S_APPROACH] = 1.0
+        s[S_PSI] = psi_now
+        error = p[P_SETPOINT] - z
+        law = p[P_HOLD] + s[S_LAMBDA] * p[P_FRIC] + p[P_KP] * error - p[P_KD] * zdot
+        s[S_OFFSET] = psi_now - law
 
     def guard_event(self) -> str:
-        return f"stall guard: bit stuck, holding >= {self.tuning.stall_guard_speed:g} rad/s"
-
-    def hold(self, command: float) -> None:
-        self.state[S_I] = command
+        return "break-away: bit stuck, ramping the string torque until it slips"
 
     def fallback_speed(self) -> float:
-        return float(self.state[S_I])
+        """The top-drive speed that holds the request in steady state, on the friction
+        measured at the last break-away: z_ref + lambda T(z_ref) / c_a."""
+        p, s = self.params, self.state
+        hold = p[P_HOLD] + s[S_LAMBDA] * p[P_FRIC]
+        return float((hold + p[P_UPS] * (p[P_HOLD] - s[S_LAMBDA] * p[P_FRIC])) / p[P_C])

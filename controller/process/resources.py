@@ -58,7 +58,6 @@ class ServiceResources(Closes):
         self.notifier.close()
 
 
-
 def write_stats(path: str, stats: dict[str, Any]) -> None:
     if path:
         Path(path).write_text(json.dumps(stats, indent=2) + "\n")

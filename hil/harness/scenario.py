@@ -19,7 +19,7 @@ from controller.config import ControllerConfig
 from controller.settings import SettingsError, from_mapping
 from plant_emulator.config import PlantConfig
 
-PLANT_SECTIONS = ("scenario", "mwd", "faults", "actuator")
+PLANT_SECTIONS = ("scenario", "mwd", "faults", "actuator", "top_drive")
 CONTROLLER_SECTIONS = ("law", "safety")
 
 

@@ -55,10 +55,15 @@ def run_virtual(
 
 
 def run_in_process(
-    plant_cfg: PlantConfig, ctl_cfg: ControllerConfig, well: Well, tamper: Any = None
+    plant_cfg: PlantConfig,
+    ctl_cfg: ControllerConfig,
+    well: Well,
+    tamper: Any = None,
+    law_well: Well | None = None,
 ) -> VirtualRun:
     """The plant and the controller runtime over in-memory channels, lockstep at the
-    controller's rate (the ClockTick handshake reduced to direct calls, in its order)."""
+    controller's rate (the ClockTick handshake reduced to direct calls, in its order).
+    The law is tuned on ``law_well`` (default: the plant's ``well``)."""
     mwd_wire: InMemoryChannel[Any] = InMemoryChannel()
     surface: InMemoryChannel[bytes] = InMemoryChannel()
     commands: InMemoryChannel[bytes] = InMemoryChannel()
@@ -66,7 +71,7 @@ def run_in_process(
     mwd_out: Any = FaultInjector(counting, plant_cfg.faults) if plant_cfg.faults.any() else counting
     off = TraceSink("", "virtual")
     plant = PlantEmulator(plant_cfg, well, mwd_out, surface, commands, off)
-    runtime = ControllerRuntime(ctl_cfg, mwd_wire, surface, commands, off)
+    runtime = ControllerRuntime(ctl_cfg, mwd_wire, surface, commands, off, well=law_well or well)
     period_ns = round(1e9 / ctl_cfg.loop.rate_hz)
     end_ns = int(plant_cfg.scenario.duration_s * 1e9)
     t_ns, seq = 0, 0

@@ -18,7 +18,7 @@ from numba import njit
 
 from controller.laws import KernelLaw
 from controller.safety import limit_command
-from plant_emulator import kernel
+from plant_emulator import kernel, top_drive
 
 DERIVATIVE_MODES = {"centered": 0, "backward": 1, "exact": 2, "exact_late": 3}
 
@@ -67,7 +67,6 @@ def delayed_bit_speed(
     return z, zdot
 
 
-@njit(cache=True)
 def run_law_loop(
     update: Any,
     engage: Any,
@@ -83,12 +82,16 @@ def run_law_loop(
     initial: np.ndarray,
     disturbance: np.ndarray,
     out: np.ndarray,
+    drive: np.ndarray,
+    drive_state: np.ndarray,
 ) -> None:
     """Advance ``len(disturbance)`` steps with the law commanding the top drive.
 
     ``limits`` = (min_speed, max_speed, max_acceleration) of the command limiter;
     ``initial`` is the plant's current output row (the surface signals the law first
-    reads, and the top-drive speed it starts from, bumplessly).
+    reads, and the top-drive speed it starts from, bumplessly).  ``drive`` is the top
+    drive with inertia (:mod:`plant_emulator.top_drive`), the command its speed
+    reference; an inertia of 0 is the velocity source (6).
     """
     h = p[kernel.P_H]
     dt = control_every * h
@@ -104,25 +107,29 @@ def run_law_loop(
                 engage(law_p, law_s, command, z, zdot, surface_speed, surface_torque)
             target = update(law_p, law_s, z, zdot, surface_speed, surface_torque, dt)
             command = _limit(target, command, dt, limits[0], limits[1], limits[2])
-        kernel.advance(p, hist, scal, command, disturbance[i], row)
+        omega = command
+        if drive[top_drive.D_J] > 0.0:
+            omega = top_drive.drive_step(
+                drive, drive_state, command, top_drive.upgoing_next(p, hist, scal), p
+            )
+        kernel.advance(p, hist, scal, omega, disturbance[i], row)
         surface_speed = row[kernel.O_SURF_SPEED]
         surface_torque = row[kernel.O_SURF_TORQUE]
         for j in range(kernel.N_OUT):
             out[i, j] = row[j]
 
 
-# numba's on-disk index of a function pickles the types of its arguments, here the law's
-# kernels: an index naming a module other processes cannot import (a law defined in a test
-# or a notebook) would break every later load, so such laws get an in-memory twin.
-_run_law_loop_in_memory = njit(run_law_loop.py_func)
+# The loop takes the law's kernels as arguments, and numba's on-disk cache cannot hold
+# such a function: its index pickles the kernels' dispatcher types, which are new in every
+# process, so the index grows with each run and breaks once one of them is gone.  The loop
+# is therefore compiled in memory, once per law and process (about 0.5 s); the drillstring
+# kernel it calls keeps its disk cache.
+_run_law_loop = njit(run_law_loop)
 _COMPILED: dict[type[KernelLaw], tuple[Callable[..., Any], ...]] = {}
 
 
 def compiled_loop(law: type[KernelLaw]) -> tuple[Callable[..., Any], ...]:
-    """The loop and the law's ``update`` and ``engage``, compiled (cached on disk by numba
-    for the laws shipped in :mod:`controller.laws`)."""
+    """The loop and the law's ``update`` and ``engage``, compiled for this process."""
     if law not in _COMPILED:
-        shipped = law.__module__.startswith("controller.laws.")
-        loop = run_law_loop if shipped else _run_law_loop_in_memory
-        _COMPILED[law] = (loop, njit(cache=shipped)(law.update), njit(cache=shipped)(law.engage))
+        _COMPILED[law] = (_run_law_loop, njit(law.update), njit(law.engage))
     return _COMPILED[law]

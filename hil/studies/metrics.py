@@ -6,6 +6,14 @@
   (``None`` when the mean bit speed is not positive: a stalled bit has no severity);
 * ``axial_p2p``: peak-to-peak of the axial variable y = Y - ROP t of (9), in metres;
 * ``stick_slip``: the bit stuck for at least ``STICK_SLIP_MIN_FRACTION`` of the window.
+
+Against the request z_ref (:func:`tracking`), over the whole run from engagement:
+
+* ``bit_speed_error``: (mean z - z_ref) / z_ref over the window, signed (a fraction);
+* ``peak_surface_torque``: max |S| [N m], the torque the top drive and the pipe carry;
+* ``settle_s``: the instant after which z stays within ``SETTLE_BAND`` (5 %) of z_ref to
+  the end (0 if it always was; None if the last sample is outside);
+* ``stuck_s``: the time the bit spends stuck (|z| <= ``STICK_SPEED_RAD_S``).
 """
 
 from __future__ import annotations
@@ -16,6 +24,8 @@ import numpy as np
 
 STICK_SPEED_RAD_S = 0.1
 STICK_SLIP_MIN_FRACTION = 0.01
+SETTLE_BAND = 0.05
+TRACKING_KEYS = ("bit_speed_error", "peak_surface_torque", "settle_s", "stuck_s")
 METRIC_KEYS = (
     "stick_fraction",
     "bit_speed_min",
@@ -53,4 +63,33 @@ def summarize(
         "axial_p2p": float(np.ptp(y)),
         "stick_slip": stick_fraction >= STICK_SLIP_MIN_FRACTION,
         "window_s": window,
+    }
+
+
+def tracking(
+    t: np.ndarray,
+    bit_speed: np.ndarray,
+    surface_torque: np.ndarray,
+    requested: float,
+    window_s: float | None = None,
+) -> dict[str, float | None]:
+    """How the run met the request ``requested`` (> 0); see the module docstring."""
+    if not (math.isfinite(requested) and requested > 0.0):
+        raise ValueError(f"requested bit speed must be > 0, got {requested!r}")
+    window = summarize(t, bit_speed, bit_speed, window_s)["window_s"]
+    assert isinstance(window, float)
+    keep = t >= t[-1] - window
+    outside = np.flatnonzero(np.abs(bit_speed - requested) > SETTLE_BAND * requested)
+    if outside.size == 0:
+        settle: float | None = 0.0
+    elif outside[-1] == t.size - 1:
+        settle = None
+    else:
+        settle = float(t[outside[-1] + 1] - t[0])
+    dt = np.diff(t, prepend=t[0])
+    return {
+        "bit_speed_error": float(np.mean(bit_speed[keep]) / requested - 1.0),
+        "peak_surface_torque": float(np.max(np.abs(surface_torque))),
+        "settle_s": settle,
+        "stuck_s": float(np.sum(dt[np.abs(bit_speed) <= STICK_SPEED_RAD_S])),
     }

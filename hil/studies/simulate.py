@@ -14,21 +14,24 @@ No transports and no wall clock.  Two engines run a law:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from controller.config import ControllerConfig, LawSettings, LoopSettings, SafetySettings
 from controller.laws import LAWS
+from controller.laws.stiff import StiffLaw
 from controller.well import Well
 from hil.studies.fast_loop import DERIVATIVE_MODES, compiled_loop
 from plant_emulator import kernel
 from plant_emulator.config import PlantConfig, PlantLoopSettings, RunSettings
 from plant_emulator.disturbance import bounded_disturbance
 from plant_emulator.stepper import DEFAULT_MAX_STEP_S, TRACE_COLUMNS, DrillstringStepper
+from plant_emulator.top_drive import TopDriveSettings, initial_state
 
 OPEN_LOOP = "none"
+RUNTIME_RATE_HZ = 200.0
 ENGINES = ("compiled", "runtime")
 # no command limiter: limits no command reaches (the paper's ideal velocity source)
 IDEAL_ACTUATOR = SafetySettings(-1e300, 1e300, max_acceleration=1e300)
@@ -47,8 +50,12 @@ class Case:
     law's ``setpoint``; default ``omega0``, which is (26)'s Omega0); ``tuning`` the law's
     own keys (e.g. ``{"k0": ..., "k1": ...}``); ``safety`` the command limiter (default: the
     controller's ``[safety]`` defaults; None: the paper's ideal velocity source, no limits).
-    ``controller_tau`` makes the law's delay differ from the string's.  ``engine`` and
-    ``rate_hz`` (the runtime engine's control rate) are described in the module docstring.
+    ``controller_tau`` makes the law's delay differ from the string's, ``law_well`` the well
+    the law is tuned on (None: the plant's own; a robustness case runs a perturbed plant
+    under a law tuned on the nominal well).  ``engine`` is described in the module
+    docstring; ``rate_hz`` is the control rate (None: 200 Hz for the runtime engine, every
+    plant step for the compiled one).  ``top_drive`` is the plant's top drive (None: the
+    paper's velocity source).
     """
 
     omega0: float
@@ -63,7 +70,9 @@ class Case:
     controller_tau: float | None = None
     safety: SafetySettings | None = field(default_factory=SafetySettings)
     engine: str = "compiled"
-    rate_hz: float = 200.0
+    rate_hz: float | None = None
+    law_well: Well | None = None
+    top_drive: TopDriveSettings | None = None
 
     def __post_init__(self) -> None:
         for name in ("omega0", "duration", "disturbance", "max_step"):
@@ -88,7 +97,9 @@ class Case:
             )
         if self.engine not in ENGINES:
             raise ValueError(f"engine must be one of {ENGINES}, got {self.engine!r}")
-        if not (math.isfinite(self.rate_hz) and 1.0 <= self.rate_hz <= 5000.0):
+        if self.rate_hz is not None and not (
+            math.isfinite(self.rate_hz) and 1.0 <= self.rate_hz <= 5000.0
+        ):
             raise ValueError(f"rate_hz must lie in [1, 5000], got {self.rate_hz!r}")
         if self.derivative not in DERIVATIVE_MODES:
             raise ValueError(
@@ -147,11 +158,13 @@ def simulate(well: Well, case: Case, stepper: DrillstringStepper | None = None) 
     n_steps = math.ceil(case.duration / step)
     disturbance = bounded_disturbance(n_steps, step, case.disturbance, case.seed)
     initial = stepper.current_row()
-    if case.controller == OPEN_LOOP:
+    drive = case.top_drive or TopDriveSettings()
+    if case.controller == OPEN_LOOP and not drive.inertial:
         rows = stepper.run(np.full(n_steps, case.omega0), disturbance)
     else:
         rows = np.empty((n_steps, kernel.N_OUT))
-        run_law(stepper, case, lag, disturbance, rows)
+        every = 1 if case.rate_hz is None else max(1, round(1.0 / (case.rate_hz * step)))
+        run_law(stepper, case, lag, disturbance, rows, every)
     rows = np.vstack([initial[None, :], rows])
     return signals_from_rows(step, rows)
 
@@ -167,7 +180,10 @@ def run_law(
     """Advance ``stepper`` under the case's law, compiled; rows into ``out``."""
     safety = case.safety or IDEAL_ACTUATOR
     limits = np.array([safety.min_speed, safety.max_speed, safety.max_acceleration])
-    law = case.law_settings(stepper.constants.tau).build(safety)
+    if case.controller == OPEN_LOOP:  # the drive's own speed loop holds Omega0
+        case = replace(case, controller=StiffLaw.name, setpoint=case.omega0)
+    law = case.law_settings(stepper.constants.tau).build(safety, case.law_well or stepper.well)
+    drive = case.top_drive or TopDriveSettings()
     loop, update, engage = compiled_loop(type(law))
     loop(
         update,
@@ -184,13 +200,16 @@ def run_law(
         stepper.current_row(),
         disturbance,
         out,
+        drive.params(),
+        initial_state(stepper.current_row()[kernel.O_OMEGA]),
     )
 
 
 def _simulate_runtime(well: Well, case: Case) -> Signals:
     from hil.harness.virtual_loop import run_in_process
 
-    tau = well.constants().tau
+    tau = (case.law_well or well).constants().tau
+    rate_hz = case.rate_hz or RUNTIME_RATE_HZ
     if case.derivative != "centered":
         raise ValueError("the runtime engine takes z'(t - tau) from its delay line's centred fit")
     plant = PlantConfig(
@@ -200,16 +219,15 @@ def _simulate_runtime(well: Well, case: Case) -> Signals:
             disturbance=case.disturbance,
             seed=case.seed,
         ),
-        loop=PlantLoopSettings(
-            mode="lockstep", control_rate_hz=case.rate_hz, max_step_s=case.max_step
-        ),
+        loop=PlantLoopSettings(mode="lockstep", control_rate_hz=rate_hz, max_step_s=case.max_step),
+        top_drive=case.top_drive or TopDriveSettings(),
     )
     controller = ControllerConfig(
         law=case.law_settings(tau),
         safety=case.safety or IDEAL_ACTUATOR,
-        loop=LoopSettings(mode="lockstep", rate_hz=case.rate_hz),
+        loop=LoopSettings(mode="lockstep", rate_hz=rate_hz),
     )
-    records = run_in_process(plant, controller, well).records
+    records = run_in_process(plant, controller, well, law_well=case.law_well).records
     stuck = records["bit_speed"] == 0.0
     return Signals(**{name: records[name] for name in TRACE_COLUMNS}, stuck=stuck)
 

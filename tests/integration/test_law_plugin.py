@@ -134,7 +134,7 @@ def test_the_cli_and_the_virtual_hil_loop_run_it(proportional, tmp_path):
 
 
 def test_an_unregistered_law_is_refused_with_the_registered_names():
-    with pytest.raises(SettingsError, match=r"law\.mode: one of .*'paper', 'product'"):
+    with pytest.raises(SettingsError, match=r"law\.mode: one of .*'paper', 'paper_pi', 'product'"):
         load_settings(ControllerConfig, None, ["law.mode=test_proportional"])
     with pytest.raises(SystemExit) as exit_info:
         cli_main(["simulate", "--controller", "test_proportional", "--omega0", "10"])

@@ -132,7 +132,8 @@ def test_the_law_takes_tau_from_the_scenarios_well_unless_set(tmp_path):
 
 def test_a_wide_derivative_window_keeps_the_loop_stable_when_tau_is_wrong(tmp_path):
     """The string 5 % longer than the controller's tau: |d| + |b K0| > 1 with the paper's
-    gains, so a narrow (40 ms) fit lets a neutral root chain grow; the default 100 ms
+    gains (``paper_pi``: (26) on a stiff top; ``product`` matches the top's impedance and has
+    no neutral term left to destabilise), so a narrow (40 ms) fit lets a neutral root chain grow; the default 100 ms
     centred fit filters it out."""
     well = _longer_well(tmp_path, 1.05)
 
@@ -141,7 +142,12 @@ def test_a_wide_derivative_window_keeps_the_loop_stable_when_tau_is_wrong(tmp_pa
             _scenario(
                 scenario={"well": well, "duration_s": 90.0},
                 # tau set by hand to the paper's well: the operator's estimate is 5 % short
-                law={"setpoint": 30.0, "derivative_window_s": window, "tau": PAPER_TAU},
+                law={
+                    "mode": "paper_pi",
+                    "setpoint": 30.0,
+                    "derivative_window_s": window,
+                    "tau": PAPER_TAU,
+                },
             ),
             "can",
         )

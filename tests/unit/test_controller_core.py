@@ -1,4 +1,4 @@
-"""One control period: validation, fallback and recovery, safety limits, stall guard."""
+"""One control period: validation, fallback and recovery, safety limits, break-away."""
 
 from __future__ import annotations
 
@@ -10,7 +10,10 @@ import pytest
 from controller.config import LawSettings, SafetySettings
 from controller.core import ControllerCore
 from controller.laws.paper import PAPER_K0, PAPER_K1
+from controller.well import default_well, sliding_bit_torque
 from controller.wire import CommandSource
+
+WELL = default_well()
 
 MS = 1_000_000
 PERIOD = 0.005
@@ -27,13 +30,24 @@ def _feed(core, t0_ms, t1_ms, z=lambda t: 10.0, latency_ms=20):
         core.ingest(t * MS, z(t), (t + latency_ms) * MS)
 
 
-def _run(core, t0_ms, t1_ms, z=lambda t: 10.0, latency_ms=20):
-    """Ticks every 5 ms with samples arriving as they would."""
+def _steady_surface(core, now_ms, z):
+    """The surface signals of a string turning steadily with the bit at ``z``: string-top
+    speed z, surface torque T(z) of (4)-(5) (0 for a stuck bit), top drive z + T / c_a."""
+    torque = float(sliding_bit_torque(WELL, z))
+    top = z + torque / WELL.top_damping_n_m_s
+    core.observe_surface(top, z, torque, now_ms * MS)
+
+
+def _run(core, t0_ms, t1_ms, z=lambda t: 10.0, latency_ms=20, surface=True):
+    """Ticks every 5 ms with samples arriving as they would (and, with ``surface``, the
+    steady surface signals of the bit speed that the latest sample shows)."""
     results = []
     for now in range(t0_ms, t1_ms, 5):
         sample_t = now - latency_ms
         if sample_t >= 0:
             core.ingest(sample_t * MS, z(sample_t), now * MS)
+        if surface:
+            _steady_surface(core, now, z(max(sample_t, 0)))
         results.append(core.tick(now * MS))
     return results
 
@@ -59,13 +73,29 @@ def test_bad_measurements_are_refused_and_counted():
 
 def test_startup_holds_the_top_drive_until_the_delay_line_covers_t_minus_tau():
     core = _core()
+    results = _run(core, 0, 1000, surface=False)
+    assert all(r.source == CommandSource.STARTUP for r in results)  # no surface signals
+    core = _core()
     core.set_initial_speed(12.0)
-    results = _run(core, 0, 1000)
+    results = _run(core, 0, 1000, z=lambda t: 12.0)
     first_feedback = next(i for i, r in enumerate(results) if r.source != CommandSource.STARTUP)
     # tau has to pass, less the actuation lead of half a period and one sample
     assert first_feedback * 5 >= 372 - 2.5 - 5
-    assert all(r.command == 12.0 for r in results[:first_feedback])
+    held = 12.0 + float(sliding_bit_torque(WELL, 12.0)) / WELL.top_damping_n_m_s
+    assert all(r.command == pytest.approx(held) for r in results[1:first_feedback])
     assert "feedback engaged" in results[first_feedback].events
+
+
+def test_a_surface_law_runs_on_surface_signals_alone_and_falls_back_when_they_stop():
+    core = _core(mode="softspeed", setpoint=8.0)
+    for now in range(0, 2000, 5):
+        _steady_surface(core, now, 8.0)
+        result = core.tick(now * MS)
+    assert result.source == CommandSource.FEEDBACK
+    assert math.isnan(result.z_delayed)  # no downhole data is read, or invented
+    silent = [core.tick(now * MS) for now in range(2000, 3000, 5)]
+    assert silent[-1].source == CommandSource.FALLBACK
+    assert any("no surface sample" in e for r in silent for e in r.events)
 
 
 def test_paper_mode_is_law_26_when_clean():
@@ -85,7 +115,9 @@ def test_stale_data_falls_back_and_recovers_bumplessly():
     gap = [core.tick(now * MS) for now in range(3000, 5000, 5)]
     assert any(e.startswith("fallback") for r in gap for e in r.events)
     assert gap[-1].source == CommandSource.FALLBACK
-    assert gap[-1].command == pytest.approx(10.0)  # the operator's setpoint
+    # the request held as a top-drive speed: the coupling c_a carries T(10) at steady state
+    held = 10.0 + float(sliding_bit_torque(WELL, 10.0)) / WELL.top_damping_n_m_s
+    assert gap[-1].command == pytest.approx(held, rel=1e-3)
     back = _run(core, 5000, 7000)
     assert any("feedback recovered" in r.events for r in back)
     commands = [r.command for r in gap + back]
@@ -102,12 +134,20 @@ def test_saturation_and_rate_limit():
     assert max(steps) <= 10.0 * PERIOD + 1e-12
 
 
-def test_product_mode_never_holds_the_bit_stuck_but_paper_mode_does():
+def test_product_mode_ramps_a_stuck_bit_free_but_paper_mode_holds_it_stuck():
     product = _run(_core("product", setpoint=3.0, max_acceleration=1e6), 0, 3000, z=lambda t: 0.0)
     paper = _run(_core("paper", max_acceleration=1e6), 0, 3000, z=lambda t: 0.0)
-    assert all(r.command >= LawSettings().tuning.stall_guard_speed for r in product[-100:])
-    assert any("stall guard" in e for r in product for e in r.events)
+    assert any("break-away" in e for r in product for e in r.events)
     assert any("stick detected" in e for r in product for e in r.events)
+    assert product[-1].source == CommandSource.STALL_GUARD
+    # a stuck bit with no torque at the top: the top drive launches the down-going wave
+    # Omega c (BC (2)), which must reach at least the preload share of the break-away wave
+    c = WELL.constants()
+    breakaway_wave = c.static_torque / (2.0 * c.impedance)
+    floor = 0.9 * breakaway_wave / c.top_transmission
+    assert all(r.command >= floor - 1e-9 for r in product[-100:])
+    ramp = [r.command for r in product[-200:]]
+    assert all(b >= a for a, b in itertools.pairwise(ramp)) and ramp[-1] > ramp[0]
     # (26) literally: Omega = Omega0 (1 - K1) = 6.02 rad/s, below break-away
     assert paper[-1].command == pytest.approx(10.0 * (1 - 0.3984), abs=1e-9)
 
@@ -122,6 +162,7 @@ def test_a_spoofed_surface_sample_cannot_jump_the_command_in_startup_or_fallback
     """The limiter works from the last command published, whatever the source."""
     core = _core(max_acceleration=60.0)
     core.set_initial_speed(0.0)
+    _steady_surface(core, 0, 0.0)
     first = core.tick(0)  # start-up, holding the top drive at 0
     assert first.source == CommandSource.STARTUP and first.command == 0.0
     core.observe_surface(120.0, 120.0, 0.0)  # a forged sample: the drive "is" at 120

@@ -1,0 +1,210 @@
+"""``stickslip compare``: our laws against the soft-torque systems rigs already run.
+
+Every controller runs on the same emulator from the same start: the bit engages at
+``ENGAGEMENT_SPEED`` (10 rad/s) and the law is asked for each requested bit speed, for
+``DURATION_S`` (60 s); metrics are those of :mod:`hil.studies.metrics` over the last half.
+Laws on surface signals alone (``reads_bit_speed`` False: the baselines) sample them every
+``SURFACE_PERIOD_S`` (10 ms); laws on the bit speed run at ``MWD_RATE_HZ`` (200 Hz).  The
+compiled engine (:mod:`hil.studies.fast_loop`) runs each case; a process pool runs them
+side by side.
+
+Robustness cases (:data:`CASES`) change the plant, never the law's tuning, which stays
+on the nominal well: ``wob0.7``/``wob1.3`` scale the weight on bit, ``len0.9``/``len1.1``
+the string length (so the law's tau is off too), ``tauhat0.9``/``tauhat1.1`` the law's
+delay estimate, ``dist_paper`` adds the paper's disturbance (|omega| <= 0.894 rad/s^2),
+``dist_big`` ten times that, and ``inertia`` replaces the velocity source by a top drive
+with inertia and its own speed loop (:class:`plant_emulator.top_drive.TopDriveSettings`).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, replace
+from typing import Any
+
+from controller.config import SafetySettings
+from controller.laws import LAWS
+from controller.well import Well
+from hil.studies.metrics import summarize, tracking
+from hil.studies.simulate import Case, Signals, simulate
+from plant_emulator.top_drive import TopDriveSettings
+
+ENGAGEMENT_SPEED = 10.0
+DURATION_S = 60.0
+SURFACE_PERIOD_S = 0.01
+MWD_RATE_HZ = 200.0
+PAPER_DISTURBANCE = 0.894  # rad/s^2, the bound of the paper's figures
+BASELINES = ("stiff", "stiff_trim", "softtorque", "softspeed", "ztorque")
+CONTROLLERS = (*BASELINES, "paper", "product")
+SETPOINTS = (3.0, 3.5, 4.0, 5.0, 6.0, 8.0, 10.0, 15.0, 20.0, 30.0)
+TRACE_SETPOINT = 5.0
+ROW_KEYS = (
+    "controller",
+    "setpoint",
+    "case",
+    "stick_fraction",
+    "ssi",
+    "bit_speed_mean",
+    "bit_speed_error",
+    "peak_surface_torque",
+    "settle_s",
+    "stuck_s",
+    "stick_free",
+)
+
+
+def _scaled(field_name: str, factor: float) -> Callable[[Well, Case], tuple[Well, Case]]:
+    def change(well: Well, case: Case) -> tuple[Well, Case]:
+        return well.with_changes(**{field_name: getattr(well, field_name) * factor}), case
+
+    return change
+
+
+def _tau_estimate(factor: float) -> Callable[[Well, Case], tuple[Well, Case]]:
+    def change(well: Well, case: Case) -> tuple[Well, Case]:
+        return well, replace(case, controller_tau=factor * well.constants().tau)
+
+    return change
+
+
+def _disturbed(bound: float) -> Callable[[Well, Case], tuple[Well, Case]]:
+    def change(well: Well, case: Case) -> tuple[Well, Case]:
+        return well, replace(case, disturbance=bound)
+
+    return change
+
+
+def _inertia(well: Well, case: Case) -> tuple[Well, Case]:
+    return well, replace(case, top_drive=TopDriveSettings(inertia_kg_m2=2900.0))
+
+
+CASES: dict[str, Callable[[Well, Case], tuple[Well, Case]]] = {
+    "nominal": lambda well, case: (well, case),
+    "wob0.7": _scaled("weight_on_bit_n", 0.7),
+    "wob1.3": _scaled("weight_on_bit_n", 1.3),
+    "len0.9": _scaled("length_m", 0.9),
+    "len1.1": _scaled("length_m", 1.1),
+    "tauhat0.9": _tau_estimate(0.9),
+    "tauhat1.1": _tau_estimate(1.1),
+    "dist_paper": _disturbed(PAPER_DISTURBANCE),
+    "dist_big": _disturbed(10.0 * PAPER_DISTURBANCE),
+    "inertia": _inertia,
+}
+ROBUSTNESS_CASES = tuple(name for name in CASES if name not in ("nominal", "inertia"))
+
+
+@dataclass(frozen=True)
+class Job:
+    controller: str
+    setpoint: float
+    case: str
+    keep_trace: bool = False
+    engine: str = "compiled"
+
+
+def check_names(controllers: Sequence[str], cases: Sequence[str]) -> None:
+    for name in controllers:
+        if name not in LAWS:
+            raise ValueError(
+                f"--controllers: unknown law {name!r}; registered: {', '.join(sorted(LAWS))}"
+            )
+    for name in cases:
+        if name not in CASES:
+            raise ValueError(f"--cases: unknown case {name!r}; known: {', '.join(CASES)}")
+
+
+def job_case(well: Well, job: Job) -> tuple[Well, Case]:
+    """The plant's well and the run for one job (the law tuned on ``well``)."""
+    law = LAWS[job.controller]
+    base = Case(
+        omega0=ENGAGEMENT_SPEED,
+        duration=DURATION_S,
+        controller=job.controller,
+        setpoint=job.setpoint,
+        rate_hz=MWD_RATE_HZ if law.reads_bit_speed else 1.0 / SURFACE_PERIOD_S,
+        law_well=well,
+        engine=job.engine,
+    )
+    return CASES[job.case](well, base)
+
+
+def run_job(well: Well, job: Job) -> tuple[dict[str, Any], Signals | None]:
+    plant_well, case = job_case(well, job)
+    trace = simulate(plant_well, case)
+    return row_of(job, trace), trace if job.keep_trace else None
+
+
+def row_of(job: Job, trace: Signals) -> dict[str, Any]:
+    metrics = summarize(trace.t, trace.bit_speed, trace.axial_y)
+    track = tracking(trace.t, trace.bit_speed, trace.surface_torque, job.setpoint)
+    row: dict[str, Any] = {"controller": job.controller, "setpoint": job.setpoint, "case": job.case}
+    for key in ("stick_fraction", "ssi", "bit_speed_mean"):
+        row[key] = metrics[key]
+    row.update(track)
+    row["stick_free"] = metrics["stick_fraction"] == 0.0
+    return row
+
+
+def _run_job_in_worker(well: Well, job: Job) -> tuple[dict[str, Any], Signals | None]:
+    return run_job(well, job)
+
+
+def run_compare(
+    well: Well,
+    controllers: Sequence[str] = CONTROLLERS,
+    setpoints: Sequence[float] = SETPOINTS,
+    cases: Sequence[str] = ("nominal",),
+    workers: int | None = None,
+    progress: Callable[[str], None] | None = None,
+    engine: str = "compiled",
+) -> tuple[list[dict[str, Any]], dict[str, Signals]]:
+    """Every controller x setpoint x case; rows in that order, and the nominal traces at
+    :data:`TRACE_SETPOINT` by controller (when that setpoint is asked for).  ``engine``
+    ``runtime`` runs the controller's own runtime and MWD link (about 2 s a run)."""
+    check_names(controllers, cases)
+    for z in setpoints:
+        if not (math.isfinite(z) and z > 0.0):
+            raise ValueError(f"--setpoints: a requested bit speed must be > 0, got {z!r}")
+    for name in controllers:  # a tuning rule undefined for this well fails before any run
+        case = job_case(well, Job(name, setpoints[0], "nominal"))[1]
+        case.law_settings(well.constants().tau).build(SafetySettings(), well)
+    jobs = [
+        Job(c, z, k, keep_trace=(k == "nominal" and z == TRACE_SETPOINT), engine=engine)
+        for c in controllers
+        for z in setpoints
+        for k in cases
+    ]
+    workers = workers or min(len(jobs), os.cpu_count() or 1)
+    results: dict[Job, tuple[dict[str, Any], Signals | None]] = {}
+    started = time.monotonic()
+    say = progress or (lambda line: None)
+    if workers <= 1:
+        for i, job in enumerate(jobs, 1):
+            results[job] = run_job(well, job)
+            say(_progress_line(i, len(jobs), job, started))
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            futures = {pool.submit(_run_job_in_worker, well, job): job for job in jobs}
+            for i, future in enumerate(as_completed(futures), 1):
+                job = futures[future]
+                results[job] = future.result()
+                say(_progress_line(i, len(jobs), job, started))
+    rows = [results[job][0] for job in jobs]
+    traces = {job.controller: trace for job in jobs if (trace := results[job][1]) is not None}
+    return rows, traces
+
+
+def _progress_line(done: int, total: int, job: Job, started: float) -> str:
+    return (
+        f"compare: {done}/{total} {job.controller} at {job.setpoint:g} rad/s, {job.case} "
+        f"({time.monotonic() - started:.1f} s)"
+    )
+
+
+def print_progress(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)

@@ -1,0 +1,234 @@
+"""What ``stickslip compare`` writes: ``compare.json``, ``compare.md`` and the plots.
+
+The table reads as a driller would say it: ``stall`` (the bit never turns), ``stick-slip
+N %`` (stuck that share of the last half), ``N rad/s slow`` (stick-free but more than 5 %
+off the request), else the stick-slip severity ``SSI``, with the mean's error when it is
+more than 1 % off.  The verdict checks the product
+against the figures it must reach (:func:`verdict`).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from hil.studies.compare import BASELINES, ROW_KEYS, TRACE_SETPOINT
+from hil.studies.simulate import Signals
+
+ON_TARGET = 0.01  # |mean - request| / request for "holds the request"
+FAR_OFF = 0.05  # beyond this the table says how far off the mean is
+SSI_FLOOR = 0.005
+SETTLE_RATIO = 0.5
+PEAK_RATIO = 1.02
+
+
+def verdict_cell(row: dict[str, Any]) -> str:
+    if row["bit_speed_mean"] <= 0.1:
+        return "stall"
+    if not row["stick_free"]:
+        return f"stick-slip {100.0 * row['stick_fraction']:.0f} %"
+    error = row["bit_speed_error"]
+    if abs(error) > FAR_OFF:
+        return f"{abs(error) * row['setpoint']:.2g} rad/s {'slow' if error < 0 else 'fast'}"
+    cell = f"SSI {row['ssi']:.3f}"
+    return cell if abs(error) <= ON_TARGET else f"{cell} ({100.0 * error:+.1f} %)"
+
+
+def holds(row: dict[str, Any]) -> bool:
+    """Stick-free with the mean within 1 % of the request."""
+    return bool(row["stick_free"]) and abs(row["bit_speed_error"]) <= ON_TARGET
+
+
+def _by(rows: Sequence[dict[str, Any]], case: str) -> dict[tuple[str, float], dict[str, Any]]:
+    return {(r["controller"], r["setpoint"]): r for r in rows if r["case"] == case}
+
+
+def verdict(rows: Sequence[dict[str, Any]], law: str = "product") -> list[dict[str, Any]]:
+    """The figures ``law`` must reach, per case and setpoint present in ``rows``:
+
+    * nominal, from 3.0 rad/s up: it holds the request (stick-free, mean within 1 %), and
+      against the best stick-free baseline its SSI is no worse (or below 0.005), it settles
+      in no more than half the baseline's time and its peak surface torque is no more than
+      2 % above the baseline's;
+    * ``dist_paper`` from 3.5 rad/s up: it holds the request;
+    * every other robustness case at 5 and 10 rad/s: stick-free.
+
+    Each check is a row with ``required`` False where the figure is only reported.
+    """
+    checks = []
+    for case in dict.fromkeys(r["case"] for r in rows):
+        table = _by(rows, case)
+        for setpoint in sorted({z for (_, z) in table}):
+            ours = table.get((law, setpoint))
+            if ours is None:
+                continue
+            check: dict[str, Any] = {"case": case, "setpoint": setpoint}
+            if case == "nominal":
+                check["required"] = setpoint >= 3.0
+                check["holds"] = holds(ours)
+                check.update(_against_baselines(ours, table, setpoint))
+            elif case == "dist_paper":
+                check["required"] = setpoint >= 3.5
+                check["holds"] = holds(ours)
+            else:
+                check["required"] = setpoint in (5.0, 10.0) and case != "inertia"
+                check["stick_free"] = bool(ours["stick_free"])
+            checks.append(check)
+    return checks
+
+
+def _against_baselines(
+    ours: dict[str, Any], table: dict[tuple[str, float], dict[str, Any]], setpoint: float
+) -> dict[str, bool]:
+    rivals = [
+        table[(b, setpoint)]
+        for b in BASELINES
+        if (b, setpoint) in table and table[(b, setpoint)]["stick_free"]
+    ]
+    if not rivals:
+        return {}
+    best_ssi = min(r["ssi"] for r in rivals)
+    settles = [r["settle_s"] for r in rivals if r["settle_s"] is not None]
+    best_peak = min(r["peak_surface_torque"] for r in rivals)
+    return {
+        "ssi": ours["ssi"] is not None and (ours["ssi"] <= best_ssi or ours["ssi"] < SSI_FLOOR),
+        "settle": not settles
+        or (ours["settle_s"] is not None and ours["settle_s"] <= SETTLE_RATIO * min(settles)),
+        "peak": ours["peak_surface_torque"] <= PEAK_RATIO * best_peak,
+    }
+
+
+CHECK_KEYS = ("holds", "stick_free", "ssi", "settle", "peak")
+
+
+def passed(check: dict[str, Any]) -> bool:
+    return all(check[k] for k in CHECK_KEYS if k in check)
+
+
+def write_json(rows: Sequence[dict[str, Any]], out: Path) -> Path:
+    path = out / "compare.json"
+    path.write_text(json.dumps([{k: r[k] for k in ROW_KEYS} for r in rows], indent=2) + "\n")
+    return path
+
+
+def _fmt(value: Any, digits: int = 4) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.{digits}g}"
+    return str(value)
+
+
+def markdown(rows: Sequence[dict[str, Any]], header: str) -> str:
+    lines = ["# Head-to-head: our laws against the rigs' soft-torque systems\n", header, ""]
+    setpoints = sorted({r["setpoint"] for r in rows})
+    for case in dict.fromkeys(r["case"] for r in rows):
+        table = _by(rows, case)
+        lines += [f"## {case}", ""]
+        lines.append(
+            "| requested bit speed [rad/s] | " + " | ".join(f"{z:g}" for z in setpoints) + " |"
+        )
+        lines.append("|---" * (len(setpoints) + 1) + "|")
+        for law in dict.fromkeys(r["controller"] for r in rows):
+            cells = [verdict_cell(table[(law, z)]) if (law, z) in table else "" for z in setpoints]
+            lines.append(f"| {law} | " + " | ".join(cells) + " |")
+        lines.append("")
+    checks = verdict(rows)
+    if checks:
+        lines += ["## Verdict for `product`", ""]
+        lines.append("| case | setpoint | required | " + " | ".join(CHECK_KEYS) + " | passed |")
+        lines.append("|---" * (len(CHECK_KEYS) + 4) + "|")
+        for c in checks:
+            cells = " | ".join(_fmt(c.get(k)) for k in CHECK_KEYS)
+            lines.append(
+                f"| {c['case']} | {c['setpoint']:g} | {_fmt(c['required'])} | {cells} "
+                f"| {_fmt(passed(c))} |"
+            )
+        lines.append("")
+    lines += ["## Every run", ""]
+    lines.append("| " + " | ".join(ROW_KEYS) + " |")
+    lines.append("|---" * len(ROW_KEYS) + "|")
+    for r in rows:
+        lines.append("| " + " | ".join(_fmt(r[k]) for k in ROW_KEYS) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_plots(
+    rows: Sequence[dict[str, Any]], traces: dict[str, Signals], out: Path
+) -> list[Path]:
+    """SSI and the mean's error against the request per controller (nominal case), and
+    the bit-speed traces at 5 rad/s."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths = []
+    nominal = [r for r in rows if r["case"] == "nominal"]
+    if nominal:
+        fig, (ax_ssi, ax_err) = plt.subplots(1, 2, figsize=(12, 4.5))
+        for law in dict.fromkeys(r["controller"] for r in nominal):
+            mine = sorted(
+                (r for r in nominal if r["controller"] == law), key=lambda r: r["setpoint"]
+            )
+            z = [r["setpoint"] for r in mine]
+            ssi = [max(r["ssi"], 1e-4) if r["ssi"] is not None else float("nan") for r in mine]
+            err = [100.0 * r["bit_speed_error"] for r in mine]
+            line = ax_ssi.plot(z, ssi, marker="o", lw=1.2, label=law)[0]
+            stuck = [(zz, s) for zz, s, r in zip(z, ssi, mine, strict=True) if not r["stick_free"]]
+            if stuck:
+                ax_ssi.plot(*zip(*stuck, strict=True), "x", ms=9, color=line.get_color())
+            ax_err.plot(z, err, marker="o", lw=1.2, label=law)
+        ax_ssi.set_yscale("log")
+        ax_ssi.set_xlabel("requested bit speed [rad/s]")
+        ax_ssi.set_ylabel("stick-slip severity SSI (x: stick-slip)")
+        ax_err.set_xlabel("requested bit speed [rad/s]")
+        ax_err.set_ylabel("mean bit speed - request [%]")
+        ax_err.set_ylim(-30, 10)
+        for ax in (ax_ssi, ax_err):
+            ax.grid(alpha=0.3)
+        ax_err.legend(loc="lower right", fontsize=8)
+        fig.suptitle("Head-to-head, default well, engagement at 10 rad/s, last 30 s of 60 s")
+        fig.tight_layout()
+        path = out / "compare_ssi_error.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    if traces:
+        fig, ax = plt.subplots(figsize=(12, 4.5))
+        for law, trace in traces.items():
+            ax.plot(trace.t, trace.bit_speed, lw=0.9, label=law)
+        ax.axhline(TRACE_SETPOINT, color="k", lw=0.6, ls="--")
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("bit speed z [rad/s]")
+        ax.set_title(f"Bit speed, request {TRACE_SETPOINT:g} rad/s")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", fontsize=8)
+        fig.tight_layout()
+        path = out / f"compare_traces_{TRACE_SETPOINT:g}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def write_report(
+    rows: Sequence[dict[str, Any]], traces: dict[str, Signals], out: Path, header: str
+) -> dict[str, Any]:
+    out.mkdir(parents=True, exist_ok=True)
+    json_path = write_json(rows, out)
+    md_path = out / "compare.md"
+    md_path.write_text(markdown(rows, header))
+    plots = write_plots(rows, traces, out)
+    checks = verdict(rows)
+    return {
+        "runs": len(rows),
+        "json": str(json_path),
+        "markdown": str(md_path),
+        "plots": [str(p) for p in plots],
+        "product_wins": all(passed(c) for c in checks if c["required"]) if checks else None,
+    }

@@ -1,0 +1,127 @@
+"""A top drive with inertia and its own speed loop: the plant option ``[top_drive]``.
+
+The paper's top drive is a velocity source (6): Omega is whatever is commanded.  A real
+top drive is a motor of inertia J (2900 kg m^2 in the NORCE open drilling simulator) that
+a speed loop drives towards the commanded speed, within a torque limit, and that drives the
+string through the coupling c_a of the top boundary condition (2):
+
+    J Omega' = T_m - S,     S = c_a (Omega - v),
+    T_m = sat(K_p (Omega_ref - Omega) + K_i int (Omega_ref - Omega)),  |T_m| <= torque_limit,
+
+v the string-top speed.  With phi' the up-going wave at the top (known one step ahead
+from the plant's history) v = (1 - Upsilon) phi' + c Omega, so the surface torque is
+linear in Omega and each step is integrated implicitly (backward Euler in Omega; the PI
+explicit, with anti-windup while the torque saturates).  K_p = J ``bandwidth_rad_s``,
+K_i = K_p ``integral_corner_rad_s``.  ``inertia_kg_m2 = 0`` (the default) keeps the
+velocity source.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from controller.settings import require_in
+from plant_emulator import kernel
+from plant_emulator.actuator import ActuatorSettings, TopDrive
+
+D_J, D_KP, D_KI, D_TMAX = range(4)
+N_DRIVE = 4
+DS_OMEGA, DS_INT = 0, 1
+N_DRIVE_STATE = 2
+
+
+@dataclass(frozen=True)
+class TopDriveSettings:
+    inertia_kg_m2: float = 0.0  # 0: the paper's velocity source
+    torque_limit_n_m: float = 80_000.0
+    bandwidth_rad_s: float = 10.0  # speed loop
+    integral_corner_rad_s: float = 2.0
+
+    def __post_init__(self) -> None:
+        require_in("top_drive.inertia_kg_m2", self.inertia_kg_m2, 0.0, 1e5)
+        require_in("top_drive.torque_limit_n_m", self.torque_limit_n_m, 0.0, 1e7, lo_open=True)
+        require_in("top_drive.bandwidth_rad_s", self.bandwidth_rad_s, 0.0, 200.0, lo_open=True)
+        require_in(
+            "top_drive.integral_corner_rad_s", self.integral_corner_rad_s, 0.0, self.bandwidth_rad_s
+        )
+
+    @property
+    def inertial(self) -> bool:
+        return self.inertia_kg_m2 > 0.0
+
+    def params(self) -> np.ndarray:
+        kp = self.inertia_kg_m2 * self.bandwidth_rad_s
+        return np.array(
+            [self.inertia_kg_m2, kp, kp * self.integral_corner_rad_s, self.torque_limit_n_m]
+        )
+
+
+@njit(cache=True)
+def upgoing_next(p: np.ndarray, hist: np.ndarray, scal: np.ndarray) -> float:
+    """phi' at the top at t_{k+1}: the wave that left the bit tau earlier (already known)."""
+    back = (int(scal[kernel.S_K]) + 1 - int(p[kernel.P_M])) % hist.shape[1]
+    return hist[kernel.H_Z, back] - hist[kernel.H_B, back]
+
+
+@njit(cache=True)
+def drive_step(
+    d: np.ndarray, ds: np.ndarray, reference: float, upgoing: float, p: np.ndarray
+) -> float:
+    """The top-drive speed at t_{k+1} under the speed loop, given phi'(t_{k+1})."""
+    h = p[kernel.P_H]
+    c_a = p[kernel.P_CA]
+    omega = ds[DS_OMEGA]
+    error = reference - omega
+    demand = d[D_KP] * error + ds[DS_INT]
+    torque = min(max(demand, -d[D_TMAX]), d[D_TMAX])
+    if torque == demand:
+        ds[DS_INT] += d[D_KI] * error * h
+    k = h / d[D_J]
+    drive = torque + c_a * (1.0 - p[kernel.P_UPS]) * upgoing
+    omega = (omega + k * drive) / (1.0 + k * c_a * (1.0 - p[kernel.P_CTOP]))
+    ds[DS_OMEGA] = omega
+    return omega
+
+
+def initial_state(omega0: float) -> np.ndarray:
+    """Turning steadily at ``omega0`` off bottom: no torque, so the integrator is 0."""
+    state = np.zeros(N_DRIVE_STATE)
+    state[DS_OMEGA] = omega0
+    return state
+
+
+class InertialTopDrive(TopDrive):
+    """The emulator's top drive with inertia: commands are the speed loop's reference."""
+
+    def __init__(
+        self,
+        settings: TopDriveSettings,
+        actuator: ActuatorSettings,
+        kernel_params: np.ndarray,
+        initial_speed: float,
+    ):
+        super().__init__(actuator, initial_speed)
+        self.drive = settings.params()
+        self.drive_state = initial_state(self.speed)
+        self.kernel_params = kernel_params
+
+    def advance(self, dt: float, upgoing: float = 0.0) -> float:
+        self.speed = drive_step(
+            self.drive, self.drive_state, self.target, upgoing, self.kernel_params
+        )
+        return self.speed
+
+
+def make_top_drive(
+    settings: TopDriveSettings,
+    actuator: ActuatorSettings,
+    kernel_params: np.ndarray,
+    initial_speed: float,
+) -> TopDrive:
+    """The velocity source of (6), or the drive with inertia when ``settings`` has one."""
+    if settings.inertial:
+        return InertialTopDrive(settings, actuator, kernel_params, initial_speed)
+    return TopDrive(actuator, initial_speed)
