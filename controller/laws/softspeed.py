@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 from controller.laws.base import S_GUARD, S_U, KernelLaw, LawContext, Vec, register
 from controller.laws.terms import StringTerms
-from controller.settings import require
+from controller.settings import require_in
 
 P_SETPOINT, P_P, P_KI, P_CA, P_MIN, P_MAX = range(6)
 S_INT = 2
@@ -35,14 +35,8 @@ class SoftSpeedTuning:
     i_factor: float = 0.2  # Ki in units of zeta w1
 
     def __post_init__(self) -> None:
-        require(
-            0.0 < self.p_factor <= MAX_P_FACTOR,
-            f"law.p_factor: must lie in (0, {MAX_P_FACTOR:g}], got {self.p_factor!r}",
-        )
-        require(
-            0.0 <= self.i_factor <= MAX_I_FACTOR,
-            f"law.i_factor: must lie in [0, {MAX_I_FACTOR:g}], got {self.i_factor!r}",
-        )
+        require_in("law.p_factor", self.p_factor, 0.0, MAX_P_FACTOR, lo_open=True)
+        require_in("law.i_factor", self.i_factor, 0.0, MAX_I_FACTOR)
 
 
 @register

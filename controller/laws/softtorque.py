@@ -17,13 +17,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from controller.laws.base import S_GUARD, S_U, KernelLaw, LawContext, Vec, register
-from controller.laws.stiff import check_trim_rate
+from controller.laws.base import LawContext, register
 from controller.laws.terms import StringTerms
-from controller.settings import SettingsError, require
+from controller.laws.trim import MAX_FILTER_TIME_S, HighPassTrimLaw, check_trim_rate
+from controller.settings import SettingsError, require_in
 
-P_SETPOINT, P_TRIM, P_K, P_LP, P_MIN, P_MAX = range(6)
-S_I, S_LP = 2, 3
 MAX_K_FACTOR = 2.0  # twice the absorbing gain: the top reflects with r = Upsilon / (1 + 2 Upsilon)
 
 
@@ -34,21 +32,15 @@ class SoftTorqueTuning:
     trim_rate: float = 0.3  # 1/s
 
     def __post_init__(self) -> None:
-        require(
-            0.0 < self.k_factor <= MAX_K_FACTOR,
-            f"law.k_factor: must lie in (0, {MAX_K_FACTOR:g}], got {self.k_factor!r}",
-        )
-        require(self.lp_time_s > 0.0, f"law.lp_time_s: must be > 0, got {self.lp_time_s!r}")
+        require_in("law.k_factor", self.k_factor, 0.0, MAX_K_FACTOR, lo_open=True)
+        require_in("law.lp_time_s", self.lp_time_s, 0.0, MAX_FILTER_TIME_S, lo_open=True)
         check_trim_rate(self.trim_rate)
 
 
 @register
-class SoftTorqueLaw(KernelLaw):
+class SoftTorqueLaw(HighPassTrimLaw):
     name = "softtorque"
     Tuning = SoftTorqueTuning
-    STATE_SIZE = 4
-    reads_bit_speed = False
-    reads_surface = True
 
     @staticmethod
     def pack(tuning: SoftTorqueTuning, context: LawContext) -> Sequence[float]:
@@ -60,33 +52,6 @@ class SoftTorqueLaw(KernelLaw):
                 "k = k_factor (1/zeta - 1/c_a) is undefined"
             )
         k = tuning.k_factor * (1.0 / terms.impedance - 1.0 / terms.top_damping)
-        return (
-            context.setpoint,
-            tuning.trim_rate,
-            k,
-            tuning.lp_time_s,
-            context.min_speed,
-            context.max_speed,
+        return HighPassTrimLaw.pack_high_pass(
+            context, tuning.trim_rate, -k, terms.impedance, tuning.lp_time_s, wave=False
         )
-
-    @staticmethod
-    def update(p: Vec, s: Vec, z: float, zdot: float, v: float, tq: float, dt: float) -> float:
-        s[S_LP] += (tq - s[S_LP]) * dt / (p[P_LP] + dt)
-        u = -p[P_K] * (tq - s[S_LP])
-        target = s[S_I] + u
-        if p[P_MIN] < target < p[P_MAX]:
-            s[S_I] += p[P_TRIM] * (p[P_SETPOINT] - v) * dt
-        s[S_U] = u
-        return target
-
-    @staticmethod
-    def engage(p: Vec, s: Vec, command: float, z: float, zdot: float, v: float, tq: float) -> None:
-        s[S_I] = command
-        s[S_LP] = tq
-        s[S_GUARD] = 0.0
-
-    def hold(self, command: float) -> None:
-        self.state[S_I] = command
-
-    def fallback_speed(self) -> float:
-        return float(self.state[S_I])

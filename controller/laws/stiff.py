@@ -16,11 +16,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from controller.laws.base import S_GUARD, S_U, KernelLaw, LawContext, Vec, register
-from controller.settings import require
+from controller.laws.trim import S_I, SurfaceTrimLaw, check_trim_rate
 
 P_SETPOINT, P_TRIM, P_MIN, P_MAX = range(4)
-S_I = 2
-MAX_TRIM_RATE = 5.0  # 1/s: a trim faster than the first torsional mode is no trim
 
 
 @dataclass(frozen=True)
@@ -48,13 +46,6 @@ class StiffLaw(KernelLaw):
         s[S_GUARD] = 0.0
 
 
-def check_trim_rate(value: float) -> None:
-    require(
-        0.0 <= value <= MAX_TRIM_RATE,
-        f"law.trim_rate: must lie in [0, {MAX_TRIM_RATE:g}] 1/s, got {value!r}",
-    )
-
-
 @dataclass(frozen=True)
 class StiffTrimTuning:
     trim_rate: float = 0.3  # 1/s, on the string-top speed error
@@ -64,12 +55,10 @@ class StiffTrimTuning:
 
 
 @register
-class StiffTrimLaw(KernelLaw):
+class StiffTrimLaw(SurfaceTrimLaw):
     name = "stiff_trim"
     Tuning = StiffTrimTuning
     STATE_SIZE = 3
-    reads_bit_speed = False
-    reads_surface = True
 
     @staticmethod
     def pack(tuning: StiffTrimTuning, context: LawContext) -> Sequence[float]:
@@ -87,9 +76,3 @@ class StiffTrimLaw(KernelLaw):
     def engage(p: Vec, s: Vec, command: float, z: float, zdot: float, v: float, tq: float) -> None:
         s[S_I] = command
         s[S_GUARD] = 0.0
-
-    def hold(self, command: float) -> None:
-        self.state[S_I] = command
-
-    def fallback_speed(self) -> float:
-        return float(self.state[S_I])

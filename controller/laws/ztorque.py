@@ -18,13 +18,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from controller.laws.base import S_GUARD, S_U, KernelLaw, LawContext, Vec, register
-from controller.laws.stiff import check_trim_rate
+from controller.laws.base import LawContext, register
 from controller.laws.terms import StringTerms
-from controller.settings import require
-
-P_SETPOINT, P_TRIM, P_G, P_ZETA, P_HP, P_MIN, P_MAX = range(7)
-S_I, S_LP = 2, 3
+from controller.laws.trim import MAX_FILTER_TIME_S, HighPassTrimLaw, check_trim_rate
+from controller.settings import require, require_in
 
 
 @dataclass(frozen=True)
@@ -35,50 +32,19 @@ class ZTorqueTuning:
 
     def __post_init__(self) -> None:
         require(0.0 < self.gain < 2.0, f"law.gain: must lie in (0, 2), got {self.gain!r}")
-        require(self.hp_time_s > 0.0, f"law.hp_time_s: must be > 0, got {self.hp_time_s!r}")
+        require_in("law.hp_time_s", self.hp_time_s, 0.0, MAX_FILTER_TIME_S, lo_open=True)
         check_trim_rate(self.trim_rate)
 
 
 @register
-class ZTorqueLaw(KernelLaw):
+class ZTorqueLaw(HighPassTrimLaw):
     name = "ztorque"
     Tuning = ZTorqueTuning
-    STATE_SIZE = 4
-    reads_bit_speed = False
-    reads_surface = True
 
     @staticmethod
     def pack(tuning: ZTorqueTuning, context: LawContext) -> Sequence[float]:
         terms = StringTerms.of(context)
-        return (
-            context.setpoint,
-            tuning.trim_rate,
-            tuning.gain * terms.upsilon / terms.transmission,
-            terms.impedance,
-            tuning.hp_time_s,
-            context.min_speed,
-            context.max_speed,
+        gain = tuning.gain * terms.upsilon / terms.transmission
+        return HighPassTrimLaw.pack_high_pass(
+            context, tuning.trim_rate, gain, terms.impedance, tuning.hp_time_s, wave=True
         )
-
-    @staticmethod
-    def update(p: Vec, s: Vec, z: float, zdot: float, v: float, tq: float, dt: float) -> float:
-        upgoing = 0.5 * (v - tq / p[P_ZETA])
-        s[S_LP] += (upgoing - s[S_LP]) * dt / (p[P_HP] + dt)
-        u = p[P_G] * (upgoing - s[S_LP])
-        target = s[S_I] + u
-        if p[P_MIN] < target < p[P_MAX]:
-            s[S_I] += p[P_TRIM] * (p[P_SETPOINT] - v) * dt
-        s[S_U] = u
-        return target
-
-    @staticmethod
-    def engage(p: Vec, s: Vec, command: float, z: float, zdot: float, v: float, tq: float) -> None:
-        s[S_I] = command
-        s[S_LP] = 0.5 * (v - tq / p[P_ZETA])
-        s[S_GUARD] = 0.0
-
-    def hold(self, command: float) -> None:
-        self.state[S_I] = command
-
-    def fallback_speed(self) -> float:
-        return float(self.state[S_I])

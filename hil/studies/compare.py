@@ -150,8 +150,8 @@ def row_of(job: Job, trace: Signals) -> dict[str, Any]:
     return row
 
 
-def _run_job_in_worker(well: Well, job: Job) -> tuple[dict[str, Any], Signals | None]:
-    return run_job(well, job)
+def _run_jobs_in_worker(well: Well, jobs: list[Job]) -> list[tuple[dict[str, Any], Signals | None]]:
+    return [run_job(well, job) for job in jobs]
 
 
 def run_compare(
@@ -188,12 +188,16 @@ def run_compare(
             results[job] = run_job(well, job)
             say(_progress_line(i, len(jobs), job, started))
     else:
+        # one batch per controller: a worker compiles each law it runs once (about 0.5 s)
+        batches = [[j for j in jobs if j.controller == c] for c in dict.fromkeys(controllers)]
+        done = 0
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = {pool.submit(_run_job_in_worker, well, job): job for job in jobs}
-            for i, future in enumerate(as_completed(futures), 1):
-                job = futures[future]
-                results[job] = future.result()
-                say(_progress_line(i, len(jobs), job, started))
+            futures = {pool.submit(_run_jobs_in_worker, well, b): b for b in batches}
+            for future in as_completed(futures):
+                for job, result in zip(futures[future], future.result(), strict=True):
+                    done += 1
+                    results[job] = result
+                    say(_progress_line(done, len(jobs), job, started))
     rows = [results[job][0] for job in jobs]
     traces = {job.controller: trace for job in jobs if (trace := results[job][1]) is not None}
     return rows, traces

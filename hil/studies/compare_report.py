@@ -143,9 +143,9 @@ def markdown(rows: Sequence[dict[str, Any]], header: str) -> str:
         lines.append("| case | setpoint | required | " + " | ".join(CHECK_KEYS) + " | passed |")
         lines.append("|---" * (len(CHECK_KEYS) + 4) + "|")
         for c in checks:
-            cells = " | ".join(_fmt(c.get(k)) for k in CHECK_KEYS)
+            row_cells = " | ".join(_fmt(c.get(k)) for k in CHECK_KEYS)
             lines.append(
-                f"| {c['case']} | {c['setpoint']:g} | {_fmt(c['required'])} | {cells} "
+                f"| {c['case']} | {c['setpoint']:g} | {_fmt(c['required'])} | {row_cells} "
                 f"| {_fmt(passed(c))} |"
             )
         lines.append("")

@@ -16,16 +16,16 @@ from hil.studies.simulate import Case, simulate
 
 
 def test_lockstep_over_can_suppresses_stick_slip_and_writes_merged_traces(tmp_path):
-    summary = run_hil(load_scenario("demo"), "can", tmp_path, duration=20.0)
+    summary = run_hil(load_scenario("demo"), "can", tmp_path, duration=30.0)
     for key in METRIC_KEYS:
         assert key in summary
     assert summary["stick_slip"] is False
     assert summary["bit_speed_mean"] == pytest.approx(8.0, rel=0.02)
     # the same engagement without control stick-slips and bounces
-    open_loop = simulate(default_well(), Case(omega0=10.0, duration=20.0))
-    tail = open_loop.t > 10.0
+    open_loop = simulate(default_well(), Case(omega0=10.0, duration=30.0))
+    tail = open_loop.t > 15.0
     assert open_loop.stuck[tail].mean() > 0.3
-    # the engagement kick is still decaying (damping time 4.6 s), bit bounce is not
+    # the break-away kick is still decaying (damping time 4.6 s), bit bounce is not
     assert summary["axial_p2p"] < 0.25 * float(np.ptp(open_loop.axial_y[tail]))
     assert summary["controller"]["sync_timeouts"] == 0
     assert summary["plant"]["command_timeouts"] == 0

@@ -8,7 +8,7 @@ import json
 import pytest
 
 from hil.cli import main
-from hil.studies.metrics import METRIC_KEYS
+from hil.studies.metrics import METRIC_KEYS, TRACKING_KEYS
 
 
 def test_simulate_writes_csv_summary_and_plot(tmp_path):
@@ -92,3 +92,18 @@ def test_figures_writes_the_six_paper_figures(tmp_path):
     assert table["none@10"]["stick_slip"] is True
     assert table["none@40"]["stick_slip"] is False
     assert "| none@10 |" in (tmp_path / "metrics.md").read_text()
+
+
+def test_simulate_requests_a_bit_speed_apart_from_the_engagement_speed(capsys):
+    args = ["simulate", "--omega0", "10", "--setpoint", "5", "--duration", "30"]
+    assert main([*args, "--controller", "product"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert (summary["omega0"], summary["setpoint"]) == (10.0, 5.0)
+    for key in TRACKING_KEYS:
+        assert key in summary
+    assert abs(summary["bit_speed_error"]) < 0.01
+    assert summary["bit_speed_error"] == pytest.approx(summary["bit_speed_mean"] / 5.0 - 1.0)
+    assert 0.0 < summary["stuck_s"] < 10.0  # the bit stalls on engagement, then slips
+    assert summary["settle_s"] is not None and summary["settle_s"] > summary["stuck_s"]
+    # the static friction has to pass through the top to break the bit free
+    assert summary["peak_surface_torque"] > 0.8 * 97347.0 * 0.155575 * 0.8

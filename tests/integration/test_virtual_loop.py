@@ -133,8 +133,8 @@ def test_the_law_takes_tau_from_the_scenarios_well_unless_set(tmp_path):
 def test_a_wide_derivative_window_keeps_the_loop_stable_when_tau_is_wrong(tmp_path):
     """The string 5 % longer than the controller's tau: |d| + |b K0| > 1 with the paper's
     gains (``paper_pi``: (26) on a stiff top; ``product`` matches the top's impedance and has
-    no neutral term left to destabilise), so a narrow (40 ms) fit lets a neutral root chain grow; the default 100 ms
-    centred fit filters it out."""
+    no neutral term left to destabilise), so a narrow (40 ms) fit lets a neutral root chain
+    grow; the default 100 ms centred fit filters it out."""
     well = _longer_well(tmp_path, 1.05)
 
     def swing(window):
@@ -157,3 +157,24 @@ def test_a_wide_derivative_window_keeps_the_loop_stable_when_tau_is_wrong(tmp_pa
     narrow, wide = swing(0.04), swing(0.1)
     assert narrow[1] > narrow[0] > 0.1  # growing
     assert wide[1] < 0.01
+
+
+@pytest.mark.parametrize(("mode", "setpoint"), [("softspeed", 5.0), ("product", 3.0)])
+def test_a_law_on_surface_signals_runs_through_the_real_runtime_and_links(mode, setpoint):
+    """The controller's runtime (delay line, safety, the surface samples over the wire)
+    holds what the compiled study loop holds: the baseline on surface data alone, and the
+    product at the lowest request it is sold for."""
+    run = run_virtual(
+        _scenario(
+            scenario={"duration_s": 60.0},
+            law={"mode": mode, "setpoint": setpoint},
+            loop={"rate_hz": 200.0},
+        ),
+        "can",
+    )
+    t, z = run.records["t"], run.records["bit_speed"]
+    tail = t > 30.0
+    assert np.all(z[tail] > 0.1)  # stick-free
+    assert np.mean(z[tail]) == pytest.approx(setpoint, rel=0.01)
+    sources = run.controller.core.source_counts
+    assert sources["feedback"] > 0.9 * sum(sources.values())

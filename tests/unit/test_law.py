@@ -72,7 +72,18 @@ def _stepwise_closed_loop(well, law_name, omega0, setpoint, duration, safety):
 
 @pytest.mark.parametrize(
     ("law", "omega0", "setpoint"),
-    [("paper", 10.0, 10.0), ("paper", 40.0, 40.0), ("product", 10.0, 5.0)],
+    [
+        ("paper", 10.0, 10.0),
+        ("paper", 40.0, 40.0),
+        ("product", 10.0, 5.0),
+        ("product", 10.0, 20.0),
+        ("paper_pi", 10.0, 5.0),
+        ("stiff", 10.0, 5.0),
+        ("stiff_trim", 10.0, 5.0),
+        ("softtorque", 10.0, 5.0),
+        ("softspeed", 10.0, 5.0),
+        ("ztorque", 10.0, 5.0),
+    ],
 )
 def test_compiled_loop_is_the_controller_law_sample_for_sample(well, law, omega0, setpoint):
     duration = 5.0

@@ -1,0 +1,196 @@
+"""``stickslip compare``: the baselines as measured in the field study, and the product
+against them, checked row by row from the runs (not through the report's own verdict)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from importlib import resources
+
+import pytest
+
+from controller.well import default_well
+from hil.studies.compare import BASELINES, ROBUSTNESS_CASES, SETPOINTS, run_compare
+from hil.studies.compare_report import passed, verdict
+
+WELL = default_well()
+# the head-to-head the issue measured (SSI; "stall"; a stick fraction; or rad/s slow)
+MEASURED = {
+    "stiff": {3: "stall", 4: "stall", 5: "stall", 10: ("stuck", 0.49), 30: ("slow", 3.8)},
+    "softtorque": {3: 0.085, 4: 0.039, 5: 0.032, 10: 0.015, 30: 0.007},
+    "softspeed": {3: 0.051, 4: 0.002, 5: 0.001, 10: 0.000, 30: 0.000},
+    "ztorque": {3: 0.042, 4: 0.032, 5: 0.025, 10: 0.010, 30: 0.000},
+    "paper": {3: "stall", 4: "stall", 5: "stall", 10: "stall", 30: ("slow", 6.3)},
+}
+SSI_NOISE = 0.02  # absolute: near 3 rad/s the last 30 s still hold a decaying transient
+
+
+@pytest.fixture(scope="module")
+def nominal():
+    rows, traces = run_compare(WELL, (*BASELINES, "paper", "product"), SETPOINTS, ("nominal",))
+    return {(r["controller"], r["setpoint"]): r for r in rows}, traces
+
+
+@pytest.fixture(scope="module")
+def robustness():
+    rows, _ = run_compare(WELL, ("product",), (3.5, 4.0, 5.0, 10.0, 30.0), ROBUSTNESS_CASES)
+    return {(r["case"], r["setpoint"]): r for r in rows}
+
+
+def test_the_baselines_reproduce_the_field_measurements(nominal):
+    table, _ = nominal
+    for law, cells in MEASURED.items():
+        for setpoint, expected in cells.items():
+            row = table[(law, float(setpoint))]
+            where = f"{law} at {setpoint}"
+            if expected == "stall":
+                assert row["bit_speed_mean"] < 0.1, where
+            elif isinstance(expected, tuple) and expected[0] == "stuck":
+                assert row["stick_fraction"] == pytest.approx(expected[1], abs=0.03), where
+            elif isinstance(expected, tuple):
+                assert row["stick_free"], where
+                slow = setpoint - row["bit_speed_mean"]
+                assert slow == pytest.approx(expected[1], abs=0.15), where
+            else:
+                assert row["stick_free"], where
+                assert row["ssi"] == pytest.approx(expected, abs=SSI_NOISE), where
+
+
+def test_product_holds_every_request_from_3_rad_s(nominal):
+    table, _ = nominal
+    for setpoint in SETPOINTS:
+        row = table[("product", setpoint)]
+        assert row["stick_free"], setpoint
+        assert abs(row["bit_speed_mean"] / setpoint - 1.0) <= 0.01, setpoint
+
+
+def test_product_beats_the_best_stick_free_baseline_at_every_setpoint(nominal):
+    table, _ = nominal
+    for setpoint in SETPOINTS:
+        ours = table[("product", setpoint)]
+        rivals = [table[(b, setpoint)] for b in BASELINES if table[(b, setpoint)]["stick_free"]]
+        assert rivals, setpoint  # the soft baselines hold every request from 3 rad/s
+        assert ours["ssi"] <= min(r["ssi"] for r in rivals) or ours["ssi"] < 0.005
+        settles = [r["settle_s"] for r in rivals if r["settle_s"] is not None]
+        assert ours["settle_s"] <= 0.5 * min(settles), setpoint
+        peak = min(r["peak_surface_torque"] for r in rivals)
+        assert ours["peak_surface_torque"] <= 1.02 * peak, setpoint
+
+
+def test_product_is_stick_free_in_every_robustness_case(robustness):
+    for case in ROBUSTNESS_CASES:
+        for setpoint in (5.0, 10.0):
+            assert robustness[(case, setpoint)]["stick_free"], (case, setpoint)
+    for setpoint in (3.5, 4.0, 5.0, 10.0, 30.0):
+        row = robustness[("dist_paper", setpoint)]
+        assert row["stick_free"] and abs(row["bit_speed_error"]) <= 0.01, setpoint
+
+
+def test_the_traces_at_5_rad_s_come_back_for_the_plot(nominal):
+    _, traces = nominal
+    assert set(traces) == {*BASELINES, "paper", "product"}
+    assert traces["product"].t[-1] == pytest.approx(60.0, abs=0.01)
+
+
+def _row(law, setpoint, ssi, settle, peak, free=True, mean=None):
+    return {
+        "controller": law,
+        "setpoint": setpoint,
+        "case": "nominal",
+        "stick_free": free,
+        "stick_fraction": 0.0 if free else 0.5,
+        "ssi": ssi,
+        "bit_speed_mean": setpoint if mean is None else mean,
+        "bit_speed_error": 0.0 if mean is None else mean / setpoint - 1.0,
+        "settle_s": settle,
+        "peak_surface_torque": peak,
+        "stuck_s": 0.0,
+    }
+
+
+def test_the_verdict_compares_with_the_best_stick_free_baseline_only():
+    rows = [
+        _row("softspeed", 5.0, ssi=0.001, settle=20.0, peak=12_000.0),
+        _row("stiff", 5.0, ssi=2.0, settle=1.0, peak=9_000.0, free=False),  # ignored
+        _row("product", 5.0, ssi=0.0, settle=9.9, peak=12_200.0),
+    ]
+    (check,) = verdict(rows)
+    assert check["holds"] and check["ssi"] and check["settle"] and check["peak"]
+    rows[-1] = _row("product", 5.0, ssi=0.0, settle=10.1, peak=12_300.0)
+    (check,) = verdict(rows)
+    assert not check["settle"] and not check["peak"] and not passed(check)
+    rows[-1] = _row("product", 5.0, ssi=0.0, settle=1.0, peak=1.0, mean=5.1)  # 2 % fast
+    assert not verdict(rows)[0]["holds"]
+
+
+def _cli(*args, cwd=None):
+    return subprocess.run(
+        [sys.executable, "-m", "hil.cli", *args], capture_output=True, text=True, cwd=cwd
+    )
+
+
+def test_the_cli_writes_json_markdown_and_plots_with_progress(tmp_path):
+    out = tmp_path / "cmp"
+    done = _cli(
+        "compare",
+        "--controllers",
+        "softspeed,product",
+        "--setpoints",
+        "5",
+        "8",
+        "--cases",
+        "nominal",
+        "--out",
+        str(out),
+    )
+    assert done.returncode == 0, done.stderr
+    assert "compare: 4/4" in done.stderr
+    rows = json.loads((out / "compare.json").read_text())
+    assert {(r["controller"], r["setpoint"]) for r in rows} == {
+        ("softspeed", 5.0),
+        ("softspeed", 8.0),
+        ("product", 5.0),
+        ("product", 8.0),
+    }
+    contract = "stick_fraction ssi bit_speed_mean bit_speed_error peak_surface_torque settle_s"
+    for key in [*contract.split(), "stuck_s"]:
+        assert all(key in r for r in rows)
+    text = (out / "compare.md").read_text()
+    assert "| product |" in text and "## Verdict" in text
+    assert (out / "compare_ssi_error.png").stat().st_size > 10_000
+    assert (out / "compare_traces_5.png").stat().st_size > 10_000
+    assert json.loads(done.stdout)["product_wins"] is True
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (("--controllers", "softerspeed"), "--controllers: unknown law 'softerspeed'"),
+        (("--cases", "wob2"), "--cases: unknown case 'wob2'"),
+        (("--setpoints", "-1"), "--setpoints: a requested bit speed must be > 0"),
+        (("--setpoints", "fast"), "--setpoints:"),
+    ],
+)
+def test_bad_names_are_one_line_and_exit_2(tmp_path, args, message):
+    done = _cli("compare", "--out", str(tmp_path), *args)
+    assert done.returncode == 2
+    assert message in done.stderr and len(done.stderr.strip().splitlines()) == 1
+
+
+def test_a_well_where_a_tuning_rule_is_undefined_names_the_field(tmp_path):
+    source = resources.files("controller").joinpath("default_well.toml").read_text()
+    soft_top = tmp_path / "soft.toml"  # c_a = 200 N m s, below zeta = 299 N m s
+    soft_top.write_text(source.replace("top_damping_n_m_s = 2000.0", "top_damping_n_m_s = 200.0"))
+    done = _cli(
+        "compare",
+        "--well",
+        str(soft_top),
+        "--controllers",
+        "softtorque",
+        "--out",
+        str(tmp_path / "o"),
+    )
+    assert done.returncode == 2
+    assert "string.top_damping_n_m_s" in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1

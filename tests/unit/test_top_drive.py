@@ -1,0 +1,73 @@
+"""The top drive with inertia and its own speed loop, against physics known independently."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from controller.settings import SettingsError
+from controller.well import default_well
+from hil.studies.simulate import Case, simulate
+from plant_emulator.friction import steady_bit_speed
+from plant_emulator.top_drive import TopDriveSettings
+
+WELL = default_well()
+NORCE_DRIVE = TopDriveSettings(inertia_kg_m2=2900.0)
+
+
+def _run(top_drive, controller="stiff", setpoint=30.0, duration=40.0):
+    case = Case(
+        omega0=setpoint,
+        duration=duration,
+        controller=controller,
+        setpoint=setpoint,
+        top_drive=top_drive,
+    )
+    return simulate(WELL, case)
+
+
+def test_a_speed_loop_far_stiffer_than_the_coupling_is_the_velocity_source():
+    """K_p = J 200 rad/s = 580 kN m s, 290 times c_a: the drive is the source (6)."""
+    stiff = TopDriveSettings(inertia_kg_m2=2900.0, bandwidth_rad_s=200.0)
+    source = _run(None, duration=10.0)
+    drive = _run(stiff, duration=10.0)
+    assert np.max(np.abs(drive.bit_speed - source.bit_speed)) < 0.05  # 0.2 % of 30 rad/s
+    softer = _run(TopDriveSettings(inertia_kg_m2=2900.0, bandwidth_rad_s=10.0), duration=10.0)
+    assert np.max(np.abs(softer.bit_speed - source.bit_speed)) > 0.2  # and the model shows it
+
+
+def test_the_drive_holds_its_reference_and_the_string_its_steady_state():
+    """The PI removes the speed error; at steady state the coupling carries the bit's
+    torque, c_a (Omega - z) = T(z) (the open-loop equilibrium, solved by bracketing)."""
+    run = _run(NORCE_DRIVE)
+    tail = run.t > 30.0
+    assert np.mean(run.top_drive_speed[tail]) == pytest.approx(30.0, abs=1e-3)
+    assert np.mean(run.bit_speed[tail]) == pytest.approx(steady_bit_speed(WELL, 30.0), abs=1e-3)
+
+
+def test_a_drive_at_its_torque_limit_cannot_keep_the_bit_turning():
+    weak = TopDriveSettings(inertia_kg_m2=2900.0, torque_limit_n_m=5_000.0)
+    run = _run(weak, duration=60.0)
+    tail = run.t > 40.0
+    coulomb = WELL.weight_on_bit_n * WELL.bit_radius_m * WELL.mu_coulomb
+    assert coulomb > 5_000.0
+    # what the motor cannot give, the string cannot pass on (on average, J Omega' -> 0)
+    assert np.mean(np.abs(run.surface_torque[tail])) <= 5_000.0 * 1.01
+    assert np.mean(run.stuck[tail]) > 0.5
+
+
+def test_every_law_that_holds_10_rad_s_holds_it_on_the_drive_with_inertia():
+    for law in ("softtorque", "softspeed", "ztorque", "product"):
+        run = _run(NORCE_DRIVE, controller=law, setpoint=10.0, duration=60.0)
+        tail = run.t > 30.0
+        assert not np.any(run.stuck[tail]), law
+        assert np.mean(run.bit_speed[tail]) == pytest.approx(10.0, rel=0.02), law
+
+
+@pytest.mark.parametrize(
+    ("key", "value"),
+    [("inertia_kg_m2", -1.0), ("torque_limit_n_m", 0.0), ("bandwidth_rad_s", float("nan"))],
+)
+def test_bad_drive_settings_name_the_key(key, value):
+    with pytest.raises(SettingsError, match=rf"top_drive\.{key}: must lie in"):
+        TopDriveSettings(**{key: value})
