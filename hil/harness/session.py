@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from hil.harness.scenario import Scenario
-from hil.studies.metrics import METRIC_KEYS, summarize
+from hil.studies.metrics import METRIC_KEYS, summarize, tracking
 
 READY_TIMEOUT_S = 60.0
 STOP_TIMEOUT_S = 10.0
@@ -317,7 +317,7 @@ class HilSession:
             if code != 0:
                 raise HarnessError(f"{name} exited with {code}; see {self.out / (name + '.log')}")
         self.close()
-        summary = summarize_run(self.out)
+        summary = summarize_run(self.out, self.scenario.controller_config({}).law.setpoint)
         summary.update(
             scenario=self.scenario.name,
             mode=self.scenario.mode,
@@ -344,11 +344,16 @@ def run_hil(
         return session.finish()
 
 
-def summarize_run(out: Path) -> dict[str, Any]:
-    """Metrics from the plant's true signals (.npz), or from its trace when it kept none."""
+def summarize_run(out: Path, requested: float | None = None) -> dict[str, Any]:
+    """Metrics from the plant's true signals (.npz), or from its trace when it kept none;
+    with the ``requested`` bit speed, how the run met it (:func:`tracking`)."""
     if (out / "plant_trace.npz").exists():
         data = np.load(out / "plant_trace.npz")
         summary: dict[str, Any] = dict(summarize(data["t"], data["bit_speed"], data["axial_y"]))
+        if requested is not None and requested > 0.0:
+            summary.update(
+                tracking(data["t"], data["bit_speed"], data["surface_torque"], requested)
+            )
     else:
         from hil.review.report import review
 

@@ -11,16 +11,17 @@ from controller.well import default_well
 from hil.harness.scenario import load_scenario, scenario_from_mapping
 from hil.harness.session import run_hil
 from hil.review.rrd import read_rrd
-from hil.studies.metrics import METRIC_KEYS
+from hil.studies.metrics import METRIC_KEYS, TRACKING_KEYS
 from hil.studies.simulate import Case, simulate
 
 
 def test_lockstep_over_can_suppresses_stick_slip_and_writes_merged_traces(tmp_path):
     summary = run_hil(load_scenario("demo"), "can", tmp_path, duration=30.0)
-    for key in METRIC_KEYS:
+    for key in (*METRIC_KEYS, *TRACKING_KEYS):
         assert key in summary
     assert summary["stick_slip"] is False
     assert summary["bit_speed_mean"] == pytest.approx(8.0, rel=0.02)
+    assert summary["bit_speed_error"] == pytest.approx(summary["bit_speed_mean"] / 8.0 - 1.0)
     # the same engagement without control stick-slips and bounces
     open_loop = simulate(default_well(), Case(omega0=10.0, duration=30.0))
     tail = open_loop.t > 15.0
