@@ -71,3 +71,23 @@ def test_every_law_that_holds_10_rad_s_holds_it_on_the_drive_with_inertia():
 def test_bad_drive_settings_name_the_key(key, value):
     with pytest.raises(SettingsError, match=rf"top_drive\.{key}: must lie in"):
         TopDriveSettings(**{key: value})
+
+
+def test_the_emulator_runs_the_same_drive_as_the_study_loop():
+    """The plant service's top drive (``[top_drive]``, behind the controller's runtime and
+    the MWD link) and the compiled study loop's give the same run."""
+    kw = dict(omega0=10.0, duration=40.0, controller="product", setpoint=8.0)
+    emulated = simulate(WELL, Case(**kw, top_drive=NORCE_DRIVE, engine="runtime"))
+    compiled = simulate(WELL, Case(**kw, top_drive=NORCE_DRIVE, engine="compiled"))
+    for a in range(10, 40, 5):  # 5 s means, past the break-away
+        window = (emulated.t > a) & (emulated.t < a + 5)
+        window_c = (compiled.t > a) & (compiled.t < a + 5)
+        assert np.mean(emulated.bit_speed[window]) == pytest.approx(
+            np.mean(compiled.bit_speed[window_c]), rel=0.005
+        )
+    tail = emulated.t > 30.0
+    assert not np.any(emulated.stuck[tail])
+    # steady state: the coupling carries the surface torque, c_a (Omega - v) = S
+    slip = np.mean(emulated.top_drive_speed[tail] - emulated.surface_speed[tail])
+    torque = np.mean(emulated.surface_torque[tail])
+    assert slip * WELL.top_damping_n_m_s == pytest.approx(torque, rel=1e-3)
