@@ -1,5 +1,5 @@
 """Controller service configuration: TOML sections [law], [safety], [loop], [zenoh], [can],
-[mwd], [trace].
+[mwd], [trace], [clock].
 
 See ``deploy/config/controller.toml`` for a commented example and
 :mod:`controller.settings` for the precedence (defaults < file < ``--set`` overrides).
@@ -11,8 +11,9 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
+from controller.clock_sync import ClockSyncSettings
 from controller.laws import LAWS, KernelLaw, LawContext
-from controller.settings import SettingsError, from_mapping, require
+from controller.settings import SettingsError, from_mapping, require, require_in
 from controller.telemetry import TraceSettings
 from controller.transport.can import CanSettings
 from controller.transport.links import LINKS
@@ -20,6 +21,8 @@ from controller.transport.zenoh import ZenohSettings
 from controller.well import Well, WellError, default_well, load_well
 
 LOOP_MODES = ("realtime", "lockstep")
+SENSING_MODES = ("mwd", "surface", "fused")
+OBSERVER_FACTOR = 1.5  # the observer's zeta and tau may differ from the well's this much
 
 
 @dataclass(frozen=True)
@@ -44,6 +47,10 @@ class LawSettings:
     # stable when the string's delay differs from tau (README, "Does the loop really work?")
     derivative_window_s: float = 0.1
     actuation_lead_s: float = -1.0  # < 0: half a control period (the actuator's hold)
+    sensing: str = "mwd"  # mwd | surface | fused: where z(t - tau) comes from
+    impedance: float = 0.0  # the observer's zeta [N m s]; 0: sqrt(I G J) of the well
+    fusion_time_s: float = 20.0  # fused: time constant of the observer's bias estimate
+    observer_smoothing_s: float = 0.15  # low-pass of the observed z (tau errors at high f)
     tuning: Any = None
 
     def __post_init__(self) -> None:
@@ -66,6 +73,36 @@ class LawSettings:
         require(
             0 < self.derivative_window_s < self.tau, "law.derivative_window_s: must lie in (0, tau)"
         )
+        require(
+            self.sensing in SENSING_MODES,
+            f"law.sensing: one of {SENSING_MODES}, got {self.sensing!r}",
+        )
+        require_in("law.fusion_time_s", self.fusion_time_s, 0.0, 3600.0, lo_open=True)
+        require_in("law.observer_smoothing_s", self.observer_smoothing_s, 0.0, 10.0)
+        if self.sensing != "mwd":
+            self._check_observer()
+
+    def _check_observer(self) -> None:
+        """The observer's zeta and tau within ``OBSERVER_FACTOR`` of the well's."""
+        try:
+            well = load_well(self.well) if self.well else default_well()
+        except WellError as exc:
+            raise SettingsError(f"law.well: {exc}") from None
+        c = well.constants()
+        require(math.isfinite(self.impedance) and self.impedance >= 0, "law.impedance: >= 0")
+        for key, value, nominal in (
+            ("impedance", self.impedance or c.impedance, c.impedance),
+            ("tau", self.tau, c.tau),
+        ):
+            ratio = value / nominal
+            require(
+                1.0 / OBSERVER_FACTOR <= ratio <= OBSERVER_FACTOR,
+                f"law.{key}: {value:.4g} is {ratio:.2f} times the well's {nominal:.4g}; the "
+                f"surface observer needs it within a factor {OBSERVER_FACTOR:g}",
+            )
+
+    def observer_impedance(self, well: Well) -> float:
+        return self.impedance or well.constants().impedance
 
     def context(self, safety: SafetySettings, well: Well | None = None) -> LawContext:
         """What the law knows: ``well`` (default: the ``well`` key's file) and ``tau``."""
@@ -81,6 +118,7 @@ class LawSettings:
             safety.max_speed,
             well,
             self.tau,
+            self.sensing,
         )
 
     def build(self, safety: SafetySettings, well: Well | None = None) -> KernelLaw:
@@ -150,3 +188,4 @@ class ControllerConfig:
     mwd: MwdLinkSettings = field(default_factory=MwdLinkSettings)
     can: CanSettings = field(default_factory=CanSettings)
     trace: TraceSettings = field(default_factory=TraceSettings)
+    clock: ClockSyncSettings = field(default_factory=ClockSyncSettings)

@@ -18,23 +18,31 @@ The runtime feeds :meth:`ControllerCore.ingest` with every decoded bit-speed sam
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from controller.config import LawSettings, SafetySettings
 from controller.delay_line import INTERPOLATED, UNAVAILABLE, DelayedValue, DelayLine
 from controller.laws import LawInputs
+from controller.observer import SurfaceObserver
 from controller.process.stats import DurationHistogram
 from controller.safety import (
+    IMPLAUSIBLE,
+    MWD_STUCK,
     REJECT_REASONS,
     SURFACE_SILENT,
     CommandLimiter,
     FallbackPolicy,
     MeasurementGate,
+    StuckSignal,
 )
 from controller.well import Well
 from controller.wire import MWD_STATUS_OK, CommandSource
 
 __all__ = ["REJECT_REASONS", "ControllerCore", "TickResult"]
+
+FUSION_HORIZON_S = 40.0  # fused: the observer remembers this long (mud-pulse latency)
+STUCK_AFTER_S = 2.0  # an MWD value repeated this long while the surface moves is stuck
+STUCK_MIN_SAMPLES = 20
 
 
 @dataclass
@@ -63,6 +71,19 @@ class ControllerCore:
         self.safety = safety
         self.period_s = period_s
         self.law = law.build(safety, well)
+        self.observer: SurfaceObserver | None = None
+        if law.sensing != "mwd":
+            self.observer = SurfaceObserver(
+                law.observer_impedance(self.law.context.well),
+                law.tau,
+                law.derivative_window_s,
+                horizon_s=max(2.0 * law.tau + 1.0, FUSION_HORIZON_S),
+                smoothing_s=law.observer_smoothing_s,
+            )
+        self.bias = 0.0  # fused: MWD minus observer, low-passed
+        self.bias_samples = 0
+        self._last_bias_ns: int | None = None
+        self.stuck_mwd = StuckSignal(STUCK_AFTER_S, STUCK_MIN_SAMPLES)
         self.tau_ns = round(law.tau * 1e9)
         lead = law.actuation_lead_s if law.actuation_lead_s >= 0 else 0.5 * period_s
         self.lead_ns = round(lead * 1e9)
@@ -111,6 +132,8 @@ class ControllerCore:
             return
         if at_ns is not None:
             self.last_surface_ns = at_ns
+            if self.observer is not None:
+                self.observer.push(at_ns, surface_speed, torque)
         self.top_drive_speed = top_drive_speed
         self.surface_speed, self.surface_torque = surface_speed, torque
         self.limiter.measured(top_drive_speed)
@@ -136,7 +159,28 @@ class ControllerCore:
             return False
         self.gate.accept(arrival_ns)
         self.latency.add((arrival_ns - t_sample_ns) * 1e-9)
+        self.stuck_mwd.observe(t_sample_ns, bit_speed, self.surface_speed)
+        if self.settings.sensing == "fused" and not self.stuck_mwd.stuck:
+            self._fuse(t_sample_ns, bit_speed)
         return True
+
+    def _fuse(self, t_sample_ns: int, bit_speed: float) -> None:
+        """Move the observer's bias towards what this MWD sample says (a first-order
+        complementary filter of time constant ``fusion_time_s`` on the residual)."""
+        assert self.observer is not None
+        seen = self.observer.line.evaluate(t_sample_ns)
+        if seen.kind != INTERPOLATED:
+            return  # older than the observer's memory, or not yet observed
+        residual = bit_speed - seen.z
+        spacing = (
+            self.settings.fusion_time_s
+            if self._last_bias_ns is None
+            else max(t_sample_ns - self._last_bias_ns, 0) * 1e-9
+        )
+        self._last_bias_ns = max(t_sample_ns, self._last_bias_ns or t_sample_ns)
+        gain = 1.0 - math.exp(-spacing / self.settings.fusion_time_s)
+        self.bias += gain * (residual - self.bias)
+        self.bias_samples += 1
 
     def _fallback_speed(self) -> float:
         """The operator's speed: configured, else the law's (Omega0 for ``paper``, the
@@ -188,18 +232,31 @@ class ControllerCore:
 
     def _law_inputs(self, now_ns: int) -> tuple[DelayedValue, bool]:
         """z, z' at t - tau (NaN for a law on surface signals alone) and whether the data
-        the law reads is stale; a law that reads the surface signals also needs one within
-        ``stale_timeout_s``."""
-        if self.law.reads_bit_speed:
-            value = self.delay_line.evaluate(now_ns - self.tau_ns + self.lead_ns)
-            stale = self.gate.stale(now_ns)
-        else:
-            value, stale = DelayedValue(math.nan, math.nan, INTERPOLATED, 1), False
+        the law reads is stale; a law that reads the surface signals, or a sensing mode
+        that observes the bit from them, also needs one within ``stale_timeout_s``."""
         heard = self.last_surface_ns
         silent = heard is None or now_ns - heard > self.safety.stale_timeout_s * 1e9
-        if self.law.reads_surface and silent:
+        query = now_ns - self.tau_ns + self.lead_ns
+        if not self.law.reads_bit_speed:
+            value, stale = DelayedValue(math.nan, math.nan, INTERPOLATED, 1), False
+        elif self.observer is not None:
+            value, stale = self.observer.evaluate(query), silent
+            if value.kind != UNAVAILABLE:
+                value = self._plausible(replace(value, z=value.z + self.bias))
+        else:
+            value, stale = self.delay_line.evaluate(query), self.gate.stale(now_ns)
+            if self.stuck_mwd.stuck:
+                value = DelayedValue(math.nan, math.nan, UNAVAILABLE, 0, MWD_STUCK)
+        needs_surface = self.law.reads_surface or self.observer is not None
+        if needs_surface and silent:
             return DelayedValue(math.nan, math.nan, UNAVAILABLE, 0, SURFACE_SILENT), stale
         return value, stale
+
+    def _plausible(self, value: DelayedValue) -> DelayedValue:
+        s = self.safety
+        if math.isfinite(value.z) and s.bit_speed_min <= value.z <= s.bit_speed_max:
+            return value
+        return DelayedValue(math.nan, math.nan, UNAVAILABLE, 0, IMPLAUSIBLE)
 
     def _track_stick(self, z: float, events: list[str]) -> None:
         stuck = z <= self.settings.stick_threshold
@@ -217,4 +274,7 @@ class ControllerCore:
             "non_finite_targets": self.limiter.non_finite_targets,
             "sources": dict(self.source_counts),
             "latency_ms": self.latency.summary(),
+            "sensing": self.settings.sensing,
+            "observer_bias": self.bias if self.settings.sensing == "fused" else None,
+            "mwd_stuck": self.stuck_mwd.stuck,
         }

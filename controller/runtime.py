@@ -7,18 +7,23 @@ gives it in-memory ones.  Every malformed payload or frame is counted, never rai
 from __future__ import annotations
 
 import logging
+import math
 import time
+from collections import deque
 from typing import Any
 
+from controller.clock_sync import ToolClock
 from controller.config import ControllerConfig
 from controller.core import ControllerCore, TickResult
 from controller.process.stats import DurationHistogram
 from controller.process.timebase import Timebase
 from controller.telemetry import TraceSink
 from controller.transport.channel import Channel
-from controller.transport.links import mwd_link
+from controller.transport.links import ClockReading, mwd_link
 from controller.well import Well
 from controller.wire import (
+    MWD_STATUS_OK,
+    BitReading,
     CommandSource,
     DecodedLoads,
     SurfaceSample,
@@ -50,6 +55,7 @@ class ControllerRuntime:
         trace: TraceSink,
         timebase: Timebase | None = None,
         well: Well | None = None,
+        downlink: Channel[Any] | None = None,
     ):
         self.config = config
         self.period_s = 1.0 / config.loop.rate_hz
@@ -62,6 +68,11 @@ class ControllerRuntime:
         )
         self.mwd = mwd
         self.link = mwd_link(config.mwd.transport)
+        self.downlink = downlink  # clock probes to the tool (None: the tool is not asked)
+        self.clock = ToolClock(config.clock)
+        self._clock_started = False
+        self._waiting: deque[tuple[BitReading, int]] = deque(maxlen=config.clock.max_pending)
+        self._events: list[str] = []
         self.surface = surface
         self.command_channel = command
         self.trace = trace
@@ -78,14 +89,26 @@ class ControllerRuntime:
         self.last_result: TickResult | None = None
 
     def poll_inputs(self, now_ns: int) -> int:
-        """Drain every channel, surface first; returns how many MWD items arrived."""
+        """Drain every channel, surface first; returns how many MWD items arrived.  Sends
+        the tool a clock probe when one is due."""
         self._drain_surface(now_ns)
         arrived = 0
         while (item := self.mwd.recv(0.0)) is not None:
             arrived += 1
             self._ingest_mwd(item, now_ns)
         self.frames_received += arrived
+        self.probe_clock(now_ns)
         return arrived
+
+    def probe_clock(self, now_ns: int) -> None:
+        if not self._clock_started:
+            self.clock.start_ns = now_ns
+            self._clock_started = True
+        if self.downlink is None:
+            return
+        probe = self.clock.due_probe(now_ns)
+        if probe is not None:
+            self.downlink.send(self.link.encode_probe(probe))
 
     def _drain_surface(self, now_ns: int) -> None:
         if self.surface is None:
@@ -138,14 +161,31 @@ class ControllerRuntime:
         if isinstance(reading, DecodedLoads):
             self.loads_frames += 1  # torque and WOB are for the rig display, not the law
             return
-        if self.core.ingest(reading.t_ns, reading.bit_speed, now_ns, reading.status):
-            self.last_latency_ms = (now_ns - reading.t_ns) * 1e-6
-            self._pending_sample_ns.append(reading.t_ns)
+        if isinstance(reading, ClockReading):
+            self._events.extend(self.clock.on_reply(reading.tool_ns, reading.probe_id, now_ns))
+        else:
+            if math.isfinite(reading.bit_speed) and reading.status == MWD_STATUS_OK:
+                self._events.extend(self.clock.on_sample(reading.t_ns, now_ns))
+            self._waiting.append((reading, now_ns))
+        if self.clock.reliable:
+            while self._waiting:
+                self._take(*self._waiting.popleft(), now_ns)
+
+    def _take(self, reading: BitReading, arrival_ns: int, now_ns: int) -> None:
+        """A sample on the controller's clock, through the core's checks."""
+        t_ns = self.clock.to_controller(reading.t_ns, now_ns)
+        assert t_ns is not None
+        if self.core.ingest(t_ns, reading.bit_speed, arrival_ns, reading.status):
+            self.last_latency_ms = (arrival_ns - t_ns) * 1e-6
+            self._pending_sample_ns.append(t_ns)
 
     def step(self, now_ns: int, seq: int, lateness_s: float = 0.0) -> TickResult:
         """One control period at ``now_ns``: evaluate, publish, trace."""
         started = time.perf_counter()
         result = self.core.tick(now_ns)
+        if self._events:
+            result.events[:0] = self._events
+            self._events = []
         if result.published:
             self.command_channel.send(
                 TopDriveCommand(now_ns, seq, result.command, result.source).encode()
@@ -193,4 +233,6 @@ class ControllerRuntime:
             "mwd_items_received": self.frames_received,
             "measurement_to_command_ms": self.measurement_to_command.summary(),
             "source_names": CommandSource.NAMES,
+            "tool_clock": self.clock.summary(self.core.last_tick_ns or 0),
+            "mwd_waiting_for_clock": len(self._waiting),
         }

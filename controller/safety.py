@@ -31,6 +31,8 @@ from controller.delay_line import EXTRAPOLATED, GAP, INTERPOLATED, DelayedValue
 from controller.wire import MWD_STATUS_OK, CommandSource
 
 SURFACE_SILENT = "surface_silent"  # a law that reads the surface signals has none fresh
+IMPLAUSIBLE = "implausible"  # the surface observer gives a bit speed outside the range
+MWD_STUCK = "mwd_stuck"  # the MWD repeats one value while the surface moves
 REJECT_REASONS = ("non_finite", "out_of_range", "too_old", "future", "duplicate", "tool_fault")
 
 
@@ -71,6 +73,36 @@ class MeasurementGate:
         return self.last_accept_ns is None or (
             now_ns - self.last_accept_ns > self.safety.stale_timeout_s * 1e9
         )
+
+
+class StuckSignal:
+    """An MWD stream stuck at one value: the same reading for ``after_s`` and
+    ``min_samples`` samples while the string-top speed moved by more than ``MOVED``."""
+
+    MOVED = 0.5  # rad/s
+
+    def __init__(self, after_s: float, min_samples: int):
+        self.after_ns = int(after_s * 1e9)
+        self.min_samples = min_samples
+        self.value = math.nan
+        self.since_ns = 0
+        self.count = 0
+        self.low = self.high = math.nan
+        self.stuck = False
+
+    def observe(self, t_ns: int, value: float, surface_speed: float) -> None:
+        if value != self.value:
+            self.value, self.since_ns, self.count = value, t_ns, 0
+            self.low = self.high = surface_speed
+            self.stuck = False
+            return
+        self.count += 1
+        if math.isfinite(surface_speed):
+            self.low = min(self.low, surface_speed) if math.isfinite(self.low) else surface_speed
+            self.high = max(self.high, surface_speed) if math.isfinite(self.high) else surface_speed
+        moved = self.high - self.low > self.MOVED if math.isfinite(self.high) else False
+        long = t_ns - self.since_ns >= self.after_ns and self.count >= self.min_samples
+        self.stuck = long and moved
 
 
 def limit_command(
@@ -157,6 +189,10 @@ class FallbackPolicy:
             timeout = self.safety.stale_timeout_s
             if value.reason == SURFACE_SILENT:
                 reason = f"no surface sample for {timeout:g} s"
+            elif value.reason == IMPLAUSIBLE:
+                reason = "the surface observer's bit speed is implausible"
+            elif value.reason == MWD_STUCK:
+                reason = "the MWD repeats one value while the surface moves (tool stuck)"
             elif stale:
                 reason = f"stale data, nothing accepted for {timeout:g} s"
             else:

@@ -48,8 +48,14 @@ def run(config: ControllerConfig, stop: threading.Event) -> dict[str, Any]:
         command = res.channel(KEY_COMMAND, publish=True, subscribe=False)
         surface = res.channel(KEY_SURFACE, publish=False, subscribe=True)
         link = mwd_link(config.mwd.transport)
-        mwd = res.track(link.open(LinkEnds(config.can, res.zenoh), False))
-        runtime = ControllerRuntime(config, mwd, surface, command, res.trace, timebase)
+        ends = LinkEnds(config.can, res.zenoh)
+        mwd = res.track(link.open(ends, False))
+        probes = link.open_downlink(ends, mwd, False)
+        if probes is not mwd:
+            res.track(probes)
+        runtime = ControllerRuntime(
+            config, mwd, surface, command, res.trace, timebase, downlink=probes
+        )
         if lockstep:
             clock = res.channel(KEY_CLOCK, publish=False, subscribe=True)
             res.ready(f"{loop.mode} at {loop.rate_hz:g} Hz")

@@ -19,13 +19,16 @@ from importlib import resources
 from typing import Any, ClassVar
 
 KEY_PREFIX = "stickslip"
-KEY_MWD = f"{KEY_PREFIX}/mwd/bit"  # BitMeasurement, when the MWD link is Zenoh
+KEY_MWD = f"{KEY_PREFIX}/mwd/bit"  # BitMeasurement and ClockReply, when the link is Zenoh
+KEY_MWD_PROBE = f"{KEY_PREFIX}/mwd/probe"  # ClockProbe, controller to tool
 KEY_SURFACE = f"{KEY_PREFIX}/rig/surface"  # SurfaceSample
 KEY_COMMAND = f"{KEY_PREFIX}/rig/top_drive/command"  # TopDriveCommand
 KEY_CLOCK = f"{KEY_PREFIX}/sim/clock"  # ClockTick (lockstep only)
 
 CAN_ID_BIT_SPEED = 0x101
 CAN_ID_LOADS = 0x102
+CAN_ID_CLOCK_PROBE = 0x103
+CAN_ID_CLOCK_REPLY = 0x104
 DBC_RESOURCE = "mwd.dbc"
 MWD_STATUS_OK = 0
 SEQUENCE_MODULO_CAN = 256
@@ -100,6 +103,42 @@ class BitMeasurement(_Packed):
         t_ns, seq, z, tob, wob = cls._unpack(payload)
         _finite("BitMeasurement", z, tob, wob)
         return cls(t_ns, seq, z, tob, wob)
+
+
+@dataclass(frozen=True)
+class ClockProbe(_Packed):
+    """The controller's clock probe ``probe_id``, sent at ``t_ns`` (controller clock)."""
+
+    MAGIC: ClassVar[bytes] = b"SSPR"
+    FORMAT: ClassVar[str] = "qI"
+
+    t_ns: int
+    probe_id: int
+
+    def encode(self) -> bytes:
+        return self._pack(self.t_ns, self.probe_id)
+
+    @classmethod
+    def decode(cls, payload: bytes) -> ClockProbe:
+        return cls(*cls._unpack(payload))
+
+
+@dataclass(frozen=True)
+class ClockReply(_Packed):
+    """The tool's answer to probe ``probe_id``: its clock when the probe arrived."""
+
+    MAGIC: ClassVar[bytes] = b"SSRP"
+    FORMAT: ClassVar[str] = "qI"
+
+    tool_ns: int
+    probe_id: int
+
+    def encode(self) -> bytes:
+        return self._pack(self.tool_ns, self.probe_id)
+
+    @classmethod
+    def decode(cls, payload: bytes) -> ClockReply:
+        return cls(*cls._unpack(payload))
 
 
 @dataclass(frozen=True)
@@ -249,9 +288,32 @@ class DecodedLoads:
     seq: int
 
 
-def decode_mwd_frame(frame: CanFrame) -> DecodedBitSpeed | DecodedLoads:
+@dataclass(frozen=True)
+class DecodedClock:
+    """A clock probe (``controller`` True) or reply frame: microseconds modulo 2^32."""
+
+    time_us: int
+    probe_id: int
+    controller: bool
+
+
+def encode_clock_frame(time_ns: int, probe_id: int, controller: bool) -> CanFrame:
+    """A probe (the controller's clock) or a reply (the tool's clock) as its DBC frame."""
+    frame_id = CAN_ID_CLOCK_PROBE if controller else CAN_ID_CLOCK_REPLY
+    message = mwd_database().get_message_by_frame_id(frame_id)
+    time_key = "ControllerTimeUs" if controller else "ToolTimeUs"
+    values = {
+        time_key: (time_ns // 1000) % TIMESTAMP_MODULO_US,
+        "ProbeId": probe_id % SEQUENCE_MODULO_CAN,
+        "Reserved": 0,
+    }
+    return CanFrame(frame_id, message.encode(values))
+
+
+def decode_mwd_frame(frame: CanFrame) -> DecodedBitSpeed | DecodedLoads | DecodedClock:
     """Decode one MWD frame; unknown ids, wrong DLC and garbage raise :class:`WireError`."""
-    if frame.arbitration_id not in (CAN_ID_BIT_SPEED, CAN_ID_LOADS):
+    known = (CAN_ID_BIT_SPEED, CAN_ID_LOADS, CAN_ID_CLOCK_PROBE, CAN_ID_CLOCK_REPLY)
+    if frame.arbitration_id not in known:
         raise WireError(f"unknown CAN id 0x{frame.arbitration_id:x}")
     message = mwd_database().get_message_by_frame_id(frame.arbitration_id)
     if len(frame.data) != message.length:
@@ -260,6 +322,10 @@ def decode_mwd_frame(frame: CanFrame) -> DecodedBitSpeed | DecodedLoads:
         values = message.decode(bytes(frame.data), decode_choices=False, scaling=True)
     except Exception as exc:  # cantools raises several types for bad data
         raise WireError(f"{message.name}: {exc}") from None
+    if frame.arbitration_id in (CAN_ID_CLOCK_PROBE, CAN_ID_CLOCK_REPLY):
+        probe = frame.arbitration_id == CAN_ID_CLOCK_PROBE
+        time_us = values["ControllerTimeUs" if probe else "ToolTimeUs"]
+        return DecodedClock(int(time_us), int(values["ProbeId"]), probe)
     if frame.arbitration_id == CAN_ID_BIT_SPEED:
         return DecodedBitSpeed(
             int(values["TimestampUs"]),

@@ -19,7 +19,7 @@ from controller.telemetry import TraceSink
 from controller.transport.channel import Channel
 from controller.transport.links import mwd_link
 from controller.well import Well
-from controller.wire import SurfaceSample, TopDriveCommand, WireError
+from controller.wire import ClockReply, SurfaceSample, TopDriveCommand, WireError
 from plant_emulator.config import PlantConfig
 from plant_emulator.disturbance import bounded_disturbance
 from plant_emulator.mwd import MwdTool
@@ -56,6 +56,7 @@ class PlantEmulator:
         trace: TraceSink,
         timebase: Timebase | None = None,
         keep_records: bool = True,
+        downlink: Channel[Any] | None = None,
     ):
         self.config = config
         self.well = well
@@ -69,6 +70,7 @@ class PlantEmulator:
         self.mwd = MwdTool(config.mwd, self.timebase.origin_ns)
         self.mwd_channel = mwd_channel
         self.link = mwd_link(config.mwd.transport)
+        self.downlink = downlink  # the controller's clock probes
         self.surface = surface
         self.commands = commands
         self.trace = trace
@@ -123,6 +125,7 @@ class PlantEmulator:
 
     def advance_to(self, t_ns: int) -> None:
         """Step the drillstring up to ``t_ns`` and send every MWD sample due by then."""
+        self._take_probes()
         while (self.stepper.step_index + 1) * self.step_s * 1e9 <= t_ns + 1:
             omega = self.top_drive.advance(self.step_s, self.stepper.upgoing_next())
             sample = self.stepper.step(omega, self._disturbance_at(self.stepper.step_index + 1))
@@ -135,8 +138,22 @@ class PlantEmulator:
             self._deliver(step_ns)
         self._deliver(t_ns)
 
+    def _take_probes(self) -> None:
+        if self.downlink is None:
+            return
+        while (item := self.downlink.recv(0.0)) is not None:
+            now = self.timebase.absolute(self.t_ns)
+            try:
+                probe = self.link.decode_probe(item, now)
+            except WireError:
+                continue  # the bus's other traffic
+            self.mwd.probe(probe.t_ns - self.timebase.origin_ns, probe.probe_id)
+
     def _deliver(self, t_ns: int) -> None:
         for m in self.mwd.due(t_ns):
+            if isinstance(m, ClockReply):
+                self.mwd_channel.send(self.link.encode_reply(m))
+                continue
             with_loads = m.seq % self.config.mwd.loads_every == 0
             for item in self.link.encode(m, with_loads):
                 self.mwd_channel.send(item)
@@ -182,5 +199,6 @@ class PlantEmulator:
             "malformed_commands": self.malformed_commands,
             "actuator_refused": self.top_drive.refused,
             "mwd_sampled": self.mwd.sampled,
+            "mwd_probes_answered": self.mwd.probes_answered,
             "mwd_lost": self.mwd.lost,
         }

@@ -6,6 +6,12 @@ uniform jitter of +-``jitter_s`` (never before it was taken), so jitter also reo
 samples.  Samples are lost independently with probability ``dropout`` and in bursts
 (a burst starts with probability ``burst_probability`` per sample and lasts
 ``burst_length`` samples).  Everything is seeded.
+
+The tool has its own clock: tool time = t + ``clock_offset_s`` + ``clock_drift_ppm`` 1e-6 t,
+plus ``clock_step_s`` from ``clock_step_at_s`` on (a step fault); samples are stamped with
+it.  It answers the controller's clock probes (:mod:`controller.clock_sync`): a probe sent
+at t1 reaches the tool ``downlink_latency_s`` later (< 0: the uplink's ``latency_s``), which
+stamps it with its clock and sends the reply up like a sample (latency and jitter).
 """
 
 from __future__ import annotations
@@ -14,9 +20,9 @@ import heapq
 import random
 from dataclasses import dataclass
 
-from controller.settings import require
+from controller.settings import require, require_in
 from controller.transport.links import LINKS
-from controller.wire import BitMeasurement
+from controller.wire import BitMeasurement, ClockReply
 
 BIT_SPEED_RESOLUTION = 0.005  # rad/s, the DBC's BitSpeed factor
 
@@ -33,6 +39,12 @@ class MwdSettings:
     burst_length: int = 0
     loads_every: int = 10  # the torque/WOB frame goes with every n-th sample
     seed: int = 0
+    clock_offset_s: float = 0.0
+    clock_drift_ppm: float = 0.0
+    clock_step_s: float = 0.0
+    clock_step_at_s: float = -1.0  # < 0: no step
+    downlink_latency_s: float = -1.0  # < 0: latency_s
+    answers_probes: bool = True
 
     def __post_init__(self) -> None:
         require(
@@ -45,6 +57,13 @@ class MwdSettings:
         require(0 <= self.burst_probability < 1, "mwd.burst_probability: must lie in [0, 1)")
         require(self.burst_length >= 0, "mwd.burst_length: must be >= 0")
         require(self.loads_every >= 1, "mwd.loads_every: must be >= 1")
+        require_in("mwd.clock_offset_s", self.clock_offset_s, -3600.0, 3600.0)
+        require_in("mwd.clock_drift_ppm", self.clock_drift_ppm, -1000.0, 1000.0)
+        require_in("mwd.clock_step_s", self.clock_step_s, -3600.0, 3600.0)
+
+    @property
+    def downlink_s(self) -> float:
+        return self.latency_s if self.downlink_latency_s < 0 else self.downlink_latency_s
 
 
 class MwdTool:
@@ -54,7 +73,9 @@ class MwdTool:
         self.period_ns = round(1e9 / settings.sample_rate_hz)
         self._next_sample_ns = 0
         self._rng = random.Random(settings.seed)
-        self._in_flight: list[tuple[int, int, BitMeasurement]] = []
+        self._in_flight: list[tuple[int, int, BitMeasurement | ClockReply]] = []
+        self._order = 0
+        self.probes_answered = 0
         self._burst_left = 0
         self.seq = 0
         self.sampled = 0
@@ -85,12 +106,34 @@ class MwdTool:
             return
         z = bit_speed + (rng.gauss(0.0, s.noise_rad_s) if s.noise_rad_s > 0 else 0.0)
         z = round(z / BIT_SPEED_RESOLUTION) * BIT_SPEED_RESOLUTION
-        delay = s.latency_s + (rng.uniform(-s.jitter_s, s.jitter_s) if s.jitter_s > 0 else 0.0)
-        deliver = t_ns + max(0, int(delay * 1e9))
-        m = BitMeasurement(self.epoch_ns + t_ns, self.seq, z, torque_on_bit, weight_on_bit)
-        heapq.heappush(self._in_flight, (deliver, self.seq, m))
+        m = BitMeasurement(self.tool_ns(t_ns), self.seq, z, torque_on_bit, weight_on_bit)
+        self._send_up(t_ns, m)
 
-    def due(self, t_ns: int) -> list[BitMeasurement]:
+    def _send_up(self, t_ns: int, item: BitMeasurement | ClockReply) -> None:
+        s, rng = self.settings, self._rng
+        delay = s.latency_s + (rng.uniform(-s.jitter_s, s.jitter_s) if s.jitter_s > 0 else 0.0)
+        self._order += 1
+        heapq.heappush(self._in_flight, (t_ns + max(0, int(delay * 1e9)), self._order, item))
+
+    def tool_ns(self, t_ns: int) -> int:
+        """The tool's clock at emulation time ``t_ns``."""
+        s = self.settings
+        t = t_ns * 1e-9
+        shift = s.clock_offset_s + s.clock_drift_ppm * 1e-6 * t
+        if 0.0 <= s.clock_step_at_s <= t:
+            shift += s.clock_step_s
+        return self.epoch_ns + t_ns + round(shift * 1e9)
+
+    def probe(self, sent_ns: int, probe_id: int) -> None:
+        """A clock probe sent at ``sent_ns`` (emulation time): reply with the tool's clock
+        at its arrival downhole."""
+        if not self.settings.answers_probes:
+            return
+        arrival = sent_ns + int(self.settings.downlink_s * 1e9)
+        self.probes_answered += 1
+        self._send_up(arrival, ClockReply(self.tool_ns(arrival), probe_id))
+
+    def due(self, t_ns: int) -> list[BitMeasurement | ClockReply]:
         """Samples whose delivery time has come, in delivery order."""
         out = []
         while self._in_flight and self._in_flight[0][0] <= t_ns:

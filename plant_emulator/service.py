@@ -60,8 +60,12 @@ def run(config: PlantConfig, stop: threading.Event) -> dict[str, Any]:
         commands = res.channel(KEY_COMMAND, publish=False, subscribe=True)
         link = mwd_link(config.mwd.transport)
         ends = LinkEnds(config.can, res.zenoh)
-        wire: CountingChannel[Any] = CountingChannel(link.open(ends, True))
+        uplink = link.open(ends, True)
+        wire: CountingChannel[Any] = CountingChannel(uplink)
         mwd = res.track(FaultInjector(wire, config.faults) if config.faults.any() else wire)
+        probes = link.open_downlink(ends, uplink, True)
+        if probes is not uplink:
+            res.track(probes)
         emulator = PlantEmulator(
             config,
             well,
@@ -71,6 +75,7 @@ def run(config: PlantConfig, stop: threading.Event) -> dict[str, Any]:
             res.trace,
             timebase,
             keep_records=bool(config.trace.trace_path),
+            downlink=probes,
         )
         try:
             if lockstep:

@@ -73,6 +73,7 @@ class LawContext:
     max_speed: float
     well: Well = field(default_factory=default_well)
     tau: float = 0.0
+    sensing: str = "mwd"  # where z(t - tau) comes from: mwd, surface or fused
 
     @property
     def delay(self) -> float:

@@ -70,13 +70,43 @@ from controller.well import Well, sliding_bit_torque
     P_DECAY,
     P_LAMBDA_T,
     P_CAP,
-) = range(25)
-(S_PSI, S_I, S_LAMBDA, S_OFFSET, S_RAMP_T, S_UP, S_START, S_SLIDE_T, S_APPROACH, S_STALL_T) = range(
-    2, 12
-)
+    P_SLIP,
+    P_SLIP_HOLD,
+) = range(27)
+(
+    S_PSI,
+    S_I,
+    S_LAMBDA,
+    S_OFFSET,
+    S_RAMP_T,
+    S_UP,
+    S_START,
+    S_SLIDE_T,
+    S_APPROACH,
+    S_STALL_T,
+    S_SLIP_T,
+    S_RAMP_LEVEL,
+) = range(2, 14)
 LAMBDA_MIN, LAMBDA_MAX = 0.3, 3.0  # friction scale: what a WOB change can do
 STALLED_SHARE = 0.1  # |z'| below this share of the band per s for 2 tau: not coming in
-SLIP_MARGIN_S = 0.15  # a slip this long after the first wave arrived was on the ramp
+SLIP_MARGIN_S = 0.15
+# on an observed bit speed (surface, fused) a stuck bit has slipped once z stays above half
+# the request for 0.1 s: the observer's transients (tau off) must not count as slips, and a
+# real break-away overshoots far beyond that
+SLIP_SHARE = 0.5
+SLIP_HOLD_S = 0.1
+
+
+def slip_speed(context: LawContext) -> float:
+    """Above this z a stuck bit has slipped: the stick threshold on the MWD's bit speed;
+    on an observed one the larger of 3 thresholds and half the request."""
+    if context.sensing == "mwd":
+        return context.stick_threshold
+    return max(
+        3.0 * context.stick_threshold, SLIP_SHARE * context.setpoint
+    )  # a slip this long after the first wave arrived was on the ramp
+
+
 MAX_PHASE_DELAY = 0.9  # rad: the loop delay 2 tau may cost at most this much phase at crossover
 
 
@@ -139,7 +169,7 @@ _TUNING_RANGES = (
 class ProductLaw(KernelLaw):
     name = "product"
     Tuning = ProductTuning
-    STATE_SIZE = 12
+    STATE_SIZE = 14
     reads_surface = True
 
     def __init__(self, tuning: ProductTuning, context: LawContext):
@@ -185,22 +215,31 @@ class ProductLaw(KernelLaw):
             well.stribeck_decay / well.stribeck_velocity_rad_s,
             tuning.friction_time_s,
             2.0 * (1.0 + tuning.torque_margin),
+            slip_speed(context),
+            0.0 if context.sensing == "mwd" else SLIP_HOLD_S,
         )
 
     @staticmethod
     def update(p: Vec, s: Vec, z: float, zdot: float, v: float, tq: float, dt: float) -> float:
         s[S_UP] += (0.5 * (v - tq / p[P_ZETA]) - s[S_UP]) * dt / (p[P_LP] + dt)
         band = p[P_BAND] * p[P_SETPOINT]
-        if z <= p[P_STICK]:
+        stuck = z <= p[P_STICK]
+        if s[S_GUARD] > 0.5 and not stuck:  # observed: a slip must clear P_SLIP for a while
+            s[S_SLIP_T] = s[S_SLIP_T] + dt if z > p[P_SLIP] else 0.0
+            stuck = s[S_SLIP_T] < p[P_SLIP_HOLD]
+        if stuck:
             if s[S_GUARD] < 0.5:
                 s[S_GUARD] = 1.0
                 s[S_RAMP_T] = 0.0
+                s[S_SLIP_T] = 0.0
                 s[S_OFFSET] = 0.0
                 hold = p[P_HOLD] + s[S_LAMBDA] * p[P_FRIC]
                 level = s[S_LAMBDA] * p[P_BREAK]
                 # a stuck bit reflects the wave whole: the top's torque in 2 tau is twice it
                 top = 0.5 * p[P_CAP] * level
                 s[S_PSI] = max(s[S_PSI], min(max(p[P_PRELOAD] * level, hold), top))
+                if s[S_SLIDE_T] < 2.0 * p[P_TAU]:  # stuck again at once: resume the ramp
+                    s[S_PSI] = max(s[S_PSI], s[S_RAMP_LEVEL])
                 s[S_START] = s[S_PSI]
                 s[S_SLIDE_T] = 0.0
             else:
@@ -210,6 +249,7 @@ class ProductLaw(KernelLaw):
         else:
             if s[S_GUARD] > 0.5:  # the bit slipped tau ago, on the wave sent 2 tau ago
                 s[S_GUARD] = 0.0
+                s[S_RAMP_LEVEL] = s[S_PSI]
                 ramped = s[S_RAMP_T] - 2.0 * p[P_TAU]
                 seen = s[S_START] + p[P_RAMP] * max(ramped, 0.0)
                 if ramped >= SLIP_MARGIN_S:  # it slipped on the ramp: seen is the static level

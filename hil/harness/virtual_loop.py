@@ -67,11 +67,14 @@ def run_in_process(
     mwd_wire: InMemoryChannel[Any] = InMemoryChannel()
     surface: InMemoryChannel[bytes] = InMemoryChannel()
     commands: InMemoryChannel[bytes] = InMemoryChannel()
+    downlink: InMemoryChannel[Any] = InMemoryChannel()
     counting: CountingChannel[Any] = CountingChannel(mwd_wire)
     mwd_out: Any = FaultInjector(counting, plant_cfg.faults) if plant_cfg.faults.any() else counting
     off = TraceSink("", "virtual")
-    plant = PlantEmulator(plant_cfg, well, mwd_out, surface, commands, off)
-    runtime = ControllerRuntime(ctl_cfg, mwd_wire, surface, commands, off, well=law_well or well)
+    plant = PlantEmulator(plant_cfg, well, mwd_out, surface, commands, off, downlink=downlink)
+    runtime = ControllerRuntime(
+        ctl_cfg, mwd_wire, surface, commands, off, well=law_well or well, downlink=downlink
+    )
     period_ns = round(1e9 / ctl_cfg.loop.rate_hz)
     end_ns = int(plant_cfg.scenario.duration_s * 1e9)
     t_ns, seq = 0, 0

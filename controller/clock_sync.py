@@ -1,0 +1,233 @@
+"""The MWD tool's own clock, estimated on the controller's: offset and drift.
+
+The tool stamps each sample with its own clock.  Arrival times alone cannot tell the
+clock offset from the link's latency, so the controller runs a two-way exchange over the
+MWD link: every ``probe_interval_s`` (ten times faster for the first probes) it sends a
+:class:`~controller.wire.ClockProbe` at t1 (its clock); the tool answers with its clock
+t2 at the instant the probe arrived; the reply arrives at t4.  Then
+
+    offset = t2 - (t1 + t4) / 2,   exact when the downlink and uplink latencies are equal;
+
+a latency asymmetry a = d_down - d_up biases it by a / 2 (the residual of the method).
+Replies whose round trip is within ``rtt_slack_s`` of the shortest seen are kept (the
+longer ones were queued); the offset and its drift are the least-squares line through the
+last ``window`` of them (two minutes at 1 Hz: jitter of a few ms then costs a few ppm).  A reply far from that line (``step_s``),
+confirmed by the next one, is a step of the tool's clock: an event, and the line restarts
+from the new points.  The estimate is ``reliable`` with three points whose standard error
+(scatter / sqrt(n)) is below ``tolerance_s``; until then samples wait (:class:`ToolClock` keeps them for the
+controller), and the controller does not engage on them.
+
+A link that never answers (a replayed log, a one-way telemetry channel): after
+``one_way_after_s`` without a reply, the offset is the largest t_tool - arrival seen over
+the last 10 s plus the link's assumed minimum latency ``link_latency_s`` (method
+``one_way``); its residual is the error of that assumption.  ``method = "none"`` trusts the
+tool's timestamps as the controller's clock.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+from controller.settings import require, require_in
+from controller.wire import ClockProbe
+
+METHODS = ("two_way", "one_way", "none")
+PROBE_ID_MODULO = 256  # the DBC's ProbeId
+FAST_PROBES = 10
+ONE_WAY_WINDOW_NS = 10_000_000_000
+
+
+@dataclass(frozen=True)
+class ClockSyncSettings:
+    """The controller's ``[clock]`` table."""
+
+    method: str = "two_way"
+    probe_interval_s: float = 1.0
+    window: int = 120
+    rtt_slack_s: float = 0.02
+    tolerance_s: float = 0.002
+    step_s: float = 0.05
+    one_way_after_s: float = 3.0
+    link_latency_s: float = 0.02  # one_way: the link's assumed minimum latency
+    max_pending: int = 20_000
+
+    def __post_init__(self) -> None:
+        require(self.method in METHODS, f"clock.method: one of {METHODS}, got {self.method!r}")
+        require_in("clock.probe_interval_s", self.probe_interval_s, 0.01, 60.0)
+        require_in("clock.window", float(self.window), 3.0, 1000.0)
+        require_in("clock.rtt_slack_s", self.rtt_slack_s, 0.0, 10.0)
+        require_in("clock.tolerance_s", self.tolerance_s, 0.0, 1.0, lo_open=True)
+        require_in("clock.step_s", self.step_s, 0.0, 3600.0, lo_open=True)
+        require_in("clock.one_way_after_s", self.one_way_after_s, 0.0, 3600.0, lo_open=True)
+        require_in("clock.link_latency_s", self.link_latency_s, 0.0, 60.0)
+        require_in("clock.max_pending", float(self.max_pending), 1.0, 1e7)
+
+
+@dataclass(frozen=True)
+class Exchange:
+    mid_ns: int  # (t1 + t4) / 2 on the controller's clock
+    offset_ns: int  # t2 - mid
+    rtt_ns: int
+
+
+class ToolClock:
+    """Offset (tool minus controller) and drift of the tool's clock; see the module doc."""
+
+    def __init__(self, settings: ClockSyncSettings, start_ns: int = 0):
+        self.settings = settings
+        self.start_ns = start_ns
+        self._sent: dict[int, int] = {}
+        self._next_probe_ns = start_ns
+        self.probes_sent = 0
+        self.replies = 0
+        self.replies_unmatched = 0
+        self.steps = 0
+        self._points: deque[Exchange] = deque(maxlen=settings.window)
+        self._suspect: Exchange | None = None
+        self._min_rtt_ns: int | None = None
+        self._line: tuple[float, float, int] | None = None  # offset at ref, slope, ref
+        self._one_way: deque[tuple[int, int]] = deque()
+        self._last_reply_ns: int | None = None
+        self.method = settings.method
+        self.reliable = settings.method == "none"
+        self.scatter_ns = 0.0
+
+    # probes
+    def due_probe(self, now_ns: int) -> ClockProbe | None:
+        if self.settings.method != "two_way" or now_ns < self._next_probe_ns:
+            return None
+        interval = self.settings.probe_interval_s
+        if self.probes_sent < FAST_PROBES:
+            interval /= 10.0
+        self._next_probe_ns = now_ns + int(interval * 1e9)
+        probe_id = self.probes_sent % PROBE_ID_MODULO
+        self._sent[probe_id] = now_ns
+        self.probes_sent += 1
+        return ClockProbe(now_ns, probe_id)
+
+    def on_reply(self, tool_ns: int, probe_id: int, arrival_ns: int) -> list[str]:
+        sent = self._sent.pop(probe_id % PROBE_ID_MODULO, None)
+        if sent is None or arrival_ns < sent:
+            self.replies_unmatched += 1
+            return []
+        self.replies += 1
+        self._last_reply_ns = arrival_ns
+        if self.method == "one_way":
+            self.method = "two_way"
+        x = Exchange(
+            (sent + arrival_ns) // 2, tool_ns - (sent + arrival_ns) // 2, arrival_ns - sent
+        )
+        self._min_rtt_ns = x.rtt_ns if self._min_rtt_ns is None else min(self._min_rtt_ns, x.rtt_ns)
+        if x.rtt_ns > self._min_rtt_ns + self.settings.rtt_slack_s * 1e9:
+            return []  # queued somewhere: its midpoint is not the tool's instant
+        return self._accept(x)
+
+    def _accept(self, x: Exchange) -> list[str]:
+        events: list[str] = []
+        predicted = self.offset_at(x.mid_ns)
+        if predicted is not None and self.reliable:
+            jump = x.offset_ns - predicted
+            if abs(jump) > self.settings.step_s * 1e9:
+                if (
+                    self._suspect is None
+                    or abs(x.offset_ns - self._suspect.offset_ns) > abs(jump) / 2
+                ):
+                    self._suspect = x
+                    return events
+                self.steps += 1
+                events.append(f"tool clock stepped by {jump * 1e-6:+.1f} ms")
+                self._points.clear()
+                self._points.append(self._suspect)
+                self.reliable = False
+        self._suspect = None
+        self._points.append(x)
+        was = self.reliable
+        self._fit()
+        if self.reliable and not was:
+            offset = self.offset_at(x.mid_ns) or 0.0
+            events.append(
+                f"tool clock: offset {offset * 1e-6:+.1f} ms, drift {self.drift_ppm:+.1f} ppm "
+                f"({len(self._points)} probes, scatter {self.scatter_ns * 1e-6:.2f} ms)"
+            )
+        elif was and not self.reliable:
+            events.append(
+                f"tool clock estimate unreliable: scatter {self.scatter_ns * 1e-6:.1f} ms"
+            )
+        return events
+
+    def _fit(self) -> None:
+        pts = list(self._points)
+        ref = pts[-1].mid_ns
+        xs = [(p.mid_ns - ref) * 1e-9 for p in pts]
+        ys = [float(p.offset_ns) for p in pts]
+        n = len(pts)
+        mean_x, mean_y = sum(xs) / n, sum(ys) / n
+        sxx = sum((x - mean_x) ** 2 for x in xs)
+        slope = 0.0
+        if n >= 5 and sxx > 25.0:  # a drift needs a span: 5 points over several seconds
+            slope = sum((x - mean_x) * (y - mean_y) for x, y in zip(xs, ys, strict=True)) / sxx
+        at_ref = mean_y - slope * mean_x
+        residuals = [y - (at_ref + slope * x) for x, y in zip(xs, ys, strict=True)]
+        self.scatter_ns = math.sqrt(sum(r * r for r in residuals) / n)
+        self._line = (at_ref, slope, ref)
+        standard_error = self.scatter_ns / math.sqrt(n)
+        self.reliable = n >= 3 and standard_error <= self.settings.tolerance_s * 1e9
+
+    # one-way fallback
+    def on_sample(self, tool_ns: int, arrival_ns: int) -> list[str]:
+        """Every sample; used for the offset only when the tool never answers."""
+        s = self.settings
+        if s.method == "none" or (s.method == "two_way" and self.replies > 0):
+            return []
+        self._one_way.append((arrival_ns, tool_ns - arrival_ns))
+        while self._one_way and self._one_way[0][0] < arrival_ns - ONE_WAY_WINDOW_NS:
+            self._one_way.popleft()
+        waited = (arrival_ns - self.start_ns) * 1e-9
+        if s.method == "two_way" and waited < s.one_way_after_s:
+            return []
+        first = self.method != "one_way" or not self.reliable
+        self.method = "one_way"
+        self.reliable = True
+        offset = max(d for _, d in self._one_way) + int(s.link_latency_s * 1e9)
+        self._line = (float(offset), 0.0, arrival_ns)
+        if first:
+            return [
+                f"tool clock: no clock reply, one-way offset {offset * 1e-6:+.1f} ms "
+                f"(assumes a link latency of {s.link_latency_s * 1e3:g} ms)"
+            ]
+        return []
+
+    # estimate
+    def offset_at(self, now_ns: int) -> float | None:
+        """tool - controller [ns] at ``now_ns``, or None while unknown."""
+        if self.settings.method == "none":
+            return 0.0
+        if self._line is None:
+            return None
+        at_ref, slope, ref = self._line
+        return at_ref + slope * (now_ns - ref) * 1e-9
+
+    @property
+    def drift_ppm(self) -> float:
+        return 0.0 if self._line is None else self._line[1] * 1e-3
+
+    def to_controller(self, tool_ns: int, now_ns: int) -> int | None:
+        offset = self.offset_at(now_ns) if self.reliable else None
+        return None if offset is None else tool_ns - round(offset)
+
+    def summary(self, now_ns: int) -> dict[str, object]:
+        offset = self.offset_at(now_ns)
+        return {
+            "method": self.method,
+            "reliable": self.reliable,
+            "offset_estimate_s": None if offset is None else offset * 1e-9,
+            "drift_ppm": self.drift_ppm,
+            "scatter_ms": self.scatter_ns * 1e-6,
+            "probes_sent": self.probes_sent,
+            "replies": self.replies,
+            "replies_unmatched": self.replies_unmatched,
+            "min_rtt_ms": None if self._min_rtt_ns is None else self._min_rtt_ns * 1e-6,
+            "steps": self.steps,
+        }

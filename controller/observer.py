@@ -1,0 +1,94 @@
+"""The surface observer: the bit speed one delay ago from the top drive's own signals.
+
+In the wave model of sec. 2 the up-going wave at the top is phi'(t) = (v - S / zeta) / 2 and
+the down-going one psi'(t) = (v + S / zeta) / 2 (v string-top speed, S surface torque,
+zeta = sqrt(I G J)).  The bit reflects what arrives: phi'(t) = z(t - tau) - b(t - tau), and
+what arrives is what left the top tau earlier, b(t - tau) = psi'(t - 2 tau).  So
+
+    z(t - tau) = phi'(t) + psi'(t - 2 tau)
+
+from surface signals alone, exactly in the model (and in the plant emulator).  Its error
+sources: a zeta estimate off by a factor scales the torque terms, (S(t - 2 tau) - S(t)) /
+(2 zeta), which vanish in steady state (there z = v); a tau estimate off by d shifts psi' by
+2 d, an error of about 2 d psi'' that also vanishes in steady state; distributed damping
+along a real string (which the neutral model lacks) attenuates the waves on the way, so
+the observer sees transients smaller than they are; a bias of the speed sensor passes
+straight through (what ``fused`` sensing removes with the MWD).
+
+Samples are pushed with the instant they were taken in on the controller's clock; the
+observed z is kept in a :class:`~controller.delay_line.DelayLine` at bit time t - tau, from
+which the controller reads z and z' like it reads the MWD's.
+"""
+
+from __future__ import annotations
+
+import bisect
+from collections import deque
+
+from controller.delay_line import DelayedValue, DelayLine
+
+
+class SurfaceObserver:
+    def __init__(
+        self,
+        impedance: float,
+        tau_s: float,
+        window_s: float,
+        horizon_s: float,
+        smoothing_s: float = 0.0,
+    ):
+        self.impedance = impedance
+        self.smoothing_ns = smoothing_s * 1e9
+        self._smoothed: float | None = None
+        self.tau_ns = round(tau_s * 1e9)
+        self._t: deque[int] = deque()
+        self._down: deque[float] = deque()
+        self.line = DelayLine(horizon_s=horizon_s, window_s=window_s, max_extrapolation_s=0.05)
+        self.newest_ns: int | None = None
+        self.pushed = 0
+
+    def push(self, t_ns: int, surface_speed: float, surface_torque: float) -> None:
+        """One surface sample taken at ``t_ns``."""
+        if self._t and t_ns <= self._t[-1]:
+            return
+        up = 0.5 * (surface_speed - surface_torque / self.impedance)
+        down = 0.5 * (surface_speed + surface_torque / self.impedance)
+        self._t.append(t_ns)
+        self._down.append(down)
+        self.pushed += 1
+        while self._t and self._t[0] < t_ns - 3 * self.tau_ns:
+            self._t.popleft()
+            self._down.popleft()
+        back = self._down_at(t_ns - 2 * self.tau_ns)
+        if back is not None:
+            bit_t = t_ns - self.tau_ns
+            self.line.push(bit_t, self._smooth(bit_t, up + back))
+            self.newest_ns = bit_t
+
+    def _smooth(self, bit_t: int, z: float) -> float:
+        """A first-order low-pass of ``smoothing_s``: a tau estimate off by d makes the
+        observer's error at frequency f about 4 pi f d times the wave there."""
+        if self._smoothed is None or self.newest_ns is None or self.smoothing_ns <= 0.0:
+            self._smoothed = z
+            return z
+        dt = bit_t - self.newest_ns
+        self._smoothed += (z - self._smoothed) * dt / (self.smoothing_ns + dt)
+        return self._smoothed
+
+    def _down_at(self, t_ns: int) -> float | None:
+        """psi' at ``t_ns``, linear between samples; None before the history covers it."""
+        times = self._t
+        if not times or t_ns < times[0]:
+            return None
+        i = bisect.bisect_right(times, t_ns)
+        if i >= len(times):
+            return self._down[-1]
+        t0, t1 = times[i - 1], times[i]
+        w = (t_ns - t0) / (t1 - t0)
+        return self._down[i - 1] + w * (self._down[i] - self._down[i - 1])
+
+    def evaluate(self, t_query_ns: int) -> DelayedValue:
+        """z and z' at ``t_query_ns`` (bit time), at most the newest observed instant."""
+        if self.newest_ns is not None:
+            t_query_ns = min(t_query_ns, self.newest_ns)
+        return self.line.evaluate(t_query_ns)
