@@ -11,15 +11,16 @@ t2 at the instant the probe arrived; the reply arrives at t4.  Then
 a latency asymmetry a = d_down - d_up biases it by a / 2 (the residual of the method).
 Replies whose round trip is within ``rtt_slack_s`` of the shortest seen are kept (the
 longer ones were queued); the offset and its drift are the least-squares line through the
-last ``window`` of them (two minutes at 1 Hz: jitter of a few ms then costs a few ppm).  A reply far from that line (``step_s``),
-confirmed by the next one, is a step of the tool's clock: an event, and the line restarts
-from the new points.  The estimate is ``reliable`` with three points whose standard error
-(scatter / sqrt(n)) is below ``tolerance_s``; until then samples wait (:class:`ToolClock` keeps them for the
-controller), and the controller does not engage on them.
+last ``window`` of them (two minutes at 1 Hz: jitter of a few ms then costs a few ppm).  A
+reply far from that line (``step_s``), confirmed by the next one, is a step of the tool's
+clock: an event, and the line restarts from the new points.  The estimate is ``reliable``
+with three points whose standard error (scatter / sqrt(n)) is below ``tolerance_s``; until
+then samples wait (:class:`ToolClock` keeps them for the controller), and the controller
+does not engage on them.
 
 A link that never answers (a replayed log, a one-way telemetry channel): after
 ``one_way_after_s`` without a reply, the offset is the largest t_tool - arrival seen over
-the last 10 s plus the link's assumed minimum latency ``link_latency_s`` (method
+the last minute plus the link's assumed minimum latency ``link_latency_s`` (method
 ``one_way``); its residual is the error of that assumption.  ``method = "none"`` trusts the
 tool's timestamps as the controller's clock.
 """
@@ -36,7 +37,7 @@ from controller.wire import ClockProbe
 METHODS = ("two_way", "one_way", "none")
 PROBE_ID_MODULO = 256  # the DBC's ProbeId
 FAST_PROBES = 10
-ONE_WAY_WINDOW_NS = 10_000_000_000
+ONE_WAY_WINDOW_NS = 60_000_000_000  # the least delayed sample of the last minute
 
 
 @dataclass(frozen=True)

@@ -49,7 +49,9 @@ class LawSettings:
     actuation_lead_s: float = -1.0  # < 0: half a control period (the actuator's hold)
     sensing: str = "mwd"  # mwd | surface | fused: where z(t - tau) comes from
     impedance: float = 0.0  # the observer's zeta [N m s]; 0: sqrt(I G J) of the well
-    fusion_time_s: float = 20.0  # fused: time constant of the observer's bias estimate
+    fusion_time_s: float = 10.0  # fused: time constant of the observer's bias estimate
+    fusion_window_s: float = 5.0  # fused: how far the MWD's instant may be off, either side
+    fusion_max_bias_rad_s: float = 1.0  # fused: a larger MWD - observer residual is refused
     observer_smoothing_s: float = 0.15  # low-pass of the observed z (tau errors at high f)
     tuning: Any = None
 
@@ -78,6 +80,8 @@ class LawSettings:
             f"law.sensing: one of {SENSING_MODES}, got {self.sensing!r}",
         )
         require_in("law.fusion_time_s", self.fusion_time_s, 0.0, 3600.0, lo_open=True)
+        require_in("law.fusion_window_s", self.fusion_window_s, 0.0, 20.0)
+        require_in("law.fusion_max_bias_rad_s", self.fusion_max_bias_rad_s, 0.0, 50.0, True)
         require_in("law.observer_smoothing_s", self.observer_smoothing_s, 0.0, 10.0)
         if self.sensing != "mwd":
             self._check_observer()

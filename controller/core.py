@@ -18,6 +18,7 @@ The runtime feeds :meth:`ControllerCore.ingest` with every decoded bit-speed sam
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field, replace
 
 from controller.config import LawSettings, SafetySettings
@@ -41,6 +42,7 @@ from controller.wire import MWD_STATUS_OK, CommandSource
 __all__ = ["REJECT_REASONS", "ControllerCore", "TickResult"]
 
 FUSION_HORIZON_S = 40.0  # fused: the observer remembers this long (mud-pulse latency)
+FUSION_STEADY = 0.02  # the observed range around an MWD sample, relative, to use it
 STUCK_AFTER_S = 2.0  # an MWD value repeated this long while the surface moves is stuck
 STUCK_MIN_SAMPLES = 20
 
@@ -82,6 +84,8 @@ class ControllerCore:
             )
         self.bias = 0.0  # fused: MWD minus observer, low-passed
         self.bias_samples = 0
+        self.fusion_outliers = 0
+        self._to_fuse: deque[tuple[int, float]] = deque(maxlen=10_000)
         self._last_bias_ns: int | None = None
         self.stuck_mwd = StuckSignal(STUCK_AFTER_S, STUCK_MIN_SAMPLES)
         self.tau_ns = round(law.tau * 1e9)
@@ -92,7 +96,11 @@ class ControllerCore:
             window_s=law.derivative_window_s,
             max_extrapolation_s=safety.max_extrapolation_s,
         )
-        self.gate = MeasurementGate(safety, self.delay_line.horizon_ns)
+        # fused: the MWD only corrects the observer's bias, however late (mud pulse)
+        horizon = self.delay_line.horizon_ns
+        if law.sensing == "fused":
+            horizon = max(horizon, int(FUSION_HORIZON_S * 1e9))
+        self.gate = MeasurementGate(safety, horizon)
         self.policy = FallbackPolicy(safety, silent_until_heard)
         self.fallback_target = safety.fallback_speed if safety.fallback_speed >= 0 else law.setpoint
         start = self.fallback_target if initial_speed is None else initial_speed
@@ -152,7 +160,8 @@ class ControllerCore:
     ) -> bool:
         """Check one bit-speed sample and put it in the delay line; False if refused."""
         reason = self.gate.refusal(t_sample_ns, bit_speed, arrival_ns, status)
-        if reason is None and not self.delay_line.push(t_sample_ns, bit_speed):
+        fused = self.settings.sensing == "fused"  # the samples correct the observer only
+        if reason is None and not fused and not self.delay_line.push(t_sample_ns, bit_speed):
             reason = "duplicate"
         if reason is not None:
             self.gate.reject(reason)
@@ -160,18 +169,33 @@ class ControllerCore:
         self.gate.accept(arrival_ns)
         self.latency.add((arrival_ns - t_sample_ns) * 1e-9)
         self.stuck_mwd.observe(t_sample_ns, bit_speed, self.surface_speed)
-        if self.settings.sensing == "fused" and not self.stuck_mwd.stuck:
-            self._fuse(t_sample_ns, bit_speed)
+        if fused and not self.stuck_mwd.stuck:
+            self._to_fuse.append((t_sample_ns, bit_speed))
+            self._fuse_due()
         return True
+
+    def _fuse_due(self) -> None:
+        """Fuse the MWD samples whose surroundings the observer now covers."""
+        assert self.observer is not None
+        reach = int(self.settings.fusion_window_s * 1e9)
+        newest = self.observer.newest_ns
+        while self._to_fuse and newest is not None and newest >= self._to_fuse[0][0] + reach:
+            self._fuse(*self._to_fuse.popleft())
 
     def _fuse(self, t_sample_ns: int, bit_speed: float) -> None:
         """Move the observer's bias towards what this MWD sample says (a first-order
         complementary filter of time constant ``fusion_time_s`` on the residual)."""
         assert self.observer is not None
-        seen = self.observer.line.evaluate(t_sample_ns)
-        if seen.kind != INTERPOLATED:
-            return  # older than the observer's memory, or not yet observed
-        residual = bit_speed - seen.z
+        # only where the observed bit was steady over the clock's uncertainty either side:
+        # there the sample's exact instant does not matter
+        reach = int(self.settings.fusion_window_s * 1e9)
+        lo, hi, count = self.observer.line.span(t_sample_ns - reach, t_sample_ns + reach)
+        if count < 3 or hi - lo > FUSION_STEADY * max(abs(bit_speed), 1.0):
+            return
+        residual = bit_speed - 0.5 * (lo + hi)
+        if abs(residual) > self.settings.fusion_max_bias_rad_s:
+            self.fusion_outliers += 1  # a transient sample mapped onto a steady stretch
+            return
         spacing = (
             self.settings.fusion_time_s
             if self._last_bias_ns is None
@@ -196,6 +220,8 @@ class ControllerCore:
             else max((now_ns - self.last_tick_ns) * 1e-9, 0.0)
         )
         self.last_tick_ns = now_ns
+        if self._to_fuse:
+            self._fuse_due()
         value, stale = self._law_inputs(now_ns)
         decision = self.policy.decide(value, stale)
         events = decision.events
@@ -276,5 +302,6 @@ class ControllerCore:
             "latency_ms": self.latency.summary(),
             "sensing": self.settings.sensing,
             "observer_bias": self.bias if self.settings.sensing == "fused" else None,
+            "fusion": {"samples": self.bias_samples, "outliers": self.fusion_outliers},
             "mwd_stuck": self.stuck_mwd.stuck,
         }

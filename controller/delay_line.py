@@ -19,6 +19,7 @@ with reason ``gap``.  The caller decides what to do (hold or fall back).
 from __future__ import annotations
 
 import bisect
+import math
 from dataclasses import dataclass
 
 INTERPOLATED = "interpolated"
@@ -73,6 +74,15 @@ class DelayLine:
             del self._t[:drop]
             del self._z[:drop]
         return True
+
+    def span(self, t0_ns: int, t1_ns: int) -> tuple[float, float, int]:
+        """Smallest and largest z taken in [t0, t1], and how many samples."""
+        lo = bisect.bisect_left(self._t, t0_ns)
+        hi = bisect.bisect_right(self._t, t1_ns)
+        if hi <= lo:
+            return math.nan, math.nan, 0
+        values = self._z[lo:hi]
+        return min(values), max(values), hi - lo
 
     def clear(self) -> None:
         self._t.clear()

@@ -65,6 +65,14 @@ def from_mapping(cls: type[S], data: dict[str, Any], prefix: str = "") -> S:
     """Build ``cls`` from a mapping, defaults filling what is absent."""
     hints = typing.get_type_hints(cls)
     known = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    presets: dict[str, dict[str, Any]] | None = getattr(cls, "PRESETS", None)
+    if presets is not None:  # a named preset gives defaults, the table's own keys win
+        key = getattr(cls, "PRESET_FIELD", "profile")
+        name = data.get(key, getattr(cls, key))
+        if name not in presets:
+            where = f"{prefix}.{key}" if prefix else key
+            raise SettingsError(f"{where}: one of {tuple(presets)}, got {name!r}")
+        data = {**presets[name], **data}
     open_field = getattr(cls, "OPEN_FIELD", None)
     rest = {k: v for k, v in data.items() if k not in known}
     if rest and open_field is None:

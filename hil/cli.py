@@ -55,6 +55,12 @@ def write_json(data: Any, path: Path | None) -> None:
         path.write_text(text + "\n")
 
 
+def signals_from_records(records: dict[str, np.ndarray]) -> Signals:
+    return Signals(
+        **{name: records[name] for name in TRACE_COLUMNS}, stuck=records["bit_speed"] == 0.0
+    )
+
+
 def write_csv(trace: Signals, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     columns = trace.columns()
@@ -207,7 +213,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("simulate", help="in-process run in virtual time")
     p.add_argument(
-        "--omega0", type=finite_float, required=True, help="top-drive speed at engagement [rad/s]"
+        "--omega0", type=finite_float, default=None, help="top-drive speed at engagement [rad/s]"
+    )
+    p.add_argument(
+        "--scenario",
+        default=None,
+        metavar="NAME_OR_FILE",
+        help="run a HIL scenario in-process instead (virtual time, the controller's runtime, "
+        "the scenario's [mwd] link and profile): the offline twin of `hil run`",
     )
     _add_law(p, default="none", engine="runtime")
     p.add_argument("--duration", type=finite_float, default=30.0, help="simulated seconds")
@@ -357,8 +370,28 @@ def _case(args: argparse.Namespace, omega0: float) -> Case:
 
 
 def _cmd_simulate(args: argparse.Namespace, well: Well) -> None:
+    if args.scenario is not None:
+        _simulate_scenario(args)
+        return
+    if args.omega0 is None:
+        raise ValueError("simulate: --omega0 or --scenario is required")
     case = _case(args, args.omega0)
     run_simulate(well, case, args.window, args.csv, args.summary, args.plot)
+
+
+def _simulate_scenario(args: argparse.Namespace) -> None:
+    from hil.harness.scenario import load_scenario
+    from hil.harness.virtual_loop import run_virtual
+
+    scenario = load_scenario(args.scenario)
+    transport = scenario.plant.get("mwd", {}).get("transport", "can")
+    run = run_virtual(scenario, transport)
+    summary = {**run.summary, "scenario": scenario.name, "transport": transport}
+    summary["controller"] = run.controller.stats()
+    summary["plant"] = run.plant.stats()
+    if args.csv is not None:
+        write_csv(signals_from_records(run.records), args.csv)
+    write_json(summary, args.summary)
 
 
 def _cmd_sweep(args: argparse.Namespace, well: Well) -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from controller.settings import require
+from controller.settings import require, require_in
 from controller.telemetry import TraceSettings
 from controller.transport.can import CanSettings
 from controller.transport.faults import FaultSettings
@@ -26,6 +26,19 @@ class RunSettings:
 
     def __post_init__(self) -> None:
         require(self.disturbance >= 0, "scenario.disturbance: must be >= 0")
+
+
+@dataclass(frozen=True)
+class SurfaceSensorSettings:
+    """The ``[surface]`` table: the rig's surface sensors as they err (a speed offset, a
+    torque gain), what the controller's surface observer has to live with."""
+
+    speed_bias_rad_s: float = 0.0
+    torque_gain: float = 1.0
+
+    def __post_init__(self) -> None:
+        require_in("surface.speed_bias_rad_s", self.speed_bias_rad_s, -5.0, 5.0)
+        require_in("surface.torque_gain", self.torque_gain, 0.5, 2.0)
 
 
 @dataclass(frozen=True)
@@ -67,6 +80,7 @@ class PlantConfig:
     scenario: RunSettings = field(default_factory=RunSettings)
     actuator: ActuatorSettings = field(default_factory=ActuatorSettings)
     top_drive: TopDriveSettings = field(default_factory=TopDriveSettings)
+    surface: SurfaceSensorSettings = field(default_factory=SurfaceSensorSettings)
     mwd: MwdSettings = field(default_factory=MwdSettings)
     faults: FaultSettings = field(default_factory=FaultSettings)
     can: CanSettings = field(default_factory=CanSettings)

@@ -160,12 +160,13 @@ class PlantEmulator:
 
     def publish_surface(self) -> None:
         s = self.stepper.sample()
+        sensor = self.config.surface
         self.surface.send(
             SurfaceSample(
                 self.timebase.absolute(self.t_ns),
                 s.top_drive_speed,
-                s.surface_speed,
-                s.surface_torque,
+                s.surface_speed + sensor.speed_bias_rad_s,
+                s.surface_torque * sensor.torque_gain,
             ).encode()
         )
 
@@ -193,6 +194,7 @@ class PlantEmulator:
 
     def stats(self) -> dict[str, Any]:
         return {
+            "mwd_profile": self.config.mwd.profile,
             "steps": self.stepper.step_index,
             "simulated_s": self.stepper.t,
             "commands_applied": self.commands_applied,

@@ -12,6 +12,12 @@ plus ``clock_step_s`` from ``clock_step_at_s`` on (a step fault); samples are st
 it.  It answers the controller's clock probes (:mod:`controller.clock_sync`): a probe sent
 at t1 reaches the tool ``downlink_latency_s`` later (< 0: the uplink's ``latency_s``), which
 stamps it with its clock and sends the reply up like a sample (latency and jitter).
+
+Profiles (``[mwd] profile``, every key overridable in the same table): ``wired_pipe``
+(the defaults: 200 Hz, 20 ms), ``mud_pulse`` (a value every 2-10 s, 3-20 s late and in
+order, quantised to 0.1 rad/s, 5 % lost, no clock exchange: mud pulse has no fast
+downlink), ``memory`` (nothing in real time; the tool's log, every sample at 200 Hz on the
+tool's clock, is written at the end of the run for review) and ``none`` (no tool).
 """
 
 from __future__ import annotations
@@ -19,6 +25,7 @@ from __future__ import annotations
 import heapq
 import random
 from dataclasses import dataclass
+from typing import Any, ClassVar
 
 from controller.settings import require, require_in
 from controller.transport.links import LINKS
@@ -27,8 +34,29 @@ from controller.wire import BitMeasurement, ClockReply
 BIT_SPEED_RESOLUTION = 0.005  # rad/s, the DBC's BitSpeed factor
 
 
+PROFILES: dict[str, dict[str, Any]] = {
+    "wired_pipe": {},
+    "mud_pulse": {
+        "sample_rate_hz": 1.0 / 6.0,
+        "period_spread_s": 4.0,
+        "latency_s": 11.5,
+        "jitter_s": 8.5,
+        "in_order": True,
+        "quantum_rad_s": 0.1,
+        "dropout": 0.05,
+        "answers_probes": False,
+    },
+    "memory": {"realtime": False, "keeps_log": True},
+    "none": {"realtime": False},
+}
+MAX_LATENCY_S = 120.0
+
+
 @dataclass(frozen=True)
 class MwdSettings:
+    PRESETS: ClassVar[dict[str, dict[str, Any]]] = PROFILES
+
+    profile: str = "wired_pipe"
     transport: str = "can"
     sample_rate_hz: float = 200.0
     latency_s: float = 0.02
@@ -45,13 +73,22 @@ class MwdSettings:
     clock_step_at_s: float = -1.0  # < 0: no step
     downlink_latency_s: float = -1.0  # < 0: latency_s
     answers_probes: bool = True
+    period_spread_s: float = 0.0  # each sample interval uniform in period +- this
+    in_order: bool = False  # a serial channel (mud pulse) delivers in the order sent
+    quantum_rad_s: float = BIT_SPEED_RESOLUTION
+    realtime: bool = True  # False: nothing is sent (memory, none)
+    keeps_log: bool = False  # memory mode: every sample logged for the end of the run
 
     def __post_init__(self) -> None:
         require(
             self.transport in LINKS, f"mwd.transport: one of {tuple(LINKS)}, got {self.transport!r}"
         )
         require(0 < self.sample_rate_hz <= 5000, "mwd.sample_rate_hz: must lie in (0, 5000]")
-        require(self.latency_s >= 0 and self.jitter_s >= 0, "mwd.latency_s, jitter_s: >= 0")
+        require(self.profile in PROFILES, f"mwd.profile: one of {tuple(PROFILES)}")
+        require_in("mwd.latency_s", self.latency_s, 0.0, MAX_LATENCY_S)
+        require_in("mwd.jitter_s", self.jitter_s, 0.0, MAX_LATENCY_S)
+        require_in("mwd.period_spread_s", self.period_spread_s, 0.0, 0.99 / self.sample_rate_hz)
+        require_in("mwd.quantum_rad_s", self.quantum_rad_s, BIT_SPEED_RESOLUTION, 10.0)
         require(self.noise_rad_s >= 0, "mwd.noise_rad_s: must be >= 0")
         require(0 <= self.dropout < 1, "mwd.dropout: must lie in [0, 1)")
         require(0 <= self.burst_probability < 1, "mwd.burst_probability: must lie in [0, 1)")
@@ -77,6 +114,8 @@ class MwdTool:
         self._order = 0
         self.probes_answered = 0
         self._burst_left = 0
+        self._last_deliver = 0
+        self.log: list[tuple[int, float]] = []  # (tool ns, bit speed): memory mode
         self.seq = 0
         self.sampled = 0
         self.lost = 0
@@ -85,14 +124,21 @@ class MwdTool:
         self, t_ns: int, bit_speed: float, torque_on_bit: float, weight_on_bit: float
     ) -> None:
         """Called on every plant step at emulation time ``t_ns`` (from the run's start)."""
-        if t_ns < self._next_sample_ns:
-            return
-        self._next_sample_ns += self.period_ns
-        if self._next_sample_ns <= t_ns:
-            self._next_sample_ns = t_ns + self.period_ns
         s, rng = self.settings, self._rng
+        if t_ns < self._next_sample_ns or not (s.realtime or s.keeps_log):
+            return
+        period = self.period_ns
+        if s.period_spread_s > 0:
+            period += int(rng.uniform(-s.period_spread_s, s.period_spread_s) * 1e9)
+        self._next_sample_ns += period
+        if self._next_sample_ns <= t_ns:
+            self._next_sample_ns = t_ns + period
         self.seq += 1
         self.sampled += 1
+        if s.keeps_log:
+            self.log.append((self.tool_ns(t_ns), bit_speed))
+        if not s.realtime:
+            return
         if self._burst_left > 0:
             self._burst_left -= 1
             self.lost += 1
@@ -105,7 +151,7 @@ class MwdTool:
             self.lost += 1
             return
         z = bit_speed + (rng.gauss(0.0, s.noise_rad_s) if s.noise_rad_s > 0 else 0.0)
-        z = round(z / BIT_SPEED_RESOLUTION) * BIT_SPEED_RESOLUTION
+        z = round(z / s.quantum_rad_s) * s.quantum_rad_s
         m = BitMeasurement(self.tool_ns(t_ns), self.seq, z, torque_on_bit, weight_on_bit)
         self._send_up(t_ns, m)
 
@@ -113,7 +159,11 @@ class MwdTool:
         s, rng = self.settings, self._rng
         delay = s.latency_s + (rng.uniform(-s.jitter_s, s.jitter_s) if s.jitter_s > 0 else 0.0)
         self._order += 1
-        heapq.heappush(self._in_flight, (t_ns + max(0, int(delay * 1e9)), self._order, item))
+        deliver = t_ns + max(0, int(delay * 1e9))
+        if s.in_order:
+            deliver = max(deliver, self._last_deliver)
+            self._last_deliver = deliver
+        heapq.heappush(self._in_flight, (deliver, self._order, item))
 
     def tool_ns(self, t_ns: int) -> int:
         """The tool's clock at emulation time ``t_ns``."""
@@ -127,7 +177,7 @@ class MwdTool:
     def probe(self, sent_ns: int, probe_id: int) -> None:
         """A clock probe sent at ``sent_ns`` (emulation time): reply with the tool's clock
         at its arrival downhole."""
-        if not self.settings.answers_probes:
+        if not (self.settings.answers_probes and self.settings.realtime):
             return
         arrival = sent_ns + int(self.settings.downlink_s * 1e9)
         self.probes_answered += 1

@@ -1,8 +1,8 @@
 """HIL scenarios: one TOML file gives both services' settings for a run.
 
-Sections ``[scenario]`` (omega0, duration_s, disturbance, seed, well), ``[mwd]``,
-``[faults]`` and ``[actuator]`` go to the plant; ``[law]`` and ``[safety]`` to the
-controller; ``[loop]`` holds ``rate_hz`` (both sides' control period) and ``mode``.
+Sections ``[scenario]`` (omega0, duration_s, disturbance, seed, well), ``[mwd]``
+(with its ``profile``), ``[faults]``, ``[actuator]``, ``[top_drive]`` and ``[surface]`` go to
+the plant; ``[law]`` (with ``sensing``), ``[safety]`` and ``[clock]`` to the controller; ``[loop]`` holds ``rate_hz`` (both sides' control period) and ``mode``.
 Ports, paths and the transport are the harness's to fill in.  Built-in scenarios live in
 ``hil/scenarios/`` and are named by file stem.
 """
@@ -19,8 +19,8 @@ from controller.config import ControllerConfig
 from controller.settings import SettingsError, from_mapping
 from plant_emulator.config import PlantConfig
 
-PLANT_SECTIONS = ("scenario", "mwd", "faults", "actuator", "top_drive")
-CONTROLLER_SECTIONS = ("law", "safety")
+PLANT_SECTIONS = ("scenario", "mwd", "faults", "actuator", "top_drive", "surface")
+CONTROLLER_SECTIONS = ("law", "safety", "clock")
 
 
 @dataclass(frozen=True)

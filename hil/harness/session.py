@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from hil.harness.scenario import Scenario
-from hil.studies.metrics import METRIC_KEYS, summarize, tracking
+from hil.studies.metrics import METRIC_KEYS, sensing_summary, summarize, tracking
 
 READY_TIMEOUT_S = 60.0
 STOP_TIMEOUT_S = 10.0
@@ -378,4 +378,5 @@ def summarize_run(out: Path, requested: float | None = None) -> dict[str, Any]:
         )
     }
     summary["plant"] = plant
+    summary.update(sensing_summary(controller, plant))
     return summary

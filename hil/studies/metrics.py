@@ -19,6 +19,7 @@ Against the request z_ref (:func:`tracking`), over the whole run from engagement
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -92,4 +93,20 @@ def tracking(
         "peak_surface_torque": float(np.max(np.abs(surface_torque))),
         "settle_s": settle,
         "stuck_s": float(np.sum(dt[np.abs(bit_speed) <= STICK_SPEED_RAD_S])),
+    }
+
+
+SENSING_KEYS = ("sensing", "mwd_profile", "mwd_clock_offset_estimate_s")
+
+
+def sensing_summary(controller: dict[str, Any], plant: dict[str, Any]) -> dict[str, Any]:
+    """Where the run's bit speed came from, from the services' statistics: the sensing
+    mode, the MWD profile and the tool clock's offset estimate [s] (None: no MWD data)."""
+    clock = controller.get("tool_clock") or {}
+    heard = bool(clock.get("replies")) or bool(controller.get("accepted"))
+    return {
+        "sensing": controller.get("sensing"),
+        "mwd_profile": plant.get("mwd_profile"),
+        "mwd_clock_offset_estimate_s": clock.get("offset_estimate_s") if heard else None,
+        "mwd_clock_method": clock.get("method"),
     }
