@@ -38,6 +38,7 @@ METHODS = ("two_way", "one_way", "none")
 PROBE_ID_MODULO = 256  # the DBC's ProbeId
 FAST_PROBES = 10
 ONE_WAY_WINDOW_NS = 60_000_000_000  # the least delayed sample of the last minute
+MAX_ONE_WAY_NS = 1_800_000_000_000  # half an hour: the CAN stamps' unwrap range
 
 
 @dataclass(frozen=True)
@@ -182,6 +183,8 @@ class ToolClock:
         s = self.settings
         if s.method == "none" or (s.method == "two_way" and self.replies > 0):
             return []
+        if abs(tool_ns - arrival_ns) > MAX_ONE_WAY_NS:
+            return []  # no tool clock is that far off: a forged or corrupted stamp
         self._one_way.append((arrival_ns, tool_ns - arrival_ns))
         while self._one_way and self._one_way[0][0] < arrival_ns - ONE_WAY_WINDOW_NS:
             self._one_way.popleft()

@@ -168,7 +168,9 @@ class ControllerCore:
             return False
         self.gate.accept(arrival_ns)
         self.latency.add((arrival_ns - t_sample_ns) * 1e-9)
-        self.stuck_mwd.observe(t_sample_ns, bit_speed, self.surface_speed)
+        self.stuck_mwd.observe(
+            t_sample_ns, bit_speed, self.surface_speed, self.settings.stick_threshold
+        )
         if fused and not self.stuck_mwd.stuck:
             self._to_fuse.append((t_sample_ns, bit_speed))
             self._fuse_due()

@@ -100,6 +100,11 @@ class ControllerRuntime:
         self.probe_clock(now_ns)
         return arrived
 
+    @property
+    def waiting_for_clock(self) -> int:
+        """Samples kept until the tool's clock is known."""
+        return len(self._waiting)
+
     def probe_clock(self, now_ns: int) -> None:
         if not self._clock_started:
             self.clock.start_ns = now_ns
@@ -166,6 +171,8 @@ class ControllerRuntime:
         else:
             if math.isfinite(reading.bit_speed) and reading.status == MWD_STATUS_OK:
                 self._events.extend(self.clock.on_sample(reading.t_ns, now_ns))
+            if len(self._waiting) == self._waiting.maxlen:
+                self.core.reject("clock_unknown")  # the oldest waiting sample goes
             self._waiting.append((reading, now_ns))
         if self.clock.reliable:
             while self._waiting:
@@ -234,5 +241,5 @@ class ControllerRuntime:
             "measurement_to_command_ms": self.measurement_to_command.summary(),
             "source_names": CommandSource.NAMES,
             "tool_clock": self.clock.summary(self.core.last_tick_ns or 0),
-            "mwd_waiting_for_clock": len(self._waiting),
+            "mwd_waiting_for_clock": self.waiting_for_clock,
         }

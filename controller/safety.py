@@ -33,7 +33,15 @@ from controller.wire import MWD_STATUS_OK, CommandSource
 SURFACE_SILENT = "surface_silent"  # a law that reads the surface signals has none fresh
 IMPLAUSIBLE = "implausible"  # the surface observer gives a bit speed outside the range
 MWD_STUCK = "mwd_stuck"  # the MWD repeats one value while the surface moves
-REJECT_REASONS = ("non_finite", "out_of_range", "too_old", "future", "duplicate", "tool_fault")
+REJECT_REASONS = (
+    "non_finite",
+    "out_of_range",
+    "too_old",
+    "future",
+    "duplicate",
+    "tool_fault",
+    "clock_unknown",  # dropped while waiting for the tool's clock (the queue was full)
+)
 
 
 class MeasurementGate:
@@ -76,8 +84,9 @@ class MeasurementGate:
 
 
 class StuckSignal:
-    """An MWD stream stuck at one value: the same reading for ``after_s`` and
-    ``min_samples`` samples while the string-top speed moved by more than ``MOVED``."""
+    """An MWD stream stuck at one value: the same reading (not a stuck bit's 0) for
+    ``after_s`` and ``min_samples`` samples while the string-top speed moved by more than
+    ``MOVED``."""
 
     MOVED = 0.5  # rad/s
 
@@ -90,8 +99,9 @@ class StuckSignal:
         self.low = self.high = math.nan
         self.stuck = False
 
-    def observe(self, t_ns: int, value: float, surface_speed: float) -> None:
-        if value != self.value:
+    def observe(self, t_ns: int, value: float, surface_speed: float, floor: float) -> None:
+        """One accepted sample; a stuck bit (|value| <= ``floor``) reads 0 for good reason."""
+        if value != self.value or abs(value) <= floor:
             self.value, self.since_ns, self.count = value, t_ns, 0
             self.low = self.high = surface_speed
             self.stuck = False

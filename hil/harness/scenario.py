@@ -2,7 +2,8 @@
 
 Sections ``[scenario]`` (omega0, duration_s, disturbance, seed, well), ``[mwd]``
 (with its ``profile``), ``[faults]``, ``[actuator]``, ``[top_drive]`` and ``[surface]`` go to
-the plant; ``[law]`` (with ``sensing``), ``[safety]`` and ``[clock]`` to the controller; ``[loop]`` holds ``rate_hz`` (both sides' control period) and ``mode``.
+the plant; ``[law]`` (with ``sensing``), ``[safety]`` and ``[clock]`` to the controller;
+``[loop]`` holds ``rate_hz`` (both sides' control period) and ``mode``.
 Ports, paths and the transport are the harness's to fill in.  Built-in scenarios live in
 ``hil/scenarios/`` and are named by file stem.
 """

@@ -46,7 +46,8 @@ def _runtime(transport):
 
 def _accounted(runtime):
     core = runtime.core
-    return runtime.malformed + runtime.loads_frames + core.accepted + sum(core.rejected.values())
+    counted = runtime.malformed + runtime.loads_frames + core.accepted + sum(core.rejected.values())
+    return counted + runtime.waiting_for_clock
 
 
 def _drive(runtime, mwd, commands, items):
