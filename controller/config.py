@@ -52,7 +52,7 @@ class LawSettings:
     fusion_time_s: float = 10.0  # fused: time constant of the observer's bias estimate
     fusion_window_s: float = 5.0  # fused: how far the MWD's instant may be off, either side
     fusion_max_bias_rad_s: float = 1.0  # fused: a larger MWD - observer residual is refused
-    observer_smoothing_s: float = 0.15  # low-pass of the observed z (tau errors at high f)
+    observer_smoothing_s: float = 0.05  # low-pass of the observed z (tau errors at high f)
     tuning: Any = None
 
     def __post_init__(self) -> None:

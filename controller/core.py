@@ -57,6 +57,7 @@ class TickResult:
     source: int
     events: list[str] = field(default_factory=list)
     published: bool = True
+    z_t_ns: int = 0  # the instant z_delayed describes (t - tau + lead, or earlier)
 
 
 class ControllerCore:
@@ -256,7 +257,8 @@ class ControllerCore:
         published = self.policy.publishes(source, self.top_drive_speed is not None)
         self.limiter.commit(command, published)
         self.source_counts[CommandSource.NAMES[source]] += 1
-        return TickResult(now_ns, command, u, value.z, value.zdot, source, events, published)
+        z_t = value.t_ns if value.t_ns is not None else now_ns - self.tau_ns + self.lead_ns
+        return TickResult(now_ns, command, u, value.z, value.zdot, source, events, published, z_t)
 
     def _law_inputs(self, now_ns: int) -> tuple[DelayedValue, bool]:
         """z, z' at t - tau (NaN for a law on surface signals alone) and whether the data

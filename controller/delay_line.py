@@ -38,6 +38,7 @@ class DelayedValue:
     kind: str
     samples: int
     reason: str = ""
+    t_ns: int | None = None  # the instant z describes when it is not the one asked for
 
 
 class DelayLine:

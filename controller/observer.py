@@ -16,14 +16,16 @@ the observer sees transients smaller than they are; a bias of the speed sensor p
 straight through (what ``fused`` sensing removes with the MWD).
 
 Samples are pushed with the instant they were taken in on the controller's clock; the
-observed z is kept in a :class:`~controller.delay_line.DelayLine` at bit time t - tau, from
-which the controller reads z and z' like it reads the MWD's.
+observed z is kept in a :class:`~controller.delay_line.DelayLine` at bit time t - tau (less
+the smoothing's lag), from which the controller reads z and z' like it reads the MWD's;
+the value says which instant it describes when that is earlier than asked.
 """
 
 from __future__ import annotations
 
 import bisect
 from collections import deque
+from dataclasses import replace
 
 from controller.delay_line import DelayedValue, DelayLine
 
@@ -40,6 +42,7 @@ class SurfaceObserver:
         self.impedance = impedance
         self.smoothing_ns = smoothing_s * 1e9
         self._smoothed: float | None = None
+        self._last_bit_t: int | None = None
         self.tau_ns = round(tau_s * 1e9)
         self._t: deque[int] = deque()
         self._down: deque[float] = deque()
@@ -62,16 +65,20 @@ class SurfaceObserver:
         back = self._down_at(t_ns - 2 * self.tau_ns)
         if back is not None:
             bit_t = t_ns - self.tau_ns
-            self.line.push(bit_t, self._smooth(bit_t, up + back))
-            self.newest_ns = bit_t
+            smoothed = self._smooth(bit_t, up + back)
+            # a first-order low-pass delays a slow signal by its time constant: the value
+            # is the bit's at bit_t - smoothing, and is filed there
+            self.line.push(bit_t - round(self.smoothing_ns), smoothed)
+            self.newest_ns = bit_t - round(self.smoothing_ns)
+            self._last_bit_t = bit_t
 
     def _smooth(self, bit_t: int, z: float) -> float:
         """A first-order low-pass of ``smoothing_s``: a tau estimate off by d makes the
         observer's error at frequency f about 4 pi f d times the wave there."""
-        if self._smoothed is None or self.newest_ns is None or self.smoothing_ns <= 0.0:
+        if self._smoothed is None or self._last_bit_t is None or self.smoothing_ns <= 0.0:
             self._smoothed = z
             return z
-        dt = bit_t - self.newest_ns
+        dt = bit_t - self._last_bit_t
         self._smoothed += (z - self._smoothed) * dt / (self.smoothing_ns + dt)
         return self._smoothed
 
@@ -88,7 +95,8 @@ class SurfaceObserver:
         return self._down[i - 1] + w * (self._down[i] - self._down[i - 1])
 
     def evaluate(self, t_query_ns: int) -> DelayedValue:
-        """z and z' at ``t_query_ns`` (bit time), at most the newest observed instant."""
+        """z and z' at ``t_query_ns`` (bit time), or at the newest observed instant when that
+        is earlier; ``t_ns`` says which."""
         if self.newest_ns is not None:
             t_query_ns = min(t_query_ns, self.newest_ns)
-        return self.line.evaluate(t_query_ns)
+        return replace(self.line.evaluate(t_query_ns), t_ns=t_query_ns)

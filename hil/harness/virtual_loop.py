@@ -31,6 +31,8 @@ class VirtualRun:
     summary: dict[str, Any]
     controller: ControllerRuntime
     plant: PlantEmulator
+    events: list[tuple[float, str]]  # (t [s], text): what the controller said, in order
+    ticks: np.ndarray  # per tick: t [s], command, z_delayed, zdot_delayed, source, z's t [s]
 
 
 def run_virtual(
@@ -78,6 +80,8 @@ def run_in_process(
     period_ns = round(1e9 / ctl_cfg.loop.rate_hz)
     end_ns = int(plant_cfg.scenario.duration_s * 1e9)
     t_ns, seq = 0, 0
+    events: list[tuple[float, str]] = []
+    ticks = []
     while t_ns < end_ns:
         t_ns += period_ns
         plant.advance_to(t_ns)
@@ -85,7 +89,18 @@ def run_in_process(
         if tamper is not None:
             tamper(t_ns, mwd_wire)
         runtime.poll_inputs(t_ns)
-        runtime.step(t_ns, seq)
+        result = runtime.step(t_ns, seq)
+        events.extend((t_ns * 1e-9, text) for text in result.events)
+        ticks.append(
+            (
+                t_ns * 1e-9,
+                result.command,
+                result.z_delayed,
+                result.zdot_delayed,
+                float(result.source),
+                result.z_t_ns * 1e-9,
+            )
+        )
         plant.poll_commands(seq)
         seq += 1
     records = plant.records()
@@ -96,4 +111,4 @@ def run_in_process(
         t, z, torque = records["t"], records["bit_speed"], records["surface_torque"]
         summary.update(tracking(t, z, torque, ctl_cfg.law.setpoint))
     summary.update(sensing_summary(runtime.stats(), plant.stats()))
-    return VirtualRun(records, summary, runtime, plant)
+    return VirtualRun(records, summary, runtime, plant, events, np.array(ticks))
