@@ -9,9 +9,11 @@ t2 at the instant the probe arrived; the reply arrives at t4.  Then
     offset = t2 - (t1 + t4) / 2,   exact when the downlink and uplink latencies are equal;
 
 a latency asymmetry a = d_down - d_up biases it by a / 2 (the residual of the method).
-Replies whose round trip is within ``rtt_slack_s`` of the shortest seen are kept (the
-longer ones were queued); the offset and its drift are the least-squares line through the
-last ``window`` of them (two minutes at 1 Hz: jitter of a few ms then costs a few ppm).  A
+Replies whose round trip is within ``rtt_slack_s`` (3 ms) of the shortest seen are kept
+(the longer ones were queued, or read late by a loop that polls at its period); the offset and its drift are the least-squares line through the
+last ``window`` of them (two minutes at 1 Hz: jitter of a few ms then costs a few ppm; no
+drift is fitted over less than 30 s).  Selecting the least delayed replies biases the
+offset by half the uplink's jitter below its median when the downlink has none.  A
 reply far from that line (``step_s``), confirmed by the next one, is a step of the tool's
 clock: an event, and the line restarts from the new points.  The estimate is ``reliable``
 with three points whose standard error (scatter / sqrt(n)) is below ``tolerance_s``; until
@@ -37,6 +39,7 @@ from controller.wire import ClockProbe
 METHODS = ("two_way", "one_way", "none")
 PROBE_ID_MODULO = 256  # the DBC's ProbeId
 FAST_PROBES = 10
+DRIFT_SPAN_S = 30.0  # a drift is fitted over at least this much of the probes' history
 ONE_WAY_WINDOW_NS = 60_000_000_000  # the least delayed sample of the last minute
 MAX_ONE_WAY_NS = 1_800_000_000_000  # half an hour: the CAN stamps' unwrap range
 
@@ -48,7 +51,7 @@ class ClockSyncSettings:
     method: str = "two_way"
     probe_interval_s: float = 1.0
     window: int = 120
-    rtt_slack_s: float = 0.02
+    rtt_slack_s: float = 0.003
     tolerance_s: float = 0.002
     step_s: float = 0.05
     one_way_after_s: float = 3.0
@@ -168,7 +171,7 @@ class ToolClock:
         mean_x, mean_y = sum(xs) / n, sum(ys) / n
         sxx = sum((x - mean_x) ** 2 for x in xs)
         slope = 0.0
-        if n >= 5 and sxx > 25.0:  # a drift needs a span: 5 points over several seconds
+        if n >= 5 and xs[-1] - xs[0] >= DRIFT_SPAN_S and sxx > 0.0:
             slope = sum((x - mean_x) * (y - mean_y) for x, y in zip(xs, ys, strict=True)) / sxx
         at_ref = mean_y - slope * mean_x
         residuals = [y - (at_ref + slope * x) for x, y in zip(xs, ys, strict=True)]

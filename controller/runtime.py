@@ -89,15 +89,13 @@ class ControllerRuntime:
         self.last_result: TickResult | None = None
 
     def poll_inputs(self, now_ns: int) -> int:
-        """Drain every channel, surface first; returns how many MWD items arrived.  Sends
-        the tool a clock probe when one is due."""
+        """Drain every channel, surface first; returns how many MWD items arrived."""
         self._drain_surface(now_ns)
         arrived = 0
         while (item := self.mwd.recv(0.0)) is not None:
             arrived += 1
             self._ingest_mwd(item, now_ns)
         self.frames_received += arrived
-        self.probe_clock(now_ns)
         return arrived
 
     @property
@@ -187,8 +185,10 @@ class ControllerRuntime:
             self._pending_sample_ns.append(t_ns)
 
     def step(self, now_ns: int, seq: int, lateness_s: float = 0.0) -> TickResult:
-        """One control period at ``now_ns``: evaluate, publish, trace."""
+        """One control period at ``now_ns``: probe the tool's clock when due, evaluate,
+        publish, trace."""
         started = time.perf_counter()
+        self.probe_clock(now_ns)
         result = self.core.tick(now_ns)
         if self._events:
             result.events[:0] = self._events

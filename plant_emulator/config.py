@@ -73,6 +73,7 @@ class PlantTraceSettings(TraceSettings):
 
     rrd_path: str = "plant.rrd"
     trace_path: str = ""  # .npz of the true signals, for the harness's metrics
+    mwd_log_path: str = ""  # memory-mode MWD: the tool's log, CSV, written at the end
 
 
 @dataclass(frozen=True)

@@ -110,6 +110,8 @@ class MwdTool:
         self.period_ns = round(1e9 / settings.sample_rate_hz)
         self._next_sample_ns = 0
         self._rng = random.Random(settings.seed)
+        # replies draw their jitter apart: when a probe is taken must not shift the samples'
+        self._reply_rng = random.Random(settings.seed + 1_000_003)
         self._in_flight: list[tuple[int, int, BitMeasurement | ClockReply]] = []
         self._order = 0
         self.probes_answered = 0
@@ -153,10 +155,10 @@ class MwdTool:
         z = bit_speed + (rng.gauss(0.0, s.noise_rad_s) if s.noise_rad_s > 0 else 0.0)
         z = round(z / s.quantum_rad_s) * s.quantum_rad_s
         m = BitMeasurement(self.tool_ns(t_ns), self.seq, z, torque_on_bit, weight_on_bit)
-        self._send_up(t_ns, m)
+        self._send_up(t_ns, m, rng)
 
-    def _send_up(self, t_ns: int, item: BitMeasurement | ClockReply) -> None:
-        s, rng = self.settings, self._rng
+    def _send_up(self, t_ns: int, item: BitMeasurement | ClockReply, rng: random.Random) -> None:
+        s = self.settings
         delay = s.latency_s + (rng.uniform(-s.jitter_s, s.jitter_s) if s.jitter_s > 0 else 0.0)
         self._order += 1
         deliver = t_ns + max(0, int(delay * 1e9))
@@ -181,7 +183,7 @@ class MwdTool:
             return
         arrival = sent_ns + int(self.settings.downlink_s * 1e9)
         self.probes_answered += 1
-        self._send_up(arrival, ClockReply(self.tool_ns(arrival), probe_id))
+        self._send_up(arrival, ClockReply(self.tool_ns(arrival), probe_id), self._reply_rng)
 
     def due(self, t_ns: int) -> list[BitMeasurement | ClockReply]:
         """Samples whose delivery time has come, in delivery order."""

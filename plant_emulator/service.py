@@ -89,11 +89,20 @@ def run(config: PlantConfig, stop: threading.Event) -> dict[str, Any]:
         finally:
             if config.trace.trace_path:
                 np.savez(config.trace.trace_path, **emulator.records())  # type: ignore[arg-type]
+            if config.mwd.keeps_log and config.trace.mwd_log_path:
+                write_memory_log(config.trace.mwd_log_path, emulator.mwd.log)
     stats = {**emulator.stats(), **extra, "trace": res.trace.stats()}
     if isinstance(mwd, FaultInjector):
         stats["link_faults"] = mwd.counts
     write_stats(config.trace.stats_path, stats)
     return stats
+
+
+def write_memory_log(path: str, log: list[tuple[int, float]]) -> None:
+    """The memory-mode tool's log as it is read out after the run: tool time, bit speed."""
+    table = np.array(log, dtype=float).reshape(-1, 2)
+    table[:, 0] *= 1e-9
+    np.savetxt(path, table, delimiter=",", header="tool_time_s,bit_speed", comments="")
 
 
 def _lockstep(

@@ -187,6 +187,7 @@ def service_configs(
         "rrd_path": str(d / "plant.rrd"),
         "recording_id": layout.recording_id,
         "trace_path": str(d / "plant_trace.npz"),
+        "mwd_log_path": str(d / "mwd_memory_log.csv"),
         "stats_path": str(d / "plant_stats.json"),
         "epoch_ns": layout.epoch_ns,
     }

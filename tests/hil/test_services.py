@@ -95,3 +95,41 @@ def test_two_lockstep_demo_runs_are_bit_identical_and_match_simulate(tmp_path):
     z = planted[0]["bit_speed"]
     z_offline = np.interp(planted[0]["t"], offline.t, offline.bit_speed)
     assert float(np.sqrt(np.mean((z - z_offline) ** 2))) < 0.01 * float(np.ptp(z))
+
+
+@pytest.mark.parametrize("transport", ["can", "zenoh"])
+def test_services_estimate_the_tool_clock_over_the_link(tmp_path, transport):
+    """The controller service probes the plant's tool over the real link (CAN frames on the
+    python-can-remote bus, or a Zenoh key) and files its stamps on its own clock."""
+    scenario = scenario_from_mapping(
+        {
+            "scenario": {"omega0": 10.0, "duration_s": 20.0},
+            "law": {"mode": "product", "setpoint": 8.0},
+            "mwd": {"latency_s": 0.03, "clock_offset_s": 1.0},
+            "loop": {"rate_hz": 100.0},
+        },
+        "clock",
+    )
+    summary = run_hil(scenario, transport, tmp_path)
+    assert summary["mwd_clock_offset_estimate_s"] == pytest.approx(1.0, abs=0.005)
+    assert (summary["sensing"], summary["mwd_profile"]) == ("mwd", "wired_pipe")
+    assert summary["stick_slip"] is False
+    assert summary["bit_speed_mean"] == pytest.approx(8.0, rel=0.01)
+
+
+def test_a_memory_tool_sends_nothing_and_leaves_its_log(tmp_path):
+    scenario = scenario_from_mapping(
+        {
+            "scenario": {"omega0": 10.0, "duration_s": 10.0},
+            "law": {"mode": "product", "setpoint": 8.0, "sensing": "surface"},
+            "mwd": {"profile": "memory", "clock_offset_s": 2.0},
+            "loop": {"rate_hz": 100.0},
+        },
+        "memory",
+    )
+    summary = run_hil(scenario, "can", tmp_path)
+    assert summary["mwd_profile"] == "memory"
+    assert summary["mwd_clock_offset_estimate_s"] is None
+    log = np.loadtxt(tmp_path / "mwd_memory_log.csv", delimiter=",", skiprows=1)
+    assert log.shape[0] == pytest.approx(200 * 10, abs=3)  # every sample, on the tool's clock
+    assert log[0, 0] == pytest.approx(2.0, abs=0.01)
