@@ -9,11 +9,12 @@ t2 at the instant the probe arrived; the reply arrives at t4.  Then
     offset = t2 - (t1 + t4) / 2,   exact when the downlink and uplink latencies are equal;
 
 a latency asymmetry a = d_down - d_up biases it by a / 2 (the residual of the method).
-Replies whose round trip is within ``rtt_slack_s`` (3 ms) of the shortest seen are kept
-(the longer ones were queued, or read late by a loop that polls at its period); the offset and its drift are the least-squares line through the
-last ``window`` of them (two minutes at 1 Hz: jitter of a few ms then costs a few ppm; no
-drift is fitted over less than 30 s).  Selecting the least delayed replies biases the
-offset by half the uplink's jitter below its median when the downlink has none.  A
+Replies whose round trip is within ``rtt_slack_s`` (3 ms) of the shortest of the last 20
+are kept (the longer ones were queued, or read late by a loop that polls at its period); the
+offset and its drift are the least-squares line through the last ``window`` of them (two
+minutes at 1 Hz: jitter of a few ms then costs a few ppm; no drift is fitted over less
+than 30 s).  Selecting the least delayed replies biases the offset by up to half the
+uplink's jitter when the downlink has none.  A
 reply far from that line (``step_s``), confirmed by the next one, is a step of the tool's
 clock: an event, and the line restarts from the new points.  The estimate is ``reliable``
 with three points whose standard error (scatter / sqrt(n)) is below ``tolerance_s``; until
@@ -39,6 +40,7 @@ from controller.wire import ClockProbe
 METHODS = ("two_way", "one_way", "none")
 PROBE_ID_MODULO = 256  # the DBC's ProbeId
 FAST_PROBES = 10
+RTT_MEMORY = 20  # the shortest round trip is taken over the last 20 replies
 DRIFT_SPAN_S = 30.0  # a drift is fitted over at least this much of the probes' history
 ONE_WAY_WINDOW_NS = 60_000_000_000  # the least delayed sample of the last minute
 MAX_ONE_WAY_NS = 1_800_000_000_000  # half an hour: the CAN stamps' unwrap range
@@ -92,6 +94,7 @@ class ToolClock:
         self._points: deque[Exchange] = deque(maxlen=settings.window)
         self._suspect: Exchange | None = None
         self._min_rtt_ns: int | None = None
+        self._rtts: deque[int] = deque(maxlen=RTT_MEMORY)
         self._line: tuple[float, float, int] | None = None  # offset at ref, slope, ref
         self._one_way: deque[tuple[int, int]] = deque()
         self._last_reply_ns: int | None = None
@@ -124,7 +127,10 @@ class ToolClock:
         x = Exchange(
             (sent + arrival_ns) // 2, tool_ns - (sent + arrival_ns) // 2, arrival_ns - sent
         )
-        self._min_rtt_ns = x.rtt_ns if self._min_rtt_ns is None else min(self._min_rtt_ns, x.rtt_ns)
+        # the shortest round trip of the recent replies: a lucky early one must not shut out
+        # all that follow
+        self._rtts.append(x.rtt_ns)
+        self._min_rtt_ns = min(self._rtts)
         if x.rtt_ns > self._min_rtt_ns + self.settings.rtt_slack_s * 1e9:
             return []  # queued somewhere: its midpoint is not the tool's instant
         return self._accept(x)
