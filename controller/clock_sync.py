@@ -41,7 +41,9 @@ METHODS = ("two_way", "one_way", "none")
 PROBE_ID_MODULO = 256  # the DBC's ProbeId
 FAST_PROBES = 10
 RTT_MEMORY = 20  # the shortest round trip is taken over the last 20 replies
-DRIFT_SPAN_S = 30.0  # a drift is fitted over at least this much of the probes' history
+DRIFT_SPAN_S = 30.0
+OUTLIER_SIGMAS = 4.0  # an exchange this many robust sigmas off the line is dropped
+MAD_TO_SIGMA = 1.4826  # a drift is fitted over at least this much of the probes' history
 ONE_WAY_WINDOW_NS = 60_000_000_000  # the least delayed sample of the last minute
 MAX_ONE_WAY_NS = 1_800_000_000_000  # half an hour: the CAN stamps' unwrap range
 
@@ -70,6 +72,22 @@ class ClockSyncSettings:
         require_in("clock.one_way_after_s", self.one_way_after_s, 0.0, 3600.0, lo_open=True)
         require_in("clock.link_latency_s", self.link_latency_s, 0.0, 60.0)
         require_in("clock.max_pending", float(self.max_pending), 1.0, 1e7)
+
+
+def _line(pts: list[Exchange]) -> tuple[float, float, int, list[float]]:
+    """Least squares offset = at_ref + slope (t - ref) [ns, ns/s], ref the newest midpoint;
+    flat unless the points span ``DRIFT_SPAN_S``.  With the residuals."""
+    ref = pts[-1].mid_ns
+    xs = [(p.mid_ns - ref) * 1e-9 for p in pts]
+    ys = [float(p.offset_ns) for p in pts]
+    n = len(pts)
+    mean_x, mean_y = sum(xs) / n, sum(ys) / n
+    sxx = sum((x - mean_x) ** 2 for x in xs)
+    slope = 0.0
+    if n >= 5 and xs[-1] - xs[0] >= DRIFT_SPAN_S and sxx > 0.0:
+        slope = sum((x - mean_x) * (y - mean_y) for x, y in zip(xs, ys, strict=True)) / sxx
+    at_ref = mean_y - slope * mean_x
+    return at_ref, slope, ref, [y - (at_ref + slope * x) for x, y in zip(xs, ys, strict=True)]
 
 
 @dataclass(frozen=True)
@@ -169,18 +187,17 @@ class ToolClock:
         return events
 
     def _fit(self) -> None:
-        pts = list(self._points)
-        ref = pts[-1].mid_ns
-        xs = [(p.mid_ns - ref) * 1e-9 for p in pts]
-        ys = [float(p.offset_ns) for p in pts]
-        n = len(pts)
-        mean_x, mean_y = sum(xs) / n, sum(ys) / n
-        sxx = sum((x - mean_x) ** 2 for x in xs)
-        slope = 0.0
-        if n >= 5 and xs[-1] - xs[0] >= DRIFT_SPAN_S and sxx > 0.0:
-            slope = sum((x - mean_x) * (y - mean_y) for x, y in zip(xs, ys, strict=True)) / sxx
-        at_ref = mean_y - slope * mean_x
-        residuals = [y - (at_ref + slope * x) for x, y in zip(xs, ys, strict=True)]
+        """The line through the kept exchanges; those far off it (a startup hiccup of the
+        link) are dropped from the window, so that they cannot keep it unreliable."""
+        for _ in range(2):
+            at_ref, slope, ref, residuals = _line(list(self._points))
+            spread = sorted(abs(r) for r in residuals)[len(residuals) // 2] * MAD_TO_SIGMA
+            limit = max(OUTLIER_SIGMAS * spread, self.settings.tolerance_s * 1e9)
+            keep = [p for p, r in zip(self._points, residuals, strict=True) if abs(r) <= limit]
+            if len(keep) == len(self._points) or len(keep) < 3:
+                break
+            self._points = deque(keep, maxlen=self.settings.window)
+        n = len(residuals)
         self.scatter_ns = math.sqrt(sum(r * r for r in residuals) / n)
         self._line = (at_ref, slope, ref)
         standard_error = self.scatter_ns / math.sqrt(n)

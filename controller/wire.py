@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 import struct
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from functools import lru_cache
 from importlib import resources
 from typing import Any, ClassVar
@@ -67,6 +67,14 @@ class _Packed:
     def _pack(self, *fields: Any) -> bytes:
         return self._struct().pack(self.MAGIC, self.VERSION, *fields)
 
+    def encode(self) -> bytes:
+        """The fields in declaration order (the dataclass's)."""
+        return self._pack(*(getattr(self, f.name) for f in fields(self)))  # type: ignore[arg-type]
+
+    @classmethod
+    def decode(cls, payload: bytes) -> Any:
+        return cls(*cls._unpack(payload))
+
     @classmethod
     def _unpack(cls, payload: bytes) -> tuple[Any, ...]:
         s = cls._struct()
@@ -115,13 +123,6 @@ class ClockProbe(_Packed):
     t_ns: int
     probe_id: int
 
-    def encode(self) -> bytes:
-        return self._pack(self.t_ns, self.probe_id)
-
-    @classmethod
-    def decode(cls, payload: bytes) -> ClockProbe:
-        return cls(*cls._unpack(payload))
-
 
 @dataclass(frozen=True)
 class ClockReply(_Packed):
@@ -132,13 +133,6 @@ class ClockReply(_Packed):
 
     tool_ns: int
     probe_id: int
-
-    def encode(self) -> bytes:
-        return self._pack(self.tool_ns, self.probe_id)
-
-    @classmethod
-    def decode(cls, payload: bytes) -> ClockReply:
-        return cls(*cls._unpack(payload))
 
 
 @dataclass(frozen=True)
