@@ -188,3 +188,18 @@ def test_a_law_that_gives_a_non_finite_command_latches_the_fallback():
     assert len(latched) == 1  # one event, no flood
     assert results[-1].source == CommandSource.FALLBACK
     assert results[-1].command == pytest.approx(10.0)
+
+
+def test_an_implausible_observer_falls_back_with_an_event():
+    """Surface sensing: a string-top speed of 400 rad/s makes the observed bit speed leave
+    [bit_speed_min, bit_speed_max]; the controller falls back and says why."""
+    law = LawSettings(mode="product", setpoint=5.0, sensing="surface")
+    core = ControllerCore(law, SafetySettings(), PERIOD)
+    results = []
+    for now in range(0, 3000, 5):
+        speed = 5.0 if now < 2000 else 400.0
+        core.observe_surface(speed + 3.8, speed, 7600.0, now * MS)
+        results.append(core.tick(now * MS))
+    assert results[1900 // 5].source in (CommandSource.FEEDBACK, CommandSource.STALL_GUARD)
+    assert results[-1].source == CommandSource.FALLBACK
+    assert any("implausible" in e for r in results for e in r.events)
