@@ -6,6 +6,7 @@ gives it in-memory ones.  Every malformed payload or frame is counted, never rai
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import time
@@ -69,7 +70,10 @@ class ControllerRuntime:
         self.mwd = mwd
         self.link = mwd_link(config.mwd.transport)
         self.downlink = downlink  # clock probes to the tool (None: the tool is not asked)
-        self.clock = ToolClock(config.clock)
+        # replies are read at the loop's ticks: up to a period late, which the round-trip
+        # filter must allow for
+        slack = max(config.clock.rtt_slack_s, self.period_s + config.clock.rtt_slack_s)
+        self.clock = ToolClock(dataclasses.replace(config.clock, rtt_slack_s=slack))
         self._clock_started = False
         self._waiting: deque[tuple[BitReading, int]] = deque(maxlen=config.clock.max_pending)
         self._events: list[str] = []
