@@ -9,9 +9,9 @@ t2 at the instant the probe arrived; the reply arrives at t4.  Then
     offset = t2 - (t1 + t4) / 2,   exact when the downlink and uplink latencies are equal;
 
 a latency asymmetry a = d_down - d_up biases it by a / 2 (the residual of the method).
-Replies whose round trip is within ``rtt_slack_s`` (3 ms) of the shortest of the last 20
-are kept (the longer ones were queued, or read late by a loop that polls at its period); the
-offset and its drift are the least-squares line through the last ``window`` of them (two
+Replies whose round trip is within ``rtt_slack_s`` (the runtime adds its loop period to
+the 3 ms default) of the shortest of the last 20 are kept (the longer ones were queued);
+the offset and its drift are the least-squares line through the last ``window`` of them (two
 minutes at 1 Hz: jitter of a few ms then costs a few ppm; no drift is fitted over less
 than 30 s).  Selecting the least delayed replies biases the offset by up to half the
 uplink's jitter when the downlink has none.  A
