@@ -20,7 +20,7 @@ from controller.config import SafetySettings
 from controller.settings import parse_override
 from controller.well import Well, WellError, load_well
 from hil.studies.compare import CASES, CONTROLLERS, DURATION_S, ENGAGEMENT_SPEED, SETPOINTS
-from hil.studies.metrics import summarize, tracking
+from hil.studies.metrics import run_metrics
 from hil.studies.simulate import (
     ENGINES,
     OPEN_LOOP,
@@ -81,11 +81,14 @@ def run_simulate(
     plot_path: Path | None,
 ) -> dict[str, Any]:
     trace = simulate(well, scenario)
-    summary: dict[str, Any] = dict(summarize(trace.t, trace.bit_speed, trace.axial_y, window))
-    if scenario.requested > 0.0:
-        summary.update(
-            tracking(trace.t, trace.bit_speed, trace.surface_torque, scenario.requested, window)
-        )
+    summary = run_metrics(
+        trace.t,
+        trace.bit_speed,
+        trace.axial_y,
+        trace.surface_torque,
+        scenario.requested,
+        window,
+    )
     summary["omega0"] = scenario.omega0
     summary["controller"] = scenario.controller
     summary["setpoint"] = scenario.requested

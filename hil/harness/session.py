@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from hil.harness.scenario import Scenario
-from hil.studies.metrics import METRIC_KEYS, sensing_summary, summarize, tracking
+from hil.studies.metrics import METRIC_KEYS, run_metrics, sensing_summary
 
 READY_TIMEOUT_S = 60.0
 STOP_TIMEOUT_S = 10.0
@@ -350,11 +350,9 @@ def summarize_run(out: Path, requested: float | None = None) -> dict[str, Any]:
     with the ``requested`` bit speed, how the run met it (:func:`tracking`)."""
     if (out / "plant_trace.npz").exists():
         data = np.load(out / "plant_trace.npz")
-        summary: dict[str, Any] = dict(summarize(data["t"], data["bit_speed"], data["axial_y"]))
-        if requested is not None and requested > 0.0:
-            summary.update(
-                tracking(data["t"], data["bit_speed"], data["surface_torque"], requested)
-            )
+        summary = run_metrics(
+            data["t"], data["bit_speed"], data["axial_y"], data["surface_torque"], requested
+        )
     else:
         from hil.review.report import review
 

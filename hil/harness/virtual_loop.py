@@ -20,7 +20,7 @@ from controller.transport.channel import CountingChannel, InMemoryChannel
 from controller.transport.faults import FaultInjector
 from controller.well import Well, load_well
 from hil.harness.scenario import CONTROLLER_SECTIONS, PLANT_SECTIONS, Scenario, merge_sections
-from hil.studies.metrics import sensing_summary, summarize, tracking
+from hil.studies.metrics import run_metrics, sensing_summary
 from plant_emulator.config import PlantConfig
 from plant_emulator.emulator import PlantEmulator
 
@@ -104,11 +104,12 @@ def run_in_process(
         plant.poll_commands(seq)
         seq += 1
     records = plant.records()
-    summary: dict[str, Any] = dict(
-        summarize(records["t"], records["bit_speed"], records["axial_y"])
+    summary = run_metrics(
+        records["t"],
+        records["bit_speed"],
+        records["axial_y"],
+        records["surface_torque"],
+        ctl_cfg.law.setpoint,
     )
-    if ctl_cfg.law.setpoint > 0.0:
-        t, z, torque = records["t"], records["bit_speed"], records["surface_torque"]
-        summary.update(tracking(t, z, torque, ctl_cfg.law.setpoint))
     summary.update(sensing_summary(runtime.stats(), plant.stats()))
     return VirtualRun(records, summary, runtime, plant, events, np.array(ticks))

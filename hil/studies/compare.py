@@ -30,7 +30,7 @@ from typing import Any
 from controller.config import SafetySettings
 from controller.laws import LAWS
 from controller.well import Well
-from hil.studies.metrics import summarize, tracking
+from hil.studies.metrics import TRACKING_KEYS, run_metrics
 from hil.studies.simulate import Case, Signals, simulate
 from plant_emulator.top_drive import TopDriveSettings
 
@@ -140,12 +140,12 @@ def run_job(well: Well, job: Job) -> tuple[dict[str, Any], Signals | None]:
 
 
 def row_of(job: Job, trace: Signals) -> dict[str, Any]:
-    metrics = summarize(trace.t, trace.bit_speed, trace.axial_y)
-    track = tracking(trace.t, trace.bit_speed, trace.surface_torque, job.setpoint)
+    metrics = run_metrics(
+        trace.t, trace.bit_speed, trace.axial_y, trace.surface_torque, job.setpoint
+    )
     row: dict[str, Any] = {"controller": job.controller, "setpoint": job.setpoint, "case": job.case}
-    for key in ("stick_fraction", "ssi", "bit_speed_mean"):
+    for key in ("stick_fraction", "ssi", "bit_speed_mean", *TRACKING_KEYS):
         row[key] = metrics[key]
-    row.update(track)
     row["stick_free"] = metrics["stick_fraction"] == 0.0
     return row
 

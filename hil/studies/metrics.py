@@ -39,16 +39,22 @@ METRIC_KEYS = (
 )
 
 
-def summarize(
-    t: np.ndarray, bit_speed: np.ndarray, axial_y: np.ndarray, window_s: float | None = None
-) -> dict[str, float | bool | None]:
-    """Metrics over the last ``window_s`` seconds (default: the last half of the run)."""
+def trailing_window(t: np.ndarray, window_s: float | None) -> float:
+    """The metrics window [s]: ``window_s``, or the last half of the run when None."""
     if t.size == 0:
         raise ValueError("cannot summarise an empty run")
     span = float(t[-1] - t[0])
     window = 0.5 * span if window_s is None else float(window_s)
     if not (math.isfinite(window) and 0.0 < window <= span + 1e-12):
         raise ValueError(f"window must lie in (0, {span:g}] s, got {window_s!r}")
+    return window
+
+
+def summarize(
+    t: np.ndarray, bit_speed: np.ndarray, axial_y: np.ndarray, window_s: float | None = None
+) -> dict[str, float | bool | None]:
+    """Metrics over the last ``window_s`` seconds (default: the last half of the run)."""
+    window = trailing_window(t, window_s)
     keep = t >= t[-1] - window
     z = bit_speed[keep]
     y = axial_y[keep]
@@ -77,9 +83,7 @@ def tracking(
     """How the run met the request ``requested`` (> 0); see the module docstring."""
     if not (math.isfinite(requested) and requested > 0.0):
         raise ValueError(f"requested bit speed must be > 0, got {requested!r}")
-    window = summarize(t, bit_speed, bit_speed, window_s)["window_s"]
-    assert isinstance(window, float)
-    keep = t >= t[-1] - window
+    keep = t >= t[-1] - trailing_window(t, window_s)
     outside = np.flatnonzero(np.abs(bit_speed - requested) > SETTLE_BAND * requested)
     if outside.size == 0:
         settle: float | None = 0.0
@@ -94,6 +98,21 @@ def tracking(
         "settle_s": settle,
         "stuck_s": float(np.sum(dt[np.abs(bit_speed) <= STICK_SPEED_RAD_S])),
     }
+
+
+def run_metrics(
+    t: np.ndarray,
+    bit_speed: np.ndarray,
+    axial_y: np.ndarray,
+    surface_torque: np.ndarray,
+    requested: float | None,
+    window_s: float | None = None,
+) -> dict[str, Any]:
+    """:func:`summarize`, and :func:`tracking` when a positive bit speed was requested."""
+    metrics: dict[str, Any] = dict(summarize(t, bit_speed, axial_y, window_s))
+    if requested is not None and requested > 0.0:
+        metrics.update(tracking(t, bit_speed, surface_torque, requested, window_s))
+    return metrics
 
 
 SENSING_KEYS = ("sensing", "mwd_profile", "mwd_clock_offset_estimate_s")
