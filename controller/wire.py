@@ -101,11 +101,6 @@ class BitMeasurement(_Packed):
     torque_on_bit: float
     weight_on_bit: float
 
-    def encode(self) -> bytes:
-        return self._pack(
-            self.t_ns, self.seq, self.bit_speed, self.torque_on_bit, self.weight_on_bit
-        )
-
     @classmethod
     def decode(cls, payload: bytes) -> BitMeasurement:
         t_ns, seq, z, tob, wob = cls._unpack(payload)
@@ -147,9 +142,6 @@ class SurfaceSample(_Packed):
     surface_speed: float
     surface_torque: float
 
-    def encode(self) -> bytes:
-        return self._pack(self.t_ns, self.top_drive_speed, self.surface_speed, self.surface_torque)
-
     @classmethod
     def decode(cls, payload: bytes) -> SurfaceSample:
         t_ns, omega, speed, torque = cls._unpack(payload)
@@ -169,9 +161,6 @@ class TopDriveCommand(_Packed):
     omega: float
     source: int  # CommandSource
 
-    def encode(self) -> bytes:
-        return self._pack(self.t_ns, self.seq, self.omega, self.source)
-
     @classmethod
     def decode(cls, payload: bytes) -> TopDriveCommand:
         t_ns, seq, omega, source = cls._unpack(payload)
@@ -190,13 +179,6 @@ class ClockTick(_Packed):
     t_ns: int
     seq: int
     mwd_frames_sent: int
-
-    def encode(self) -> bytes:
-        return self._pack(self.t_ns, self.seq, self.mwd_frames_sent)
-
-    @classmethod
-    def decode(cls, payload: bytes) -> ClockTick:
-        return cls(*cls._unpack(payload))
 
 
 class CommandSource:

@@ -162,10 +162,7 @@ def write_plots(
 ) -> list[Path]:
     """SSI and the mean's error against the request per controller (nominal case), and
     the bit-speed traces at 5 rad/s."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from hil.studies.plots import plt, save_figure  # the Agg backend, set there
 
     paths = []
     nominal = [r for r in rows if r["case"] == "nominal"]
@@ -193,10 +190,8 @@ def write_plots(
             ax.grid(alpha=0.3)
         ax_err.legend(loc="lower right", fontsize=8)
         fig.suptitle("Head-to-head, default well, engagement at 10 rad/s, last 30 s of 60 s")
-        fig.tight_layout()
         path = out / "compare_ssi_error.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        save_figure(fig, path)
         paths.append(path)
     if traces:
         fig, ax = plt.subplots(figsize=(12, 4.5))
@@ -208,10 +203,8 @@ def write_plots(
         ax.set_title(f"Bit speed, request {TRACE_SETPOINT:g} rad/s")
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=8)
-        fig.tight_layout()
         path = out / f"compare_traces_{TRACE_SETPOINT:g}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        save_figure(fig, path)
         paths.append(path)
     return paths
 
