@@ -115,7 +115,6 @@ class ToolClock:
         self._rtts: deque[int] = deque(maxlen=RTT_MEMORY)
         self._line: tuple[float, float, int] | None = None  # offset at ref, slope, ref
         self._one_way: deque[tuple[int, int]] = deque()
-        self._last_reply_ns: int | None = None
         self.method = settings.method
         self.reliable = settings.method == "none"
         self.scatter_ns = 0.0
@@ -139,7 +138,6 @@ class ToolClock:
             self.replies_unmatched += 1
             return []
         self.replies += 1
-        self._last_reply_ns = arrival_ns
         if self.method == "one_way":
             self.method = "two_way"
         x = Exchange(

@@ -47,8 +47,6 @@ class SurfaceObserver:
         self._t: deque[int] = deque()
         self._down: deque[float] = deque()
         self.line = DelayLine(horizon_s=horizon_s, window_s=window_s, max_extrapolation_s=0.05)
-        self.newest_ns: int | None = None
-        self.pushed = 0
 
     def push(self, t_ns: int, surface_speed: float, surface_torque: float) -> None:
         """One surface sample taken at ``t_ns``."""
@@ -58,7 +56,6 @@ class SurfaceObserver:
         down = 0.5 * (surface_speed + surface_torque / self.impedance)
         self._t.append(t_ns)
         self._down.append(down)
-        self.pushed += 1
         while self._t and self._t[0] < t_ns - 3 * self.tau_ns:
             self._t.popleft()
             self._down.popleft()
@@ -69,7 +66,6 @@ class SurfaceObserver:
             # a first-order low-pass delays a slow signal by its time constant: the value
             # is the bit's at bit_t - smoothing, and is filed there
             self.line.push(bit_t - round(self.smoothing_ns), smoothed)
-            self.newest_ns = bit_t - round(self.smoothing_ns)
             self._last_bit_t = bit_t
 
     def _smooth(self, bit_t: int, z: float) -> float:
@@ -94,9 +90,15 @@ class SurfaceObserver:
         w = (t_ns - t0) / (t1 - t0)
         return self._down[i - 1] + w * (self._down[i] - self._down[i - 1])
 
+    @property
+    def newest_ns(self) -> int | None:
+        """The latest bit instant observed."""
+        return self.line.newest_ns
+
     def evaluate(self, t_query_ns: int) -> DelayedValue:
         """z and z' at ``t_query_ns`` (bit time), or at the newest observed instant when that
         is earlier; ``t_ns`` says which."""
-        if self.newest_ns is not None:
-            t_query_ns = min(t_query_ns, self.newest_ns)
+        newest = self.newest_ns
+        if newest is not None:
+            t_query_ns = min(t_query_ns, newest)
         return replace(self.line.evaluate(t_query_ns), t_ns=t_query_ns)

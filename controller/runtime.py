@@ -72,7 +72,7 @@ class ControllerRuntime:
         self.downlink = downlink  # clock probes to the tool (None: the tool is not asked)
         # replies are read at the loop's ticks: up to a period late, which the round-trip
         # filter must allow for
-        slack = max(config.clock.rtt_slack_s, self.period_s + config.clock.rtt_slack_s)
+        slack = self.period_s + config.clock.rtt_slack_s
         self.clock = ToolClock(dataclasses.replace(config.clock, rtt_slack_s=slack))
         self._clock_started = False
         self._waiting: deque[tuple[BitReading, int]] = deque(maxlen=config.clock.max_pending)
