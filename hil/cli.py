@@ -28,6 +28,7 @@ from hil.studies.simulate import (
     Case,
     Signals,
     controller_names,
+    signals_from_records,
     simulate,
 )
 from hil.studies.sweep import case_grid, sweep
@@ -53,12 +54,6 @@ def write_json(data: Any, path: Path | None) -> None:
     else:
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(text + "\n")
-
-
-def signals_from_records(records: dict[str, np.ndarray]) -> Signals:
-    return Signals(
-        **{name: records[name] for name in TRACE_COLUMNS}, stuck=records["bit_speed"] == 0.0
-    )
 
 
 def write_csv(trace: Signals, path: Path) -> None:

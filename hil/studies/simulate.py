@@ -228,6 +228,11 @@ def _simulate_runtime(well: Well, case: Case) -> Signals:
         loop=LoopSettings(mode="lockstep", rate_hz=rate_hz),
     )
     records = run_in_process(plant, controller, well, law_well=case.law_well).records
+    return signals_from_records(records)
+
+
+def signals_from_records(records: dict[str, np.ndarray]) -> Signals:
+    """A plant emulator's records as signals (its stuck bit is exactly 0)."""
     stuck = records["bit_speed"] == 0.0
     return Signals(**{name: records[name] for name in TRACE_COLUMNS}, stuck=stuck)
 
