@@ -40,7 +40,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from controller.laws.base import S_GUARD, S_U, KernelLaw, LawContext, Vec, register
-from controller.laws.terms import StringTerms
 from controller.settings import SettingsError, require_in
 from controller.well import Well, sliding_bit_torque
 
@@ -178,7 +177,7 @@ class ProductLaw(KernelLaw):
 
     @staticmethod
     def pack(tuning: ProductTuning, context: LawContext) -> Sequence[float]:
-        terms = StringTerms.of(context)
+        terms = context.well.constants()
         well = context.well
         zeta = terms.impedance
         loop_delay = 2.0 * context.delay
@@ -193,7 +192,7 @@ class ProductLaw(KernelLaw):
             context.setpoint,
             zeta,
             terms.upsilon,
-            terms.transmission,
+            terms.top_transmission,
             0.5 * context.setpoint,
             terms.static_torque / (2.0 * zeta),
             tuning.preload,

@@ -20,8 +20,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from controller.laws.base import S_GUARD, S_U, KernelLaw, LawContext, Vec, register
-from controller.laws.terms import StringTerms
 from controller.settings import require_in
+from controller.well import first_torsional_mode
 
 P_SETPOINT, P_P, P_KI, P_CA, P_MIN, P_MAX = range(6)
 S_INT = 2
@@ -49,12 +49,12 @@ class SoftSpeedLaw(KernelLaw):
 
     @staticmethod
     def pack(tuning: SoftSpeedTuning, context: LawContext) -> Sequence[float]:
-        terms = StringTerms.of(context)
+        zeta = context.well.constants().impedance
         return (
             context.setpoint,
-            tuning.p_factor * terms.impedance,
-            tuning.i_factor * terms.impedance * terms.first_mode,
-            terms.top_damping,
+            tuning.p_factor * zeta,
+            tuning.i_factor * zeta * first_torsional_mode(context.well),
+            context.well.top_damping_n_m_s,
             context.min_speed,
             context.max_speed,
         )

@@ -18,7 +18,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from controller.laws.base import LawContext, register
-from controller.laws.terms import StringTerms
 from controller.laws.trim import MAX_FILTER_TIME_S, HighPassTrimLaw, check_trim_rate
 from controller.settings import SettingsError, require_in
 
@@ -44,14 +43,14 @@ class SoftTorqueLaw(HighPassTrimLaw):
 
     @staticmethod
     def pack(tuning: SoftTorqueTuning, context: LawContext) -> Sequence[float]:
-        terms = StringTerms.of(context)
-        if terms.top_damping <= terms.impedance:
+        zeta, c_a = context.well.constants().impedance, context.well.top_damping_n_m_s
+        if c_a <= zeta:
             raise SettingsError(
-                f"string.top_damping_n_m_s: c_a = {terms.top_damping:g} N m s does not exceed "
-                f"zeta = {terms.impedance:.4g} N m s; the softtorque rule "
+                f"string.top_damping_n_m_s: c_a = {c_a:g} N m s does not exceed "
+                f"zeta = {zeta:.4g} N m s; the softtorque rule "
                 "k = k_factor (1/zeta - 1/c_a) is undefined"
             )
-        k = tuning.k_factor * (1.0 / terms.impedance - 1.0 / terms.top_damping)
+        k = tuning.k_factor * (1.0 / zeta - 1.0 / c_a)
         return HighPassTrimLaw.pack_high_pass(
-            context, tuning.trim_rate, -k, terms.impedance, tuning.lp_time_s, wave=False
+            context, tuning.trim_rate, -k, zeta, tuning.lp_time_s, wave=False
         )

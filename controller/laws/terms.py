@@ -10,35 +10,9 @@ zeta = sqrt(I G J) the string's characteristic impedance, and the top boundary c
 c = c_a / (c_a + zeta).  A top drive commanding Omega = (Upsilon / c) phi' therefore
 absorbs every up-going wave (no reflection), which is the idea behind Z-Torque; a torque
 feedback Omega = -k S does the same for k = 1 / zeta - 1 / c_a (SoftTorque).
+
+The quantities are the well's own (:class:`controller.well.DerivedConstants`: ``impedance``
+zeta, ``upsilon``, ``top_transmission`` c, ``static_torque``, ``coulomb_torque``; c_a is
+``Well.top_damping_n_m_s``; the first mode :func:`controller.well.first_torsional_mode`),
+which each law's ``pack`` reads from the well it is given.
 """
-
-from __future__ import annotations
-
-from dataclasses import dataclass
-
-from controller.laws.base import LawContext
-from controller.well import first_torsional_mode
-
-
-@dataclass(frozen=True)
-class StringTerms:
-    impedance: float  # zeta [N m s]
-    top_damping: float  # c_a [N m s]
-    upsilon: float  # reflection coefficient of the top, (c_a - zeta) / (c_a + zeta)
-    transmission: float  # c = c_a / (c_a + zeta)
-    first_mode: float  # first torsional natural frequency [rad/s], top held
-    static_torque: float  # W_ob R_b mu_sb [N m]
-    coulomb_torque: float  # W_ob R_b mu_cb [N m]
-
-    @classmethod
-    def of(cls, context: LawContext) -> StringTerms:
-        c = context.well.constants()
-        return cls(
-            impedance=c.impedance,
-            top_damping=context.well.top_damping_n_m_s,
-            upsilon=c.upsilon,
-            transmission=c.top_transmission,
-            first_mode=first_torsional_mode(context.well),
-            static_torque=c.static_torque,
-            coulomb_torque=c.coulomb_torque,
-        )

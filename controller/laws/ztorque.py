@@ -19,7 +19,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from controller.laws.base import LawContext, register
-from controller.laws.terms import StringTerms
 from controller.laws.trim import MAX_FILTER_TIME_S, HighPassTrimLaw, check_trim_rate
 from controller.settings import require, require_in
 
@@ -43,8 +42,8 @@ class ZTorqueLaw(HighPassTrimLaw):
 
     @staticmethod
     def pack(tuning: ZTorqueTuning, context: LawContext) -> Sequence[float]:
-        terms = StringTerms.of(context)
-        gain = tuning.gain * terms.upsilon / terms.transmission
+        terms = context.well.constants()
+        gain = tuning.gain * terms.upsilon / terms.top_transmission
         return HighPassTrimLaw.pack_high_pass(
             context, tuning.trim_rate, gain, terms.impedance, tuning.hp_time_s, wave=True
         )
