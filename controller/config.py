@@ -66,11 +66,7 @@ class LawSettings:
             object.__setattr__(self, "tuning", from_mapping(law.Tuning, raw, "law"))
         require(math.isfinite(self.tau) and self.tau >= 0, "law.tau: must be > 0 (0: from well)")
         if self.tau == 0.0:
-            try:
-                tau = (load_well(self.well) if self.well else default_well()).constants().tau
-            except WellError as exc:
-                raise SettingsError(f"law.well: {exc}") from None
-            object.__setattr__(self, "tau", tau)
+            object.__setattr__(self, "tau", self.load_well().constants().tau)
         require(self.stick_threshold >= 0, "law.stick_threshold: must be >= 0")
         require(
             0 < self.derivative_window_s < self.tau, "law.derivative_window_s: must lie in (0, tau)"
@@ -88,11 +84,7 @@ class LawSettings:
 
     def _check_observer(self) -> None:
         """The observer's zeta and tau within ``OBSERVER_FACTOR`` of the well's."""
-        try:
-            well = load_well(self.well) if self.well else default_well()
-        except WellError as exc:
-            raise SettingsError(f"law.well: {exc}") from None
-        c = well.constants()
+        c = self.load_well().constants()
         require(math.isfinite(self.impedance) and self.impedance >= 0, "law.impedance: >= 0")
         for key, value, nominal in (
             ("impedance", self.impedance or c.impedance, c.impedance),
@@ -105,16 +97,20 @@ class LawSettings:
                 f"surface observer needs it within a factor {OBSERVER_FACTOR:g}",
             )
 
+    def load_well(self) -> Well:
+        """The ``well`` key's well (empty: the paper's table); an error names ``law.well``."""
+        try:
+            return load_well(self.well) if self.well else default_well()
+        except WellError as exc:
+            raise SettingsError(f"law.well: {exc}") from None
+
     def observer_impedance(self, well: Well) -> float:
         return self.impedance or well.constants().impedance
 
     def context(self, safety: SafetySettings, well: Well | None = None) -> LawContext:
         """What the law knows: ``well`` (default: the ``well`` key's file) and ``tau``."""
         if well is None:
-            try:
-                well = load_well(self.well) if self.well else default_well()
-            except WellError as exc:
-                raise SettingsError(f"law.well: {exc}") from None
+            well = self.load_well()
         return LawContext(
             self.setpoint,
             self.stick_threshold,
