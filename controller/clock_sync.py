@@ -2,7 +2,8 @@
 
 The tool stamps each sample with its own clock.  Arrival times alone cannot tell the
 clock offset from the link's latency, so the controller runs a two-way exchange over the
-MWD link: every ``probe_interval_s`` (ten times faster for the first probes) it sends a
+MWD link: every ``probe_interval_s`` (ten times faster for the first probes and while the
+estimate is not reliable) it sends a
 :class:`~controller.wire.ClockProbe` at t1 (its clock); the tool answers with its clock
 t2 at the instant the probe arrived; the reply arrives at t4.  Then
 
@@ -124,7 +125,7 @@ class ToolClock:
         if self.settings.method != "two_way" or now_ns < self._next_probe_ns:
             return None
         interval = self.settings.probe_interval_s
-        if self.probes_sent < FAST_PROBES:
+        if self.probes_sent < FAST_PROBES or not self.reliable:
             interval /= 10.0
         self._next_probe_ns = now_ns + int(interval * 1e9)
         probe_id = self.probes_sent % PROBE_ID_MODULO
@@ -147,8 +148,18 @@ class ToolClock:
         # all that follow
         self._rtts.append(x.rtt_ns)
         self._min_rtt_ns = min(self._rtts)
-        if x.rtt_ns > self._min_rtt_ns + self.settings.rtt_slack_s * 1e9:
+        quick = self._min_rtt_ns + self.settings.rtt_slack_s * 1e9
+        if x.rtt_ns > quick:
             return []  # queued somewhere: its midpoint is not the tool's instant
+        if any(p.rtt_ns > quick for p in self._points):
+            # kept before a quicker reply showed that they were queued too: they go, and a
+            # change of the estimate they caused is not a step of the tool's clock
+            self._points = deque(
+                (p for p in self._points if p.rtt_ns <= quick), maxlen=self.settings.window
+            )
+            self._line, self.reliable, self._suspect = None, False, None
+            if self._points:
+                self._fit()
         return self._accept(x)
 
     def _accept(self, x: Exchange) -> list[str]:

@@ -86,6 +86,32 @@ def test_queued_replies_are_left_out():
     assert clock.offset_at(6 * S) == pytest.approx(7 * MS, abs=1e3)
 
 
+def test_slow_first_replies_are_dropped_once_quicker_ones_come():
+    """A link still warming up (the first replies queued 300 ms on the way down) must not
+    delay the estimate: once the round trip is short, those replies leave the fit."""
+    clock = ToolClock(ClockSyncSettings())
+    now, events = 0, []
+    for _ in range(3):
+        events += _exchange(clock, now, 5 * MS, 330 * MS, 30 * MS)
+        now += 100 * MS
+    assert clock.reliable  # three consistent (if biased) replies
+    for _ in range(3):
+        events += _exchange(clock, now, 5 * MS, 30 * MS, 30 * MS)
+        now += 100 * MS
+    assert clock.reliable
+    assert not any("stepped" in e for e in events)
+    assert clock.offset_at(now) == pytest.approx(5 * MS, abs=1e3)
+
+
+def test_probes_stay_fast_until_the_estimate_is_reliable():
+    clock = ToolClock(ClockSyncSettings(probe_interval_s=1.0))
+    sent = [k * 100 * MS for k in range(40) if clock.due_probe(k * 100 * MS) is not None]
+    assert len(sent) == 40  # nothing answered: every 0.1 s, past the ten first probes
+    clock = ToolClock(ClockSyncSettings(probe_interval_s=1.0))
+    _run(clock, 4.0, 0)
+    assert clock.reliable and clock.probes_sent == 10 + 3  # then 1 Hz
+
+
 def test_until_three_consistent_replies_nothing_is_placed():
     clock = ToolClock(ClockSyncSettings())
     assert clock.to_controller(5 * S, 0) is None
