@@ -167,6 +167,20 @@ class LoopSettings:
 
 
 @dataclass(frozen=True)
+class CommandSettings:
+    """``[command]``: ``writer_id``, this controller's identity on the command key (the
+    top-drive gateway admits one writer at a time, see ``plant_emulator.command_gate``)."""
+
+    writer_id: int = 1
+
+    def __post_init__(self) -> None:
+        require(
+            isinstance(self.writer_id, int) and 0 < self.writer_id < 1 << 32,
+            f"command.writer_id: an integer in [1, 2^32), got {self.writer_id!r}",
+        )
+
+
+@dataclass(frozen=True)
 class MwdLinkSettings:
     """``transport``: the MWD link by name (:data:`controller.transport.links.LINKS`)."""
 
@@ -184,6 +198,7 @@ class ControllerConfig:
     law: LawSettings = field(default_factory=LawSettings)
     safety: SafetySettings = field(default_factory=SafetySettings)
     loop: LoopSettings = field(default_factory=LoopSettings)
+    command: CommandSettings = field(default_factory=CommandSettings)
     zenoh: ZenohSettings = field(default_factory=ZenohSettings)
     mwd: MwdLinkSettings = field(default_factory=MwdLinkSettings)
     can: CanSettings = field(default_factory=CanSettings)

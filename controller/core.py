@@ -32,6 +32,7 @@ from controller.safety import (
     REJECT_REASONS,
     SURFACE_SILENT,
     CommandLimiter,
+    Decision,
     FallbackPolicy,
     MeasurementGate,
     StuckSignal,
@@ -112,6 +113,7 @@ class ControllerCore:
         self.surface_torque = math.nan
         self.last_surface_ns: int | None = None
         self.stuck = False
+        self.standby = False  # another writer holds the top drive: hold where it is
         self.source_counts = dict.fromkeys(CommandSource.NAMES.values(), 0)
         self.latency = DurationHistogram(resolution_s=1e-5, limit_s=5.0)
         self.last_tick_ns: int | None = None
@@ -226,7 +228,11 @@ class ControllerCore:
         if self._to_fuse:
             self._fuse_due()
         value, stale = self._law_inputs(now_ns)
-        decision = self.policy.decide(value, stale)
+        if self.standby:
+            self.policy.engaged = False  # engages again, bumplessly, once the drive is ours
+            decision = Decision(CommandSource.STARTUP)
+        else:
+            decision = self.policy.decide(value, stale)
         events = decision.events
         u = 0.0
         target = self.command

@@ -23,12 +23,14 @@ from controller.transport.channel import Channel
 from controller.transport.links import ClockReading, mwd_link
 from controller.well import Well
 from controller.wire import (
+    LEASE_HELD,
     MWD_STATUS_OK,
     BitReading,
     CommandSource,
     DecodedLoads,
     SurfaceSample,
     TopDriveCommand,
+    TopDriveLease,
     WireError,
 )
 
@@ -57,8 +59,13 @@ class ControllerRuntime:
         timebase: Timebase | None = None,
         well: Well | None = None,
         downlink: Channel[Any] | None = None,
+        lease: Channel[bytes] | None = None,
     ):
         self.config = config
+        self.writer = config.command.writer_id
+        self.epoch = time.time_ns()  # this run of the writer
+        self.lease = lease  # the top-drive gateway's status: who holds the drive
+        self.lease_holder: tuple[int, int] | None = None
         self.period_s = 1.0 / config.loop.rate_hz
         self.core = ControllerCore(
             config.law,
@@ -117,7 +124,29 @@ class ControllerRuntime:
         if probe is not None:
             self.downlink.send(self.link.encode_probe(probe))
 
+    def _drain_lease(self) -> None:
+        if self.lease is None:
+            return
+        while (payload := self.lease.recv(0.0)) is not None:
+            try:
+                lease = TopDriveLease.decode(payload)
+            except WireError:
+                self.malformed += 1
+                continue
+            holder = (lease.writer, lease.epoch)
+            standby = lease.state == LEASE_HELD and holder != (self.writer, self.epoch)
+            if standby and not self.core.standby:
+                self._events.append(
+                    f"standby: the top drive is held by writer {lease.writer} "
+                    f"epoch {lease.epoch}; our commands are refused"
+                )
+            elif self.core.standby and not standby:
+                self._events.append("the top drive's lease is free: commanding again")
+            self.core.standby = standby
+            self.lease_holder = holder
+
     def _drain_surface(self, now_ns: int) -> None:
+        self._drain_lease()
         if self.surface is None:
             return
         while (payload := self.surface.recv(0.0)) is not None:
@@ -199,7 +228,9 @@ class ControllerRuntime:
             self._events = []
         if result.published:
             self.command_channel.send(
-                TopDriveCommand(now_ns, seq, result.command, result.source).encode()
+                TopDriveCommand(
+                    now_ns, seq, result.command, result.source, self.writer, self.epoch
+                ).encode()
             )
         published = now_ns if self.config.loop.mode == "lockstep" else time.monotonic_ns()
         for t_sample in self._pending_sample_ns:
@@ -232,7 +263,9 @@ class ControllerRuntime:
         """Answer a repeated lockstep tick with the command already computed for it."""
         if self.last_result is not None:
             r = self.last_result
-            self.command_channel.send(TopDriveCommand(r.t_ns, seq, r.command, r.source).encode())
+            self.command_channel.send(
+                TopDriveCommand(r.t_ns, seq, r.command, r.source, self.writer, self.epoch).encode()
+            )
 
     def stats(self) -> dict[str, Any]:
         counters = self.core.counters()
@@ -246,4 +279,5 @@ class ControllerRuntime:
             "source_names": CommandSource.NAMES,
             "tool_clock": self.clock.summary(self.core.last_tick_ns or 0),
             "mwd_waiting_for_clock": self.waiting_for_clock,
+            "writer": {"id": self.writer, "epoch": self.epoch, "standby": self.core.standby},
         }

@@ -30,7 +30,7 @@ from controller.process.resources import ServiceResources, write_stats
 from controller.process.timebase import Timebase
 from controller.runtime import ControllerRuntime
 from controller.transport.links import LinkEnds, mwd_link
-from controller.wire import KEY_CLOCK, KEY_COMMAND, KEY_SURFACE, ClockTick
+from controller.wire import KEY_CLOCK, KEY_COMMAND, KEY_LEASE, KEY_SURFACE, ClockTick
 
 log = logging.getLogger("stickslip.controller")
 
@@ -47,6 +47,7 @@ def run(config: ControllerConfig, stop: threading.Event) -> dict[str, Any]:
     ) as res:
         command = res.channel(KEY_COMMAND, publish=True, subscribe=False)
         surface = res.channel(KEY_SURFACE, publish=False, subscribe=True)
+        lease = res.channel(KEY_LEASE, publish=False, subscribe=True)
         link = mwd_link(config.mwd.transport)
         ends = LinkEnds(config.can, res.zenoh)
         mwd = res.track(link.open(ends, False))
@@ -54,7 +55,7 @@ def run(config: ControllerConfig, stop: threading.Event) -> dict[str, Any]:
         if probes is not mwd:
             res.track(probes)
         runtime = ControllerRuntime(
-            config, mwd, surface, command, res.trace, timebase, downlink=probes
+            config, mwd, surface, command, res.trace, timebase, downlink=probes, lease=lease
         )
         if lockstep:
             clock = res.channel(KEY_CLOCK, publish=False, subscribe=True)

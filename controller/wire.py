@@ -23,6 +23,7 @@ KEY_MWD = f"{KEY_PREFIX}/mwd/bit"  # BitMeasurement and ClockReply, when the lin
 KEY_MWD_PROBE = f"{KEY_PREFIX}/mwd/probe"  # ClockProbe, controller to tool
 KEY_SURFACE = f"{KEY_PREFIX}/rig/surface"  # SurfaceSample
 KEY_COMMAND = f"{KEY_PREFIX}/rig/top_drive/command"  # TopDriveCommand
+KEY_LEASE = f"{KEY_PREFIX}/rig/top_drive/lease"  # TopDriveLease, the drive's writer
 KEY_CLOCK = f"{KEY_PREFIX}/sim/clock"  # ClockTick (lockstep only)
 
 CAN_ID_BIT_SPEED = 0x101
@@ -151,21 +152,55 @@ class SurfaceSample(_Packed):
 
 @dataclass(frozen=True)
 class TopDriveCommand(_Packed):
-    """The controller's top-drive speed command for tick ``seq`` at ``t_ns``."""
+    """The controller's top-drive speed command for tick ``seq`` at ``t_ns``, from writer
+    ``writer`` in its run ``epoch`` (the top drive takes one writer at a time; ``seq``
+    grows within an epoch)."""
 
     MAGIC: ClassVar[bytes] = b"SSCM"
-    FORMAT: ClassVar[str] = "qQdB"
+    VERSION: ClassVar[int] = 2
+    FORMAT: ClassVar[str] = "qQdBIQ"
 
     t_ns: int
     seq: int
     omega: float
     source: int  # CommandSource
+    writer: int = 0
+    epoch: int = 0
 
     @classmethod
     def decode(cls, payload: bytes) -> TopDriveCommand:
-        t_ns, seq, omega, source = cls._unpack(payload)
+        t_ns, seq, omega, source, writer, epoch = cls._unpack(payload)
         _finite("TopDriveCommand", omega)
-        return cls(t_ns, seq, omega, source)
+        if source not in CommandSource.NAMES:
+            raise WireError(f"TopDriveCommand: unknown source {source}")
+        return cls(t_ns, seq, omega, source, writer, epoch)
+
+
+LEASE_FREE, LEASE_HELD, LEASE_DEADMAN = 0, 1, 2
+LEASE_STATES = {LEASE_FREE: "free", LEASE_HELD: "held", LEASE_DEADMAN: "deadman"}
+
+
+@dataclass(frozen=True)
+class TopDriveLease(_Packed):
+    """The top-drive gateway's writer: who holds the drive (``writer``, ``epoch``), its
+    state (free, held, or deadman: the holder went silent and the drive ramps to its safe
+    speed), and how many commands it has refused."""
+
+    MAGIC: ClassVar[bytes] = b"SSLS"
+    FORMAT: ClassVar[str] = "qIQBQ"
+
+    t_ns: int
+    writer: int
+    epoch: int
+    state: int
+    refused: int
+
+    @classmethod
+    def decode(cls, payload: bytes) -> TopDriveLease:
+        lease = cls(*cls._unpack(payload))
+        if lease.state not in LEASE_STATES:
+            raise WireError(f"TopDriveLease: unknown state {lease.state}")
+        return lease
 
 
 @dataclass(frozen=True)

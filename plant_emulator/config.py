@@ -10,6 +10,7 @@ from controller.transport.can import CanSettings
 from controller.transport.faults import FaultSettings
 from controller.transport.zenoh import ZenohSettings
 from plant_emulator.actuator import ActuatorSettings
+from plant_emulator.command_gate import GatewaySettings
 from plant_emulator.mwd import MwdSettings
 from plant_emulator.top_drive import TopDriveSettings
 
@@ -81,6 +82,7 @@ class PlantConfig:
     scenario: RunSettings = field(default_factory=RunSettings)
     actuator: ActuatorSettings = field(default_factory=ActuatorSettings)
     top_drive: TopDriveSettings = field(default_factory=TopDriveSettings)
+    gateway: GatewaySettings = field(default_factory=GatewaySettings)
     surface: SurfaceSensorSettings = field(default_factory=SurfaceSensorSettings)
     mwd: MwdSettings = field(default_factory=MwdSettings)
     faults: FaultSettings = field(default_factory=FaultSettings)

@@ -9,6 +9,8 @@ instant the bit engages; messages and traces place it with the run's
 
 from __future__ import annotations
 
+import dataclasses
+import logging
 import math
 from typing import Any
 
@@ -20,6 +22,7 @@ from controller.transport.channel import Channel
 from controller.transport.links import mwd_link
 from controller.well import Well
 from controller.wire import ClockReply, SurfaceSample, TopDriveCommand, WireError
+from plant_emulator.command_gate import CommandGate
 from plant_emulator.config import PlantConfig
 from plant_emulator.disturbance import bounded_disturbance
 from plant_emulator.mwd import MwdTool
@@ -31,6 +34,8 @@ def _signals(sample: PlantSample) -> tuple[float, ...]:
     """The sampled signals, in the order of ``TRACE_COLUMNS[1:]``."""
     return tuple(getattr(sample, name) for name in TRACE_COLUMNS[1:])
 
+
+log = logging.getLogger(__name__)
 
 TRACE_PATHS = (
     "plant/bit_speed",
@@ -57,6 +62,7 @@ class PlantEmulator:
         timebase: Timebase | None = None,
         keep_records: bool = True,
         downlink: Channel[Any] | None = None,
+        lease: Channel[bytes] | None = None,
     ):
         self.config = config
         self.well = well
@@ -76,6 +82,11 @@ class PlantEmulator:
         self.trace = trace
         self.series = trace.series(TRACE_PATHS)
         self.keep_records = keep_records  # the true signals in memory, for .npz and metrics
+        self.lease = lease  # the gate's status, for the writers
+        self.gate = CommandGate(
+            config.gateway, s.omega0, config.actuator.min_speed, config.actuator.max_speed
+        )
+        self._next_lease_ns = 0
         self.malformed_commands = 0
         self.last_command: TopDriveCommand | None = None
         self.commands_applied = 0
@@ -127,6 +138,7 @@ class PlantEmulator:
         """Step the drillstring up to ``t_ns`` and send every MWD sample due by then."""
         self._take_probes()
         while (self.stepper.step_index + 1) * self.step_s * 1e9 <= t_ns + 1:
+            self._deadman(round((self.stepper.step_index + 1) * self.step_s * 1e9))
             omega = self.top_drive.advance(self.step_s, self.stepper.upgoing_next())
             sample = self.stepper.step(omega, self._disturbance_at(self.stepper.step_index + 1))
             step_ns = self.t_ns
@@ -137,6 +149,28 @@ class PlantEmulator:
             self._trace(step_ns, sample)
             self._deliver(step_ns)
         self._deliver(t_ns)
+
+    def _deadman(self, step_ns: int) -> None:
+        for text in self.gate.deadman(step_ns):
+            self._event(step_ns, text, "WARN")
+        if self.gate.deadman_active:
+            self.top_drive.command(self.gate.ramp(self.top_drive.target, self.step_s))
+
+    def _event(self, t_ns: int, text: str, level: str = "INFO") -> None:
+        self.trace.event(
+            self.timebase.trace(self.timebase.absolute(t_ns)), text, level, path="plant/events"
+        )
+        log.log(logging.WARNING if level == "WARN" else logging.INFO, "%s", text)
+
+    def publish_lease(self, every_ns: int = 100_000_000) -> None:
+        """The gate's status, every ``every_ns`` of plant time (and at once after a change)."""
+        if self.lease is None or self.t_ns < self._next_lease_ns:
+            return
+        self._next_lease_ns = self.t_ns + every_ns
+        status = self.gate.status(self.t_ns)
+        self.lease.send(
+            dataclasses.replace(status, t_ns=self.timebase.absolute(self.t_ns)).encode()
+        )
 
     def _take_probes(self) -> None:
         if self.downlink is None:
@@ -182,6 +216,13 @@ class PlantEmulator:
             except WireError:
                 self.malformed_commands += 1
                 continue
+            admitted, events = self.gate.admit(cmd, self.t_ns)
+            for text in events:
+                self._event(self.t_ns, text, "INFO" if admitted else "WARN")
+            if events:
+                self._next_lease_ns = 0
+            if not admitted:
+                continue
             if not math.isfinite(cmd.omega) or not self.top_drive.command(cmd.omega):
                 self.malformed_commands += 1
                 continue
@@ -203,4 +244,5 @@ class PlantEmulator:
             "mwd_sampled": self.mwd.sampled,
             "mwd_probes_answered": self.mwd.probes_answered,
             "mwd_lost": self.mwd.lost,
+            "gateway": self.gate.stats(),
         }

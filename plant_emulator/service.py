@@ -32,7 +32,7 @@ from controller.transport.channel import Channel, CountingChannel
 from controller.transport.faults import FaultInjector
 from controller.transport.links import LinkEnds, mwd_link
 from controller.well import WellError, load_well
-from controller.wire import KEY_CLOCK, KEY_COMMAND, KEY_SURFACE
+from controller.wire import KEY_CLOCK, KEY_COMMAND, KEY_LEASE, KEY_SURFACE
 from plant_emulator.config import PlantConfig
 from plant_emulator.emulator import TRACE_PATHS, PlantEmulator
 
@@ -58,6 +58,7 @@ def run(config: PlantConfig, stop: threading.Event) -> dict[str, Any]:
         res.trace.blueprint(BLUEPRINT)
         surface = res.channel(KEY_SURFACE, publish=True, subscribe=False)
         commands = res.channel(KEY_COMMAND, publish=False, subscribe=True)
+        lease = res.channel(KEY_LEASE, publish=True, subscribe=False)
         link = mwd_link(config.mwd.transport)
         ends = LinkEnds(config.can, res.zenoh)
         uplink = link.open(ends, True)
@@ -76,6 +77,7 @@ def run(config: PlantConfig, stop: threading.Event) -> dict[str, Any]:
             timebase,
             keep_records=bool(config.trace.trace_path),
             downlink=probes,
+            lease=lease,
         )
         try:
             if lockstep:
@@ -116,6 +118,7 @@ def _lockstep(
     def advance(t_ns: int) -> int:
         emulator.advance_to(t_ns)
         emulator.publish_surface()
+        emulator.publish_lease()
         return wire.sent
 
     def answered(seq: int, timeout: float) -> bool:
@@ -155,6 +158,7 @@ def _realtime(
         now_rel = wake - timebase.origin_ns
         emulator.poll_commands()
         emulator.advance_to(now_rel)
+        emulator.publish_lease()
         index = emulator.stepper.step_index // surface_every
         if index != last_surface:
             emulator.publish_surface()

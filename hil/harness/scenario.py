@@ -1,8 +1,9 @@
 """HIL scenarios: one TOML file gives both services' settings for a run.
 
 Sections ``[scenario]`` (omega0, duration_s, disturbance, seed, well), ``[mwd]``
-(with its ``profile``), ``[faults]``, ``[actuator]``, ``[top_drive]`` and ``[surface]`` go to
-the plant; ``[law]`` (with ``sensing``), ``[safety]`` and ``[clock]`` to the controller;
+(with its ``profile``), ``[faults]``, ``[actuator]``, ``[top_drive]``, ``[surface]`` and
+``[gateway]`` go to the plant; ``[law]`` (with ``sensing``), ``[safety]`` and ``[clock]``
+to the controller;
 ``[loop]`` holds ``rate_hz`` (both sides' control period) and ``mode``.
 Ports, paths and the transport are the harness's to fill in.  Built-in scenarios live in
 ``hil/scenarios/`` and are named by file stem.
@@ -20,7 +21,7 @@ from controller.config import ControllerConfig
 from controller.settings import SettingsError, from_mapping
 from plant_emulator.config import PlantConfig
 
-PLANT_SECTIONS = ("scenario", "mwd", "faults", "actuator", "top_drive", "surface")
+PLANT_SECTIONS = ("scenario", "mwd", "faults", "actuator", "top_drive", "surface", "gateway")
 CONTROLLER_SECTIONS = ("law", "safety", "clock")
 
 

@@ -70,12 +70,22 @@ def run_in_process(
     surface: InMemoryChannel[bytes] = InMemoryChannel()
     commands: InMemoryChannel[bytes] = InMemoryChannel()
     downlink: InMemoryChannel[Any] = InMemoryChannel()
+    lease: InMemoryChannel[bytes] = InMemoryChannel()
     counting: CountingChannel[Any] = CountingChannel(mwd_wire)
     mwd_out: Any = FaultInjector(counting, plant_cfg.faults) if plant_cfg.faults.any() else counting
     off = TraceSink("", "virtual")
-    plant = PlantEmulator(plant_cfg, well, mwd_out, surface, commands, off, downlink=downlink)
+    plant = PlantEmulator(
+        plant_cfg, well, mwd_out, surface, commands, off, downlink=downlink, lease=lease
+    )
     runtime = ControllerRuntime(
-        ctl_cfg, mwd_wire, surface, commands, off, well=law_well or well, downlink=downlink
+        ctl_cfg,
+        mwd_wire,
+        surface,
+        commands,
+        off,
+        well=law_well or well,
+        downlink=downlink,
+        lease=lease,
     )
     period_ns = round(1e9 / ctl_cfg.loop.rate_hz)
     end_ns = int(plant_cfg.scenario.duration_s * 1e9)
@@ -86,6 +96,7 @@ def run_in_process(
         t_ns += period_ns
         plant.advance_to(t_ns)
         plant.publish_surface()
+        plant.publish_lease()
         if tamper is not None:
             tamper(t_ns, mwd_wire)
         runtime.poll_inputs(t_ns)

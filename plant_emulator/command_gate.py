@@ -1,0 +1,148 @@
+"""The top-drive gateway's command gate: one writer at a time, and a deadman.
+
+Every :class:`~controller.wire.TopDriveCommand` carries its writer's id, the epoch of the
+writer's run and a sequence number.  The gate admits commands from one (writer, epoch),
+the lease holder, in increasing ``seq``; it refuses, counts and reports
+
+* ``not_allowed``: a writer outside ``allowed_writers`` (when that list is set);
+* ``lease_held``: another writer, or another run of the same writer, while the holder's
+  last command is younger than ``lease_s``;
+* ``replayed``: the holder's ``seq`` not above the last admitted one (a duplicate, a
+  reordered or a replayed command);
+* ``out_of_range``: a speed outside ``[min_speed, max_speed]`` of the drive.
+
+When the holder has been silent for ``lease_s``, the next writer takes the lease (an
+event says who took it from whom).  Once commands have started, a silence of
+``deadman_s`` starts the deadman: the drive's target ramps at ``safe_ramp_rad_s2`` to
+``safe_speed`` (the speed the drive's own control held before the controller engaged,
+by default) and stays there until the holder, or the next writer, commands again.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from controller.settings import require, require_in
+from controller.wire import LEASE_DEADMAN, LEASE_FREE, LEASE_HELD, TopDriveCommand, TopDriveLease
+
+REFUSALS = ("not_allowed", "lease_held", "replayed", "out_of_range")
+
+
+@dataclass(frozen=True)
+class GatewaySettings:
+    """The plant's ``[gateway]`` table."""
+
+    lease_s: float = 1.0
+    deadman_s: float = 2.0  # rides through a service restart (about 1.5 s here)
+    safe_speed: float = -1.0  # < 0: the scenario's omega0 (the drive's own setpoint)
+    safe_ramp_rad_s2: float = 2.0
+    allowed_writers: list[int] = field(default_factory=list)  # empty: any writer id
+
+    def __post_init__(self) -> None:
+        require_in("gateway.lease_s", self.lease_s, 0.0, 60.0, lo_open=True)
+        require_in("gateway.deadman_s", self.deadman_s, 0.0, 60.0, lo_open=True)
+        require_in("gateway.safe_speed", self.safe_speed, -1.0, 300.0)
+        require_in("gateway.safe_ramp_rad_s2", self.safe_ramp_rad_s2, 0.0, 100.0, lo_open=True)
+        for w in self.allowed_writers:
+            require(
+                isinstance(w, int) and 0 <= w < 1 << 32,
+                f"gateway.allowed_writers: ids in [0, 2^32), got {w!r}",
+            )
+
+
+class CommandGate:
+    """Who may drive the top drive, and what it does when nobody does; see the module doc."""
+
+    def __init__(self, settings: GatewaySettings, safe_speed: float, lo: float, hi: float):
+        self.settings = settings
+        self.safe_speed = settings.safe_speed if settings.safe_speed >= 0 else safe_speed
+        self.lo, self.hi = lo, hi
+        self.holder: tuple[int, int] | None = None
+        self.last_seq = -1
+        self.last_admit_ns: int | None = None
+        self.refused = dict.fromkeys(REFUSALS, 0)
+        self.takeovers = 0
+        self.deadman_active = False
+        self.deadman_count = 0
+        self._reported: set[tuple[int, int, str]] = set()
+
+    def admit(self, cmd: TopDriveCommand, now_ns: int) -> tuple[bool, list[str]]:
+        """Whether ``cmd`` may drive the top drive at ``now_ns``, and the events it raises."""
+        reason, events = self._refusal(cmd, now_ns)
+        if reason is not None:
+            self.refused[reason] += 1
+            key = (cmd.writer, cmd.epoch, reason)
+            if key not in self._reported:  # one event per writer, run and reason
+                self._reported.add(key)
+                events.append(
+                    f"command refused ({reason}) from writer {cmd.writer} epoch {cmd.epoch}"
+                    + self._holder_text()
+                )
+            return False, events
+        self.last_seq = cmd.seq
+        self.last_admit_ns = now_ns
+        if self.deadman_active:
+            self.deadman_active = False
+            events.append(f"deadman released by writer {cmd.writer}")
+        return True, events
+
+    def _holder_text(self) -> str:
+        return "" if self.holder is None else f"; held by {self.holder[0]} epoch {self.holder[1]}"
+
+    def _refusal(self, cmd: TopDriveCommand, now_ns: int) -> tuple[str | None, list[str]]:
+        s = self.settings
+        if s.allowed_writers and cmd.writer not in s.allowed_writers:
+            return "not_allowed", []
+        if not self.lo <= cmd.omega <= self.hi:
+            return "out_of_range", []
+        me = (cmd.writer, cmd.epoch)
+        if self.holder == me:
+            return ("replayed", []) if cmd.seq <= self.last_seq else (None, [])
+        if self.holder is not None and not self._expired(now_ns):
+            return "lease_held", []
+        events = [f"writer {cmd.writer} epoch {cmd.epoch} holds the top drive"]
+        if self.holder is not None and self.last_admit_ns is not None:
+            self.takeovers += 1
+            silent = (now_ns - self.last_admit_ns) * 1e-9
+            old_writer, old_epoch = self.holder
+            events[0] += f", taken from {old_writer} epoch {old_epoch} (silent {silent:.2f} s)"
+        self.holder, self.last_seq = me, -1
+        return None, events
+
+    def _expired(self, now_ns: int) -> bool:
+        last = self.last_admit_ns
+        return last is None or now_ns - last > self.settings.lease_s * 1e9
+
+    def deadman(self, now_ns: int) -> list[str]:
+        """Call every plant step: starts the deadman once the holder is silent too long."""
+        last = self.last_admit_ns
+        if self.deadman_active or last is None:
+            return []
+        if now_ns - last <= self.settings.deadman_s * 1e9:
+            return []
+        self.deadman_active = True
+        self.deadman_count += 1
+        silent = (now_ns - last) * 1e-9
+        return [f"deadman: no command for {silent:.2f} s, ramping to {self.safe_speed:g} rad/s"]
+
+    def ramp(self, target: float, dt: float) -> float:
+        """The deadman's next target from ``target``: towards the safe speed."""
+        step = self.settings.safe_ramp_rad_s2 * dt
+        return min(max(self.safe_speed, target - step), target + step)
+
+    def status(self, now_ns: int) -> TopDriveLease:
+        writer, epoch = self.holder or (0, 0)
+        if self.holder is None or self._expired(now_ns):
+            state = LEASE_DEADMAN if self.deadman_active else LEASE_FREE
+        else:
+            state = LEASE_DEADMAN if self.deadman_active else LEASE_HELD
+        return TopDriveLease(now_ns, writer, epoch, state, sum(self.refused.values()))
+
+    def stats(self) -> dict[str, object]:
+        return {
+            "holder": None if self.holder is None else list(self.holder),
+            "refused": dict(self.refused),
+            "takeovers": self.takeovers,
+            "deadman_events": self.deadman_count,
+            "deadman_active": self.deadman_active,
+        }

@@ -1,0 +1,136 @@
+"""Only one controller drives the top drive: a rogue peer, a second controller and a dead
+controller, against the real services on loopback."""
+
+from __future__ import annotations
+
+import copy
+import math
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from controller.transport.zenoh import ZenohSession, ZenohSettings
+from controller.wire import KEY_COMMAND, TopDriveCommand
+from hil.harness.scenario import scenario_from_mapping
+from hil.harness.session import (
+    READY_TIMEOUT_S,
+    HilSession,
+    dump_toml,
+    entry_point,
+    free_port,
+    start_service,
+)
+from hil.review.rrd import read_rrd
+
+SAFE_SPEED = 20.0
+RAMP = 4.0  # rad/s^2
+
+
+def _scenario(duration: float):
+    return scenario_from_mapping(
+        {
+            "scenario": {"omega0": 10.0, "duration_s": duration},
+            "law": {"mode": "product", "setpoint": 8.0},
+            "mwd": {"sample_rate_hz": 200.0, "latency_s": 0.05},
+            "loop": {"rate_hz": 100.0, "mode": "realtime"},
+            "gateway": {
+                "lease_s": 1.0,
+                "deadman_s": 0.5,
+                "safe_speed": SAFE_SPEED,
+                "safe_ramp_rad_s2": RAMP,
+            },
+        },
+        "writer",
+    )
+
+
+def _trace_s(run: HilSession) -> float:
+    """Now on the run's trace timeline."""
+    return (time.monotonic_ns() - run.layout.epoch_ns) * 1e-9
+
+
+def _plant_events(out: Path) -> list[tuple[float, str]]:
+    contents = read_rrd(out / "plant.rrd")
+    return [(t * 1e-9, text) for t, path, _, text in contents.events if path == "plant/events"]
+
+
+def _start_second_controller(run: HilSession, writer: int):
+    cfg = copy.deepcopy(run.ctl_cfg)
+    d = run.layout.run_dir
+    cfg["command"] = {"writer_id": writer}
+    cfg["clock"] = {"method": "one_way"}  # its probes would share the first one's ids
+    cfg["zenoh"]["listen"] = [f"tcp/127.0.0.1:{free_port()}"]
+    cfg["trace"].update(
+        rrd_path=str(d / "controller2.rrd"), stats_path=str(d / "controller2_stats.json")
+    )
+    path = d / "controller2.toml"
+    path.write_text(dump_toml(cfg))
+    command = [*entry_point("stickslip-controller"), "--config", str(path)]
+    service = start_service("controller2", command, d, run.env)
+    service.wait_for_line("READY", READY_TIMEOUT_S)
+    return service
+
+
+def _stop_plant(run: HilSession) -> None:
+    assert run.services["plant"].stop(signal.SIGTERM) == 0
+
+
+def test_a_second_controller_waits_and_takes_over_only_when_the_first_is_gone(tmp_path):
+    with HilSession(_scenario(16.0), "zenoh", tmp_path) as run:
+        time.sleep(2.0)
+        second = _start_second_controller(run, writer=2)
+        time.sleep(3.0)
+        killed_at = _trace_s(run)
+        run.kill("controller")  # SIGKILL: no last word
+        time.sleep(4.0)
+        assert second.stop(signal.SIGTERM) == 0
+        _stop_plant(run)
+    events = _plant_events(tmp_path)
+    texts = [text for _, text in events]
+    # the plant refused the second writer while the first lived, and said so once
+    refused = [t for t in texts if t.startswith("command refused (lease_held) from writer 2")]
+    assert len(refused) == 1
+    # the second one said so too
+    log = (tmp_path / "controller2.log").read_text()
+    assert "standby: the top drive is held by writer 1" in log
+    # the first one's death: the deadman within deadman_s, then the takeover after lease_s
+    ((t_dead, _),) = [(t, x) for t, x in events if x.startswith("deadman:")]
+    ((t_take, take),) = [(t, x) for t, x in events if "taken from 1" in x]
+    assert killed_at < t_dead <= killed_at + 0.5 + 0.1
+    assert take.startswith("writer 2 epoch") and t_take - killed_at >= 1.0 - 0.02  # a period
+    assert "commanding again" in (tmp_path / "controller2.log").read_text()
+    # between the deadman and the takeover the drive ramps towards its safe speed
+    t, speed = read_rrd(tmp_path / "plant.rrd").series["plant/command"]
+    t = t * 1e-9
+    ramp = (t > t_dead + 0.05) & (t < t_take - 0.05)
+    slope = np.polyfit(t[ramp], speed[ramp], 1)[0]
+    assert slope == pytest.approx(RAMP, rel=0.05)
+
+
+def test_a_rogue_writer_on_the_command_key_is_refused(tmp_path):
+    """60 rad/s from another writer for 3 s: every command refused, the bit unmoved."""
+    with HilSession(_scenario(10.0), "zenoh", tmp_path) as run:
+        session = ZenohSession(ZenohSettings(connect=[f"tcp/127.0.0.1:{run.layout.zenoh_port}"]))
+        rogue = session.channel(KEY_COMMAND, subscribe=False)
+        time.sleep(3.0)
+        sent = 0
+        deadline = time.monotonic() + 3.0
+        while time.monotonic() < deadline:
+            rogue.send(TopDriveCommand(time.monotonic_ns(), sent, 60.0, 0, 99, 1).encode())
+            sent += 1
+            time.sleep(0.005)
+        rogue.close()
+        session.close()
+        time.sleep(2.0)
+        summary = run.finish()
+    gateway = summary["plant"]["gateway"]
+    assert gateway["refused"]["lease_held"] >= 0.95 * sent
+    assert gateway["holder"][0] == 1 and gateway["takeovers"] == 0
+    assert summary["bit_speed_max"] < 20.0  # the open loop at 60 rad/s would reach 60+
+    texts = [text for _, text in _plant_events(tmp_path)]
+    assert sum(t.startswith("command refused (lease_held) from writer 99") for t in texts) == 1
+    _, command = read_rrd(tmp_path / "plant.rrd").series["plant/command"]
+    assert np.nanmax(command) < 20.0 and not math.isnan(np.nanmax(command))

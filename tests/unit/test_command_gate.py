@@ -1,0 +1,143 @@
+"""The top-drive gateway: one writer at a time, and the deadman ramp, against rules worked
+out by hand (times in ns of the plant's clock)."""
+
+from __future__ import annotations
+
+import pytest
+
+from controller.settings import SettingsError, from_mapping
+from controller.telemetry import TraceSink
+from controller.transport.channel import InMemoryChannel
+from controller.well import default_well
+from controller.wire import LEASE_DEADMAN, LEASE_FREE, LEASE_HELD, TopDriveCommand, TopDriveLease
+from plant_emulator.command_gate import CommandGate, GatewaySettings
+from plant_emulator.config import PlantConfig
+from plant_emulator.emulator import PlantEmulator
+
+MS = 1_000_000
+A, B = (1, 100), (2, 200)  # (writer, epoch)
+
+
+def _cmd(who, seq, omega=20.0):
+    return TopDriveCommand(0, seq, omega, 0, *who)
+
+
+def _gate(**kw):
+    return CommandGate(GatewaySettings(**kw), safe_speed=10.0, lo=0.0, hi=150.0)
+
+
+def test_the_first_writer_takes_the_lease_and_a_second_is_refused_while_it_lasts():
+    gate = _gate(lease_s=1.0)
+    ok, events = gate.admit(_cmd(A, 0), 0)
+    assert ok and events == ["writer 1 epoch 100 holds the top drive"]
+    for k in range(1, 5):
+        ok, events = gate.admit(_cmd(B, k), k * 200 * MS)
+        assert not ok
+        # one event for the intruder, however many commands it sends
+        assert events == (
+            ["command refused (lease_held) from writer 2 epoch 200; held by 1 epoch 100"]
+            if k == 1
+            else []
+        )
+        assert gate.admit(_cmd(A, k), k * 200 * MS)[0]
+    assert gate.refused["lease_held"] == 4
+    assert gate.status(800 * MS) == TopDriveLease(800 * MS, 1, 100, LEASE_HELD, 4)
+
+
+def test_a_silent_holder_loses_the_lease_to_the_next_writer_after_lease_s():
+    gate = _gate(lease_s=1.0, deadman_s=0.5)
+    gate.admit(_cmd(A, 0), 0)
+    assert not gate.admit(_cmd(B, 0), 1000 * MS)[0]  # exactly lease_s: still held
+    ok, events = gate.admit(_cmd(B, 1), 1001 * MS)
+    assert ok
+    assert events == [
+        "writer 2 epoch 200 holds the top drive, taken from 1 epoch 100 (silent 1.00 s)"
+    ]
+    assert gate.takeovers == 1
+    # the restarted first writer (a new epoch) now waits in turn
+    assert not gate.admit(_cmd((1, 101), 0), 1002 * MS)[0]
+
+
+def test_the_holders_sequence_must_grow():
+    gate = _gate()
+    assert gate.admit(_cmd(A, 5), 0)[0]
+    assert not gate.admit(_cmd(A, 5), 1)[0]  # a duplicate
+    assert not gate.admit(_cmd(A, 3), 2)[0]  # reordered, or replayed
+    assert gate.admit(_cmd(A, 6), 3)[0]
+    assert gate.refused["replayed"] == 2
+
+
+def test_writers_outside_the_allowed_list_and_speeds_outside_the_drive_are_refused():
+    gate = _gate(allowed_writers=[1])
+    assert not gate.admit(_cmd(B, 0), 0)[0]
+    assert gate.holder is None  # a refused writer takes nothing
+    assert not gate.admit(_cmd(A, 0, omega=151.0), 0)[0]
+    assert not gate.admit(_cmd(A, 1, omega=-0.1), 0)[0]
+    assert gate.admit(_cmd(A, 2, omega=150.0), 0)[0]
+    assert gate.refused == {"not_allowed": 1, "lease_held": 0, "replayed": 0, "out_of_range": 2}
+
+
+def test_the_deadman_starts_after_deadman_s_of_silence_and_ramps_to_the_safe_speed():
+    gate = _gate(deadman_s=0.5, safe_ramp_rad_s2=2.0)
+    assert gate.deadman(10_000 * MS) == []  # never armed before a first command
+    gate.admit(_cmd(A, 0), 0)
+    assert gate.deadman(500 * MS) == [] and not gate.deadman_active
+    assert gate.deadman(501 * MS) == ["deadman: no command for 0.50 s, ramping to 10 rad/s"]
+    assert gate.status(600 * MS).state == LEASE_DEADMAN
+    # 2 rad/s^2 for 0.25 s from 30 rad/s, then it stops at the safe speed
+    assert gate.ramp(30.0, 0.25) == pytest.approx(29.5)
+    assert gate.ramp(10.2, 0.25) == pytest.approx(10.0)
+    assert gate.ramp(4.0, 1.0) == pytest.approx(6.0)
+    ok, events = gate.admit(_cmd(A, 1), 700 * MS)
+    assert ok and events == ["deadman released by writer 1"] and not gate.deadman_active
+    assert gate.status(2000 * MS).state == LEASE_FREE  # silent past lease_s
+
+
+@pytest.mark.parametrize(
+    "key, value",
+    [("lease_s", 0.0), ("deadman_s", -1.0), ("safe_ramp_rad_s2", 0.0), ("safe_speed", 1e300)],
+)
+def test_bad_gateway_settings_name_the_key(key, value):
+    with pytest.raises(SettingsError, match=f"gateway.{key}"):
+        GatewaySettings(**{key: value})
+
+
+def test_the_emulator_ramps_the_drive_to_its_safe_speed_when_commands_stop():
+    """Commands at 30 rad/s for 1 s, then none: the drive's target holds 30 for deadman_s,
+    then falls at safe_ramp_rad_s2 to omega0 (10 rad/s), as worked out by hand."""
+    config = from_mapping(
+        PlantConfig,
+        {
+            "scenario": {"omega0": 10.0},
+            "gateway": {"deadman_s": 0.5, "safe_ramp_rad_s2": 4.0},
+            "mwd": {"transport": "zenoh"},
+        },
+    )
+    commands: InMemoryChannel[bytes] = InMemoryChannel()
+    lease: InMemoryChannel[bytes] = InMemoryChannel()
+    plant = PlantEmulator(
+        config,
+        default_well(),
+        InMemoryChannel(),
+        InMemoryChannel(),
+        commands,
+        TraceSink("", "gate"),
+        lease=lease,
+    )
+    for k in range(1, 101):  # 10 ms periods up to 1 s
+        commands.send(TopDriveCommand(0, k, 30.0, 0, *A).encode())
+        plant.poll_commands()
+        plant.advance_to(k * 10 * MS)
+    assert plant.top_drive.target == 30.0
+    plant.advance_to(1480 * MS)  # the last command came at 0.99 s
+    assert plant.top_drive.target == 30.0 and not plant.gate.deadman_active
+    plant.advance_to(2000 * MS)
+    assert plant.gate.deadman_active  # since 1.49 s
+    assert plant.top_drive.target == pytest.approx(30.0 - 4.0 * 0.51, abs=0.005)
+    plant.advance_to(8000 * MS)
+    assert plant.top_drive.target == pytest.approx(10.0)
+    plant.publish_lease()
+    statuses = []
+    while (payload := lease.recv(0.0)) is not None:
+        statuses.append(TopDriveLease.decode(payload))
+    assert statuses[-1].state == LEASE_DEADMAN and statuses[-1].writer == 1
