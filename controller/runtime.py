@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-import math
 import time
 from collections import deque
 from typing import Any
@@ -18,13 +17,13 @@ from controller.config import ControllerConfig
 from controller.core import ControllerCore, TickResult
 from controller.process.stats import DurationHistogram
 from controller.process.timebase import Timebase
+from controller.safety import SequenceCheck
 from controller.telemetry import TraceSink
 from controller.transport.channel import Channel
 from controller.transport.links import ClockReading, mwd_link
 from controller.well import Well
 from controller.wire import (
     LEASE_HELD,
-    MWD_STATUS_OK,
     BitReading,
     CommandSource,
     DecodedLoads,
@@ -76,6 +75,7 @@ class ControllerRuntime:
         )
         self.mwd = mwd
         self.link = mwd_link(config.mwd.transport)
+        self.sequence = SequenceCheck(self.link.sequence_modulo)
         self.downlink = downlink  # clock probes to the tool (None: the tool is not asked)
         # replies are read at the loop's ticks: up to a period late, which the round-trip
         # filter must allow for
@@ -200,7 +200,14 @@ class ControllerRuntime:
         if isinstance(reading, ClockReading):
             self._events.extend(self.clock.on_reply(reading.tool_ns, reading.probe_id, now_ns))
         else:
-            if math.isfinite(reading.bit_speed) and reading.status == MWD_STATUS_OK:
+            usable = self.core.gate.usable_value(reading.bit_speed, reading.status)
+            # a value the gate refuses anyway is not let take a sequence number
+            if usable and reading.seq >= 0:
+                refusal = self.sequence.refusal(reading.seq, now_ns)
+                if refusal is not None:
+                    self.core.reject(refusal)
+                    return
+            if usable:
                 self._events.extend(self.clock.on_sample(reading.t_ns, now_ns))
             if len(self._waiting) == self._waiting.maxlen:
                 self.core.reject("clock_unknown")  # the oldest waiting sample goes
@@ -279,5 +286,6 @@ class ControllerRuntime:
             "source_names": CommandSource.NAMES,
             "tool_clock": self.clock.summary(self.core.last_tick_ns or 0),
             "mwd_waiting_for_clock": self.waiting_for_clock,
+            "mwd_sequence": {"gaps": self.sequence.gaps, "reordered": self.sequence.reordered},
             "writer": {"id": self.writer, "epoch": self.epoch, "standby": self.core.standby},
         }

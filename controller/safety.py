@@ -24,6 +24,7 @@
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 
 from controller.config import SafetySettings
@@ -41,6 +42,7 @@ REJECT_REASONS = (
     "duplicate",
     "tool_fault",
     "clock_unknown",  # dropped while waiting for the tool's clock (the queue was full)
+    "repeated_sequence",  # a sequence number the source sent moments ago (forged, replayed)
 )
 
 
@@ -55,15 +57,24 @@ class MeasurementGate:
         self.last_accept_ns: int | None = None
         self.rejected = dict.fromkeys(REJECT_REASONS, 0)
 
-    def refusal(self, t_sample_ns: int, value: float, arrival_ns: int, status: int) -> str | None:
-        """The reason to refuse a sample, or None if it may enter the delay line."""
-        s = self.safety
+    def value_refusal(self, value: float, status: int) -> str | None:
+        """The reason to refuse a sample for its value alone, whenever it was taken."""
         if status != MWD_STATUS_OK:
             return "tool_fault"
         if not math.isfinite(value):
             return "non_finite"
-        if not s.bit_speed_min <= value <= s.bit_speed_max:
+        if not self.safety.bit_speed_min <= value <= self.safety.bit_speed_max:
             return "out_of_range"
+        return None
+
+    def usable_value(self, value: float, status: int) -> bool:
+        return self.value_refusal(value, status) is None
+
+    def refusal(self, t_sample_ns: int, value: float, arrival_ns: int, status: int) -> str | None:
+        """The reason to refuse a sample, or None if it may enter the delay line."""
+        reason = self.value_refusal(value, status)
+        if reason is not None:
+            return reason
         if t_sample_ns > arrival_ns + self.future_ns:
             return "future"
         if arrival_ns - t_sample_ns > self.horizon_ns:
@@ -81,6 +92,44 @@ class MeasurementGate:
         return self.last_accept_ns is None or (
             now_ns - self.last_accept_ns > self.safety.stale_timeout_s * 1e9
         )
+
+
+class SequenceCheck:
+    """One source's sequence numbers, modulo the width its link carries (256 on CAN,
+    2^32 on Zenoh).  A number seen within ``repeat_window_s`` is refused: the same seq
+    again, with whatever timestamp, is a replay or a forgery (the window must be shorter
+    than the wrap time, 256 samples: 1.28 s at 200 Hz).  Forward jumps count the lost
+    samples; numbers behind the newest count as reordered (they are still valid data)."""
+
+    def __init__(self, modulo: int, repeat_window_s: float = 0.25):
+        self.modulo = modulo
+        self.window_ns = int(repeat_window_s * 1e9)
+        self.newest: int | None = None
+        self.gaps = 0
+        self.reordered = 0
+        self._recent: dict[int, int] = {}  # seq -> arrival
+        self._order: deque[tuple[int, int]] = deque()
+
+    def refusal(self, seq: int, arrival_ns: int) -> str | None:
+        """``repeated_sequence`` for a number seen within the window, else None (and the
+        number is remembered)."""
+        while self._order and self._order[0][0] < arrival_ns - self.window_ns:
+            at, old = self._order.popleft()
+            if self._recent.get(old) == at:
+                del self._recent[old]
+        seq %= self.modulo
+        if seq in self._recent:
+            return "repeated_sequence"
+        self._recent[seq] = arrival_ns
+        self._order.append((arrival_ns, seq))
+        if self.newest is not None:
+            ahead = (seq - self.newest) % self.modulo
+            if ahead > self.modulo // 2:
+                self.reordered += 1
+                return None
+            self.gaps += ahead - 1
+        self.newest = seq
+        return None
 
 
 class StuckSignal:

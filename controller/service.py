@@ -134,6 +134,7 @@ def _lockstep(
         config.loop.sync_timeout_s,
         stop,
         res.notifier.watchdog_if_due,
+        period_ns=round(1e9 / config.loop.rate_hz),
     )
 
 

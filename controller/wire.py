@@ -33,6 +33,7 @@ CAN_ID_CLOCK_REPLY = 0x104
 DBC_RESOURCE = "mwd.dbc"
 MWD_STATUS_OK = 0
 SEQUENCE_MODULO_CAN = 256
+SEQUENCE_MODULO_ZENOH = 1 << 32  # BitMeasurement.seq is a u32
 TIMESTAMP_MODULO_US = 1 << 32
 
 # plausible physical ranges; a value outside is rejected as a measurement fault

@@ -7,8 +7,10 @@ many MWD items it has put on the wire so far; it waits for the controller's comm
 that tick, re-sending the surface sample and the tick every ``retry_s`` and holding the
 last command after ``timeout_s``.
 
-The controller takes a tick only if it is the next one (a repeat is answered with the
-command already computed for it; anything else is counted as an invalid tick), waits until
+The controller takes a tick only if it is the next one, at the time the leader's period
+puts it (``t_ns = (seq + 1) * period``) and announcing no fewer MWD items than the last
+(a repeat is answered with the command already computed for it; anything else, a forged
+or corrupted tick among them, is counted as an invalid tick and changes nothing), waits until
 the announced MWD items and the tick's surface sample have arrived (or
 ``sync_timeout_s``), then computes.  Waiting for the surface sample as for the MWD items
 is what makes a lockstep run reproducible: the two travel on different keys, and the
@@ -77,6 +79,9 @@ def lead(
     return stats
 
 
+MAX_ITEMS_PER_TICK = 100_000  # more MWD items in one period is a corrupt tick
+
+
 @dataclass
 class FollowerStats:
     ticks: int = 0
@@ -93,11 +98,12 @@ def follow(
     sync_timeout_s: float,
     stop: threading.Event,
     each_poll: Callable[[], None] = lambda: None,
+    period_ns: int | None = None,
 ) -> FollowerStats:
     """The controller's half: ``wait_for(tick, timeout) -> bool`` until the announced items
     have arrived; ``step(tick)`` computes and publishes; ``resend(seq)`` repeats a command."""
     stats = FollowerStats()
-    last_seq, last_t = -1, -1
+    last_seq, last_t, last_items = -1, -1, 0
     while not stop.is_set():
         payload = clock.recv(0.2)
         each_poll()
@@ -108,15 +114,17 @@ def follow(
         except WireError:
             stats.malformed += 1
             continue
-        if tick.seq == last_seq:
+        if tick.seq == last_seq and tick.t_ns == last_t:
             resend(tick.seq)
             continue
-        if tick.seq != last_seq + 1 or tick.t_ns <= last_t:
+        on_time = period_ns is None or tick.t_ns == (tick.seq + 1) * period_ns
+        items_ok = last_items <= tick.mwd_frames_sent <= last_items + MAX_ITEMS_PER_TICK
+        if tick.seq != last_seq + 1 or tick.t_ns <= last_t or not on_time or not items_ok:
             stats.invalid_ticks += 1
             continue
         if not wait_for(tick, sync_timeout_s):
             stats.sync_timeouts += 1
         step(tick)
         stats.ticks += 1
-        last_seq, last_t = tick.seq, tick.t_ns
+        last_seq, last_t, last_items = tick.seq, tick.t_ns, tick.mwd_frames_sent
     return stats

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from controller.transport.can import CanChannel, CanSettings
@@ -32,6 +32,8 @@ from controller.wire import (
     KEY_MWD,
     KEY_MWD_PROBE,
     MWD_STATUS_OK,
+    SEQUENCE_MODULO_CAN,
+    SEQUENCE_MODULO_ZENOH,
     BitMeasurement,
     BitReading,
     CanFrame,
@@ -79,6 +81,7 @@ class MwdLink:
     encode_probe: Callable[[ClockProbe], Any]
     decode_probe: Callable[[Any, int], ClockProbe]  # (item, arrival ns); WireError
     encode_reply: Callable[[ClockReply], Any]
+    sequence_modulo: int  # the width of the sample counter the link carries
 
 
 def _open_can(ends: LinkEnds, sending: bool) -> Channel[Any]:
@@ -130,7 +133,7 @@ def _open_zenoh_probes(ends: LinkEnds, uplink: Channel[Any], tool_side: bool) ->
 
 
 def _encode_zenoh(m: BitMeasurement, with_loads: bool) -> list[Any]:
-    return [m.encode()]
+    return [replace(m, seq=m.seq % SEQUENCE_MODULO_ZENOH).encode()]
 
 
 def _decode_zenoh(item: Any, arrival_ns: int) -> Uplink:
@@ -159,6 +162,7 @@ LINKS: dict[str, MwdLink] = {
         lambda p: encode_clock_frame(p.t_ns, p.probe_id, controller=True),
         _decode_can_probe,
         lambda r: encode_clock_frame(r.tool_ns, r.probe_id, controller=False),
+        SEQUENCE_MODULO_CAN,
     ),
     "zenoh": MwdLink(
         "zenoh",
@@ -169,6 +173,7 @@ LINKS: dict[str, MwdLink] = {
         ClockProbe.encode,
         _decode_zenoh_probe,
         ClockReply.encode,
+        SEQUENCE_MODULO_ZENOH,
     ),
 }
 

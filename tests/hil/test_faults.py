@@ -84,7 +84,10 @@ def test_reordered_and_duplicated_frames(tmp_path):
     )
     faults = s["plant"]["link_faults"]
     assert faults["reordered"] > 100 and faults["duplicated"] > 100
-    assert s["controller"]["rejected"]["duplicate"] > 100
+    # a duplicate repeats its sequence number; late frames are kept, and counted
+    assert s["controller"]["rejected"]["repeated_sequence"] > 100
+    stats = json.loads((tmp_path / "controller_stats.json").read_text())
+    assert stats["mwd_sequence"]["reordered"] > 50
     assert s["stick_slip"] is False
     assert s["bit_speed_mean"] == pytest.approx(8.0, rel=0.03)
 

@@ -1,0 +1,69 @@
+"""Sequence numbers of the MWD samples: repeats refused, wraparound at the link's width,
+gaps and reordering counted; worked out by hand."""
+
+from __future__ import annotations
+
+from controller.clock_sync import ClockSyncSettings
+from controller.config import ControllerConfig, LoopSettings, MwdLinkSettings
+from controller.runtime import ControllerRuntime
+from controller.safety import SequenceCheck
+from controller.telemetry import TraceSink
+from controller.transport.channel import InMemoryChannel
+from controller.transport.links import mwd_link
+from controller.wire import BitMeasurement, encode_mwd_frames
+
+MS = 1_000_000
+
+
+def test_a_repeat_within_the_window_is_refused_whatever_its_timestamp():
+    check = SequenceCheck(256, repeat_window_s=0.25)
+    assert check.refusal(7, 0) is None
+    assert check.refusal(7, 100 * MS) == "repeated_sequence"
+    assert check.refusal(8, 101 * MS) is None
+    assert check.refusal(7, 251 * MS) is None  # past the window: a wrapped counter's 7
+
+
+def test_the_counter_wraps_at_the_links_width_without_a_gap():
+    for modulo in (256, 1 << 32):
+        check = SequenceCheck(modulo)
+        for k, seq in enumerate((modulo - 2, modulo - 1, 0, 1)):
+            assert check.refusal(seq, k * 5 * MS) is None
+        assert check.gaps == 0 and check.reordered == 0
+    check = SequenceCheck(256)
+    assert check.refusal(300, 0) is None and check.refusal(44, MS) == "repeated_sequence"
+
+
+def test_lost_samples_count_as_gaps_and_late_ones_as_reordered():
+    check = SequenceCheck(256)
+    for k, seq in enumerate((250, 251, 255, 3, 2)):  # 252-254 and 0-1 lost, 2 late
+        assert check.refusal(seq, k * 5 * MS) is None
+    assert check.gaps == 3 + 3  # 252, 253, 254 and then 0, 1, 2 (2 comes after all)
+    assert check.reordered == 1
+
+
+def test_a_replayed_can_frame_is_refused_by_the_runtime():
+    config = ControllerConfig(
+        loop=LoopSettings(mode="lockstep"),
+        mwd=MwdLinkSettings("can"),
+        clock=ClockSyncSettings(method="none"),  # the tool's clock is not the point here
+    )
+    mwd: InMemoryChannel[object] = InMemoryChannel()
+    runtime = ControllerRuntime(config, mwd, None, InMemoryChannel(), TraceSink("", "seq"))
+    real = encode_mwd_frames(BitMeasurement(10 * MS, 5, 12.0, 0.0, 0.0))[0]
+    forged = encode_mwd_frames(BitMeasurement(12 * MS, 5, 16.0, 0.0, 0.0))[0]
+    out_of_range = encode_mwd_frames(BitMeasurement(13 * MS, 6, 1e6, 0.0, 0.0))[0]
+    following = encode_mwd_frames(BitMeasurement(15 * MS, 6, 12.0, 0.0, 0.0))[0]
+    for frame in (real, forged, out_of_range, following):
+        mwd.send(frame)
+    runtime.poll_inputs(20 * MS)
+    rejected = runtime.core.rejected
+    assert runtime.core.accepted == 2
+    assert rejected["repeated_sequence"] == 1
+    # refused for its value, it did not take seq 6 from the real sample that followed
+    assert rejected["out_of_range"] == 1
+
+
+def test_the_zenoh_link_carries_the_counter_past_2_to_the_32():
+    link = mwd_link("zenoh")
+    (item,) = link.encode(BitMeasurement(1, 2**32 + 5, 3.0, 0.0, 0.0), False)
+    assert link.decode(item, 0).seq == 5
