@@ -7,13 +7,24 @@ See ``deploy/config/controller.toml`` for a commented example and
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 from controller.clock_sync import ClockSyncSettings
 from controller.laws import LAWS, KernelLaw, LawContext
-from controller.settings import SettingsError, from_mapping, require, require_in
+from controller.settings import (
+    MAX_ACCELERATION,
+    MAX_DURATION_S,
+    MAX_SPEED_RAD_S,
+    MAX_TAU_S,
+    SettingsError,
+    from_mapping,
+    require,
+    require_cpus,
+    require_in,
+)
 from controller.telemetry import TraceSettings
 from controller.transport.can import CanSettings
 from controller.transport.links import LINKS
@@ -64,12 +75,17 @@ class LawSettings:
             if not isinstance(raw, dict):
                 raise SettingsError(f"law.tuning: expected a table, got {raw!r}")
             object.__setattr__(self, "tuning", from_mapping(law.Tuning, raw, "law"))
-        require(math.isfinite(self.tau) and self.tau >= 0, "law.tau: must be > 0 (0: from well)")
+        require_in("law.setpoint", self.setpoint, 0.0, MAX_SPEED_RAD_S)
+        require_in("law.tau", self.tau, 0.0, MAX_TAU_S)  # 0: from the well
+        require_in("law.stick_threshold", self.stick_threshold, 0.0, 10.0)
+        require_in("law.actuation_lead_s", self.actuation_lead_s, -1.0, 1.0)
+        require_in("law.impedance", self.impedance, 0.0, 1e7)
         if self.tau == 0.0:
             object.__setattr__(self, "tau", self.load_well().constants().tau)
-        require(self.stick_threshold >= 0, "law.stick_threshold: must be >= 0")
         require(
-            0 < self.derivative_window_s < self.tau, "law.derivative_window_s: must lie in (0, tau)"
+            1e-4 <= self.derivative_window_s < self.tau,
+            f"law.derivative_window_s: must lie in [1e-4, tau = {self.tau:.4g}) s, "
+            f"got {self.derivative_window_s!r}",
         )
         require(
             self.sensing in SENSING_MODES,
@@ -137,12 +153,32 @@ class SafetySettings:
     bit_speed_min: float = -10.0
     bit_speed_max: float = 250.0
     future_tolerance_s: float = 0.05
+    drive_rating_rad_s: float = 150.0  # the top drive's rated speed: max_speed may not exceed it
+
+    @classmethod
+    def unchecked(cls, **values: float) -> SafetySettings:
+        """Settings outside the ranges a config may give: the ideal velocity source of the
+        offline studies (no limit any command reaches).  Never built from a config."""
+        settings = object.__new__(cls)
+        for f in dataclasses.fields(cls):
+            object.__setattr__(settings, f.name, values.get(f.name, f.default))
+        return settings
 
     def __post_init__(self) -> None:
+        require_in("safety.drive_rating_rad_s", self.drive_rating_rad_s, 0.0, MAX_SPEED_RAD_S, True)
+        rating = self.drive_rating_rad_s
+        require_in("safety.min_speed", self.min_speed, 0.0, rating)
+        require_in("safety.max_speed", self.max_speed, 0.0, rating, lo_open=True)
         require(self.min_speed < self.max_speed, "safety.min_speed: must be below max_speed")
-        require(self.max_acceleration > 0, "safety.max_acceleration: must be > 0")
-        require(self.stale_timeout_s > 0, "safety.stale_timeout_s: must be > 0")
-        require(self.max_extrapolation_s >= 0, "safety.max_extrapolation_s: must be >= 0")
+        require_in(
+            "safety.max_acceleration", self.max_acceleration, 0.0, MAX_ACCELERATION, lo_open=True
+        )
+        require_in("safety.fallback_speed", self.fallback_speed, -1.0, rating)
+        require_in("safety.stale_timeout_s", self.stale_timeout_s, 0.0, 3600.0, lo_open=True)
+        require_in("safety.max_extrapolation_s", self.max_extrapolation_s, 0.0, 10.0)
+        require_in("safety.bit_speed_min", self.bit_speed_min, -MAX_SPEED_RAD_S, MAX_SPEED_RAD_S)
+        require_in("safety.bit_speed_max", self.bit_speed_max, -MAX_SPEED_RAD_S, MAX_SPEED_RAD_S)
+        require_in("safety.future_tolerance_s", self.future_tolerance_s, 0.0, 60.0)
         require(
             self.bit_speed_min < self.bit_speed_max,
             "safety.bit_speed_min: must be below bit_speed_max",
@@ -161,8 +197,11 @@ class LoopSettings:
 
     def __post_init__(self) -> None:
         require(self.mode in LOOP_MODES, f"loop.mode: one of {LOOP_MODES}, got {self.mode!r}")
-        require(1.0 <= self.rate_hz <= 5000.0, "loop.rate_hz: must lie in [1, 5000]")
-        require(self.sync_timeout_s > 0, "loop.sync_timeout_s: must be > 0")
+        require_in("loop.rate_hz", self.rate_hz, 1.0, 5000.0)
+        require_in("loop.duration_s", self.duration_s, -1.0, MAX_DURATION_S)
+        require_in("loop.sync_timeout_s", self.sync_timeout_s, 0.0, 60.0, lo_open=True)
+        require_in("loop.fault_stall_after_s", self.fault_stall_after_s, -1.0, MAX_DURATION_S)
+        require_cpus("loop.cpu_affinity", self.cpu_affinity)
         require(0 <= self.realtime_priority <= 99, "loop.realtime_priority: must lie in [0, 99]")
 
 

@@ -19,6 +19,14 @@ from typing import Any, TypeVar
 
 S = TypeVar("S")
 
+# bounds beyond which no setting of a drilling rig is physical
+MAX_SPEED_RAD_S = 300.0  # about 2900 rpm: above any top drive and any bit
+MAX_DURATION_S = 1e7  # about 116 days of running
+MAX_TAU_S = 60.0  # the torsional wave's travel time along some 200 km of pipe
+MAX_CPU = 1023
+MAX_ACCELERATION = 10_000.0  # rad/s^2: 300 rad/s in 30 ms
+SEED_RANGE = (0, 2**32 - 1)
+
 
 class SettingsError(ValueError):
     """Bad configuration; the message names the key."""
@@ -115,6 +123,8 @@ def load_settings(cls: type[S], path: str | Path | None, overrides: list[str] | 
             data = tomllib.loads(Path(path).read_text())
         except OSError as exc:
             raise SettingsError(f"{path}: cannot read: {exc.strerror}") from None
+        except UnicodeDecodeError:
+            raise SettingsError(f"{path}: not a TOML file (not UTF-8 text)") from None
         except tomllib.TOMLDecodeError as exc:
             raise SettingsError(f"{path}: not valid TOML: {exc}") from None
     for text in overrides or []:
@@ -139,3 +149,13 @@ def require_in(name: str, value: float, lo: float, hi: float, lo_open: bool = Fa
     inside = math.isfinite(value) and (lo < value if lo_open else lo <= value) and value <= hi
     left = "(" if lo_open else "["
     require(inside, f"{name}: must lie in {left}{lo:g}, {hi:g}], got {value!r}")
+
+
+def require_int_in(name: str, value: int, lo: int, hi: int) -> None:
+    """``value`` an integer in [lo, hi], else an error naming ``name``."""
+    require(lo <= value <= hi, f"{name}: must lie in [{lo}, {hi}], got {value!r}")
+
+
+def require_cpus(name: str, cpus: list[int]) -> None:
+    for cpu in cpus:
+        require_int_in(f"{name}[]", cpu, 0, MAX_CPU)

@@ -22,10 +22,11 @@ from typing import Any
 
 import numpy as np
 
-from controller.settings import require
+from controller.settings import require, require_in, require_int_in
 
 log = logging.getLogger(__name__)
 TIMELINE = "sim_time"
+MAX_FLUSH_ROWS = 100_000  # rows held in memory between two writes
 APPLICATION_ID = "stickslip"
 
 
@@ -41,8 +42,15 @@ class TraceSettings:
     keep_files: int = 0  # > 0: the newest files of rrd_path's pattern kept, older deleted
     epoch_ns: int = -1  # < 0: the process start; the harness sets one for every process
 
+    def output_paths(self) -> dict[str, str]:
+        """The files the service writes besides the trace, by key."""
+        return {"trace.stats_path": self.stats_path}
+
     def __post_init__(self) -> None:
-        require(self.flush_rows >= 1, "trace.flush_rows: must be >= 1")
+        require_int_in("trace.flush_rows", self.flush_rows, 1, MAX_FLUSH_ROWS)
+        require_int_in("trace.keep_files", self.keep_files, 0, 100_000)
+        require_in("trace.rotate_minutes", self.rotate_minutes, 0.0, 525_600.0)  # a year
+        require_int_in("trace.epoch_ns", self.epoch_ns, -1, 10**18)  # 31 years of uptime
         require(
             self.rotate_minutes == 0.0 or self.rotate_minutes >= 1.0,
             f"trace.rotate_minutes: 0 (never) or >= 1, got {self.rotate_minutes!r}",
@@ -87,6 +95,21 @@ class SeriesBuffer:
 
 class TraceFileError(RuntimeError):
     """The trace file cannot be opened (the message names ``trace.rrd_path``)."""
+
+
+def require_writable(key: str, path: str) -> None:
+    """An output file's folder must exist and be writable, checked before the service
+    starts (so that it cannot run for hours and then lose what it was to write)."""
+    if not path:
+        return
+    target = Path(path)
+    folder = target.parent
+    if not folder.is_dir():
+        raise TraceFileError(f"{key}: cannot write {path}: no such folder")
+    if target.is_dir() or not os.access(folder, os.W_OK):
+        raise TraceFileError(f"{key}: cannot write {path}: not writable")
+    if target.exists() and not os.access(target, os.W_OK):
+        raise TraceFileError(f"{key}: cannot write {path}: not writable")
 
 
 class TraceSink:

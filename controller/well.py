@@ -91,6 +91,26 @@ _TOML_LAYOUT: dict[tuple[str, str], str] = {
 }
 _TOML_NAME = {field: f"{section}.{key}" for (section, key), field in _TOML_LAYOUT.items()}
 
+# physical ranges, wide around any real well (the table's values sit well inside)
+_RANGES: dict[str, tuple[float, float]] = {
+    "length_m": (10.0, 15_000.0),  # the deepest wells are about 12 km
+    "inertia_per_length_kg_m": (1e-4, 10.0),
+    "polar_moment_m4": (1e-8, 1e-2),
+    "shear_modulus_pa": (1e9, 1e12),
+    "top_damping_n_m_s": (1e-3, 1e7),
+    "bha_inertia_kg_m2": (1e-2, 1e5),
+    "bit_radius_m": (0.01, 1.0),
+    "weight_on_bit_n": (1.0, 5e6),
+    "bit_viscous_damping_n_m_s": (0.0, 1e6),
+    "stribeck_velocity_rad_s": (1e-3, 100.0),
+    "axial_mass_kg": (1.0, 1e7),
+    "axial_damping_kg_s": (1e-3, 1e9),
+    "axial_stiffness_kg_s2": (1.0, 1e11),
+    "bit_geometry_per_m": (0.0, 1e5),
+    "rate_of_penetration_m_s": (0.0, 1.0),
+}
+TAU_RANGE_S = (1e-3, 60.0)  # the wave's travel time: the grid step and the history size
+
 _NON_NEGATIVE = {"bit_viscous_damping_n_m_s", "rate_of_penetration_m_s", "bit_geometry_per_m"}
 _OPEN_UNIT_INTERVAL = {"mu_static", "mu_coulomb", "stribeck_decay"}
 
@@ -112,12 +132,22 @@ def validate_well(well: Well) -> None:
                 raise WellError(f"{name}: must be >= 0, got {value!r}")
         elif value <= 0.0:
             raise WellError(f"{name}: must be > 0, got {value!r}")
+        if f.name in _RANGES:
+            lo, hi = _RANGES[f.name]
+            if not lo <= value <= hi:
+                raise WellError(f"{name}: must lie in [{lo:g}, {hi:g}], got {value!r}")
     if well.mu_coulomb > well.mu_static:
         raise WellError(
             f"bit.mu_coulomb: Coulomb friction {well.mu_coulomb} exceeds static friction "
             f"{well.mu_static} (eq. (5) needs mu_cb <= mu_sb)"
         )
-    upsilon = DerivedConstants.from_well(well).upsilon
+    constants = DerivedConstants.from_well(well)
+    if not TAU_RANGE_S[0] <= constants.tau <= TAU_RANGE_S[1]:
+        raise WellError(
+            f"string.length_m: the torsional travel time tau = {constants.tau:.4g} s must lie "
+            f"in [{TAU_RANGE_S[0]:g}, {TAU_RANGE_S[1]:g}] s"
+        )
+    upsilon = constants.upsilon
     if not abs(upsilon) < 1.0:
         raise WellError(
             f"string.top_damping_n_m_s: |Upsilon| = {abs(upsilon):.6g} >= 1, the difference "

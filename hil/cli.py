@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -45,6 +46,20 @@ def finite_float(text: str) -> float:
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
     return value
+
+
+def output_file(text: str) -> Path:
+    """A file to write: its folder must exist and be writable (nothing is created for a
+    mistyped path; the error comes before the run)."""
+    path = Path(text)
+    folder = path.parent
+    if not folder.is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: no such folder {str(folder)!r}")
+    if not os.access(folder, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise argparse.ArgumentTypeError(f"{text}: not writable")
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: is a folder")
+    return path
 
 
 def write_json(data: Any, path: Path | None) -> None:
@@ -227,9 +242,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--derivative", choices=("centered", "backward", "exact"), default="centered")
     p.add_argument("--max-step", type=finite_float, default=1e-3, help="largest plant step [s]")
     p.add_argument("--window", type=finite_float, default=None, help="metrics window [s]")
-    p.add_argument("--csv", type=Path, default=None)
-    p.add_argument("--summary", type=Path, default=None, help="summary JSON (default: stdout)")
-    p.add_argument("--plot", type=Path, default=None)
+    p.add_argument("--csv", type=output_file, default=None)
+    p.add_argument(
+        "--summary", type=output_file, default=None, help="summary JSON (default: stdout)"
+    )
+    p.add_argument("--plot", type=output_file, default=None)
     _add_well(p)
 
     p = sub.add_parser("sweep", help="batch of in-process runs over a range of setpoints")
@@ -239,7 +256,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_law(p, default="paper", engine="compiled")
     p.add_argument("--duration", type=finite_float, default=60.0)
     p.add_argument("--disturbance", type=finite_float, default=0.0)
-    p.add_argument("--out", type=Path, default=None, help="JSON file (default: stdout)")
+    p.add_argument("--out", type=output_file, default=None, help="JSON file (default: stdout)")
     _add_well(p)
 
     p = sub.add_parser("verify", help="check a certificate of Theorem 2 in float64")
@@ -265,7 +282,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="certify these gains instead of searching",
     )
-    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--out", type=output_file, required=True)
     _add_well(p)
 
     p = sub.add_parser("envelope", help="check the certified envelope (13) in simulation")
@@ -296,7 +313,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "targets", type=Path, nargs="+", help="run directory or .rrd files (e.g. rotated ones)"
     )
-    p.add_argument("--plot", type=Path, default=None, help="PNG dashboard")
+    p.add_argument("--plot", type=output_file, default=None, help="PNG dashboard")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
 
     p = sub.add_parser("demo", help="the main job: a closed-loop demo on the default well")

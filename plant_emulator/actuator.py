@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from controller.settings import require
+from controller.settings import MAX_ACCELERATION, MAX_SPEED_RAD_S, require, require_in
 
 
 @dataclass(frozen=True)
@@ -15,8 +15,12 @@ class ActuatorSettings:
     max_acceleration: float = 80.0  # rad/s^2
 
     def __post_init__(self) -> None:
+        require_in("actuator.min_speed", self.min_speed, 0.0, MAX_SPEED_RAD_S)
+        require_in("actuator.max_speed", self.max_speed, 0.0, MAX_SPEED_RAD_S, lo_open=True)
         require(self.min_speed < self.max_speed, "actuator.min_speed: must be below max_speed")
-        require(self.max_acceleration > 0, "actuator.max_acceleration: must be > 0")
+        require_in(
+            "actuator.max_acceleration", self.max_acceleration, 0.0, MAX_ACCELERATION, lo_open=True
+        )
 
 
 class TopDrive:

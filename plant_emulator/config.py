@@ -4,7 +4,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from controller.settings import require, require_in
+from controller.settings import (
+    MAX_DURATION_S,
+    MAX_SPEED_RAD_S,
+    SEED_RANGE,
+    require,
+    require_cpus,
+    require_in,
+    require_int_in,
+)
 from controller.telemetry import TraceSettings
 from controller.transport.can import CanSettings
 from controller.transport.faults import FaultSettings
@@ -26,7 +34,10 @@ class RunSettings:
     well: str = ""  # well TOML; empty: the paper's table
 
     def __post_init__(self) -> None:
-        require(self.disturbance >= 0, "scenario.disturbance: must be >= 0")
+        require_in("scenario.omega0", self.omega0, 0.0, MAX_SPEED_RAD_S)
+        require_in("scenario.duration_s", self.duration_s, -1.0, MAX_DURATION_S)
+        require_in("scenario.disturbance", self.disturbance, 0.0, 1000.0)
+        require_int_in("scenario.seed", self.seed, *SEED_RANGE)
 
 
 @dataclass(frozen=True)
@@ -55,12 +66,11 @@ class PlantLoopSettings:
     def __post_init__(self) -> None:
         require(self.mode in ("realtime", "lockstep"), "loop.mode: 'realtime' or 'lockstep'")
         require(1 <= self.control_rate_hz <= 5000, "loop.control_rate_hz: must lie in [1, 5000]")
-        require(0 < self.surface_rate_hz <= 1000, "loop.surface_rate_hz: must lie in (0, 1000]")
-        require(0 < self.max_step_s <= 0.01, "loop.max_step_s: must lie in (0, 0.01]")
-        require(
-            self.command_timeout_s > 0 and self.tick_retry_s > 0,
-            "loop.command_timeout_s, loop.tick_retry_s: must be > 0",
-        )
+        require_in("loop.surface_rate_hz", self.surface_rate_hz, 0.1, 1000.0)
+        require_in("loop.max_step_s", self.max_step_s, 1e-5, 0.01)
+        require_in("loop.command_timeout_s", self.command_timeout_s, 0.0, 60.0, lo_open=True)
+        require_in("loop.tick_retry_s", self.tick_retry_s, 0.0, 60.0, lo_open=True)
+        require_cpus("loop.cpu_affinity", self.cpu_affinity)
 
 
 def _plant_zenoh() -> ZenohSettings:
@@ -75,6 +85,13 @@ class PlantTraceSettings(TraceSettings):
     rrd_path: str = "plant.rrd"
     trace_path: str = ""  # .npz of the true signals, for the harness's metrics
     mwd_log_path: str = ""  # memory-mode MWD: the tool's log, CSV, written at the end
+
+    def output_paths(self) -> dict[str, str]:
+        return {
+            **super().output_paths(),
+            "trace.trace_path": self.trace_path,
+            "trace.mwd_log_path": self.mwd_log_path,
+        }
 
 
 @dataclass(frozen=True)

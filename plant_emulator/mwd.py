@@ -27,7 +27,7 @@ import random
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-from controller.settings import require, require_in
+from controller.settings import MAX_DURATION_S, SEED_RANGE, require, require_in, require_int_in
 from controller.transport.links import LINKS
 from controller.wire import BitMeasurement, ClockReply
 
@@ -83,17 +83,20 @@ class MwdSettings:
         require(
             self.transport in LINKS, f"mwd.transport: one of {tuple(LINKS)}, got {self.transport!r}"
         )
-        require(0 < self.sample_rate_hz <= 5000, "mwd.sample_rate_hz: must lie in (0, 5000]")
+        require_in("mwd.sample_rate_hz", self.sample_rate_hz, 1e-3, 5000.0)  # 1e-3: mud pulse
         require(self.profile in PROFILES, f"mwd.profile: one of {tuple(PROFILES)}")
         require_in("mwd.latency_s", self.latency_s, 0.0, MAX_LATENCY_S)
         require_in("mwd.jitter_s", self.jitter_s, 0.0, MAX_LATENCY_S)
         require_in("mwd.period_spread_s", self.period_spread_s, 0.0, 0.99 / self.sample_rate_hz)
         require_in("mwd.quantum_rad_s", self.quantum_rad_s, BIT_SPEED_RESOLUTION, 10.0)
-        require(self.noise_rad_s >= 0, "mwd.noise_rad_s: must be >= 0")
+        require_in("mwd.noise_rad_s", self.noise_rad_s, 0.0, 100.0)
         require(0 <= self.dropout < 1, "mwd.dropout: must lie in [0, 1)")
         require(0 <= self.burst_probability < 1, "mwd.burst_probability: must lie in [0, 1)")
-        require(self.burst_length >= 0, "mwd.burst_length: must be >= 0")
-        require(self.loads_every >= 1, "mwd.loads_every: must be >= 1")
+        require_int_in("mwd.burst_length", self.burst_length, 0, 1_000_000)
+        require_int_in("mwd.loads_every", self.loads_every, 1, 1_000_000)
+        require_int_in("mwd.seed", self.seed, *SEED_RANGE)
+        require_in("mwd.clock_step_at_s", self.clock_step_at_s, -1.0, MAX_DURATION_S)
+        require_in("mwd.downlink_latency_s", self.downlink_latency_s, -1.0, MAX_LATENCY_S)
         require_in("mwd.clock_offset_s", self.clock_offset_s, -3600.0, 3600.0)
         require_in("mwd.clock_drift_ppm", self.clock_drift_ppm, -1000.0, 1000.0)
         require_in("mwd.clock_step_s", self.clock_step_s, -3600.0, 3600.0)

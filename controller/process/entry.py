@@ -22,6 +22,7 @@ from controller.telemetry import TraceFileError
 from controller.transport.channel import TransportConfigError
 
 C = TypeVar("C")
+LOG_LEVELS = ("DEBUG", "INFO", "WARNING", "ERROR", "CRITICAL")
 CONFIG_ERRORS: tuple[type[Exception], ...] = (SettingsError, TransportConfigError, TraceFileError)
 
 
@@ -42,7 +43,9 @@ def service_main(
         metavar="SECTION.KEY=VALUE",
         help="override one setting (repeatable)",
     )
-    parser.add_argument("--log-level", default="INFO")
+    parser.add_argument(
+        "--log-level", default="INFO", type=str.upper, choices=LOG_LEVELS, help="default: INFO"
+    )
     args = parser.parse_args(argv)
     logging.basicConfig(
         level=args.log_level.upper(),

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from controller.process.notify import Notifier, apply_scheduling, settle_memory
-from controller.telemetry import TraceSettings, TraceSink, open_trace
+from controller.telemetry import TraceSettings, TraceSink, open_trace, require_writable
 from controller.transport.channel import Channel, Closes
 from controller.transport.zenoh import ZenohChannel, ZenohSession, ZenohSettings
 
@@ -26,6 +26,8 @@ class ServiceResources(Closes):
         cpu_affinity: list[int],
         realtime_priority: int = 0,
     ):
+        for key, path in trace.output_paths().items():
+            require_writable(key, path)
         apply_scheduling(cpu_affinity, realtime_priority)
         self.notifier = Notifier()
         self.channels: list[Channel[Any]] = []

@@ -10,6 +10,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
+from controller.settings import require, require_in
 from controller.transport.channel import (
     ContextChannel,
     TransportConfigError,
@@ -27,6 +28,17 @@ class CanSettings:
     interface: str = "remote"
     channel: str = "ws://127.0.0.1:54701/"
     reconnect_interval_s: float = 0.5
+
+    def __post_init__(self) -> None:
+        import can.interfaces
+
+        _check_can_settings(self)
+        valid = sorted(set(can.interfaces.VALID_INTERFACES) - {"udp_multicast"})
+        require(
+            self.interface in valid,
+            f"can.interface: one of {', '.join(valid)}; got {self.interface!r}",
+        )
+        require_in("can.reconnect_interval_s", self.reconnect_interval_s, 0.01, 3600.0)
 
 
 def _check_can_settings(settings: CanSettings) -> None:

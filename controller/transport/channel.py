@@ -15,6 +15,8 @@ from collections import deque
 from types import TracebackType
 from typing import Generic, Protocol, TypeVar
 
+from controller.settings import SettingsError
+
 T = TypeVar("T")
 C = TypeVar("C", bound="Closes")
 
@@ -49,7 +51,7 @@ class ContextChannel(Closes, Generic[T]):
     """The base of the channels here: a context manager that closes the channel."""
 
 
-class TransportConfigError(ValueError):
+class TransportConfigError(SettingsError):
     """A transport setting that would break the loopback-only rule or cannot work."""
 
 

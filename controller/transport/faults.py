@@ -5,6 +5,7 @@ from __future__ import annotations
 import random
 from dataclasses import dataclass
 
+from controller.settings import SEED_RANGE, require_int_in
 from controller.transport.channel import Channel, ContextChannel, T, TransportConfigError
 from controller.wire import CanFrame
 
@@ -24,6 +25,7 @@ class FaultSettings:
             p = getattr(self, name)
             if not 0.0 <= p <= 1.0:
                 raise TransportConfigError(f"faults.{name}: a probability in [0, 1], got {p}")
+        require_int_in("faults.seed", self.seed, *SEED_RANGE)
 
     def any(self) -> bool:
         return any(p > 0.0 for p in (self.drop, self.duplicate, self.reorder, self.corrupt))

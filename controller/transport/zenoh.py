@@ -58,7 +58,14 @@ class ZenohSession:
         conf.insert_json5("listen/endpoints", json.dumps(listen))
         conf.insert_json5("connect/endpoints", json.dumps(connect))
         self._zenoh = zenoh
-        self.session = zenoh.open(conf)
+        try:
+            self.session = zenoh.open(conf)
+        except zenoh.ZError as exc:
+            text = str(exc)
+            reason = "address already in use" if "already in use" in text else text.split(" at ")[0]
+            raise TransportConfigError(
+                f"zenoh: cannot open the session on {listen or connect}: {reason}"
+            ) from None
 
     def channel(
         self, key: str, publish: bool = True, subscribe: bool = True, capacity: int = 100_000

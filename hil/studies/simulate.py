@@ -34,7 +34,9 @@ OPEN_LOOP = "none"
 RUNTIME_RATE_HZ = 200.0
 ENGINES = ("compiled", "runtime")
 # no command limiter: limits no command reaches (the paper's ideal velocity source)
-IDEAL_ACTUATOR = SafetySettings(-1e300, 1e300, max_acceleration=1e300)
+IDEAL_ACTUATOR = SafetySettings.unchecked(
+    min_speed=-1e300, max_speed=1e300, max_acceleration=1e300, drive_rating_rad_s=1e300
+)
 
 
 def controller_names() -> tuple[str, ...]:

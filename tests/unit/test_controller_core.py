@@ -21,7 +21,7 @@ PERIOD = 0.005
 
 def _core(mode="product", setpoint=10.0, **safety):
     law = LawSettings(mode=mode, setpoint=setpoint)
-    return ControllerCore(law, SafetySettings(**safety), PERIOD)
+    return ControllerCore(law, SafetySettings.unchecked(**safety), PERIOD)
 
 
 def _feed(core, t0_ms, t1_ms, z=lambda t: 10.0, latency_ms=20):
@@ -180,7 +180,7 @@ def test_a_spoofed_surface_sample_cannot_jump_the_command_in_startup_or_fallback
 @pytest.mark.filterwarnings("ignore:overflow encountered")
 def test_a_law_that_gives_a_non_finite_command_latches_the_fallback():
     law = LawSettings(mode="paper", setpoint=10.0, tuning={"k0": 1e307, "k1": 1e307})
-    core = ControllerCore(law, SafetySettings(max_acceleration=1e6), PERIOD)
+    core = ControllerCore(law, SafetySettings.unchecked(max_acceleration=1e6), PERIOD)
     results = _run(core, 0, 2000, z=lambda t: 200.0)  # K1 (z - 10) overflows to inf
     assert all(math.isfinite(r.command) for r in results)
     assert all(0.0 <= r.command <= SafetySettings().max_speed for r in results)

@@ -88,7 +88,9 @@ def _stepwise_closed_loop(well, law_name, omega0, setpoint, duration, safety):
 def test_compiled_loop_is_the_controller_law_sample_for_sample(well, law, omega0, setpoint):
     duration = 5.0
     safety = (
-        SafetySettings(max_speed=1e6, max_acceleration=1e9) if law == "paper" else SafetySettings()
+        SafetySettings.unchecked(max_speed=1e6, max_acceleration=1e9)
+        if law == "paper"
+        else SafetySettings()
     )
     case = Case(omega0=omega0, setpoint=setpoint, duration=duration, controller=law, safety=safety)
     fast = simulate(well, case)

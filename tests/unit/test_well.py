@@ -66,10 +66,15 @@ def test_bad_well_files_name_the_field(tmp_path, old, new, field):
         load_well(path)
 
 
-def test_unstable_difference_operator_is_refused(well):
-    # |Upsilon| -> 1 as c_a -> 0 or c_a -> infinity relative to sqrt(I G J)
-    with pytest.raises(WellError, match="Upsilon"):
+def test_unphysical_wells_are_refused_naming_the_key(well):
+    # |Upsilon| -> 1 as c_a -> infinity relative to sqrt(I G J): refused by its range first
+    with pytest.raises(WellError, match=r"string.top_damping_n_m_s: must lie in \[0.001, 1e\+07\]"):
         well.with_changes(top_damping_n_m_s=1e300)
+    with pytest.raises(WellError, match=r"string\.length_m: must lie in \[10, 15000\]"):
+        well.with_changes(length_m=1e7)  # 10 000 km
+    # 10 m of a stiff pipe: tau = sqrt(0.095 / (1e12 * 1.19e-5)) * 10 = 0.8935 ms < 1 ms
+    with pytest.raises(WellError, match=r"tau = 0\.0008935 s"):
+        well.with_changes(length_m=10.0, shear_modulus_pa=1e12)
 
 
 def test_not_toml_and_missing_file(tmp_path):
