@@ -18,6 +18,7 @@ The runtime feeds :meth:`ControllerCore.ingest` with every decoded bit-speed sam
 from __future__ import annotations
 
 import math
+import statistics
 from collections import deque
 from dataclasses import dataclass, field, replace
 
@@ -38,7 +39,7 @@ from controller.safety import (
     StuckSignal,
 )
 from controller.well import Well
-from controller.wire import MWD_STATUS_OK, CommandSource
+from controller.wire import MWD_STATUS_OK, TOP_DRIVE_RANGE, CommandSource
 
 __all__ = ["REJECT_REASONS", "ControllerCore", "TickResult"]
 
@@ -114,6 +115,8 @@ class ControllerCore:
         self.last_surface_ns: int | None = None
         self.stuck = False
         self.standby = False  # another writer holds the top drive: hold where it is
+        self.implausible_surface = 0
+        self._drive_speeds: deque[float] = deque(maxlen=5)
         self.source_counts = dict.fromkeys(CommandSource.NAMES.values(), 0)
         self.latency = DurationHistogram(resolution_s=1e-5, limit_s=5.0)
         self.last_tick_ns: int | None = None
@@ -141,19 +144,25 @@ class ControllerCore:
         taken in at ``at_ns`` on the controller's clock."""
         if not all(math.isfinite(v) for v in (top_drive_speed, surface_speed, torque)):
             return
+        if not TOP_DRIVE_RANGE[0] <= top_drive_speed <= TOP_DRIVE_RANGE[1]:
+            self.implausible_surface += 1
+            return
         if at_ns is not None:
             self.last_surface_ns = at_ns
             if self.observer is not None:
                 self.observer.push(at_ns, surface_speed, torque)
         self.top_drive_speed = top_drive_speed
+        self._drive_speeds.append(top_drive_speed)
         self.surface_speed, self.surface_torque = surface_speed, torque
         self.limiter.measured(top_drive_speed)
         if not self.policy.engaged:
             self.law.hold(self.limiter.saturate(top_drive_speed))
 
     def set_initial_speed(self, speed: float) -> None:
-        """Before feedback engages, hold the top drive where it is (bumpless start)."""
-        self.observe_surface(speed, speed, 0.0)
+        """The top drive's speed before any measurement: held until feedback engages."""
+        self.limiter.command = self.limiter.saturate(speed)
+        self.law.hold(self.limiter.command)
+        self.top_drive_speed = speed
 
     def reject(self, reason: str) -> None:
         self.gate.reject(reason)
@@ -257,10 +266,12 @@ class ControllerCore:
             events.append(f"fallback to {self.fallback_target:g} rad/s: {decision.fell_back}")
         if source == CommandSource.FALLBACK:
             target = self.fallback_target
+        elif source == CommandSource.STARTUP and self._drive_speeds:
+            target = statistics.median(self._drive_speeds)  # a spoofed sample moves nothing
         elif source == CommandSource.STARTUP and self.top_drive_speed is not None:
             target = self.top_drive_speed
         command = self.limiter.limit(target, dt)
-        published = self.policy.publishes(source, self.top_drive_speed is not None)
+        published = self.policy.publishes(source, self.limiter.confirmed)
         self.limiter.commit(command, published)
         self.source_counts[CommandSource.NAMES[source]] += 1
         z_t = value.t_ns if value.t_ns is not None else now_ns - self.tau_ns + self.lead_ns
@@ -314,4 +325,5 @@ class ControllerCore:
             "observer_bias": self.bias if self.settings.sensing == "fused" else None,
             "fusion": {"samples": self.bias_samples, "outliers": self.fusion_outliers},
             "mwd_stuck": self.stuck_mwd.stuck,
+            "implausible_surface": self.implausible_surface,
         }

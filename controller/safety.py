@@ -24,6 +24,7 @@
 from __future__ import annotations
 
 import math
+import statistics
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -177,19 +178,33 @@ def limit_command(
 class CommandLimiter:
     """The last gate before a command is published; see :func:`limit_command`."""
 
+    CONFIRMATIONS = 5  # measured speeds that must agree before the first command
+    AGREE = 1.0  # rad/s
+
     def __init__(self, safety: SafetySettings, initial: float):
         self.safety = safety
         self.command = self.saturate(initial)
         self.published = False
         self.non_finite_targets = 0
+        self._measured: deque[float] = deque(maxlen=self.CONFIRMATIONS)
 
     def saturate(self, value: float) -> float:
         return min(max(value, self.safety.min_speed), self.safety.max_speed)
 
     def measured(self, top_drive_speed: float) -> None:
-        """The top drive's speed as measured: the reference until a command is published."""
-        if not self.published and math.isfinite(top_drive_speed):
-            self.command = self.saturate(top_drive_speed)
+        """The top drive's speed as measured: the median of the last ``CONFIRMATIONS`` is
+        the reference until a command is published (a lone spoofed sample moves nothing)."""
+        if self.published or not math.isfinite(top_drive_speed):
+            return
+        self._measured.append(top_drive_speed)
+        self.command = self.saturate(statistics.median(self._measured))
+
+    @property
+    def confirmed(self) -> bool:
+        """The top drive's speed is known: ``CONFIRMATIONS`` measurements in a row agree
+        within ``AGREE`` (or a command was published already)."""
+        m = self._measured
+        return self.published or (len(m) == self.CONFIRMATIONS and max(m) - min(m) <= self.AGREE)
 
     def limit(self, target: float, dt: float) -> float:
         s = self.safety

@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import math
 
+import numpy as np
 import pytest
 
 from controller.config import LawSettings, SafetySettings
@@ -17,6 +18,7 @@ WELL = default_well()
 
 MS = 1_000_000
 PERIOD = 0.005
+PERIOD_NS = 5_000_000
 
 
 def _core(mode="product", setpoint=10.0, **safety):
@@ -167,7 +169,7 @@ def test_a_spoofed_surface_sample_cannot_jump_the_command_in_startup_or_fallback
     assert first.source == CommandSource.STARTUP and first.command == 0.0
     core.observe_surface(120.0, 120.0, 0.0)  # a forged sample: the drive "is" at 120
     second = core.tick(5 * MS)
-    assert second.command == pytest.approx(60.0 * PERIOD)  # 0.3 rad/s, not 120
+    assert 0.0 <= second.command <= 60.0 * PERIOD  # 0.3 rad/s at most, not 120
     # in fallback alike: feedback, then the link dies, then a forged sample
     _run(core, 5, 3000)
     gap = [core.tick(now * MS) for now in range(3000, 4000, 5)]
@@ -191,15 +193,48 @@ def test_a_law_that_gives_a_non_finite_command_latches_the_fallback():
 
 
 def test_an_implausible_observer_falls_back_with_an_event():
-    """Surface sensing: a string-top speed of 400 rad/s makes the observed bit speed leave
-    [bit_speed_min, bit_speed_max]; the controller falls back and says why."""
+    """Surface sensing: a string-top speed of 280 rad/s (a top drive within its range)
+    makes the observed bit speed leave [bit_speed_min, bit_speed_max] = [-10, 250]; the
+    controller falls back and says why."""
     law = LawSettings(mode="product", setpoint=5.0, sensing="surface")
     core = ControllerCore(law, SafetySettings(), PERIOD)
     results = []
     for now in range(0, 3000, 5):
-        speed = 5.0 if now < 2000 else 400.0
+        speed = 5.0 if now < 2000 else 280.0
         core.observe_surface(speed + 3.8, speed, 7600.0, now * MS)
         results.append(core.tick(now * MS))
     assert results[1900 // 5].source in (CommandSource.FEEDBACK, CommandSource.STALL_GUARD)
     assert results[-1].source == CommandSource.FALLBACK
     assert any("implausible" in e for r in results for e in r.events)
+
+
+def test_a_spoofed_top_drive_speed_cannot_place_or_kick_the_command():
+    """Realtime start: nothing is published until five measured speeds agree within
+    1 rad/s; then a lone 120 rad/s sample moves the hold by nothing (the median of the
+    last five), and a stream of them by at most max_acceleration * dt a period."""
+    law = LawSettings(mode="product", setpoint=8.0)
+    core = ControllerCore(
+        law, SafetySettings(max_acceleration=60.0), PERIOD, silent_until_heard=True
+    )
+    t = 0
+    for k in range(20):  # the real 10 rad/s and a spoofer's 120 rad/s, interleaved
+        core.observe_surface(10.0 if k % 2 else 120.0, 10.0, 0.0, t)
+        t += PERIOD_NS
+        assert not core.tick(t).published
+    for _ in range(5):
+        core.observe_surface(10.0, 10.0, 0.0, t)
+        t += PERIOD_NS
+        result = core.tick(t)
+    assert result.published and result.command == pytest.approx(10.0)
+    core.observe_surface(120.0, 10.0, 0.0, t)
+    t += PERIOD_NS
+    assert core.tick(t).command == pytest.approx(10.0)
+    commands = []
+    for _ in range(10):
+        core.observe_surface(120.0, 10.0, 0.0, t)
+        t += PERIOD_NS
+        commands.append(core.tick(t).command)
+    steps = np.diff([10.0, *commands])
+    assert np.all(steps <= 60.0 * PERIOD + 1e-9)
+    core.observe_surface(1e6, 10.0, 0.0, t)  # outside any drive's range: ignored, counted
+    assert core.implausible_surface == 1 and core.top_drive_speed == 120.0
