@@ -23,9 +23,12 @@ install -d -m 0755 "$CONF_DIR"
 for cfg in controller.toml plant.toml; do
     [ -e "$CONF_DIR/$cfg" ] || install -m 0644 "$PREFIX/deploy/config/$cfg" "$CONF_DIR/$cfg"
 done
+# a rig's router config; its certificates go to $CONF_DIR/pki (docs/security.md)
+[ -e "$CONF_DIR/router.toml" ] || install -m 0644 "$PREFIX/deploy/config/router-rig.toml" "$CONF_DIR/router.toml"
+install -d -m 0750 -g stickslip "$CONF_DIR/pki"
 # the well the rig config derives tau from: the paper's table until the operator's own
 [ -e "$CONF_DIR/well.toml" ] || install -m 0644 "$PREFIX/controller/default_well.toml" "$CONF_DIR/well.toml"
-for unit in "$PREFIX"/deploy/systemd/stickslip*; do
+for unit in "$PREFIX"/deploy/systemd/stickslip*.*; do
     sed "s|@PREFIX@|$PREFIX|g" "$unit" > "$UNIT_DIR/$(basename "$unit")"
     chmod 0644 "$UNIT_DIR/$(basename "$unit")"
 done
@@ -34,4 +37,5 @@ if [ -d /run/systemd/system ]; then
     systemctl daemon-reload
 fi
 echo "installed under $PREFIX; HIL bench: systemctl enable --now stickslip.target;"
-echo "rig: systemctl enable --now stickslip-controller.service"
+echo "rig: certificates into $CONF_DIR/pki, the drop-ins of deploy/systemd/rig/ into"
+echo "$UNIT_DIR, then systemctl enable --now stickslip-router.service stickslip-controller.service"

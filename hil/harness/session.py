@@ -54,7 +54,7 @@ def entry_point(name: str) -> list[str]:
 
 
 def dump_toml(data: dict[str, dict[str, Any]]) -> str:
-    """The flat two-level TOML the service configs need (scalars and lists of scalars)."""
+    """The two-level TOML the service configs need (scalars, lists, inline tables)."""
 
     def value(v: Any) -> str:
         if isinstance(v, bool):
@@ -65,6 +65,8 @@ def dump_toml(data: dict[str, dict[str, Any]]) -> str:
             return json.dumps(v)
         if isinstance(v, list):
             return "[" + ", ".join(value(x) for x in v) + "]"
+        if isinstance(v, dict):  # an inline table, e.g. zenoh.tls
+            return "{" + ", ".join(f"{k} = {value(x)}" for k, x in v.items()) + "}"
         raise TypeError(f"cannot write {v!r} to TOML")
 
     lines = []
@@ -210,6 +212,27 @@ def service_configs(
     return plant, ctl
 
 
+def secure_configs(layout: RunLayout, plant: dict[str, Any], ctl: dict[str, Any]) -> dict[str, Any]:
+    """A rig's shape on loopback: a bench CA (``deploy/bench-ca.sh``) in the run folder,
+    a router with access control on ``zenoh_port`` over mutual TLS, the plant and the
+    controller as its clients with their own certificates.  Returns the router's config."""
+    pki = layout.run_dir / "pki"
+    script = Path(__file__).resolve().parents[2] / "deploy" / "bench-ca.sh"
+    subprocess.run(["bash", str(script), str(pki)], check=True, capture_output=True)
+    endpoint = f"tls/127.0.0.1:{layout.zenoh_port}"
+
+    def tls(name: str) -> dict[str, str]:
+        return {
+            "root_ca": str(pki / "ca.pem"),
+            "certificate": str(pki / f"{name}.pem"),
+            "private_key": str(pki / f"{name}.key"),
+        }
+
+    for cfg, name in ((plant, "plant"), (ctl, "controller")):
+        cfg["zenoh"] = {"mode": "client", "listen": [], "connect": [endpoint], "tls": tls(name)}
+    return {"zenoh": {"mode": "router", "listen": [endpoint], "connect": [], "tls": tls("router")}}
+
+
 class HilSession:
     """The services of one run, each of which a test may kill, restart or signal.
 
@@ -226,6 +249,7 @@ class HilSession:
         mode: str | None = None,
         duration: float | None = None,
         overrides: dict[str, dict[str, dict[str, Any]]] | None = None,
+        secure: bool = False,
     ):
         if mode is not None:
             scenario = Scenario(
@@ -246,6 +270,10 @@ class HilSession:
             time.monotonic_ns(),
         )
         self.plant_cfg, self.ctl_cfg = service_configs(scenario, transport, self.layout, duration)
+        self.router_cfg: dict[str, Any] | None = None
+        if secure:
+            self.router_cfg = secure_configs(self.layout, self.plant_cfg, self.ctl_cfg)
+            (out / "router.toml").write_text(dump_toml(self.router_cfg))
         for name, cfg in (("plant", self.plant_cfg), ("controller", self.ctl_cfg)):
             for section, values in (overrides or {}).get(name, {}).items():
                 cfg.setdefault(section, {}).update(values)
@@ -282,6 +310,8 @@ class HilSession:
 
     def __enter__(self) -> HilSession:
         try:
+            if self.router_cfg is not None:
+                self.start("router")
             if self.transport == "can":
                 self.start("can-server")
             controller = self.start("controller", wait=False)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import configparser
+import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -10,7 +11,8 @@ from pathlib import Path
 import pytest
 
 from controller.config import ControllerConfig
-from controller.settings import load_settings
+from controller.settings import SettingsError, load_settings
+from controller.transport.router import RouterConfig
 from hil.harness.session import dump_toml
 from plant_emulator.config import PlantConfig
 
@@ -45,6 +47,7 @@ def test_every_unit_verifies_without_a_warning(tmp_path):
         "stickslip-controller.service",
         "stickslip-plant.service",
         "stickslip-can-bridge.service",
+        "stickslip-router.service",
         "stickslip.target",
     }
     result = _verify(_render(tmp_path))
@@ -101,19 +104,69 @@ def test_dump_toml_round_trips():
     assert tomllib.loads(dump_toml(data)) == data
 
 
-def test_rig_example_config_parses_and_needs_allow_remote():
-    from controller.transport.channel import TransportConfigError, require_loopback_endpoint
+@pytest.fixture(scope="module")
+def bench_pki(tmp_path_factory):
+    pki = tmp_path_factory.mktemp("pki")
+    subprocess.run(["bash", str(ROOT / "deploy" / "bench-ca.sh"), str(pki)], check=True)
+    return pki
 
-    rig = load_settings(
-        ControllerConfig,
-        ROOT / "deploy" / "config" / "controller-rig.toml",
-        [f"law.well={ROOT / 'controller' / 'default_well.toml'}"],  # install.sh puts it there
-    )
+
+def _rig(cls, name, pki, identity, *extra):
+    tls = [
+        f"zenoh.tls.root_ca={pki / 'ca.pem'}",
+        f"zenoh.tls.certificate={pki / identity}.pem",
+        f"zenoh.tls.private_key={pki / identity}.key",
+    ]
+    return load_settings(cls, ROOT / "deploy" / "config" / name, [*tls, *extra])
+
+
+def test_rig_configs_are_mutual_tls_behind_the_router(bench_pki):
+    well = f"law.well={ROOT / 'controller' / 'default_well.toml'}"  # install.sh puts it there
+    rig = _rig(ControllerConfig, "controller-rig.toml", bench_pki, "controller", well)
     assert rig.law.tau == pytest.approx(0.3718598929810013, rel=1e-12)
-    assert rig.zenoh.allow_remote is True
+    assert rig.zenoh.mode == "client" and rig.zenoh.tls.enabled
+    assert rig.zenoh.connect == ["tls/10.77.0.1:7447"]
     assert rig.can.interface == "socketcan"
-    with pytest.raises(TransportConfigError):
-        require_loopback_endpoint(rig.zenoh.connect[0])
+    plant = _rig(PlantConfig, "plant-rig.toml", bench_pki, "plant")
+    assert plant.zenoh.connect == rig.zenoh.connect and plant.gateway.allowed_writers == [1]
+    assert rig.command.writer_id == 1
+    router = _rig(RouterConfig, "router-rig.toml", bench_pki, "router")
+    assert router.zenoh.listen == rig.zenoh.connect and router.access.enabled
+    assert router.access.controllers == ["controller"]
+    # the same config over plain TCP, or without certificates, is refused
+    with pytest.raises(SettingsError, match="beyond loopback only tls"):
+        _rig(
+            ControllerConfig,
+            "controller-rig.toml",
+            bench_pki,
+            "controller",
+            well,
+            'zenoh.connect=["tcp/10.77.0.1:7447"]',
+        )
+    with pytest.raises(SettingsError, match=r"needs \[zenoh\.tls\]"):
+        load_settings(
+            ControllerConfig,
+            ROOT / "deploy" / "config" / "controller-rig.toml",
+            [well, "zenoh.tls.root_ca=", "zenoh.tls.certificate=", "zenoh.tls.private_key="],
+        )
+
+
+@pytest.mark.parametrize("unit", SERVICES, ids=lambda p: p.name)
+def test_units_expose_at_most_2_5(tmp_path, unit):
+    (rendered,) = _render(tmp_path, [unit])
+    tool = shutil.which("systemd-analyze")
+    assert tool
+    result = subprocess.run(
+        [tool, "security", "--offline=true", str(rendered)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    match = re.search(r"Overall exposure level for \S+: ([0-9.]+)", result.stdout)
+    assert match, result.stdout + result.stderr
+    assert float(match.group(1)) <= 2.5
+    assert "IPAddressDeny=any" in unit.read_text()
 
 
 def test_install_script_is_valid_bash():

@@ -1,0 +1,101 @@
+"""The rig's shape: a router enforcing access control, every service its client over
+mutual TLS.  The closed loop runs through it; a peer with no certificate cannot connect;
+a read-only identity cannot put on the command key."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from controller.settings import SettingsError
+from controller.transport.channel import TransportConfigError
+from controller.transport.zenoh import TlsSettings, ZenohSession, ZenohSettings
+from controller.wire import KEY_COMMAND, KEY_SURFACE, TopDriveCommand
+from hil.harness.scenario import scenario_from_mapping
+from hil.harness.session import HilSession
+
+BENCH_CA = Path(__file__).resolve().parents[2] / "deploy" / "bench-ca.sh"
+
+
+def _scenario():
+    return scenario_from_mapping(
+        {
+            "scenario": {"omega0": 10.0, "duration_s": 12.0},
+            "law": {"mode": "product", "setpoint": 8.0},
+            "mwd": {"sample_rate_hz": 200.0, "latency_s": 0.05},
+            "loop": {"rate_hz": 100.0, "mode": "realtime"},
+        },
+        "tls",
+    )
+
+
+def _client(run, name, pki=None):
+    """A client with ``name``'s certificate from ``pki`` (default: the run's CA)."""
+    ca = run.layout.run_dir / "pki" / "ca.pem"
+    pki = pki or ca.parent
+    tls = TlsSettings(str(ca), str(pki / f"{name}.pem"), str(pki / f"{name}.key"))
+    endpoint = f"tls/127.0.0.1:{run.layout.zenoh_port}"
+    return ZenohSession(ZenohSettings(mode="client", connect=[endpoint], tls=tls))
+
+
+def _client_without_certificate(run):
+    """What an intruder's own Zenoh would try: TLS to the router, no client certificate."""
+    import zenoh
+
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"client"')
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("connect/endpoints", f'["tls/127.0.0.1:{run.layout.zenoh_port}"]')
+    ca = run.layout.run_dir / "pki" / "ca.pem"
+    conf.insert_json5("transport/link/tls", json.dumps({"root_ca_certificate": str(ca)}))
+    return zenoh.open(conf)
+
+
+def test_the_closed_loop_runs_through_the_router_and_only_the_controller_commands(tmp_path):
+    with HilSession(_scenario(), "zenoh", tmp_path, secure=True) as run:
+        time.sleep(3.0)
+        hmi = _client(run, "hmi")  # read-only: it sees the rig, it cannot drive it
+        seen = hmi.channel(KEY_SURFACE, publish=False, subscribe=True)
+        forged = hmi.channel(KEY_COMMAND, publish=True, subscribe=False)
+        for k in range(300):
+            forged.send(TopDriveCommand(time.monotonic_ns(), k, 60.0, 0, 1, 1).encode())
+            time.sleep(0.005)
+        assert seen.recv(2.0) is not None
+        seen.close()
+        forged.close()
+        hmi.close()
+        # no certificate, or one the rig's CA did not sign: no session at all
+        import zenoh
+
+        with pytest.raises(zenoh.ZError):
+            _client_without_certificate(run)
+        rogue_ca = tmp_path / "rogue-pki"
+        subprocess.run(["bash", str(BENCH_CA), str(rogue_ca)], check=True, capture_output=True)
+        with pytest.raises(TransportConfigError, match="cannot open"):
+            _client(run, "controller", pki=rogue_ca)  # the right name, the wrong CA
+        time.sleep(3.0)
+        summary = run.finish()
+    gateway = summary["plant"]["gateway"]
+    # the router dropped the HMI's commands: the gateway never even saw them
+    assert sum(gateway["refused"].values()) == 0 and gateway["holder"][0] == 1
+    assert summary["bit_speed_max"] < 20.0
+    assert summary["stick_slip"] is False
+    stats = json.loads((tmp_path / "controller_stats.json").read_text())
+    assert stats["accepted"] > 1000  # the MWD samples came through the router
+
+
+def test_remote_endpoints_need_mutual_tls_and_no_wildcard(tmp_path):
+    with pytest.raises(SettingsError, match="only loopback"):
+        ZenohSettings(connect=["tcp/10.77.0.1:7447"])
+    with pytest.raises(SettingsError, match="beyond loopback only tls"):
+        ZenohSettings(connect=["tcp/10.77.0.1:7447"], allow_remote=True)
+    with pytest.raises(SettingsError, match=r"needs \[zenoh\.tls\]"):
+        ZenohSettings(connect=["tls/10.77.0.1:7447"], allow_remote=True)
+    with pytest.raises(SettingsError, match="wildcard"):
+        ZenohSettings(listen=["tcp/0.0.0.0:7447"], allow_remote=True)
+    with pytest.raises(SettingsError, match="go together"):
+        TlsSettings(root_ca=str(tmp_path / "ca.pem"))
