@@ -50,5 +50,5 @@ def test_an_empty_role_is_left_out_not_a_wildcard():
 
 
 def test_a_name_in_two_roles_is_refused():
-    with pytest.raises(SettingsError, match="access.readers: 'controller' is already"):
+    with pytest.raises(SettingsError, match=r"access\.readers: 'controller' is already"):
         AccessSettings(readers=["controller"])
