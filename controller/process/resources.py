@@ -9,6 +9,7 @@ session and the notify socket.
 from __future__ import annotations
 
 import json
+import logging
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +17,8 @@ from controller.process.notify import Notifier, apply_scheduling, settle_memory
 from controller.telemetry import TraceSettings, TraceSink, open_trace, require_writable
 from controller.transport.channel import Channel, Closes
 from controller.transport.zenoh import ZenohChannel, ZenohSession, ZenohSettings
+
+log = logging.getLogger(__name__)
 
 
 class ServiceResources(Closes):
@@ -61,5 +64,10 @@ class ServiceResources(Closes):
 
 
 def write_stats(path: str, stats: dict[str, Any]) -> None:
+    """The run's statistics as JSON; a disk that cannot take them is logged, not raised
+    (the service has stopped cleanly by then)."""
     if path:
-        Path(path).write_text(json.dumps(stats, indent=2) + "\n")
+        try:
+            Path(path).write_text(json.dumps(stats, indent=2) + "\n")
+        except OSError as exc:
+            log.error("cannot write the stats to %s: %s", path, exc)

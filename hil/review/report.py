@@ -51,6 +51,7 @@ def review(*targets: Path) -> tuple[dict[str, Any], RrdContents]:
     report: dict[str, Any] = {
         "files": [str(p) for p in files],
         "recording_ids": sorted(set(contents.recording_ids)),
+        "damaged": contents.damaged,  # torn files, read up to the damage
     }
     series = contents.series
     if "plant/bit_speed" in series and "plant/axial_y" in series:
@@ -116,6 +117,11 @@ def plot_dashboard(contents: RrdContents, path: Path, title: str) -> None:
 
 def format_text(report: dict[str, Any]) -> str:
     lines = [f"recordings: {', '.join(report['recording_ids'])}"]
+    for d in report.get("damaged", []):
+        lines.append(
+            f"damaged: {d['path']}: read {d['bytes_read']} of {d['bytes_total']} bytes "
+            "(torn: a crash, a full disk or a copy cut short)"
+        )
     for key in (*METRIC_KEYS, "ticks"):
         if key in report:
             lines.append(f"{key:>16}: {report[key]}")

@@ -1,0 +1,73 @@
+"""Traces never stop control and never lose more than a second: a controller killed with
+SIGKILL, and one started on a full disk, against the real services."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import subprocess
+import time
+
+import pytest
+
+from hil.harness.scenario import scenario_from_mapping
+from hil.harness.session import HilSession, dump_toml, entry_point
+from hil.review.rrd import read_rrd
+
+
+def test_sigkill_loses_at_most_a_second_of_trace(tmp_path):
+    scenario = scenario_from_mapping(
+        {
+            "scenario": {"omega0": 10.0, "duration_s": 12.0},
+            "law": {"mode": "product", "setpoint": 8.0},
+            "loop": {"rate_hz": 200.0, "mode": "realtime"},
+        },
+        "kill",
+    )
+    with HilSession(scenario, "zenoh", tmp_path) as run:
+        time.sleep(6.0)
+        killed_at = (time.monotonic_ns() - run.layout.epoch_ns) * 1e-9
+        run.kill("controller")  # SIGKILL: nothing is flushed on the way out
+        time.sleep(1.0)
+        run.kill("plant")
+    contents = read_rrd(tmp_path / "controller.rrd")
+    t, _ = contents.series["controller/command"]
+    assert killed_at - 1.0 <= t[-1] * 1e-9 <= killed_at
+    plant_t, _ = read_rrd(tmp_path / "plant.rrd").series["plant/bit_speed"]
+    assert plant_t[-1] * 1e-9 >= killed_at  # the plant wrote on to its own SIGKILL
+
+
+def test_a_controller_on_a_full_disk_starts_and_runs(tmp_path):
+    if os.geteuid() != 0:
+        pytest.skip("mounting a small tmpfs needs root")
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    subprocess.run(["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(disk)], check=True)
+    try:
+        with (disk / "filler").open("wb") as f, contextlib.suppress(OSError):
+            f.write(b"\0" * (2 << 20))
+        config = tmp_path / "controller.toml"
+        stats = tmp_path / "stats.json"
+        config.write_text(
+            dump_toml(
+                {
+                    "loop": {"mode": "realtime", "duration_s": 3.0},
+                    "zenoh": {"listen": [], "connect": []},
+                    "trace": {"rrd_path": str(disk / "controller.rrd"), "stats_path": str(stats)},
+                }
+            )
+        )
+        done = subprocess.run(
+            [*entry_point("stickslip-controller"), "--config", str(config)],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+    finally:
+        subprocess.run(["umount", str(disk)], check=False)
+    assert done.returncode == 0, done.stderr
+    assert "READY" in done.stdout
+    trace = json.loads(stats.read_text())["trace"]
+    assert "No space left" in trace["degraded"] and trace["rows_dropped"] > 0
+    assert "trace:" in done.stderr  # logged, once
