@@ -29,6 +29,7 @@ from controller.observer import SurfaceObserver
 from controller.process.stats import DurationHistogram
 from controller.safety import (
     IMPLAUSIBLE,
+    MWD_IMPLAUSIBLE,
     MWD_STUCK,
     REJECT_REASONS,
     SURFACE_SILENT,
@@ -62,6 +63,59 @@ class TickResult:
     z_t_ns: int = 0  # the instant z_delayed describes (t - tau + lead, or earlier)
 
 
+PLAUSIBILITY_REACH_S = 0.25  # the observed bit must be steady this long either side
+PLAUSIBILITY_WINDOW_S = 2.0  # suspect while a fifth of the checks in this window failed
+PLAUSIBILITY_MIN_CHECKS = 20  # and there were this many (one odd sample is no verdict)
+
+
+class PlausibilityCheck:
+    """MWD samples against the surface observer's bit speed (the wave-matched estimate of
+    :mod:`controller.observer`): where the observed bit is steady over
+    ``PLAUSIBILITY_REACH_S`` either side of a sample, the sample must lie within
+    ``tolerance`` of it.  The MWD is suspect while a fifth of the last
+    ``PLAUSIBILITY_WINDOW_S`` of checks failed, of at least ``PLAUSIBILITY_MIN_CHECKS``
+    (a tool slower than 10 Hz is not judged): forged frames mixed into a real stream,
+    or a tool that reports a bit turning that the string's top says is stuck.  During
+    stick-slip the observed bit is not steady and nothing is judged."""
+
+    def __init__(self, observer: SurfaceObserver, tolerance: float):
+        self.observer = observer
+        self.tolerance = tolerance
+        self._due: deque[tuple[int, float]] = deque(maxlen=10_000)
+        self._checks: deque[tuple[int, bool]] = deque()
+        self.checked = 0
+        self.failed = 0
+
+    def add(self, t_ns: int, z: float) -> None:
+        self._due.append((t_ns, z))
+
+    def _judge_due(self) -> None:
+        reach = int(PLAUSIBILITY_REACH_S * 1e9)
+        newest = self.observer.newest_ns
+        while self._due and newest is not None and newest >= self._due[0][0] + reach:
+            t_ns, z = self._due.popleft()
+            lo, hi, count = self.observer.line.span(t_ns - reach, t_ns + reach)
+            if count < 3 or hi - lo > FUSION_STEADY * max(abs(0.5 * (lo + hi)), 1.0):
+                continue
+            bad = abs(z - 0.5 * (lo + hi)) > self.tolerance
+            self._checks.append((t_ns, bad))
+            self.checked += 1
+            self.failed += bad
+
+    def suspect(self, now_ns: int) -> bool:
+        self._judge_due()
+        if not self._checks:
+            return False
+        horizon = self._checks[-1][0] - int(PLAUSIBILITY_WINDOW_S * 1e9)
+        while self._checks and self._checks[0][0] < horizon:
+            self._checks.popleft()
+        bad = sum(b for _, b in self._checks)
+        return len(self._checks) >= PLAUSIBILITY_MIN_CHECKS and bad >= 0.2 * len(self._checks)
+
+    def counts(self) -> dict[str, int]:
+        return {"checked": self.checked, "failed": self.failed}
+
+
 class ControllerCore:
     def __init__(
         self,
@@ -84,6 +138,19 @@ class ControllerCore:
                 law.derivative_window_s,
                 horizon_s=max(2.0 * law.tau + 1.0, FUSION_HORIZON_S),
                 smoothing_s=law.observer_smoothing_s,
+            )
+        self.plausibility: PlausibilityCheck | None = None
+        if law.sensing == "mwd" and safety.mwd_plausibility_rad_s > 0:
+            # the same observer, only to check the MWD against the surface signals
+            self.plausibility = PlausibilityCheck(
+                SurfaceObserver(
+                    law.observer_impedance(self.law.context.well),
+                    law.tau,
+                    law.derivative_window_s,
+                    horizon_s=2.0 * law.tau + 1.0 + PLAUSIBILITY_REACH_S,
+                    smoothing_s=law.observer_smoothing_s,
+                ),
+                safety.mwd_plausibility_rad_s,
             )
         self.bias = 0.0  # fused: MWD minus observer, low-passed
         self.bias_samples = 0
@@ -151,6 +218,8 @@ class ControllerCore:
             self.last_surface_ns = at_ns
             if self.observer is not None:
                 self.observer.push(at_ns, surface_speed, torque)
+            if self.plausibility is not None:
+                self.plausibility.observer.push(at_ns, surface_speed, torque)
         self.top_drive_speed = top_drive_speed
         self._drive_speeds.append(top_drive_speed)
         self.surface_speed, self.surface_torque = surface_speed, torque
@@ -186,6 +255,8 @@ class ControllerCore:
         if fused and not self.stuck_mwd.stuck:
             self._to_fuse.append((t_sample_ns, bit_speed))
             self._fuse_due()
+        if self.plausibility is not None:
+            self.plausibility.add(t_sample_ns, bit_speed)
         return True
 
     def _fuse_due(self) -> None:
@@ -294,6 +365,8 @@ class ControllerCore:
             value, stale = self.delay_line.evaluate(query), self.gate.stale(now_ns)
             if self.stuck_mwd.stuck:
                 value = DelayedValue(math.nan, math.nan, UNAVAILABLE, 0, MWD_STUCK)
+            elif self.plausibility is not None and self.plausibility.suspect(now_ns):
+                value = DelayedValue(math.nan, math.nan, UNAVAILABLE, 0, MWD_IMPLAUSIBLE)
         needs_surface = self.law.reads_surface or self.observer is not None
         if needs_surface and silent:
             return DelayedValue(math.nan, math.nan, UNAVAILABLE, 0, SURFACE_SILENT), stale
@@ -326,4 +399,5 @@ class ControllerCore:
             "fusion": {"samples": self.bias_samples, "outliers": self.fusion_outliers},
             "mwd_stuck": self.stuck_mwd.stuck,
             "implausible_surface": self.implausible_surface,
+            "mwd_plausibility": None if self.plausibility is None else self.plausibility.counts(),
         }

@@ -35,6 +35,7 @@ from controller.wire import MWD_STATUS_OK, CommandSource
 SURFACE_SILENT = "surface_silent"  # a law that reads the surface signals has none fresh
 IMPLAUSIBLE = "implausible"  # the surface observer gives a bit speed outside the range
 MWD_STUCK = "mwd_stuck"  # the MWD repeats one value while the surface moves
+MWD_IMPLAUSIBLE = "mwd_implausible"  # the MWD contradicts what the surface says of the bit
 REJECT_REASONS = (
     "non_finite",
     "out_of_range",
@@ -267,6 +268,8 @@ class FallbackPolicy:
                 reason = "the surface observer's bit speed is implausible"
             elif value.reason == MWD_STUCK:
                 reason = "the MWD repeats one value while the surface moves (tool stuck)"
+            elif value.reason == MWD_IMPLAUSIBLE:
+                reason = "the MWD contradicts the surface signals (forged or faulty samples)"
             elif stale:
                 reason = f"stale data, nothing accepted for {timeout:g} s"
             else:

@@ -1,0 +1,57 @@
+"""MWD samples checked against the surface signals: forged frames mixed into the real
+stream are caught before they stall the bit; a clean run raises nothing."""
+
+from __future__ import annotations
+
+from controller.wire import BitMeasurement, encode_mwd_frames
+from hil.harness.scenario import load_scenario, scenario_from_mapping
+from hil.harness.virtual_loop import run_virtual
+
+ATTACK_FROM_NS = 20_000_000_000
+
+
+def _forger():
+    """From 20 s, frames saying the bit turns at 16 rad/s, stamped now, as many as the
+    real tool sends (200 Hz), with sequence numbers half a second ahead of the tool's: ones
+    the repeat check has not seen (a forger who copied the tool's would be refused by it).
+    Half the samples then say 16, and the law slows the real bit to suit them."""
+
+    def tamper(t_ns, channel):
+        if t_ns >= ATTACK_FROM_NS:
+            for j in range(2):
+                seq = (t_ns // 5_000_000 + 100 + j) % 256
+                forged = BitMeasurement(t_ns - 30_000_000 + j * 2_500_000, seq, 16.0, 0.0, 0.0)
+                channel.send(encode_mwd_frames(forged)[0])
+
+    return tamper
+
+
+def _run(plausibility):
+    data = {
+        "scenario": {"omega0": 10.0, "duration_s": 50.0},
+        "law": {"mode": "product", "setpoint": 8.0},
+        "safety": {"mwd_plausibility_rad_s": plausibility},
+        "mwd": {"sample_rate_hz": 200.0, "latency_s": 0.03},
+        "clock": {"method": "none"},
+        "loop": {"rate_hz": 100.0},
+    }
+    return run_virtual(scenario_from_mapping(data, "forged"), "can", tamper=_forger())
+
+
+def test_forged_mwd_frames_are_caught_before_they_stall_the_bit():
+    checked = _run(3.0)
+    unchecked = _run(0.0)
+    assert any("contradicts the surface signals" in e for _, e in checked.events)
+    assert checked.controller.core.source_counts["fallback"] > 0
+    # without the check the forged 16 rad/s pulls the bit more than 5 % below its 8 rad/s
+    assert unchecked.summary["bit_speed_mean"] < 0.95 * 8.0
+    # with it the drive falls back to the setpoint's top-drive speed: the bit turns at 8
+    assert checked.summary["stick_fraction"] == 0.0
+    assert abs(checked.summary["bit_speed_mean"] - 8.0) < 0.01 * 8.0
+
+
+def test_a_clean_run_raises_no_doubt():
+    run = run_virtual(load_scenario("demo"), "can")
+    counts = run.controller.core.counters()["mwd_plausibility"]
+    assert counts["checked"] > 500 and counts["failed"] == 0
+    assert run.controller.core.source_counts["fallback"] == 0
