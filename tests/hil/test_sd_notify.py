@@ -106,7 +106,8 @@ def test_a_stalled_loop_stops_the_watchdog(tmp_path):
     [
         ("stickslip-controller", "loop.rate_hz=0", "loop.rate_hz"),
         ("stickslip-plant", "mwd.dropout=2", "mwd.dropout"),
-        ("stickslip-controller", 'zenoh.connect=["tcp/0.0.0.0:7447"]', "loopback"),
+        ("stickslip-controller", 'zenoh.connect=["tcp/0.0.0.0:7447"]', "no wildcard address"),
+        ("stickslip-controller", 'zenoh.connect=["tcp/10.0.0.1:7447"]', "only loopback"),
         ("stickslip-plant", "scenario.well=/nonexistent.toml", "cannot read"),
         ("stickslip-controller", "trace.rotate_minutes=0.5", "trace.rotate_minutes"),
         ("stickslip-plant", "trace.keep_files=4", "must contain {start}"),
