@@ -156,6 +156,7 @@ class SafetySettings:
     drive_rating_rad_s: float = 150.0  # the top drive's rated speed: max_speed may not exceed it
     # MWD samples this far from what the surface signals say of a steady bit are suspect
     mwd_plausibility_rad_s: float = 3.0  # 0: no check
+    mwd_max_rate_hz: float = 1000.0  # bit-speed samples beyond this rate (1 s burst) refused
 
     @classmethod
     def unchecked(cls, **values: float) -> SafetySettings:
@@ -182,6 +183,7 @@ class SafetySettings:
         require_in("safety.bit_speed_max", self.bit_speed_max, -MAX_SPEED_RAD_S, MAX_SPEED_RAD_S)
         require_in("safety.future_tolerance_s", self.future_tolerance_s, 0.0, 60.0)
         require_in("safety.mwd_plausibility_rad_s", self.mwd_plausibility_rad_s, 0.0, 100.0)
+        require_in("safety.mwd_max_rate_hz", self.mwd_max_rate_hz, 0.01, 100_000.0)
         require(
             self.bit_speed_min < self.bit_speed_max,
             "safety.bit_speed_min: must be below bit_speed_max",

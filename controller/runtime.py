@@ -17,7 +17,7 @@ from controller.config import ControllerConfig
 from controller.core import ControllerCore, TickResult
 from controller.process.stats import DurationHistogram
 from controller.process.timebase import Timebase
-from controller.safety import SequenceCheck
+from controller.safety import RateLimit, SequenceCheck
 from controller.telemetry import TraceSink
 from controller.transport.channel import Channel
 from controller.transport.links import ClockReading, mwd_link
@@ -76,6 +76,7 @@ class ControllerRuntime:
         self.mwd = mwd
         self.link = mwd_link(config.mwd.transport)
         self.sequence = SequenceCheck(self.link.sequence_modulo)
+        self.rate = RateLimit(config.safety.mwd_max_rate_hz)
         self.downlink = downlink  # clock probes to the tool (None: the tool is not asked)
         # replies are read at the loop's ticks: up to a period late, which the round-trip
         # filter must allow for
@@ -200,6 +201,9 @@ class ControllerRuntime:
         if isinstance(reading, ClockReading):
             self._events.extend(self.clock.on_reply(reading.tool_ns, reading.probe_id, now_ns))
         else:
+            if not self.rate.allow(now_ns):
+                self.core.reject("over_rate")
+                return
             usable = self.core.gate.usable_value(reading.bit_speed, reading.status)
             # a value the gate refuses anyway is not let take a sequence number
             if usable and reading.seq >= 0:

@@ -45,6 +45,7 @@ REJECT_REASONS = (
     "tool_fault",
     "clock_unknown",  # dropped while waiting for the tool's clock (the queue was full)
     "repeated_sequence",  # a sequence number the source sent moments ago (forged, replayed)
+    "over_rate",  # more samples than any tool sends: a flood
 )
 
 
@@ -132,6 +133,27 @@ class SequenceCheck:
             self.gaps += ahead - 1
         self.newest = seq
         return None
+
+
+class RateLimit:
+    """A token bucket: ``rate_hz`` items a second on average, bursts of one second's
+    worth (a tool that delivers a buffered batch after a dropout stays within it).  The
+    credit is kept in integer nanoseconds, so that no rounding drifts it."""
+
+    def __init__(self, rate_hz: float):
+        self.cost_ns = max(round(1e9 / rate_hz), 1)
+        self.capacity_ns = max(self.cost_ns * max(round(rate_hz), 1), self.cost_ns)
+        self.credit_ns = self.capacity_ns
+        self.last_ns: int | None = None
+
+    def allow(self, now_ns: int) -> bool:
+        if self.last_ns is not None:
+            self.credit_ns = min(self.capacity_ns, self.credit_ns + max(now_ns - self.last_ns, 0))
+        self.last_ns = now_ns
+        if self.credit_ns >= self.cost_ns:
+            self.credit_ns -= self.cost_ns
+            return True
+        return False
 
 
 class StuckSignal:

@@ -6,7 +6,7 @@ from __future__ import annotations
 from controller.clock_sync import ClockSyncSettings
 from controller.config import ControllerConfig, LoopSettings, MwdLinkSettings
 from controller.runtime import ControllerRuntime
-from controller.safety import SequenceCheck
+from controller.safety import RateLimit, SequenceCheck
 from controller.telemetry import TraceSink
 from controller.transport.channel import InMemoryChannel
 from controller.transport.links import mwd_link
@@ -67,3 +67,13 @@ def test_the_zenoh_link_carries_the_counter_past_2_to_the_32():
     link = mwd_link("zenoh")
     (item,) = link.encode(BitMeasurement(1, 2**32 + 5, 3.0, 0.0, 0.0), False)
     assert link.decode(item, 0).seq == 5
+
+
+def test_a_flood_beyond_the_rate_limit_is_refused_a_batch_within_it_is_not():
+    bucket = RateLimit(100.0)  # 100 a second, bursts of 100
+    assert all(bucket.allow(0) for _ in range(100))  # a buffered batch after a dropout
+    assert not bucket.allow(0)
+    assert bucket.allow(10 * MS) and not bucket.allow(10 * MS)  # one more each 10 ms
+    # a 1 MHz flood from 10 ms to 20 ms inclusive: the bucket refills one token, at 20 ms
+    flood = sum(bucket.allow(10 * MS + k * 1000) for k in range(10_001))
+    assert flood == 1
