@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
-import os
-import subprocess
 import time
 import warnings
 from pathlib import Path
@@ -205,22 +202,6 @@ def test_retention_keeps_the_last_starts_and_young_files_whatever_keep_files_say
     )
     young.close()
     assert len(list(tmp_path.glob("c-*.rrd"))) == 4  # nothing younger than an hour goes
-
-
-@pytest.fixture
-def full_disk(tmp_path):
-    if os.geteuid() != 0:
-        pytest.skip("mounting a small tmpfs needs root")
-    mount = tmp_path / "disk"
-    mount.mkdir()
-    subprocess.run(["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(mount)], check=True)
-    try:
-        filler = mount / "filler"
-        with filler.open("wb") as f, contextlib.suppress(OSError):
-            f.write(b"\0" * (2 << 20))
-        yield mount, filler
-    finally:
-        subprocess.run(["umount", str(mount)], check=False)
 
 
 def test_a_full_disk_drops_rows_counted_and_the_trace_resumes_when_there_is_room(full_disk):

@@ -3,13 +3,9 @@ SIGKILL, and one started on a full disk, against the real services."""
 
 from __future__ import annotations
 
-import contextlib
 import json
-import os
 import subprocess
 import time
-
-import pytest
 
 from hil.harness.scenario import scenario_from_mapping
 from hil.harness.session import HilSession, dump_toml, entry_point
@@ -38,34 +34,25 @@ def test_sigkill_loses_at_most_a_second_of_trace(tmp_path):
     assert plant_t[-1] * 1e-9 >= killed_at  # the plant wrote on to its own SIGKILL
 
 
-def test_a_controller_on_a_full_disk_starts_and_runs(tmp_path):
-    if os.geteuid() != 0:
-        pytest.skip("mounting a small tmpfs needs root")
-    disk = tmp_path / "disk"
-    disk.mkdir()
-    subprocess.run(["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(disk)], check=True)
-    try:
-        with (disk / "filler").open("wb") as f, contextlib.suppress(OSError):
-            f.write(b"\0" * (2 << 20))
-        config = tmp_path / "controller.toml"
-        stats = tmp_path / "stats.json"
-        config.write_text(
-            dump_toml(
-                {
-                    "loop": {"mode": "realtime", "duration_s": 3.0},
-                    "zenoh": {"listen": [], "connect": []},
-                    "trace": {"rrd_path": str(disk / "controller.rrd"), "stats_path": str(stats)},
-                }
-            )
+def test_a_controller_on_a_full_disk_starts_and_runs(tmp_path, full_disk):
+    disk, _ = full_disk
+    config = tmp_path / "controller.toml"
+    stats = tmp_path / "stats.json"
+    config.write_text(
+        dump_toml(
+            {
+                "loop": {"mode": "realtime", "duration_s": 3.0},
+                "zenoh": {"listen": [], "connect": []},
+                "trace": {"rrd_path": str(disk / "controller.rrd"), "stats_path": str(stats)},
+            }
         )
-        done = subprocess.run(
-            [*entry_point("stickslip-controller"), "--config", str(config)],
-            capture_output=True,
-            text=True,
-            timeout=60,
-        )
-    finally:
-        subprocess.run(["umount", str(disk)], check=False)
+    )
+    done = subprocess.run(
+        [*entry_point("stickslip-controller"), "--config", str(config)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert done.returncode == 0, done.stderr
     assert "READY" in done.stdout
     trace = json.loads(stats.read_text())["trace"]
