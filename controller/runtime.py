@@ -99,6 +99,7 @@ class ControllerRuntime:
         self.measurement_to_command = DurationHistogram(resolution_s=1e-5, limit_s=5.0)
         self._pending_sample_ns: list[int] = []
         self.last_result: TickResult | None = None
+        self._next_report: dict[str, int] = {}
 
     def poll_inputs(self, now_ns: int) -> int:
         """Drain every channel, surface first; returns how many MWD items arrived."""
@@ -234,6 +235,7 @@ class ControllerRuntime:
         started = time.perf_counter()
         self.probe_clock(now_ns)
         result = self.core.tick(now_ns)
+        self._report_refusals()
         if self._events:
             result.events[:0] = self._events
             self._events = []
@@ -264,11 +266,22 @@ class ControllerRuntime:
             ),
         )
         for text in result.events:
-            level = "WARN" if text.startswith(("fallback", "stall", "stick")) else "INFO"
+            warn = ("fallback", "stall", "stick", "refused", "standby")
+            level = "WARN" if text.startswith(warn) else "INFO"
             self.trace.event(t_rel, text, level, path="controller/events")
             log.info("%s", text)
         self.last_result = result
         return result
+
+    def _report_refusals(self) -> None:
+        """An event when the count of refused inputs of a kind reaches 1, 10, 100, ...:
+        every kind is in the trace, and a flood makes a handful of events, not a flood."""
+        counts = {**self.core.rejected, "malformed": self.malformed}
+        counts["implausible_surface"] = self.core.implausible_surface
+        for reason, count in counts.items():
+            if count >= self._next_report.get(reason, 1):
+                self._events.append(f"refused inputs: {count} {reason}")
+                self._next_report[reason] = 10 ** len(str(count))
 
     def resend_last(self, seq: int) -> None:
         """Answer a repeated lockstep tick with the command already computed for it."""

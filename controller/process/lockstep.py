@@ -20,6 +20,7 @@ first surface samples may be published before the controller's subscription is m
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from collections.abc import Callable
@@ -27,6 +28,8 @@ from dataclasses import dataclass
 
 from controller.transport.channel import Channel
 from controller.wire import ClockTick, WireError
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -121,6 +124,10 @@ def follow(
         items_ok = last_items <= tick.mwd_frames_sent <= last_items + MAX_ITEMS_PER_TICK
         if tick.seq != last_seq + 1 or tick.t_ns <= last_t or not on_time or not items_ok:
             stats.invalid_ticks += 1
+            if str(stats.invalid_ticks).strip("0") == "1":  # 1, 10, 100, ...
+                log.warning(
+                    "%d invalid clock ticks refused (forged or corrupt)", stats.invalid_ticks
+                )
             continue
         if not wait_for(tick, sync_timeout_s):
             stats.sync_timeouts += 1

@@ -77,3 +77,24 @@ def test_a_flood_beyond_the_rate_limit_is_refused_a_batch_within_it_is_not():
     # a 1 MHz flood from 10 ms to 20 ms inclusive: the bucket refills one token, at 20 ms
     flood = sum(bucket.allow(10 * MS + k * 1000) for k in range(10_001))
     assert flood == 1
+
+
+def test_refusals_of_each_kind_are_events_at_each_decade():
+    config = ControllerConfig(
+        loop=LoopSettings(mode="lockstep"),
+        mwd=MwdLinkSettings("can"),
+        clock=ClockSyncSettings(method="none"),
+    )
+    mwd: InMemoryChannel[object] = InMemoryChannel()
+    runtime = ControllerRuntime(config, mwd, None, InMemoryChannel(), TraceSink("", "seq"))
+    events = []
+    for k in range(150):  # the same frame again and again: 149 repeats
+        mwd.send(encode_mwd_frames(BitMeasurement(10 * MS, 5, 12.0, 0.0, 0.0))[0])
+        runtime.poll_inputs(20 * MS + k)
+        events += runtime.step(20 * MS + k, k).events
+    refused = [e for e in events if e.startswith("refused inputs")]
+    assert refused == [
+        "refused inputs: 1 repeated_sequence",
+        "refused inputs: 10 repeated_sequence",
+        "refused inputs: 100 repeated_sequence",
+    ]
