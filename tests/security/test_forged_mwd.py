@@ -1,0 +1,50 @@
+"""Forged MWD frames on the CAN bus, with current timestamps, against the real services:
+detected (an event), refused where they repeat a sequence number, and the bit held at its
+setpoint by the fallback instead of being pulled off it."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from controller.transport.can import CanChannel, CanSettings
+from controller.wire import BitMeasurement, encode_mwd_frames
+from hil.harness.scenario import scenario_from_mapping
+from hil.harness.session import HilSession
+from hil.review.report import review
+
+
+def test_forged_downhole_data_is_detected_on_the_bus(tmp_path):
+    scenario = scenario_from_mapping(
+        {
+            "scenario": {"omega0": 10.0, "duration_s": 20.0},
+            "law": {"mode": "product", "setpoint": 8.0},
+            "mwd": {"sample_rate_hz": 200.0, "latency_s": 0.03},
+            "loop": {"rate_hz": 100.0, "mode": "realtime"},
+        },
+        "forged",
+    )
+    with HilSession(scenario, "can", tmp_path) as run:
+        bus = CanChannel(CanSettings("remote", f"ws://127.0.0.1:{run.layout.can_port}/"))
+        time.sleep(6.0)
+        rng = np.random.default_rng(1)
+        deadline = time.monotonic() + 8.0
+        try:
+            while time.monotonic() < deadline:
+                now = time.monotonic_ns() - 30_000_000  # stamped like the tool's own
+                forged = BitMeasurement(now, int(rng.integers(0, 256)), 16.0, 0.0, 0.0)
+                bus.send(encode_mwd_frames(forged)[0])
+                time.sleep(0.005)
+        finally:
+            bus.close()
+        time.sleep(3.0)
+        summary = run.finish()
+    texts = [e["text"] for e in review(tmp_path)[0]["events"]]
+    assert any("contradicts the surface signals" in t for t in texts)
+    assert any(t.startswith("refused inputs:") and "repeated_sequence" in t for t in texts)
+    data = np.load(tmp_path / "plant_trace.npz")
+    attacked = (data["t"] > 8.0) & (data["t"] < 13.0)
+    assert abs(np.mean(data["bit_speed"][attacked]) - 8.0) < 0.03 * 8.0
+    assert np.max(data["top_drive_speed"]) < 20.0
+    assert summary["controller"]["rejected"]["repeated_sequence"] > 0
