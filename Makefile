@@ -7,7 +7,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT ?= runs/demo
 
-.PHONY: demo test lint bench bench-compare bench-services bench-soak bench-trace-memory figures clean
+.PHONY: demo test lint bench bench-compare bench-services bench-soak bench-trace-memory bench-safety figures clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -45,3 +45,6 @@ bench-soak: $(STAMP)
 
 bench-trace-memory: $(STAMP)
 	$(BIN)/python benchmarks/bench_trace_memory.py --minutes 120
+
+bench-safety: $(STAMP)
+	$(BIN)/python benchmarks/bench_safety_checks.py

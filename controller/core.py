@@ -83,6 +83,7 @@ class PlausibilityCheck:
         self.tolerance = tolerance
         self._due: deque[tuple[int, float]] = deque(maxlen=10_000)
         self._checks: deque[tuple[int, bool]] = deque()
+        self._bad_in_window = 0
         self.checked = 0
         self.failed = 0
 
@@ -99,6 +100,7 @@ class PlausibilityCheck:
                 continue
             bad = abs(z - 0.5 * (lo + hi)) > self.tolerance
             self._checks.append((t_ns, bad))
+            self._bad_in_window += bad
             self.checked += 1
             self.failed += bad
 
@@ -108,9 +110,9 @@ class PlausibilityCheck:
             return False
         horizon = self._checks[-1][0] - int(PLAUSIBILITY_WINDOW_S * 1e9)
         while self._checks and self._checks[0][0] < horizon:
-            self._checks.popleft()
-        bad = sum(b for _, b in self._checks)
-        return len(self._checks) >= PLAUSIBILITY_MIN_CHECKS and bad >= 0.2 * len(self._checks)
+            self._bad_in_window -= self._checks.popleft()[1]
+        n = len(self._checks)
+        return n >= PLAUSIBILITY_MIN_CHECKS and self._bad_in_window >= 0.2 * n
 
     def counts(self) -> dict[str, int]:
         return {"checked": self.checked, "failed": self.failed}
