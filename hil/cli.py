@@ -316,7 +316,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", type=output_file, default=None, help="PNG dashboard")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
 
-    p = sub.add_parser("demo", help="the main job: a closed-loop demo on the default well")
+    p = sub.add_parser(
+        "demo", help="the main job: a closed-loop HIL demo (default: the paper's well)"
+    )
     p.add_argument("--out", type=Path, default=Path("runs/demo"))
     _add_well(p)
 
@@ -432,7 +434,7 @@ def _cmd_review(args: argparse.Namespace, well: Well) -> None:
 def _cmd_demo(args: argparse.Namespace, well: Well) -> None:
     from hil.studies.demo import run_demo
 
-    write_json(run_demo(well, args.out), None)
+    write_json(run_demo(well, args.out, args.well), None)
 
 
 def _listed(values: Sequence[str]) -> list[str]:

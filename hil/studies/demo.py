@@ -1,21 +1,25 @@
 """The main job: a closed-loop HIL demo on the embedded defaults.
 
-The ``demo`` scenario (the paper's well, top drive engaging at 10 rad/s, where the open
-loop stick-slips) runs as real processes over virtual CAN in lockstep; the run directory
-gets both ``.rrd`` files, ``summary.json`` (with the open loop at the same setpoint for
-comparison), a PNG of the run and the paper's figures 2-7.
+The ``demo`` scenario (the paper's well unless ``well_path`` names another, top drive
+engaging at 10 rad/s, where the open loop stick-slips) runs as real processes over
+virtual CAN in lockstep; every part of it (the plant's string, the law's tau, the open
+loop, the figures) runs on that one well.  The run directory gets both ``.rrd`` files,
+``summary.json`` (with the open loop at the same setpoint for comparison, and
+``"well": {"path", "tau"}``), a PNG of the run and the paper's figures 2-7.
 """
 
 from __future__ import annotations
 
 import json
+from dataclasses import replace
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from controller.well import Well
-from hil.harness.scenario import load_scenario
+from controller.well import DEFAULT_WELL_RESOURCE, Well
+from hil.harness.scenario import load_scenario, merge_sections
 from hil.harness.session import run_hil
 from hil.studies.figures import write_paper_figures
 from hil.studies.metrics import summarize
@@ -26,9 +30,18 @@ DEMO_SCENARIO = "demo"
 FIGURE_DURATION_S = 40.0
 
 
-def run_demo(well: Well, out: Path) -> dict[str, Any]:
+def run_demo(well: Well, out: Path, well_path: Path | None = None) -> dict[str, Any]:
+    """The demo on ``well`` (read from ``well_path``; None: the paper's table)."""
     scenario = load_scenario(DEMO_SCENARIO)
+    if well_path is not None:  # the services run in the run folder: an absolute path
+        plant = merge_sections(scenario.plant, {"scenario": {"well": str(well_path.resolve())}})
+        scenario = replace(scenario, plant=plant)
     summary = run_hil(scenario, "can", out)
+    default = resources.files("controller").joinpath(DEFAULT_WELL_RESOURCE)
+    summary["well"] = {
+        "path": str(default if well_path is None else well_path.resolve()),
+        "tau": well.constants().tau,
+    }
     omega0 = float(scenario.plant["scenario"]["omega0"])
     duration = float(scenario.plant["scenario"]["duration_s"])
     open_loop = simulate(well, Case(omega0=omega0, duration=duration))
