@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from controller.config import SafetySettings
+from controller.process.entry import product_version
 from controller.settings import parse_override
 from controller.well import Well, WellError, load_well
 from hil.studies.compare import CASES, CONTROLLERS, DURATION_S, ENGAGEMENT_SPEED, SETPOINTS
@@ -219,6 +220,7 @@ def _add_law(parser: argparse.ArgumentParser, default: str, engine: str) -> None
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="stickslip", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"%(prog)s {product_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("constants", help="derived constants of (3) and (7) as JSON")

@@ -26,6 +26,16 @@ LOG_LEVELS = ("DEBUG", "INFO", "WARNING", "ERROR", "CRITICAL")
 CONFIG_ERRORS: tuple[type[Exception], ...] = (SettingsError, TransportConfigError, TraceFileError)
 
 
+def product_version() -> str:
+    """The installed package's version (``pyproject.toml``)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("stickslip")
+    except PackageNotFoundError:
+        return "unknown (not installed)"
+
+
 def service_main(
     prog: str,
     description: str | None,
@@ -35,6 +45,7 @@ def service_main(
     config_errors: tuple[type[Exception], ...] = CONFIG_ERRORS,
 ) -> int:
     parser = argparse.ArgumentParser(prog=prog, description=description)
+    parser.add_argument("--version", action="version", version=f"%(prog)s {product_version()}")
     parser.add_argument("--config", type=Path, default=None, help="TOML file")
     parser.add_argument(
         "--set",

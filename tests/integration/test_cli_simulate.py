@@ -107,3 +107,24 @@ def test_simulate_requests_a_bit_speed_apart_from_the_engagement_speed(capsys):
     assert summary["settle_s"] is not None and summary["settle_s"] > summary["stuck_s"]
     # the static friction has to pass through the top to break the bit free
     assert summary["peak_surface_torque"] > 0.8 * 97347.0 * 0.155575 * 0.8
+
+
+def test_version_is_the_packages(capsys):
+    import tomllib
+    from pathlib import Path
+
+    pyproject = Path(__file__).resolve().parents[2] / "pyproject.toml"
+    expected = tomllib.loads(pyproject.read_text())["project"]["version"]
+    with pytest.raises(SystemExit) as done:
+        main(["--version"])
+    assert done.value.code == 0
+    assert capsys.readouterr().out.strip() == f"stickslip {expected}"
+
+
+def test_an_output_file_in_a_missing_folder_is_refused_before_the_run(tmp_path, capsys):
+    target = tmp_path / "nonexistent" / "x.csv"
+    with pytest.raises(SystemExit) as done:
+        main(["simulate", "--omega0", "10", "--csv", str(target)])
+    assert done.value.code == 2
+    assert "no such folder" in capsys.readouterr().err
+    assert not target.parent.exists()
