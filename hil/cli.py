@@ -36,6 +36,8 @@ from hil.studies.simulate import (
 from hil.studies.sweep import case_grid, sweep
 
 EXIT_USAGE = 2
+EXIT_CHECK_FAILED = 1
+EXIT_INTERRUPTED = 130
 
 
 def finite_float(text: str) -> float:
@@ -421,8 +423,11 @@ def _cmd_sweep(args: argparse.Namespace, well: Well) -> None:
     write_json(sweep(well, case_grid(base, values)), args.out)
 
 
-def _cmd_certify(args: argparse.Namespace, well: Well) -> None:
-    write_json(_run_synthesis_command(args, well), None)
+def _cmd_certify(args: argparse.Namespace, well: Well) -> int:
+    report = _run_synthesis_command(args, well)
+    write_json(report, None)
+    failed = str(report.get("verdict", "")).startswith("not a certificate")
+    return EXIT_CHECK_FAILED if args.command == "verify" and failed else 0
 
 
 def _cmd_hil(args: argparse.Namespace, well: Well) -> None:
@@ -479,7 +484,7 @@ def _cmd_figures(args: argparse.Namespace, well: Well) -> None:
     write_json(write_paper_figures(well, args.out, args.duration), None)
 
 
-COMMANDS: dict[str, Callable[[argparse.Namespace, Well], None]] = {
+COMMANDS: dict[str, Callable[[argparse.Namespace, Well], int | None]] = {
     "constants": _cmd_constants,
     "simulate": _cmd_simulate,
     "sweep": _cmd_sweep,
@@ -496,15 +501,23 @@ COMMANDS: dict[str, Callable[[argparse.Namespace, Well], None]] = {
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Exit status: 0 done, 1 a check that failed (``verify`` on a non-certificate), 2 bad
+    input, 130 interrupted (Ctrl-C; no traceback).  A closed pipe (``| head``) ends quietly."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         well = load_well(getattr(args, "well", None))
-        COMMANDS[args.command](args, well)
+        return COMMANDS[args.command](args, well) or 0
+    except BrokenPipeError:
+        # the reader went away: say nothing more, and let the interpreter not try to flush
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+    except KeyboardInterrupt:
+        print("stickslip: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except (WellError, ValueError, RuntimeError, OSError) as exc:
         print(f"stickslip: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    return 0
 
 
 if __name__ == "__main__":

@@ -128,3 +128,26 @@ def test_an_output_file_in_a_missing_folder_is_refused_before_the_run(tmp_path, 
     assert done.value.code == 2
     assert "no such folder" in capsys.readouterr().err
     assert not target.parent.exists()
+
+
+def test_review_into_a_closed_pipe_ends_quietly(tmp_path):
+    import subprocess
+
+    from controller.telemetry import TraceSink
+    from hil.harness.session import entry_point
+
+    sink = TraceSink(str(tmp_path / "events.rrd"), "pipe")
+    for k in range(5000):  # far more text than a pipe holds
+        sink.event(k, f"event number {k} with some words to fill the pipe")
+    sink.close()
+    review = subprocess.Popen(
+        [*entry_point("stickslip"), "review", str(tmp_path / "events.rrd")],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    assert review.stdout is not None and review.stderr is not None
+    review.stdout.readline()
+    review.stdout.close()  # what `| head -1` does
+    err = review.stderr.read().decode()
+    assert review.wait(timeout=60) == 0
+    assert "Traceback" not in err and "BrokenPipe" not in err

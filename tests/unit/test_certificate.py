@@ -197,9 +197,12 @@ def test_non_symmetric_p_in_a_two_state_model_is_refused():
 
 
 def test_verify_cli(tmp_path, capsys):
-    assert main(["verify", str(PRINTED)]) == 0
+    assert main(["verify", str(PRINTED)]) == 1  # the check ran, and failed
     report = json.loads(capsys.readouterr().out)
     assert report["feasible"] is False
+    synthesized = PRINTED.with_name("synthesized_sigma1.5.json")
+    assert main(["verify", str(synthesized)]) == 0
+    assert json.loads(capsys.readouterr().out)["verdict"] == "certificate holds"
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
     assert main(["verify", str(bad)]) == 2
