@@ -26,7 +26,7 @@ from controller.config import LawSettings, SafetySettings
 from controller.delay_line import INTERPOLATED, UNAVAILABLE, DelayedValue, DelayLine
 from controller.laws import LawInputs
 from controller.observer import SurfaceObserver
-from controller.process.stats import DurationHistogram
+from controller.process.stats import LATENCY_HISTOGRAM, DurationHistogram
 from controller.safety import (
     IMPLAUSIBLE,
     MWD_IMPLAUSIBLE,
@@ -187,7 +187,7 @@ class ControllerCore:
         self.implausible_surface = 0
         self._drive_speeds: deque[float] = deque(maxlen=5)
         self.source_counts = dict.fromkeys(CommandSource.NAMES.values(), 0)
-        self.latency = DurationHistogram(resolution_s=1e-5, limit_s=5.0)
+        self.latency = DurationHistogram(*LATENCY_HISTOGRAM)
         self.last_tick_ns: int | None = None
 
     @property

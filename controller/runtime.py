@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 import time
 from collections import deque
 from typing import Any
@@ -15,7 +16,7 @@ from typing import Any
 from controller.clock_sync import ToolClock
 from controller.config import ControllerConfig
 from controller.core import ControllerCore, TickResult
-from controller.process.stats import DurationHistogram
+from controller.process.stats import LOOP_HISTOGRAM, DurationHistogram
 from controller.process.timebase import Timebase
 from controller.safety import RateLimit, SequenceCheck
 from controller.telemetry import TraceSink
@@ -45,6 +46,7 @@ TRACE_PATHS = (
     "controller/lateness_ms",
     "controller/compute_ms",
 )
+SAMPLE_LATENCY_PATH = "controller/sample_latency_ms"
 
 
 class ControllerRuntime:
@@ -90,6 +92,9 @@ class ControllerRuntime:
         self.trace = trace
         self.timebase = timebase or Timebase()
         self.series = trace.series(TRACE_PATHS)
+        # per accepted sample: its latency, so that a review counts what the summary counts
+        self.sample_series = trace.series((SAMPLE_LATENCY_PATH,))
+        self.compute = DurationHistogram(*LOOP_HISTOGRAM)  # as traced
         self.malformed = 0
         self.loads_frames = 0
         self.frames_received = 0
@@ -228,6 +233,7 @@ class ControllerRuntime:
         if self.core.ingest(t_ns, reading.bit_speed, arrival_ns, reading.status):
             self.last_latency_ms = (arrival_ns - t_ns) * 1e-6
             self._pending_sample_ns.append(t_ns)
+            self.sample_series.append(self.timebase.trace(arrival_ns), (self.last_latency_ms,))
 
     def step(self, now_ns: int, seq: int, lateness_s: float = 0.0) -> TickResult:
         """One control period at ``now_ns``: probe the tool's clock when due, evaluate,
@@ -250,8 +256,11 @@ class ControllerRuntime:
             self.measurement_to_command.add((published - t_sample) * 1e-9)
         self._pending_sample_ns.clear()
         compute = time.perf_counter() - started
+        self.compute.add(compute)
         self.ticks += 1
         t_rel = self.timebase.trace(now_ns)
+        # lockstep has no deadline to be late for: no lateness, rather than zeros
+        lateness_ms = math.nan if self.config.loop.mode == "lockstep" else lateness_s * 1e3
         self.series.append(
             t_rel,
             (
@@ -261,7 +270,7 @@ class ControllerRuntime:
                 result.zdot_delayed,
                 float(result.source),
                 self.last_latency_ms,
-                lateness_s * 1e3,
+                lateness_ms,
                 compute * 1e3,
             ),
         )

@@ -64,8 +64,11 @@ def run(config: ControllerConfig, stop: threading.Event) -> dict[str, Any]:
         else:
             res.ready(f"{loop.mode} at {loop.rate_hz:g} Hz")
             _realtime(config, runtime, res, timing, stop, timebase)
+    summary = timing.summary()
+    if runtime is not None:  # the control computation, as traced per tick
+        summary["compute_ms"] = runtime.compute.summary()
     stats = {
-        "timing": timing.summary(),
+        "timing": summary,
         "sync_timeouts": follower.sync_timeouts,
         "invalid_ticks": follower.invalid_ticks,
         **(runtime.stats() if runtime else {}),

@@ -12,15 +12,15 @@ from collections.abc import Callable
 from typing import Any
 
 from controller.process.clock import Clock
-from controller.process.stats import DurationHistogram
+from controller.process.stats import LOOP_HISTOGRAM, DurationHistogram
 
 
 class LoopTiming:
     """Lateness (wake - deadline), compute time per tick and overruns."""
 
     def __init__(self) -> None:
-        self.lateness = DurationHistogram(resolution_s=1e-6, limit_s=1.0)
-        self.compute = DurationHistogram(resolution_s=1e-6, limit_s=1.0)
+        self.lateness = DurationHistogram(*LOOP_HISTOGRAM)
+        self.compute = DurationHistogram(*LOOP_HISTOGRAM)
         self.overruns = 0
         self.ticks = 0
 

@@ -6,6 +6,10 @@ import math
 
 import numpy as np
 
+# (resolution_s, limit_s) of the histograms the services report, and a review recomputes
+LOOP_HISTOGRAM = (1e-6, 1.0)  # lateness and compute time of a control period
+LATENCY_HISTOGRAM = (1e-5, 5.0)  # a measurement's age on arrival
+
 
 class DurationHistogram:
     """Durations in seconds: bins of ``resolution_s`` up to ``limit_s``, then an overflow bin."""

@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from controller.process.stats import LATENCY_HISTOGRAM, LOOP_HISTOGRAM, DurationHistogram
+from controller.runtime import SAMPLE_LATENCY_PATH
 from controller.wire import CommandSource
 from hil.review.rrd import RrdContents, read_rrd
 from hil.studies.metrics import METRIC_KEYS, summarize
@@ -30,16 +32,13 @@ def rrd_files(target: Path) -> list[Path]:
     return [target]
 
 
-def _stats(values: np.ndarray) -> dict[str, float]:
-    if values.size == 0:
-        return {"count": 0}
-    return {
-        "count": int(values.size),
-        "p50": float(np.percentile(values, 50)),
-        "p99": float(np.percentile(values, 99)),
-        "max": float(np.max(values)),
-        "mean": float(np.mean(values)),
-    }
+def _stats(values_ms: np.ndarray, resolution_s: float, limit_s: float) -> dict[str, Any]:
+    """The statistics the services report, computed the services' way (the same
+    histogram), so that a review and the run's summary agree figure for figure."""
+    histogram = DurationHistogram(resolution_s=resolution_s, limit_s=limit_s)
+    for value in values_ms[np.isfinite(values_ms)]:
+        histogram.add(float(value) * 1e-3)
+    return histogram.summary()
 
 
 def review(*targets: Path) -> tuple[dict[str, Any], RrdContents]:
@@ -67,10 +66,11 @@ def review(*targets: Path) -> tuple[dict[str, Any], RrdContents]:
         }
         lateness = series["controller/lateness_ms"][1]
         report["timing"] = {
-            "lateness_ms": _stats(lateness),
-            "compute_ms": _stats(series["controller/compute_ms"][1]),
+            "lateness_ms": _stats(lateness, *LOOP_HISTOGRAM),
+            "compute_ms": _stats(series["controller/compute_ms"][1], *LOOP_HISTOGRAM),
         }
-        report["latency_ms"] = _stats(series["controller/latency_ms"][1])
+        per_sample = series.get(SAMPLE_LATENCY_PATH, (None, np.zeros(0)))[1]
+        report["latency_ms"] = _stats(per_sample, *LATENCY_HISTOGRAM)
     report["events"] = [
         {"t_s": t * 1e-9, "source": path, "level": level, "text": text}
         for t, path, level, text in contents.events

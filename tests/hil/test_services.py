@@ -10,6 +10,7 @@ import pytest
 from controller.well import default_well
 from hil.harness.scenario import load_scenario, scenario_from_mapping
 from hil.harness.session import run_hil
+from hil.review.report import review
 from hil.review.rrd import read_rrd
 from hil.studies.metrics import METRIC_KEYS, TRACKING_KEYS
 from hil.studies.simulate import Case, simulate
@@ -133,3 +134,18 @@ def test_a_memory_tool_sends_nothing_and_leaves_its_log(tmp_path):
     log = np.loadtxt(tmp_path / "mwd_memory_log.csv", delimiter=",", skiprows=1)
     assert log.shape[0] == pytest.approx(200 * 10, abs=3)  # every sample, on the tool's clock
     assert log[0, 0] == pytest.approx(2.0, abs=0.01)
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_review_agrees_with_the_runs_summary_figure_for_figure(tmp_path, mode):
+    summary = run_hil(load_scenario("demo"), "zenoh", tmp_path, mode=mode, duration=6.0)
+    report, _ = review(tmp_path)
+    assert report["ticks"] == summary["controller"]["ticks"]
+    assert report["sources"] == summary["controller"]["sources"]
+    for key in ("compute_ms", "lateness_ms"):
+        assert report["timing"][key] == pytest.approx(summary["timing"][key], rel=1e-9), key
+    assert report["latency_ms"] == pytest.approx(summary["latency_ms"], rel=1e-9)
+    if mode == "lockstep":
+        assert summary["timing"]["lateness_ms"] == {"count": 0}  # no deadlines to miss
+    else:
+        assert summary["timing"]["lateness_ms"]["count"] == summary["controller"]["ticks"]
