@@ -50,12 +50,21 @@ def trailing_window(t: np.ndarray, window_s: float | None) -> float:
     return window
 
 
+EDGE_TOLERANCE_S = 1e-5  # a sample this close to the window's start is in it
+
+
+def in_window(t: np.ndarray, window: float) -> np.ndarray:
+    """The samples of the last ``window`` seconds; one at the edge is in, whichever time
+    base (a run's clock from 0, or a trace's from its epoch) rounded it."""
+    return t >= t[-1] - window - EDGE_TOLERANCE_S
+
+
 def summarize(
     t: np.ndarray, bit_speed: np.ndarray, axial_y: np.ndarray, window_s: float | None = None
 ) -> dict[str, float | bool | None]:
     """Metrics over the last ``window_s`` seconds (default: the last half of the run)."""
     window = trailing_window(t, window_s)
-    keep = t >= t[-1] - window
+    keep = in_window(t, window)
     z = bit_speed[keep]
     y = axial_y[keep]
     mean = float(np.mean(z))
@@ -83,7 +92,7 @@ def tracking(
     """How the run met the request ``requested`` (> 0); see the module docstring."""
     if not (math.isfinite(requested) and requested > 0.0):
         raise ValueError(f"requested bit speed must be > 0, got {requested!r}")
-    keep = t >= t[-1] - trailing_window(t, window_s)
+    keep = in_window(t, trailing_window(t, window_s))
     outside = np.flatnonzero(np.abs(bit_speed - requested) > SETTLE_BAND * requested)
     if outside.size == 0:
         settle: float | None = 0.0

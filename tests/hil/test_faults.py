@@ -197,10 +197,9 @@ def test_sigterm_mid_run_leaves_complete_traces(tmp_path):
     assert np.allclose((t_ns - t_ns[0]) * 1e-9, data["t"], atol=1e-6)
     _, y = contents.series["plant/axial_y"]
     assert np.array_equal(y, data["axial_y"])
-    # the metrics' window edge may take one sample more or less on the two time bases
-    for key in ("bit_speed_min", "bit_speed_max", "axial_p2p"):
-        assert report[key] == pytest.approx(s[key], rel=0.05)
-    assert report["stick_fraction"] == pytest.approx(s["stick_fraction"], abs=0.01)
+    # the same samples on two time bases (the trace's epoch, the run's 0): the same window
+    for key in ("bit_speed_min", "bit_speed_max", "axial_p2p", "stick_fraction"):
+        assert report[key] == pytest.approx(s[key], rel=1e-12), key
 
 
 def test_a_stop_request_while_the_service_exits_by_itself_is_still_a_clean_exit(tmp_path):

@@ -39,3 +39,21 @@ def test_ssi_is_the_field_index():
     t = np.arange(0.0, 20.0, 0.01)
     z = 5.0 + 0.5 * np.sin(2.0 * t)
     assert summarize(t, z, z)["ssi"] == pytest.approx(0.1, rel=1e-2)  # (5.5 - 4.5) / (2 * 5)
+
+
+def test_the_window_takes_the_same_samples_on_any_time_base():
+    """A 1 ms grid from 0, and the same grid from a trace's epoch (an offset in integer ns,
+    then seconds): the last half must hold the same samples on both, whatever the
+    rounding of each base puts on the window's edge."""
+    import numpy as np
+
+    from hil.studies.metrics import summarize
+
+    k = np.arange(4509)
+    rng = np.random.default_rng(0)
+    for offset_ns in rng.integers(1_000_000_000, 10_000_000_000, 200):
+        edge = 4508 - int(np.sum((k * 1e-3) >= 4.508 - 2.254))  # the first kept sample, less one
+        z = np.where(k == edge + 1, 0.05, 8.0)
+        run = summarize(k * 1e-3, z, z)
+        trace = summarize((offset_ns + k * 1_000_000) * 1e-9, z, z)
+        assert trace["bit_speed_min"] == run["bit_speed_min"], offset_ns
