@@ -153,7 +153,8 @@ def _run_hil_command(args: argparse.Namespace) -> Any:
         return builtin_scenarios()
     from hil.harness.session import run_hil
 
-    return run_hil(load_scenario(args.scenario), args.transport, args.out, args.mode, args.duration)
+    scenario = load_scenario(args.scenario)
+    return run_hil(scenario, args.transport, args.out, args.mode, args.duration, progress=True)
 
 
 def _run_review(args: argparse.Namespace) -> None:

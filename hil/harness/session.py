@@ -32,6 +32,7 @@ from hil.studies.metrics import METRIC_KEYS, run_metrics, sensing_summary
 READY_TIMEOUT_S = 60.0
 STOP_TIMEOUT_S = 10.0
 LOCKSTEP_SLACK_S = 120.0
+PROGRESS_EVERY_S = 5.0
 
 
 class HarnessError(RuntimeError):
@@ -333,13 +334,24 @@ class HilSession:
                 with contextlib.suppress(HarnessError):
                     service.stop()
 
-    def wait_until_done(self) -> None:
-        """Lockstep: until the plant has run the scenario; realtime: the scenario's length."""
+    def wait_until_done(self, progress: bool = False) -> None:
+        """Lockstep: until the plant has run the scenario; realtime: the scenario's length,
+        saying how far it is every ``PROGRESS_EVERY_S`` on stderr with ``progress``."""
+        if progress:
+            print(
+                f"stickslip hil: {self.scenario.name}, {self.scenario.mode}, "
+                f"{self.run_seconds:g} s simulated",
+                file=sys.stderr,
+                flush=True,
+            )
         if self.scenario.mode == "lockstep":
             self.services["plant"].wait_for_line("DONE", self.run_seconds * 5 + LOCKSTEP_SLACK_S)
-        else:
-            remaining = self.run_seconds - (time.monotonic() - self.ready_at)
-            time.sleep(max(0.0, remaining))
+            return
+        while (elapsed := time.monotonic() - self.ready_at) < self.run_seconds:
+            time.sleep(min(PROGRESS_EVERY_S, self.run_seconds - elapsed))
+            if progress and time.monotonic() - self.ready_at < self.run_seconds:
+                done = time.monotonic() - self.ready_at
+                print(f"stickslip hil: {done:.0f} of {self.run_seconds:g} s", file=sys.stderr)
 
     def finish(self) -> dict[str, Any]:
         finished = time.monotonic()
@@ -368,10 +380,19 @@ def run_hil(
     out: Path,
     mode: str | None = None,
     duration: float | None = None,
+    progress: bool = False,
 ) -> dict[str, Any]:
-    """Run one scenario with real processes; returns (and writes) the summary."""
+    """Run one scenario with real processes; returns (and writes) the summary.  Ctrl-C
+    stops the services cleanly, writes the summary of what ran (``"interrupted": true``)
+    and goes on up as KeyboardInterrupt."""
     with HilSession(scenario, transport, out, mode, duration) as session:
-        session.wait_until_done()
+        try:
+            session.wait_until_done(progress)
+        except KeyboardInterrupt:  # stop the services cleanly and keep what they wrote
+            summary = session.finish()
+            summary["interrupted"] = True
+            (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+            raise
         return session.finish()
 
 
