@@ -18,7 +18,6 @@ The runtime feeds :meth:`ControllerCore.ingest` with every decoded bit-speed sam
 from __future__ import annotations
 
 import math
-import statistics
 from collections import deque
 from dataclasses import dataclass, field, replace
 
@@ -63,6 +62,19 @@ class TickResult:
     z_t_ns: int = 0  # the instant z_delayed describes (t - tau + lead, or earlier)
 
 
+def steady_level(
+    observer: SurfaceObserver, t_ns: int, reach_ns: int, scale: float | None = None
+) -> float | None:
+    """The observed bit speed around ``t_ns`` where it was steady over ``reach_ns`` either
+    side (its range within ``FUSION_STEADY`` of ``max(|scale|, 1)``, ``scale`` the level
+    itself by default), else None.  There an MWD sample's exact instant does not matter."""
+    lo, hi, count = observer.line.span(t_ns - reach_ns, t_ns + reach_ns)
+    level = 0.5 * (lo + hi)
+    if count < 3 or hi - lo > FUSION_STEADY * max(abs(level if scale is None else scale), 1.0):
+        return None
+    return level
+
+
 PLAUSIBILITY_REACH_S = 0.25  # the observed bit must be steady this long either side
 PLAUSIBILITY_WINDOW_S = 2.0  # suspect while a fifth of the checks in this window failed
 PLAUSIBILITY_MIN_CHECKS = 20  # and there were this many (one odd sample is no verdict)
@@ -95,10 +107,10 @@ class PlausibilityCheck:
         newest = self.observer.newest_ns
         while self._due and newest is not None and newest >= self._due[0][0] + reach:
             t_ns, z = self._due.popleft()
-            lo, hi, count = self.observer.line.span(t_ns - reach, t_ns + reach)
-            if count < 3 or hi - lo > FUSION_STEADY * max(abs(0.5 * (lo + hi)), 1.0):
+            level = steady_level(self.observer, t_ns, reach)
+            if level is None:
                 continue
-            bad = abs(z - 0.5 * (lo + hi)) > self.tolerance
+            bad = abs(z - level) > self.tolerance
             self._checks.append((t_ns, bad))
             self._bad_in_window += bad
             self.checked += 1
@@ -185,7 +197,6 @@ class ControllerCore:
         self.stuck = False
         self.standby = False  # another writer holds the top drive: hold where it is
         self.implausible_surface = 0
-        self._drive_speeds: deque[float] = deque(maxlen=5)
         self.source_counts = dict.fromkeys(CommandSource.NAMES.values(), 0)
         self.latency = DurationHistogram(*LATENCY_HISTOGRAM)
         self.last_tick_ns: int | None = None
@@ -223,7 +234,6 @@ class ControllerCore:
             if self.plausibility is not None:
                 self.plausibility.observer.push(at_ns, surface_speed, torque)
         self.top_drive_speed = top_drive_speed
-        self._drive_speeds.append(top_drive_speed)
         self.surface_speed, self.surface_torque = surface_speed, torque
         self.limiter.measured(top_drive_speed)
         if not self.policy.engaged:
@@ -273,13 +283,12 @@ class ControllerCore:
         """Move the observer's bias towards what this MWD sample says (a first-order
         complementary filter of time constant ``fusion_time_s`` on the residual)."""
         assert self.observer is not None
-        # only where the observed bit was steady over the clock's uncertainty either side:
-        # there the sample's exact instant does not matter
+        # only where the observed bit was steady over the clock's uncertainty either side
         reach = int(self.settings.fusion_window_s * 1e9)
-        lo, hi, count = self.observer.line.span(t_sample_ns - reach, t_sample_ns + reach)
-        if count < 3 or hi - lo > FUSION_STEADY * max(abs(bit_speed), 1.0):
+        level = steady_level(self.observer, t_sample_ns, reach, scale=bit_speed)
+        if level is None:
             return
-        residual = bit_speed - 0.5 * (lo + hi)
+        residual = bit_speed - level
         if abs(residual) > self.settings.fusion_max_bias_rad_s:
             self.fusion_outliers += 1  # a transient sample mapped onto a steady stretch
             return
@@ -339,10 +348,9 @@ class ControllerCore:
             events.append(f"fallback to {self.fallback_target:g} rad/s: {decision.fell_back}")
         if source == CommandSource.FALLBACK:
             target = self.fallback_target
-        elif source == CommandSource.STARTUP and self._drive_speeds:
-            target = statistics.median(self._drive_speeds)  # a spoofed sample moves nothing
         elif source == CommandSource.STARTUP and self.top_drive_speed is not None:
-            target = self.top_drive_speed
+            measured = self.limiter.measured_speed  # a spoofed sample moves nothing
+            target = self.top_drive_speed if measured is None else measured
         command = self.limiter.limit(target, dt)
         published = self.policy.publishes(source, self.limiter.confirmed)
         self.limiter.commit(command, published)

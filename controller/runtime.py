@@ -11,7 +11,8 @@ import logging
 import math
 import time
 from collections import deque
-from typing import Any
+from collections.abc import Iterator
+from typing import Any, TypeVar
 
 from controller.clock_sync import ToolClock
 from controller.config import ControllerConfig
@@ -35,6 +36,7 @@ from controller.wire import (
 )
 
 log = logging.getLogger(__name__)
+M = TypeVar("M", SurfaceSample, TopDriveLease)
 
 TRACE_PATHS = (
     "controller/command",
@@ -66,7 +68,6 @@ class ControllerRuntime:
         self.writer = config.command.writer_id
         self.epoch = time.time_ns()  # this run of the writer
         self.lease = lease  # the top-drive gateway's status: who holds the drive
-        self.lease_holder: tuple[int, int] | None = None
         self.period_s = 1.0 / config.loop.rate_hz
         self.core = ControllerCore(
             config.law,
@@ -131,15 +132,20 @@ class ControllerRuntime:
         if probe is not None:
             self.downlink.send(self.link.encode_probe(probe))
 
-    def _drain_lease(self) -> None:
-        if self.lease is None:
+    def _decoded(self, channel: Channel[bytes] | None, message: type[M]) -> Iterator[M]:
+        """Every ``message`` waiting on ``channel``; malformed payloads are counted."""
+        if channel is None:
             return
-        while (payload := self.lease.recv(0.0)) is not None:
+        while (payload := channel.recv(0.0)) is not None:
             try:
-                lease = TopDriveLease.decode(payload)
+                decoded = message.decode(payload)
             except WireError:
                 self.malformed += 1
                 continue
+            yield decoded
+
+    def _drain_lease(self) -> None:
+        for lease in self._decoded(self.lease, TopDriveLease):
             holder = (lease.writer, lease.epoch)
             standby = lease.state == LEASE_HELD and holder != (self.writer, self.epoch)
             if standby and not self.core.standby:
@@ -150,18 +156,10 @@ class ControllerRuntime:
             elif self.core.standby and not standby:
                 self._events.append("the top drive's lease is free: commanding again")
             self.core.standby = standby
-            self.lease_holder = holder
 
     def _drain_surface(self, now_ns: int) -> None:
         self._drain_lease()
-        if self.surface is None:
-            return
-        while (payload := self.surface.recv(0.0)) is not None:
-            try:
-                sample = SurfaceSample.decode(payload)
-            except WireError:
-                self.malformed += 1
-                continue
+        for sample in self._decoded(self.surface, SurfaceSample):
             self.last_surface_ns = max(self.last_surface_ns, sample.t_ns)
             self.core.observe_surface(
                 sample.top_drive_speed, sample.surface_speed, sample.surface_torque, now_ns

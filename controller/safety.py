@@ -215,12 +215,18 @@ class CommandLimiter:
         return min(max(value, self.safety.min_speed), self.safety.max_speed)
 
     def measured(self, top_drive_speed: float) -> None:
-        """The top drive's speed as measured: the median of the last ``CONFIRMATIONS`` is
-        the reference until a command is published (a lone spoofed sample moves nothing)."""
-        if self.published or not math.isfinite(top_drive_speed):
+        """The top drive's speed as measured: the median of the last ``CONFIRMATIONS``
+        (:attr:`measured_speed`) is the reference until a command is published."""
+        if not math.isfinite(top_drive_speed):
             return
         self._measured.append(top_drive_speed)
-        self.command = self.saturate(statistics.median(self._measured))
+        if not self.published:
+            self.command = self.saturate(statistics.median(self._measured))
+
+    @property
+    def measured_speed(self) -> float | None:
+        """The median of the last measured speeds: a lone spoofed sample moves nothing."""
+        return statistics.median(self._measured) if self._measured else None
 
     @property
     def confirmed(self) -> bool:

@@ -17,7 +17,6 @@ from __future__ import annotations
 import logging
 import sys
 import threading
-import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -121,10 +120,8 @@ def _lockstep(
     stop: threading.Event,
 ) -> FollowerStats:
     def step(tick: ClockTick) -> None:
-        started = time.perf_counter()
-        runtime.step(tick.t_ns, tick.seq)
+        runtime.step(tick.t_ns, tick.seq)  # it times the control computation itself
         timing.ticks += 1
-        timing.compute.add(time.perf_counter() - started)
 
     def wait_for(tick: ClockTick, timeout: float) -> bool:
         return runtime.wait_for(tick.mwd_frames_sent, tick.t_ns, timeout)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import tomllib
 import typing
 from pathlib import Path
@@ -136,6 +137,20 @@ def load_settings(cls: type[S], path: str | Path | None, overrides: list[str] | 
                 raise SettingsError(f"override {text!r}: {k} is not a table")
         node[keys[-1]] = value
     return from_mapping(cls, data)
+
+
+def unwritable(path: Path) -> str | None:
+    """Why a file could not be written at ``path`` (its folder missing or read-only, the
+    path a folder, the file read-only), or None: checked before a run, so that nothing
+    runs for hours and then loses what it was to write, and nothing is created."""
+    folder = path.parent
+    if not folder.is_dir():
+        return f"no such folder {str(folder)!r}"
+    if path.is_dir():
+        return "is a folder"
+    if not os.access(folder, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        return "not writable"
+    return None
 
 
 def require(condition: bool, message: str) -> None:

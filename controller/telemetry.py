@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from controller.settings import require, require_in, require_int_in
+from controller.settings import require, require_in, require_int_in, unwritable
 
 log = logging.getLogger(__name__)
 TIMELINE = "sim_time"
@@ -125,16 +125,9 @@ class TraceFileError(RuntimeError):
 def require_writable(key: str, path: str) -> None:
     """An output file's folder must exist and be writable, checked before the service
     starts (so that it cannot run for hours and then lose what it was to write)."""
-    if not path:
-        return
-    target = Path(path)
-    folder = target.parent
-    if not folder.is_dir():
-        raise TraceFileError(f"{key}: cannot write {path}: no such folder")
-    if target.is_dir() or not os.access(folder, os.W_OK):
-        raise TraceFileError(f"{key}: cannot write {path}: not writable")
-    if target.exists() and not os.access(target, os.W_OK):
-        raise TraceFileError(f"{key}: cannot write {path}: not writable")
+    reason = unwritable(Path(path)) if path else None
+    if reason is not None:
+        raise TraceFileError(f"{key}: cannot write {path}: {reason}")
 
 
 def _no_space(text: str) -> bool:

@@ -19,7 +19,7 @@ import numpy as np
 
 from controller.config import SafetySettings
 from controller.process.entry import product_version
-from controller.settings import parse_override
+from controller.settings import parse_override, unwritable
 from controller.well import Well, WellError, load_well
 from hil.studies.compare import CASES, CONTROLLERS, DURATION_S, ENGAGEMENT_SPEED, SETPOINTS
 from hil.studies.metrics import run_metrics
@@ -55,13 +55,9 @@ def output_file(text: str) -> Path:
     """A file to write: its folder must exist and be writable (nothing is created for a
     mistyped path; the error comes before the run)."""
     path = Path(text)
-    folder = path.parent
-    if not folder.is_dir():
-        raise argparse.ArgumentTypeError(f"{text}: no such folder {str(folder)!r}")
-    if not os.access(folder, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
-        raise argparse.ArgumentTypeError(f"{text}: not writable")
-    if path.is_dir():
-        raise argparse.ArgumentTypeError(f"{text}: is a folder")
+    reason = unwritable(path)
+    if reason is not None:
+        raise argparse.ArgumentTypeError(f"{text}: {reason}")
     return path
 
 

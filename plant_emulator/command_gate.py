@@ -132,10 +132,12 @@ class CommandGate:
 
     def status(self, now_ns: int) -> TopDriveLease:
         writer, epoch = self.holder or (0, 0)
-        if self.holder is None or self._expired(now_ns):
-            state = LEASE_DEADMAN if self.deadman_active else LEASE_FREE
+        if self.deadman_active:
+            state = LEASE_DEADMAN
+        elif self.holder is None or self._expired(now_ns):
+            state = LEASE_FREE
         else:
-            state = LEASE_DEADMAN if self.deadman_active else LEASE_HELD
+            state = LEASE_HELD
         return TopDriveLease(now_ns, writer, epoch, state, sum(self.refused.values()))
 
     def stats(self) -> dict[str, object]:
