@@ -44,6 +44,7 @@ def run(config: ControllerConfig, stop: threading.Event) -> dict[str, Any]:
     with ServiceResources(
         config.zenoh, config.trace, loop.cpu_affinity, loop.realtime_priority
     ) as res:
+        res.trace.blueprint()
         command = res.channel(KEY_COMMAND, publish=True, subscribe=False)
         surface = res.channel(KEY_SURFACE, publish=False, subscribe=True)
         lease = res.channel(KEY_LEASE, publish=False, subscribe=True)

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from controller.settings import require, require_in, require_int_in, unwritable
+from controller.trace_layout import BLUEPRINT, ENTITIES, series_label
 
 log = logging.getLogger(__name__)
 TIMELINE = "sim_time"
@@ -46,8 +47,9 @@ class TraceSettings:
     recording_id: str = "stickslip"
     stats_path: str = ""
     flush_rows: int = 2000
-    # a footer indexes every chunk and the sink holds that index in memory until it closes
-    write_footer: bool = False
+    # a footer indexes every chunk and the sink holds that index in memory until the file
+    # closes (about 6 MiB an hour at 1 kHz): bounded by rotate_minutes on a long-lived service
+    write_footer: bool = True
     rotate_minutes: float = 0.0  # > 0: a new file this often ({start} names each one)
     keep_files: int = 0  # > 0: the newest files of rrd_path's pattern kept, older deleted
     keep_starts: int = 5  # the files of the last this many starts are never deleted
@@ -324,8 +326,13 @@ class TraceSink:
         return self._rec is not None
 
     def series(self, paths: Sequence[str]) -> SeriesBuffer:
+        """A buffer of rows for ``paths``; each known path is named with its unit once."""
         buffer = SeriesBuffer(self, paths, self.flush_rows)
         self.buffers.append(buffer)
+        if self._rec is not None:
+            for path in paths:
+                if path in ENTITIES:
+                    self._rec.log(path, self._rr.SeriesLines(names=series_label(path)), static=True)
         return buffer
 
     def send_block(self, paths: Sequence[str], t_ns: np.ndarray, values: np.ndarray) -> None:
@@ -395,8 +402,9 @@ class TraceSink:
         self._rec.set_time(TIMELINE, duration=np.timedelta64(int(t_ns), "ns"))
         self._rec.log(path, rr.TextLog(text, level=level))
 
-    def blueprint(self, views: Sequence[tuple[str, Sequence[str]]]) -> None:
-        """Time-series views, one per (title, entity paths), stacked vertically."""
+    def blueprint(self, views: Sequence[tuple[str, Sequence[str]]] = BLUEPRINT) -> None:
+        """Time-series views, one per (title, entity paths), stacked vertically (default:
+        the run's, :data:`controller.trace_layout.BLUEPRINT`)."""
         if self._rec is None:
             return
         import rerun.blueprint as rrb

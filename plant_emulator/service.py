@@ -36,16 +36,6 @@ from controller.wire import KEY_CLOCK, KEY_COMMAND, KEY_LEASE, KEY_SURFACE
 from plant_emulator.config import PlantConfig
 from plant_emulator.emulator import TRACE_PATHS, PlantEmulator
 
-BLUEPRINT = (
-    (
-        "Bit speed and top drive [rad/s]",
-        ("plant/bit_speed", "plant/top_drive_speed", "controller/command", "controller/z_delayed"),
-    ),
-    ("Torque on bit [N m]", ("plant/torque_on_bit", "plant/surface_torque")),
-    ("Axial y [m]", ("plant/axial_y",)),
-    ("Timing [ms]", ("controller/latency_ms", "controller/lateness_ms", "controller/compute_ms")),
-)
-
 
 def run(config: PlantConfig, stop: threading.Event) -> dict[str, Any]:
     well = load_well(config.scenario.well or None)
@@ -55,7 +45,7 @@ def run(config: PlantConfig, stop: threading.Event) -> dict[str, Any]:
     mwd: Channel[Any] | None = None
     extra: dict[str, Any] = {}
     with ServiceResources(config.zenoh, config.trace, config.loop.cpu_affinity) as res:
-        res.trace.blueprint(BLUEPRINT)
+        res.trace.blueprint()
         surface = res.channel(KEY_SURFACE, publish=True, subscribe=False)
         commands = res.channel(KEY_COMMAND, publish=False, subscribe=True)
         lease = res.channel(KEY_LEASE, publish=True, subscribe=False)

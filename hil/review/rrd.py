@@ -80,7 +80,7 @@ def _read_into(path: Path, out: RrdContents) -> None:
     from rerun.chunk import RrdReader
 
     with warnings.catch_warnings():
-        # the services write no footer (see TraceSettings.write_footer); a scan is what we do
+        # a file may have no footer (trace.write_footer = false, or torn); a scan reads both
         warnings.filterwarnings("ignore", message="RRD file has no footer")
         reader = RrdReader(str(path))
     recordings = [e.recording_id for e in reader.recordings()]

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,6 +15,7 @@ from hil.harness.scenario import load_scenario, scenario_from_mapping
 from hil.harness.session import run_hil
 from hil.review.report import review
 from hil.review.rrd import read_rrd
+from hil.review.table import run_table
 from hil.studies.metrics import METRIC_KEYS, TRACKING_KEYS
 from hil.studies.simulate import Case, simulate
 
@@ -42,6 +46,24 @@ def test_lockstep_over_can_suppresses_stick_slip_and_writes_merged_traces(tmp_pa
     assert len(contents.series["controller/command"][0]) == ticks
     assert len(contents.series["plant/bit_speed"][0]) == summary["plant"]["steps"] + 1
     assert any(text == "feedback engaged" for _, _, _, text in contents.events)
+    assert_rerun_native(tmp_path, contents)
+
+
+def assert_rerun_native(run_dir, contents):
+    """Rerun's own tools take the run: each file verifies, and both load as one table
+    whose columns hold what our reader found in each file."""
+    rerun = Path(sys.executable).with_name("rerun")
+    for name in ("controller.rrd", "plant.rrd"):
+        done = subprocess.run(
+            [str(rerun), "rrd", "verify", str(run_dir / name)], capture_output=True, text=True
+        )
+        assert done.returncode == 0, done.stderr
+    table = run_table(run_dir)
+    assert set(table["rerun_segment_id"]) == set(contents.recording_ids)
+    for entity in ("plant/bit_speed", "controller/command", "controller/z_delayed"):
+        column = table[f"/{entity}:Scalars:scalars"].dropna()
+        values = np.array([float(v[0]) for v in column])
+        np.testing.assert_array_equal(np.sort(values), np.sort(contents.series[entity][1]))
 
 
 def test_lockstep_over_zenoh_equals_the_in_process_simulation(tmp_path):

@@ -1,0 +1,46 @@
+"""What a run's ``.rrd`` files hold: every entity path with its meaning and unit, and the
+blueprint both services send, so that either file opened alone shows the same views.
+
+Values are SI (rad/s, N m, m) or milliseconds, as the unit column says; the viewer shows
+each series under its label with the unit (a static ``SeriesLines`` name).
+"""
+
+from __future__ import annotations
+
+ENTITIES: dict[str, tuple[str, str]] = {
+    # path: (meaning, unit)
+    "plant/bit_speed": ("bit speed z(t) of (3)", "rad/s"),
+    "plant/top_drive_speed": ("top-drive speed Omega(t) as the drive turns", "rad/s"),
+    "plant/torque_on_bit": ("torque on bit T(z) of (4)-(5)", "N m"),
+    "plant/axial_y": ("axial variable y = Y - ROP t of (9)", "m"),
+    "plant/surface_speed": ("string-top speed v(t)", "rad/s"),
+    "plant/surface_torque": ("surface torque S(t) at the top of the string", "N m"),
+    "plant/command": ("top-drive command the plant applies", "rad/s"),
+    "controller/command": ("top-drive command the controller publishes", "rad/s"),
+    "controller/u": ("law output u(t) of (26)", "rad/s"),
+    "controller/z_delayed": ("z(t - tau) the law used", "rad/s"),
+    "controller/zdot_delayed": ("z'(t - tau) the law used", "rad/s^2"),
+    "controller/source": ("command source (0 law, 1 hold, 2 extrapolated, 3 fallback...)", "-"),
+    "controller/latency_ms": ("age of the newest bit-speed sample at the tick", "ms"),
+    "controller/lateness_ms": ("loop tick's lateness against its deadline", "ms"),
+    "controller/compute_ms": ("control computation time of the tick", "ms"),
+    "controller/sample_latency_ms": ("latency of each accepted sample", "ms"),
+    "controller/events": ("controller events (fallback, stick, clock, refusals)", "text"),
+    "plant/events": ("plant events (lease, deadman, faults)", "text"),
+}
+
+BLUEPRINT: tuple[tuple[str, tuple[str, ...]], ...] = (
+    (
+        "Bit speed and top drive [rad/s]",
+        ("plant/bit_speed", "plant/top_drive_speed", "controller/command", "controller/z_delayed"),
+    ),
+    ("Torque on bit and surface torque [N m]", ("plant/torque_on_bit", "plant/surface_torque")),
+    ("Axial y [m]", ("plant/axial_y",)),
+    ("Timing [ms]", ("controller/latency_ms", "controller/lateness_ms", "controller/compute_ms")),
+)
+
+
+def series_label(path: str) -> str:
+    """The viewer's name of a series: its last path part and unit, e.g. ``bit_speed [rad/s]``."""
+    unit = ENTITIES[path][1]
+    return f"{path.rsplit('/', 1)[-1]} [{unit}]"
