@@ -34,6 +34,7 @@ from hil.studies.simulate import (
     simulate,
 )
 from hil.studies.sweep import case_grid, sweep
+from hil.units import UNITS
 
 EXIT_USAGE = 2
 EXIT_CHECK_FAILED = 1
@@ -217,6 +218,35 @@ def _add_law(parser: argparse.ArgumentParser, default: str, engine: str) -> None
     )
 
 
+def _add_study_flags(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--tune", action="append", default=[], metavar="KEY=VALUE", help="law tuning key"
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seed of the study's draws")
+    parser.add_argument(
+        "--workers", type=int, default=0, help="local processes (default: one per core)"
+    )
+    parser.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run on this Dask distributed scheduler (e.g. tcp://127.0.0.1:8786) instead",
+    )
+    _add_units(parser)
+    parser.add_argument("--out", type=Path, required=True, help="study directory")
+    _add_well(parser)
+
+
+def _add_units(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--units",
+        choices=tuple(UNITS),
+        default="si",
+        help="units of speed/torque/force flags and plots: si (rad/s, N m, N) or field "
+        "(rpm, ft lbf, klbf); JSON stays SI",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="stickslip", description=__doc__)
     parser.add_argument("--version", action="version", version=f"%(prog)s {product_version()}")
@@ -343,6 +373,70 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, required=True)
     _add_well(p)
 
+    p = sub.add_parser(
+        "map",
+        help="stick-slip map: a grid of runs over surface speed x WOB (x any parameter)",
+        description="Each cell engages at omega0 and requests omega0 at the bit, on the well "
+        "with the cell's WOB and parameters (the law tuned on the given well); metrics over the "
+        "last half: map.json, map.parquet and heat maps.  Resumable: run again into the same "
+        "--out to finish a study.",
+    )
+    p.add_argument(
+        "--controller", choices=controller_names(), default="product", help="law or 'none'"
+    )
+    p.add_argument(
+        "--omega0",
+        default=None,
+        metavar="A:B:N",
+        help="surface speed axis, in the --units speed unit (default: 2:20:40 rad/s)",
+    )
+    p.add_argument(
+        "--wob",
+        default=None,
+        metavar="A:B:N",
+        help="weight-on-bit axis, in the --units force unit (default: 0.5-1.5 x the well's, 40)",
+    )
+    p.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="KEY=A:B:N",
+        help="one more axis: a well field (SI, e.g. length_m) or disturbance (repeatable)",
+    )
+    p.add_argument("--duration", type=finite_float, default=30.0, help="seconds per cell")
+    _add_study_flags(p)
+
+    p = sub.add_parser(
+        "montecarlo",
+        help="probability of stick-slip under parameter uncertainty",
+        description="Samples draw each uncertain well parameter uniformly within +-its bound "
+        "(default: mu_static, mu_coulomb and weight_on_bit_n +-20 %%); each runs like a map "
+        "cell.  montecarlo.json: the probability with a 95 %% Wilson interval, and every sample.",
+    )
+    p.add_argument(
+        "--controller", choices=controller_names(), default="product", help="law or 'none'"
+    )
+    p.add_argument(
+        "--omega0", type=finite_float, default=10.0, help="engagement speed (--units speed unit)"
+    )
+    p.add_argument(
+        "--setpoint",
+        type=finite_float,
+        default=None,
+        help="requested bit speed (--units speed unit; default: --omega0)",
+    )
+    p.add_argument("--samples", type=int, default=200, help="number of samples")
+    p.add_argument(
+        "--uncertainty",
+        action="append",
+        default=[],
+        metavar="KEY=REL",
+        help="relative bound of one well field, e.g. mu_static=0.2 or mu_static=20%% "
+        "(repeatable; default: mu_static, mu_coulomb, weight_on_bit_n at 20 %%)",
+    )
+    p.add_argument("--duration", type=finite_float, default=30.0, help="seconds per sample")
+    _add_study_flags(p)
+
     p = sub.add_parser("figures", help="the paper's figures 2-7 and their metrics")
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--duration", type=finite_float, default=40.0)
@@ -362,7 +456,7 @@ def _tuning(args: argparse.Namespace) -> dict[str, Any]:
             raise ValueError(f"--tune {text!r}: expected KEY=VALUE")
         tuning[keys[0]] = value
     for name in ("k0", "k1"):
-        if getattr(args, name) is not None:
+        if getattr(args, name, None) is not None:
             tuning[name] = getattr(args, name)
     return tuning
 
@@ -481,6 +575,69 @@ def _cmd_figures(args: argparse.Namespace, well: Well) -> None:
     write_json(write_paper_figures(well, args.out, args.duration), None)
 
 
+def _study_tuning(args: argparse.Namespace) -> dict[str, Any]:
+    tuning = _tuning(args)
+    if tuning and args.controller == OPEN_LOOP:
+        raise ValueError("--tune: the open loop 'none' has no tuning")
+    if tuning:
+        Case(omega0=10.0, controller=args.controller, tuning=tuning).law_settings(1.0).build(
+            SafetySettings(), load_well(getattr(args, "well", None))
+        )
+    return tuning
+
+
+def _check_workers(args: argparse.Namespace) -> int | None:
+    if args.workers < 0:
+        raise ValueError(f"--workers must be >= 0, got {args.workers}")
+    return args.workers or None
+
+
+def _cmd_map(args: argparse.Namespace, well: Well) -> None:
+    from hil.studies.stick_slip_map import MapSpec
+    from hil.studies.study_commands import map_axes, run_map_command
+
+    units = UNITS[args.units]
+    spec = MapSpec(
+        controller=args.controller,
+        axes=map_axes(well, args.omega0, args.wob, args.param, units),
+        duration_s=args.duration,
+        tuning=_study_tuning(args),
+        seed=args.seed,
+    )
+    well_path = str(args.well or "the paper's table")
+    write_json(
+        run_map_command(
+            well, well_path, spec, args.out, units, _check_workers(args), args.scheduler
+        ),
+        None,
+    )
+
+
+def _cmd_montecarlo(args: argparse.Namespace, well: Well) -> None:
+    from hil.studies.montecarlo import DEFAULT_UNCERTAINTY, MonteCarloSpec, parse_uncertainty
+    from hil.studies.study_commands import run_montecarlo_command
+
+    units = UNITS[args.units]
+    uncertainty = dict(parse_uncertainty(text) for text in args.uncertainty)
+    spec = MonteCarloSpec(
+        controller=args.controller,
+        omega0=units.si("speed", args.omega0),
+        setpoint=None if args.setpoint is None else units.si("speed", args.setpoint),
+        samples=args.samples,
+        uncertainty=uncertainty or dict(DEFAULT_UNCERTAINTY),
+        duration_s=args.duration,
+        seed=args.seed,
+        tuning=_study_tuning(args),
+    )
+    well_path = str(args.well or "the paper's table")
+    write_json(
+        run_montecarlo_command(
+            well, well_path, spec, args.out, _check_workers(args), args.scheduler
+        ),
+        None,
+    )
+
+
 COMMANDS: dict[str, Callable[[argparse.Namespace, Well], int | None]] = {
     "constants": _cmd_constants,
     "simulate": _cmd_simulate,
@@ -494,6 +651,8 @@ COMMANDS: dict[str, Callable[[argparse.Namespace, Well], int | None]] = {
     "demo": _cmd_demo,
     "figures": _cmd_figures,
     "compare": _cmd_compare,
+    "map": _cmd_map,
+    "montecarlo": _cmd_montecarlo,
 }
 
 

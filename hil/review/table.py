@@ -34,7 +34,6 @@ def run_table(targets: Sequence[str | Path] | str | Path, contents: Sequence[str
     files = [f for item in items for f in run_files(item)]
     with rr.server.Server() as server:
         dataset = server.client().create_dataset("run")
-        for file in files:
-            dataset.register(file.resolve().as_uri(), layer_name=file.stem)
+        dataset.register([f.resolve().as_uri() for f in files], layer_name=[f.stem for f in files])
         reader = dataset.filter_contents(list(contents)) if contents else dataset
         return reader.reader(index=TIMELINE).to_pandas()
