@@ -157,6 +157,9 @@ class SafetySettings:
     # MWD samples this far from what the surface signals say of a steady bit are suspect
     mwd_plausibility_rad_s: float = 3.0  # 0: no check
     mwd_max_rate_hz: float = 1000.0  # bit-speed samples beyond this rate (1 s burst) refused
+    # a sample whose change from the last needs a faster bit acceleration is refused; 0: no
+    # check (the paper's bit: friction and string torque over I_B, about 340 rad/s^2)
+    mwd_max_bit_acceleration_rad_s2: float = 1000.0
 
     @classmethod
     def unchecked(cls, **values: float) -> SafetySettings:
@@ -184,6 +187,12 @@ class SafetySettings:
         require_in("safety.future_tolerance_s", self.future_tolerance_s, 0.0, 60.0)
         require_in("safety.mwd_plausibility_rad_s", self.mwd_plausibility_rad_s, 0.0, 100.0)
         require_in("safety.mwd_max_rate_hz", self.mwd_max_rate_hz, 0.01, 100_000.0)
+        require_in(
+            "safety.mwd_max_bit_acceleration_rad_s2",
+            self.mwd_max_bit_acceleration_rad_s2,
+            0.0,
+            1e6,
+        )
         require(
             self.bit_speed_min < self.bit_speed_max,
             "safety.bit_speed_min: must be below bit_speed_max",

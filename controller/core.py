@@ -22,7 +22,7 @@ from collections import deque
 from dataclasses import dataclass, field, replace
 
 from controller.config import LawSettings, SafetySettings
-from controller.delay_line import INTERPOLATED, UNAVAILABLE, DelayedValue, DelayLine
+from controller.delay_line import INTERPOLATED, LATE, UNAVAILABLE, DelayedValue, DelayLine
 from controller.laws import LawInputs
 from controller.observer import SurfaceObserver
 from controller.process.stats import LATENCY_HISTOGRAM, DurationHistogram
@@ -45,6 +45,7 @@ __all__ = ["REJECT_REASONS", "ControllerCore", "TickResult"]
 
 FUSION_HORIZON_S = 40.0  # fused: the observer remembers this long (mud-pulse latency)
 FUSION_STEADY = 0.02  # the observed range around an MWD sample, relative, to use it
+STARTUP_REPORT_S = 5.0  # a start-up that has not engaged feedback by then says why, once
 STUCK_AFTER_S = 2.0  # an MWD value repeated this long while the surface moves is stuck
 STUCK_MIN_SAMPLES = 20
 
@@ -195,6 +196,8 @@ class ControllerCore:
         self.surface_torque = math.nan
         self.last_surface_ns: int | None = None
         self.stuck = False
+        self.startup_s = 0.0  # time spent waiting to engage feedback, before any fallback
+        self.startup_reported = False
         self.standby = False  # another writer holds the top drive: hold where it is
         self.implausible_surface = 0
         self.source_counts = dict.fromkeys(CommandSource.NAMES.values(), 0)
@@ -259,7 +262,7 @@ class ControllerCore:
         if reason is not None:
             self.gate.reject(reason)
             return False
-        self.gate.accept(arrival_ns)
+        self.gate.accept(arrival_ns, t_sample_ns, bit_speed)
         self.latency.add((arrival_ns - t_sample_ns) * 1e-9)
         self.stuck_mwd.observe(
             t_sample_ns, bit_speed, self.surface_speed, self.settings.stick_threshold
@@ -325,6 +328,8 @@ class ControllerCore:
         else:
             decision = self.policy.decide(value, stale)
         events = decision.events
+        if decision.source == CommandSource.STARTUP and not self.standby:
+            self._report_slow_start(value, dt, events)
         u = 0.0
         target = self.command
         source = decision.source
@@ -357,6 +362,25 @@ class ControllerCore:
         self.source_counts[CommandSource.NAMES[source]] += 1
         z_t = value.t_ns if value.t_ns is not None else now_ns - self.tau_ns + self.lead_ns
         return TickResult(now_ns, command, u, value.z, value.zdot, source, events, published, z_t)
+
+    def _report_slow_start(self, value: DelayedValue, dt: float, events: list[str]) -> None:
+        """One event when feedback has not engaged ``STARTUP_REPORT_S`` after the start."""
+        self.startup_s += dt
+        if self.startup_reported or self.policy.fell_back or self.startup_s < STARTUP_REPORT_S:
+            return
+        self.startup_reported = True
+        tau_ms = self.tau_ns * 1e-6
+        if value.reason == SURFACE_SILENT:
+            why = "no surface sample (the top drive's speed and torque are silent)"
+        elif self.observer is None and self.gate.accepted == 0:
+            why = "no bit-speed sample accepted (link silent, or every sample refused)"
+        elif value.reason == LATE:
+            why = f"samples arrive, none as recent as t - tau (latency above {tau_ms:.0f} ms?)"
+        else:
+            why = f"no usable z(t - tau) ({value.reason or value.kind})"
+        events.append(
+            f"feedback not engaged after {STARTUP_REPORT_S:g} s: {why}; the drive holds its speed"
+        )
 
     def _law_inputs(self, now_ns: int) -> tuple[DelayedValue, bool]:
         """z, z' at t - tau (NaN for a law on surface signals alone) and whether the data

@@ -46,7 +46,9 @@ REJECT_REASONS = (
     "clock_unknown",  # dropped while waiting for the tool's clock (the queue was full)
     "repeated_sequence",  # a sequence number the source sent moments ago (forged, replayed)
     "over_rate",  # more samples than any tool sends: a flood
+    "implausible_jump",  # a change of bit speed no bit can make in the time between
 )
+JUMP_MARGIN_RAD_S = 0.5  # noise and quantisation allowed on top of the acceleration bound
 
 
 class MeasurementGate:
@@ -58,6 +60,7 @@ class MeasurementGate:
         self.future_ns = int(safety.future_tolerance_s * 1e9)
         self.accepted = 0
         self.last_accept_ns: int | None = None
+        self.last_sample: tuple[int, float] | None = None  # (t_sample_ns, z) last accepted
         self.rejected = dict.fromkeys(REJECT_REASONS, 0)
 
     def value_refusal(self, value: float, status: int) -> str | None:
@@ -82,14 +85,27 @@ class MeasurementGate:
             return "future"
         if arrival_ns - t_sample_ns > self.horizon_ns:
             return "too_old"
+        if self.implausible_jump(t_sample_ns, value):
+            return "implausible_jump"
         return None
+
+    def implausible_jump(self, t_sample_ns: int, value: float) -> bool:
+        """The change from the last accepted sample needs a bit acceleration above
+        ``safety.mwd_max_bit_acceleration_rad_s2`` (a corrupted or forged value)."""
+        limit = self.safety.mwd_max_bit_acceleration_rad_s2
+        if limit <= 0.0 or self.last_sample is None:
+            return False
+        t_last, z_last = self.last_sample
+        allowed = limit * abs(t_sample_ns - t_last) * 1e-9 + JUMP_MARGIN_RAD_S
+        return abs(value - z_last) > allowed
 
     def reject(self, reason: str) -> None:
         self.rejected[reason] += 1
 
-    def accept(self, arrival_ns: int) -> None:
+    def accept(self, arrival_ns: int, t_sample_ns: int, value: float) -> None:
         self.accepted += 1
         self.last_accept_ns = arrival_ns
+        self.last_sample = (t_sample_ns, value)
 
     def stale(self, now_ns: int) -> bool:
         return self.last_accept_ns is None or (

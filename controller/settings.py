@@ -10,12 +10,14 @@ validates its ranges in ``__post_init__`` and raises :class:`SettingsError`.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import os
 import tomllib
 import typing
 from pathlib import Path
+from collections.abc import Iterator
 from typing import Any, TypeVar
 
 S = TypeVar("S")
@@ -158,16 +160,35 @@ def require(condition: bool, message: str) -> None:
         raise SettingsError(message)
 
 
+# the ranges checked while it is a dict: the key reference reads them off the checks
+_checked_ranges: dict[str, str] | None = None
+
+
+@contextlib.contextmanager
+def recorded_ranges() -> Iterator[dict[str, str]]:
+    """Within the block, every range check records its key's range (``[lo, hi]``)."""
+    global _checked_ranges
+    _checked_ranges = {}
+    try:
+        yield _checked_ranges
+    finally:
+        _checked_ranges = None
+
+
 def require_in(name: str, value: float, lo: float, hi: float, lo_open: bool = False) -> None:
     """``value`` finite and in [lo, hi] ((lo, hi] with ``lo_open``), else an error naming
     ``name`` and the bound."""
     inside = math.isfinite(value) and (lo < value if lo_open else lo <= value) and value <= hi
     left = "(" if lo_open else "["
+    if _checked_ranges is not None:
+        _checked_ranges[name] = f"{left}{lo:g}, {hi:g}]"
     require(inside, f"{name}: must lie in {left}{lo:g}, {hi:g}], got {value!r}")
 
 
 def require_int_in(name: str, value: int, lo: int, hi: int) -> None:
     """``value`` an integer in [lo, hi], else an error naming ``name``."""
+    if _checked_ranges is not None:
+        _checked_ranges[name] = f"[{lo}, {hi}]"
     require(lo <= value <= hi, f"{name}: must lie in [{lo}, {hi}], got {value!r}")
 
 

@@ -144,10 +144,15 @@ def _run_synthesis_command(args: argparse.Namespace, well: Well) -> dict[str, An
 
 
 def _run_hil_command(args: argparse.Namespace) -> Any:
-    from hil.harness.scenario import builtin_scenarios, load_scenario
+    from hil.harness.scenario import load_scenario, scenario_catalogue
 
     if args.hil_command == "scenarios":
-        return builtin_scenarios()
+        catalogue = scenario_catalogue()
+        if args.json:
+            return [{"name": name, "description": text} for name, text in catalogue]
+        width = max(len(name) for name, _ in catalogue)
+        print("\n".join(f"{name:<{width}}  {text}" for name, text in catalogue))
+        return None
     from hil.harness.session import run_hil
 
     scenario = load_scenario(args.scenario)
@@ -338,7 +343,8 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--transport", choices=("can", "zenoh"), default="can")
     q.add_argument("--duration", type=finite_float, default=None, help="override [s]")
     q.add_argument("--out", type=Path, default=Path("runs/hil"))
-    hil_sub.add_parser("scenarios", help="list the built-in scenarios")
+    q = hil_sub.add_parser("scenarios", help="list the built-in scenarios, a line each")
+    q.add_argument("--json", action="store_true", help="print JSON instead of text")
 
     p = sub.add_parser("review", help="metrics, events and timing of a run, from its .rrd files")
     p.add_argument(
@@ -522,7 +528,9 @@ def _cmd_certify(args: argparse.Namespace, well: Well) -> int:
 
 
 def _cmd_hil(args: argparse.Namespace, well: Well) -> None:
-    write_json(_run_hil_command(args), None)
+    result = _run_hil_command(args)
+    if result is not None:
+        write_json(result, None)
 
 
 def _cmd_review(args: argparse.Namespace, well: Well) -> None:

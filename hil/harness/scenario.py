@@ -6,7 +6,9 @@ Sections ``[scenario]`` (omega0, duration_s, disturbance, seed, well), ``[mwd]``
 to the controller;
 ``[loop]`` holds ``rate_hz`` (both sides' control period) and ``mode``.
 Ports, paths and the transport are the harness's to fill in.  Built-in scenarios live in
-``hil/scenarios/`` and are named by file stem.
+``hil/harness/scenarios/`` and are named by file stem; the first line of each, a comment,
+says what it shows (``stickslip hil scenarios`` lists them).  A relative ``well`` (in
+``[scenario]`` or ``[law]``) is read beside the scenario's file.
 """
 
 from __future__ import annotations
@@ -59,7 +61,21 @@ def merge_sections(
     return out
 
 
-def scenario_from_mapping(data: dict[str, Any], name: str) -> Scenario:
+def _resolve_wells(data: dict[str, Any], folder: Path) -> None:
+    for section in ("scenario", "law"):
+        body = data.get(section)
+        if isinstance(body, dict) and isinstance(body.get("well"), str) and body["well"]:
+            well = Path(body["well"])
+            if not well.is_absolute():
+                body["well"] = str(folder / well)
+
+
+def scenario_from_mapping(
+    data: dict[str, Any], name: str, folder: Path | None = None
+) -> Scenario:
+    """A scenario from its TOML tables; ``folder`` is where relative well files are."""
+    if folder is not None:
+        _resolve_wells(data, folder)
     plant: dict[str, dict[str, Any]] = {}
     controller: dict[str, dict[str, Any]] = {}
     loop = data.get("loop", {})
@@ -89,9 +105,21 @@ def scenario_from_mapping(data: dict[str, Any], name: str) -> Scenario:
     return scenario
 
 
+def _builtin_folder() -> Path:
+    return Path(str(resources.files("hil.harness").joinpath("scenarios")))
+
+
 def builtin_scenarios() -> list[str]:
-    folder = resources.files("hil.harness").joinpath("scenarios")
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+    return sorted(p.stem for p in _builtin_folder().glob("*.toml"))
+
+
+def scenario_catalogue() -> list[tuple[str, str]]:
+    """Each built-in scenario's name and what it shows (its first comment line)."""
+    out = []
+    for name in builtin_scenarios():
+        first = (_builtin_folder() / f"{name}.toml").read_text().splitlines()[0]
+        out.append((name, first.lstrip("# ").strip()))
+    return out
 
 
 def load_scenario(name_or_path: str) -> Scenario:
@@ -101,16 +129,16 @@ def load_scenario(name_or_path: str) -> Scenario:
             text = path.read_text()
         except OSError as exc:
             raise SettingsError(f"{path}: cannot read: {exc.strerror}") from None
-        name = path.stem
+        name, folder = path.stem, path.parent
     else:
-        resource = resources.files("hil.harness").joinpath("scenarios", f"{name_or_path}.toml")
+        resource = _builtin_folder() / f"{name_or_path}.toml"
         if not resource.is_file():
             raise SettingsError(
                 f"unknown scenario {name_or_path!r}; built in: {', '.join(builtin_scenarios())}"
             )
-        text, name = resource.read_text(), name_or_path
+        text, name, folder = resource.read_text(), name_or_path, resource.parent
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise SettingsError(f"{name}: not valid TOML: {exc}") from None
-    return scenario_from_mapping(data, name)
+    return scenario_from_mapping(data, name, folder)
