@@ -16,8 +16,8 @@ import math
 import os
 import tomllib
 import typing
-from pathlib import Path
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any, TypeVar
 
 S = TypeVar("S")

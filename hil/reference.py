@@ -133,7 +133,9 @@ def _sections(config: type) -> list[tuple[str, type]]:
 
 def _table(rows: list[tuple[str, ...]]) -> list[str]:
     head = ["| key | type | default | unit | range | meaning |", "|---|---|---|---|---|---|"]
-    return head + ["| " + " | ".join(cell.replace("|", "\\|") for cell in row) + " |" for row in rows]
+    return head + [
+        "| " + " | ".join(cell.replace("|", "\\|") for cell in row) + " |" for row in rows
+    ]
 
 
 def _config_lines(title: str, config: type, ranges: dict[str, str]) -> list[str]:
@@ -166,7 +168,9 @@ def reference() -> str:
         "Contents: the controller config, the plant config, each law's tuning (in `[law]`),",
         "the scenario sections and the built-in scenarios.",
         "",
-        *_config_lines("Controller (`stickslip-controller --config FILE`)", ControllerConfig, ranges),
+        *_config_lines(
+            "Controller (`stickslip-controller --config FILE`)", ControllerConfig, ranges
+        ),
         *_config_lines("Plant emulator (`stickslip-plant --config FILE`)", PlantConfig, ranges),
         "## Law tuning (`[law]`, the keys of `law.mode`)",
         "",

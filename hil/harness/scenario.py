@@ -70,9 +70,7 @@ def _resolve_wells(data: dict[str, Any], folder: Path) -> None:
                 body["well"] = str(folder / well)
 
 
-def scenario_from_mapping(
-    data: dict[str, Any], name: str, folder: Path | None = None
-) -> Scenario:
+def scenario_from_mapping(data: dict[str, Any], name: str, folder: Path | None = None) -> Scenario:
     """A scenario from its TOML tables; ``folder`` is where relative well files are."""
     if folder is not None:
         _resolve_wells(data, folder)
