@@ -7,7 +7,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT ?= runs/demo
 
-.PHONY: demo test lint bench bench-compare bench-services bench-soak bench-trace-memory bench-safety figures clean
+.PHONY: demo test lint bench bench-cli bench-compare bench-services bench-soak bench-trace-memory bench-safety figures clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -30,6 +30,9 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_emulator.py
+
+bench-cli: $(STAMP)
+	$(BIN)/python benchmarks/bench_cli.py
 
 bench-compare: $(STAMP)
 	$(BIN)/python benchmarks/bench_compare.py

@@ -150,7 +150,8 @@ def _config_lines(title: str, config: type, ranges: dict[str, str]) -> list[str]
 
 
 def reference() -> str:
-    from hil.harness.scenario import CONTROLLER_SECTIONS, PLANT_SECTIONS, scenario_catalogue
+    from hil.harness.library import scenario_catalogue
+    from hil.harness.scenario import CONTROLLER_SECTIONS, PLANT_SECTIONS
 
     with recorded_ranges() as ranges:
         ControllerConfig()

@@ -10,8 +10,6 @@ the functions here give the torque of a sliding bit.
 
 from __future__ import annotations
 
-from scipy.optimize import brentq
-
 from controller.well import Well, sliding_bit_torque, sliding_friction_coefficient
 
 __all__ = ["sliding_bit_torque", "sliding_friction_coefficient", "steady_bit_speed"]
@@ -34,5 +32,7 @@ def steady_bit_speed(well: Well, omega0: float) -> float:
 
     def residual(z: float) -> float:
         return float(sliding_bit_torque(well, z)) - c_a * (omega0 - z)
+
+    from scipy.optimize import brentq  # scipy costs a quarter second to import
 
     return float(brentq(residual, 1e-12, omega0, xtol=1e-12, rtol=1e-12))

@@ -70,7 +70,8 @@ S_K = 0
 S_STUCK = 1
 S_Y = 2
 S_V = 3
-N_SCALARS = 4
+S_SLOT = 4  # k mod the ring's length: the ring slot of step k
+N_SCALARS = 5
 
 # per-step outputs
 O_Z = 0
@@ -84,19 +85,19 @@ O_STUCK = 7
 N_OUT = 8
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sliding_torque(p: np.ndarray, z: float, direction: float) -> float:
     """T of (4)-(5) for a bit sliding in ``direction`` (+1 or -1)."""
     mu = p[P_MUC] + (p[P_MUS] - p[P_MUC]) * math.exp(-p[P_GV] * abs(z))
     return p[P_CB] * z + p[P_WR] * mu * direction
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _zdot(p: np.ndarray, z: float, b: float, e: float, direction: float) -> float:
     return p[P_PSI] * (2.0 * b - z) - sliding_torque(p, z, direction) * p[P_INV_IB] + e
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rk4_piece(
     p: np.ndarray,
     z: float,
@@ -126,7 +127,24 @@ def _rk4_piece(
     return z + h * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def _rk4_step(
+    p: np.ndarray, z: float, k1: float, b0: float, b1: float, e0: float, e1: float, d: float
+) -> float:
+    """:func:`_rk4_piece` over the whole step, its first slope ``k1`` = z'(t_k) given (the
+    last step's, on the same z, b and e: the same number, one Stribeck exponential less)."""
+    h = p[P_H]
+    bm = b0 + (b1 - b0) * 0.5  # as _rk4_piece forms them, rounding included
+    em = e0 + (e1 - e0) * 0.5
+    bb = b0 + (b1 - b0)
+    eb = e0 + (e1 - e0)
+    k2 = _zdot(p, z + 0.5 * h * k1, bm, em, d)
+    k3 = _zdot(p, z + 0.5 * h * k2, bm, em, d)
+    k4 = _zdot(p, z + h * k3, bb, eb, d)
+    return z + h * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
+
+
+@njit(cache=True, error_model="numpy")
 def _from_rest(
     p: np.ndarray,
     s_rest: float,
@@ -157,7 +175,7 @@ def _from_rest(
     return z, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def init_history(p: np.ndarray, hist: np.ndarray, scal: np.ndarray, omega0: float) -> None:
     """Both ends rotating rigidly at ``omega0`` until the bit engages at t = 0 (sec. 5).
 
@@ -173,6 +191,7 @@ def init_history(p: np.ndarray, hist: np.ndarray, scal: np.ndarray, omega0: floa
         hist[H_TOB, j] = 0.0
         hist[H_ZDOT, j] = 0.0
     scal[S_K] = 0.0
+    scal[S_SLOT] = 0.0
     scal[S_Y] = -p[P_C0] * p[P_ROP] / p[P_K0]
     scal[S_V] = 0.0
     drive = 2.0 * p[P_Z] * hist[H_B, 0]
@@ -188,12 +207,12 @@ def init_history(p: np.ndarray, hist: np.ndarray, scal: np.ndarray, omega0: floa
         hist[H_ZDOT, 0] = _zdot(p, omega0, hist[H_B, 0], 0.0, direction)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _axial_accel(p: np.ndarray, y: float, v: float, force: float) -> float:
     return (force - p[P_C0] * (v + p[P_ROP]) - p[P_K0] * y) / p[P_M0]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _axial_step(p: np.ndarray, y: float, v: float, f0: float, f1: float) -> tuple[float, float]:
     """RK4 step of (9), m0 y'' + c0 (y' + ROP) + k0 y = f, f linear over the step."""
     h = p[P_H]
@@ -210,7 +229,17 @@ def _axial_step(p: np.ndarray, y: float, v: float, f0: float, f1: float) -> tupl
     return y1, v1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def _wrapped(slot: int, ring: int) -> int:
+    """``slot`` modulo ``ring`` for a slot less than one ring away from [0, ring)."""
+    if slot >= ring:
+        return slot - ring
+    if slot < 0:
+        return slot + ring
+    return slot
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def advance(
     p: np.ndarray,
     hist: np.ndarray,
@@ -229,10 +258,11 @@ def advance(
     n = int(p[P_N])
     m = int(p[P_M])
     k = int(scal[S_K])
-    cur = k % ring
-    nxt = (k + 1) % ring
-    past_n1 = (k + 1 - n) % ring  # t_{k+1} - 2 tau
-    past_n0 = (k - n) % ring  # t_k - 2 tau
+    cur = int(scal[S_SLOT])
+    nxt = _wrapped(cur + 1, ring)
+    past_n1 = _wrapped(nxt - n, ring)  # t_{k+1} - 2 tau
+    past_n0 = _wrapped(cur - n, ring)  # t_k - 2 tau
+    back = _wrapped(nxt - m, ring)  # t_{k+1} - tau
     ups = p[P_UPS]
     ib = p[P_IB]
     zimp = p[P_Z]
@@ -241,11 +271,7 @@ def advance(
     z0 = hist[H_Z, cur]
     b0 = hist[H_B, cur]
     e0 = hist[H_E, cur]
-    b1 = (
-        -ups * hist[H_Z, past_n1]
-        + ups * hist[H_B, past_n1]
-        + p[P_CTOP] * hist[H_OMEGA, (k + 1 - m) % ring]
-    )
+    b1 = -ups * hist[H_Z, past_n1] + ups * hist[H_B, past_n1] + p[P_CTOP] * hist[H_OMEGA, back]
     e1 = disturbance_next + ups * hist[H_E, past_n1]
     d0 = 2.0 * zimp * b0 + ib * e0
     d1 = 2.0 * zimp * b1 + ib * e1
@@ -254,7 +280,7 @@ def advance(
         z1, stuck = _from_rest(p, 0.0, d0, d1, b0, b1, e0, e1)
     else:
         direction = 1.0 if z0 > 0.0 else -1.0
-        z1 = _rk4_piece(p, z0, b0, b1, e0, e1, 0.0, 1.0, direction)
+        z1 = _rk4_step(p, z0, hist[H_ZDOT, cur], b0, b1, e0, e1, direction)
         stuck = 0.0
         if z1 * direction <= 0.0:
             s_cross = z0 / (z0 - z1) if z0 != z1 else 1.0
@@ -286,12 +312,12 @@ def advance(
     hist[H_TOB, nxt] = tob1
     hist[H_ZDOT, nxt] = zdot1
     scal[S_K] = k + 1
+    scal[S_SLOT] = nxt
     scal[S_STUCK] = stuck
     scal[S_Y] = y1
     scal[S_V] = v1
 
     # surface: the upgoing wave at the top is phi'(t) = z(t - tau) - b(t - tau)
-    back = (k + 1 - m) % ring
     phi_top = hist[H_Z, back] - hist[H_B, back]
     surface_speed = (1.0 - ups) * phi_top + p[P_CTOP] * omega_next
     out[O_Z] = z1
@@ -304,7 +330,7 @@ def advance(
     out[O_STUCK] = stuck
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", nogil=True)
 def run_open_loop(
     p: np.ndarray,
     hist: np.ndarray,

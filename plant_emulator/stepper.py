@@ -159,6 +159,7 @@ class DrillstringStepper:
         self.history[kernel.H_OMEGA, slots] = omega
         self.history[kernel.H_TOB, slots] = torque
         self.scalars[kernel.S_K] = 0.0
+        self.scalars[kernel.S_SLOT] = 0.0
         self.scalars[kernel.S_STUCK] = 0.0
         self._row[kernel.O_Z] = z[-1]
         self._row[kernel.O_TOB] = torque[-1]
@@ -207,15 +208,23 @@ class DrillstringStepper:
             if disturbance is None
             else np.ascontiguousarray(disturbance, dtype=float)
         )
-        if dist.shape != omega.shape:
-            raise ValueError("disturbance and top_drive_speed must have the same length")
-        if not (np.all(np.isfinite(omega)) and np.all(np.isfinite(dist))):
-            raise ValueError("top_drive_speed and disturbance must be finite")
         out = np.empty((omega.shape[0], kernel.N_OUT))
-        kernel.run_open_loop(self.params, self.history, self.scalars, omega, dist, out)
-        if out.shape[0]:
-            self._row[:] = out[-1]
+        self.run_into(omega, dist, out)
         return out
+
+    def run_into(self, omega: np.ndarray, disturbance: np.ndarray, out: np.ndarray) -> None:
+        """:meth:`run` into a given C-contiguous (steps, N_OUT) float array (no allocation)."""
+        if disturbance.shape != omega.shape or out.shape != (omega.shape[0], kernel.N_OUT):
+            raise ValueError("disturbance, top_drive_speed and out must have the same length")
+        if not (np.all(np.isfinite(omega)) and np.all(np.isfinite(disturbance))):
+            raise ValueError("top_drive_speed and disturbance must be finite")
+        kernel.run_open_loop(self.params, self.history, self.scalars, omega, disturbance, out)
+        if out.shape[0]:
+            self.note_row(out[-1])
+
+    def note_row(self, row: np.ndarray) -> None:
+        """The outputs of the last step, advanced by a loop outside :meth:`run`."""
+        self._row[:] = row
 
 
 def sample_from_row(t: float, row: np.ndarray) -> PlantSample:

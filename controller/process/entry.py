@@ -20,20 +20,11 @@ from controller.process.notify import ignore_stop_signals, install_stop_handlers
 from controller.settings import SettingsError, load_settings
 from controller.telemetry import TraceFileError
 from controller.transport.channel import TransportConfigError
+from controller.version import product_version
 
 C = TypeVar("C")
 LOG_LEVELS = ("DEBUG", "INFO", "WARNING", "ERROR", "CRITICAL")
 CONFIG_ERRORS: tuple[type[Exception], ...] = (SettingsError, TransportConfigError, TraceFileError)
-
-
-def product_version() -> str:
-    """The installed package's version (``pyproject.toml``)."""
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version("stickslip")
-    except PackageNotFoundError:
-        return "unknown (not installed)"
 
 
 def service_main(

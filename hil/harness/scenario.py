@@ -15,12 +15,12 @@ from __future__ import annotations
 
 import tomllib
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from controller.config import ControllerConfig
 from controller.settings import SettingsError, from_mapping
+from hil.harness.library import builtin_folder, builtin_scenarios
 from plant_emulator.config import PlantConfig
 
 PLANT_SECTIONS = ("scenario", "mwd", "faults", "actuator", "top_drive", "surface", "gateway")
@@ -103,23 +103,6 @@ def scenario_from_mapping(data: dict[str, Any], name: str, folder: Path | None =
     return scenario
 
 
-def _builtin_folder() -> Path:
-    return Path(str(resources.files("hil.harness").joinpath("scenarios")))
-
-
-def builtin_scenarios() -> list[str]:
-    return sorted(p.stem for p in _builtin_folder().glob("*.toml"))
-
-
-def scenario_catalogue() -> list[tuple[str, str]]:
-    """Each built-in scenario's name and what it shows (its first comment line)."""
-    out = []
-    for name in builtin_scenarios():
-        first = (_builtin_folder() / f"{name}.toml").read_text().splitlines()[0]
-        out.append((name, first.lstrip("# ").strip()))
-    return out
-
-
 def load_scenario(name_or_path: str) -> Scenario:
     path = Path(name_or_path)
     if path.suffix == ".toml" or path.exists():
@@ -129,7 +112,7 @@ def load_scenario(name_or_path: str) -> Scenario:
             raise SettingsError(f"{path}: cannot read: {exc.strerror}") from None
         name, folder = path.stem, path.parent
     else:
-        resource = _builtin_folder() / f"{name_or_path}.toml"
+        resource = builtin_folder() / f"{name_or_path}.toml"
         if not resource.is_file():
             raise SettingsError(
                 f"unknown scenario {name_or_path!r}; built in: {', '.join(builtin_scenarios())}"

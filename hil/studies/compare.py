@@ -31,17 +31,13 @@ from controller.config import SafetySettings
 from controller.laws import LAWS
 from controller.well import Well
 from hil.studies.metrics import TRACKING_KEYS, run_metrics
+from hil.studies.names import CONTROLLERS, DURATION_S, ENGAGEMENT_SPEED, SETPOINTS
 from hil.studies.simulate import Case, Signals, simulate
 from plant_emulator.top_drive import TopDriveSettings
 
-ENGAGEMENT_SPEED = 10.0
-DURATION_S = 60.0
 SURFACE_PERIOD_S = 0.01
 MWD_RATE_HZ = 200.0
 PAPER_DISTURBANCE = 0.894  # rad/s^2, the bound of the paper's figures
-BASELINES = ("stiff", "stiff_trim", "softtorque", "softspeed", "ztorque")
-CONTROLLERS = (*BASELINES, "paper", "product")
-SETPOINTS = (3.0, 3.5, 4.0, 5.0, 6.0, 8.0, 10.0, 15.0, 20.0, 30.0)
 TRACE_SETPOINT = 5.0
 ROW_KEYS = (
     "controller",

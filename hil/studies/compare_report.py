@@ -14,7 +14,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from hil.studies.compare import BASELINES, ROW_KEYS, TRACE_SETPOINT
+from hil.studies.compare import ROW_KEYS, TRACE_SETPOINT
+from hil.studies.names import BASELINES
 from hil.studies.simulate import Signals
 
 ON_TARGET = 0.01  # |mean - request| / request for "holds the request"

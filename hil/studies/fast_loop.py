@@ -84,6 +84,7 @@ def run_law_loop(
     out: np.ndarray,
     drive: np.ndarray,
     drive_state: np.ndarray,
+    carry: np.ndarray,
 ) -> None:
     """Advance ``len(disturbance)`` steps with the law commanding the top drive.
 
@@ -91,11 +92,13 @@ def run_law_loop(
     ``initial`` is the plant's current output row (the surface signals the law first
     reads, and the top-drive speed it starts from, bumplessly).  ``drive`` is the top
     drive with inertia (:mod:`plant_emulator.top_drive`), the command its speed
-    reference; an inertia of 0 is the velocity source (6).
+    reference; an inertia of 0 is the velocity source (6).  ``carry`` = (last command,
+    engaged) continues a run chunk by chunk: 0 engaged starts it (bumplessly, from the
+    drive's speed), and the loop leaves its last command there.
     """
     h = p[kernel.P_H]
     dt = control_every * h
-    command = initial[kernel.O_OMEGA]
+    command = carry[0] if carry[1] > 0.0 else initial[kernel.O_OMEGA]
     surface_speed = initial[kernel.O_SURF_SPEED]
     surface_torque = initial[kernel.O_SURF_TORQUE]
     row = np.empty(kernel.N_OUT)
@@ -103,8 +106,9 @@ def run_law_loop(
         if i % control_every == 0:
             k_next = int(scal[kernel.S_K]) + 1
             z, zdot = delayed_bit_speed(hist, k_next, lag_steps, h, derivative)
-            if i == 0:
+            if carry[1] == 0.0:
                 engage(law_p, law_s, command, z, zdot, surface_speed, surface_torque)
+                carry[1] = 1.0
             target = update(law_p, law_s, z, zdot, surface_speed, surface_torque, dt)
             command = _limit(target, command, dt, limits[0], limits[1], limits[2])
         omega = command
@@ -117,6 +121,7 @@ def run_law_loop(
         surface_torque = row[kernel.O_SURF_TORQUE]
         for j in range(kernel.N_OUT):
             out[i, j] = row[j]
+    carry[0] = command
 
 
 # The loop takes the law's kernels as arguments, and numba's on-disk cache cannot hold
@@ -124,7 +129,7 @@ def run_law_loop(
 # process, so the index grows with each run and breaks once one of them is gone.  The loop
 # is therefore compiled in memory, once per law and process (about 0.5 s); the drillstring
 # kernel it calls keeps its disk cache.
-_run_law_loop = njit(run_law_loop)
+_run_law_loop = njit(run_law_loop, nogil=True)
 _COMPILED: dict[type[KernelLaw], tuple[Callable[..., Any], ...]] = {}
 
 

@@ -14,34 +14,29 @@ No transports and no wall clock.  Two engines run a law:
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from controller.config import ControllerConfig, LawSettings, LoopSettings, SafetySettings
-from controller.laws import LAWS
 from controller.laws.stiff import StiffLaw
 from controller.well import Well
 from hil.studies.fast_loop import DERIVATIVE_MODES, compiled_loop
+from hil.studies.names import ENGINES, OPEN_LOOP, controller_names
 from plant_emulator import kernel
 from plant_emulator.config import PlantConfig, PlantLoopSettings, RunSettings
 from plant_emulator.disturbance import bounded_disturbance
 from plant_emulator.stepper import DEFAULT_MAX_STEP_S, TRACE_COLUMNS, DrillstringStepper
 from plant_emulator.top_drive import TopDriveSettings, initial_state
 
-OPEN_LOOP = "none"
 RUNTIME_RATE_HZ = 200.0
-ENGINES = ("compiled", "runtime")
 # no command limiter: limits no command reaches (the paper's ideal velocity source)
 IDEAL_ACTUATOR = SafetySettings.unchecked(
     min_speed=-1e300, max_speed=1e300, max_acceleration=1e300, drive_rating_rad_s=1e300
 )
-
-
-def controller_names() -> tuple[str, ...]:
-    """``none`` (Omega = Omega0) and every registered law."""
-    return (OPEN_LOOP, *sorted(LAWS))
 
 
 @dataclass(frozen=True)
@@ -139,8 +134,12 @@ class Signals:
         return {name: getattr(self, name) for name in TRACE_COLUMNS}
 
 
+CHUNK_STEPS = 1 << 15  # plant steps a compiled call advances (about a minute)
+
+
 def simulate(well: Well, case: Case, stepper: DrillstringStepper | None = None) -> Signals:
-    """Run ``case`` on ``well`` from the engagement of the bit at t = 0.
+    """Run ``case`` on ``well`` from the engagement of the bit at t = 0, every plant step
+    kept (for a run of hours, :func:`simulate_blocks` streams instead).
 
     A prepared ``stepper`` (for instance one given an initial history) replaces the
     default start.
@@ -149,6 +148,16 @@ def simulate(well: Well, case: Case, stepper: DrillstringStepper | None = None) 
         if stepper is not None:
             raise ValueError("a prepared stepper needs the compiled engine")
         return _simulate_runtime(well, case)
+    step, blocks = simulate_blocks(well, case, stepper)
+    return signals_from_rows(step, np.vstack([b.copy() for b in blocks]))
+
+
+def simulate_blocks(
+    well: Well, case: Case, stepper: DrillstringStepper | None = None
+) -> tuple[float, Iterator[np.ndarray]]:
+    """The plant step and the run's output rows block by block (compiled engine): the
+    first block starts with the row at t = 0; a block is only valid until the next one
+    is asked for (one buffer serves them all), so memory does not grow with the run."""
     if stepper is None:
         stepper = DrillstringStepper(well, case.omega0, case.max_step)
     step = stepper.grid.step
@@ -158,53 +167,99 @@ def simulate(well: Well, case: Case, stepper: DrillstringStepper | None = None) 
         if lag + 2 > stepper.grid.steps_per_round_trip:
             raise ValueError("controller_tau must stay below twice the string's delay")
     n_steps = math.ceil(case.duration / step)
-    disturbance = bounded_disturbance(n_steps, step, case.disturbance, case.seed)
-    initial = stepper.current_row()
     drive = case.top_drive or TopDriveSettings()
-    if case.controller == OPEN_LOOP and not drive.inertial:
-        rows = stepper.run(np.full(n_steps, case.omega0), disturbance)
-    else:
-        rows = np.empty((n_steps, kernel.N_OUT))
+    law = None
+    if case.controller != OPEN_LOOP or drive.inertial:
         every = 1 if case.rate_hz is None else max(1, round(1.0 / (case.rate_hz * step)))
-        run_law(stepper, case, lag, disturbance, rows, every)
-    rows = np.vstack([initial[None, :], rows])
-    return signals_from_rows(step, rows)
+        law = LawRun(stepper, case, lag, every)
+    return step, _blocks(stepper, case, n_steps, law)
 
 
-def run_law(
-    stepper: DrillstringStepper,
-    case: Case,
-    lag_steps: int,
-    disturbance: np.ndarray,
-    out: np.ndarray,
-    control_every: int = 1,
-) -> None:
-    """Advance ``stepper`` under the case's law, compiled; rows into ``out``."""
-    safety = case.safety or IDEAL_ACTUATOR
-    limits = np.array([safety.min_speed, safety.max_speed, safety.max_acceleration])
-    if case.controller == OPEN_LOOP:  # the drive's own speed loop holds Omega0
-        case = replace(case, controller=StiffLaw.name, setpoint=case.omega0)
-    law = case.law_settings(stepper.constants.tau).build(safety, case.law_well or stepper.well)
-    drive = case.top_drive or TopDriveSettings()
-    loop, update, engage = compiled_loop(type(law))
-    loop(
-        update,
-        engage,
-        stepper.params,
-        stepper.history,
-        stepper.scalars,
-        law.params,
-        law.state,
-        limits,
-        DERIVATIVE_MODES[case.derivative],
-        lag_steps,
-        control_every,
-        stepper.current_row(),
-        disturbance,
-        out,
-        drive.params(),
-        initial_state(stepper.current_row()[kernel.O_OMEGA]),
+def _blocks(
+    stepper: DrillstringStepper, case: Case, n_steps: int, law: LawRun | None
+) -> Iterator[np.ndarray]:
+    """Blocks computed one ahead on a worker thread (the compiled loops release the GIL),
+    so the caller's work on a block overlaps the next block's steps; two buffers take
+    turns."""
+    step = stepper.grid.step
+    chunk = CHUNK_STEPS if law is None else law.every * math.ceil(CHUNK_STEPS / law.every)
+    disturbance = (
+        bounded_disturbance(n_steps, step, case.disturbance, case.seed)
+        if case.disturbance > 0.0
+        else None
     )
+    quiet = np.zeros(chunk)
+    omega = np.full(chunk, case.omega0)
+    buffers = [np.empty((chunk + 1, kernel.N_OUT)) for _ in range(2)]
+    buffers[0][0] = stepper.current_row()
+    starts = list(range(0, n_steps, chunk))
+
+    def compute(i: int) -> np.ndarray:
+        start = starts[i]
+        count = min(chunk, n_steps - start)
+        rows = buffers[i % 2][1 : 1 + count]
+        dist = quiet[:count] if disturbance is None else disturbance[start : start + count]
+        if law is None:
+            stepper.run_into(omega[:count], dist, rows)
+        else:
+            law.advance(dist, rows)
+        return buffers[0][: 1 + count] if i == 0 else rows
+
+    if not starts:
+        return
+    with ThreadPoolExecutor(max_workers=1) as worker:
+        ahead = worker.submit(compute, 0)
+        for i in range(len(starts)):
+            block = ahead.result()
+            if i + 1 < len(starts):
+                ahead = worker.submit(compute, i + 1)
+            yield block
+
+
+class LawRun:
+    """A case's law, compiled into the plant's loop, advanced block by block; the open
+    loop on a top drive with inertia is the stiff law holding Omega0."""
+
+    def __init__(self, stepper: DrillstringStepper, case: Case, lag_steps: int, every: int):
+        safety = case.safety or IDEAL_ACTUATOR
+        self.limits = np.array([safety.min_speed, safety.max_speed, safety.max_acceleration])
+        if case.controller == OPEN_LOOP:  # the drive's own speed loop holds Omega0
+            case = replace(case, controller=StiffLaw.name, setpoint=case.omega0)
+        self.law = case.law_settings(stepper.constants.tau).build(
+            safety, case.law_well or stepper.well
+        )
+        self.loop, self.update, self.engage = compiled_loop(type(self.law))
+        self.stepper = stepper
+        self.derivative = DERIVATIVE_MODES[case.derivative]
+        self.lag_steps = lag_steps
+        self.every = every
+        self.drive = (case.top_drive or TopDriveSettings()).params()
+        self.drive_state = initial_state(stepper.current_row()[kernel.O_OMEGA])
+        self.carry = np.zeros(2)  # last command, engaged
+
+    def advance(self, disturbance: np.ndarray, out: np.ndarray) -> None:
+        s = self.stepper
+        self.loop(
+            self.update,
+            self.engage,
+            s.params,
+            s.history,
+            s.scalars,
+            self.law.params,
+            self.law.state,
+            self.limits,
+            self.derivative,
+            self.lag_steps,
+            self.every,
+            s.current_row(),
+            disturbance,
+            out,
+            self.drive,
+            self.drive_state,
+            self.carry,
+        )
+        if out.shape[0]:
+            s.note_row(out[-1])
 
 
 def _simulate_runtime(well: Well, case: Case) -> Signals:

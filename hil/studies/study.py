@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from controller.process.entry import product_version
+from controller.version import product_version
 from controller.well import Well
 
 BATCH_CELLS = 25  # cells a worker runs per task: a law compiles once per worker process

@@ -11,8 +11,9 @@ from importlib import resources
 import pytest
 
 from controller.well import default_well
-from hil.studies.compare import BASELINES, ROBUSTNESS_CASES, SETPOINTS, run_compare
+from hil.studies.compare import ROBUSTNESS_CASES, SETPOINTS, run_compare
 from hil.studies.compare_report import passed, verdict
+from hil.studies.names import BASELINES
 
 WELL = default_well()
 # the head-to-head the issue measured (SSI; "stall"; a stick fraction; or rad/s slow)

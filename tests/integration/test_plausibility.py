@@ -26,11 +26,14 @@ def _forger():
     return tamper
 
 
-def _run(plausibility):
+def _run(plausibility, max_bit_acceleration=0.0):
     data = {
         "scenario": {"omega0": 10.0, "duration_s": 50.0},
         "law": {"mode": "product", "setpoint": 8.0},
-        "safety": {"mwd_plausibility_rad_s": plausibility},
+        "safety": {
+            "mwd_plausibility_rad_s": plausibility,
+            "mwd_max_bit_acceleration_rad_s2": max_bit_acceleration,  # 0: this check off
+        },
         "mwd": {"sample_rate_hz": 200.0, "latency_s": 0.03},
         "clock": {"method": "none"},
         "loop": {"rate_hz": 100.0},
@@ -48,6 +51,14 @@ def test_forged_mwd_frames_are_caught_before_they_stall_the_bit():
     # with it the drive falls back to the setpoint's top-drive speed: the bit turns at 8
     assert checked.summary["stick_fraction"] == 0.0
     assert abs(checked.summary["bit_speed_mean"] - 8.0) < 0.01 * 8.0
+
+
+def test_the_jump_check_alone_refuses_samples_no_bit_could_follow():
+    # 16 rad/s interleaved 2.5 ms from a real 8: 3200 rad/s^2, above the 1000 allowed
+    run = _run(0.0, max_bit_acceleration=1000.0)
+    assert run.controller.core.gate.rejected["implausible_jump"] > 1000
+    assert run.summary["stick_fraction"] == 0.0
+    assert abs(run.summary["bit_speed_mean"] - 8.0) < 0.01 * 8.0
 
 
 def test_a_clean_run_raises_no_doubt():

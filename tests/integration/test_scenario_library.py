@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 
 from hil.cli import main
-from hil.harness.scenario import builtin_scenarios, load_scenario, scenario_catalogue
+from hil.harness.library import builtin_scenarios, scenario_catalogue
+from hil.harness.scenario import load_scenario
 from hil.harness.virtual_loop import run_virtual
 from hil.reference import reference
 

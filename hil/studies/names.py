@@ -1,0 +1,31 @@
+"""The names the CLI offers before any study runs (engines, cases, the compare grid), in a
+module light enough to import at every command's start."""
+
+from __future__ import annotations
+
+OPEN_LOOP = "none"
+ENGINES = ("compiled", "runtime")
+ENGAGEMENT_SPEED = 10.0  # rad/s: where compare's runs engage the bit
+DURATION_S = 60.0  # compare's run length
+BASELINES = ("stiff", "stiff_trim", "softtorque", "softspeed", "ztorque")
+CONTROLLERS = (*BASELINES, "paper", "product")
+SETPOINTS = (3.0, 3.5, 4.0, 5.0, 6.0, 8.0, 10.0, 15.0, 20.0, 30.0)
+CASE_NAMES = (
+    "nominal",
+    "wob0.7",
+    "wob1.3",
+    "len0.9",
+    "len1.1",
+    "tauhat0.9",
+    "tauhat1.1",
+    "dist_paper",
+    "dist_big",
+    "inertia",
+)
+
+
+def controller_names() -> tuple[str, ...]:
+    """``none`` (Omega = Omega0) and every registered law."""
+    from controller.laws import LAWS
+
+    return (OPEN_LOOP, *sorted(LAWS))
