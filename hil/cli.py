@@ -20,9 +20,36 @@ from controller.settings import unwritable
 from hil.studies.names import CASE_NAMES, CONTROLLERS, ENGINES, SETPOINTS, controller_names
 from hil.units import UNITS
 
+DESCRIPTION = (
+    "Stick-slip suppression for drillstrings (Saldivar, Mondie, Loiseau, Rasvan): the "
+    "closed-loop HIL demo, HIL runs and their review, offline studies (simulate, compare, "
+    "map, montecarlo), certificates of Theorem 2 and the paper's figures.  SI units inside "
+    "and in every JSON file; --units field reads and plots rpm, ft lbf and klbf where offered."
+)
 EXIT_USAGE = 2
 EXIT_CHECK_FAILED = 1
 EXIT_INTERRUPTED = 130
+
+
+class DefaultsHelpFormatter(argparse.HelpFormatter):
+    """Every flag's help ends with its default, unless the help names it already or there
+    is none to show."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        default = action.default
+        shown = not (
+            default is None or default is False or default == [] or default == "==SUPPRESS=="
+        )
+        if action.option_strings and shown and "default" not in text:
+            text += " (default: %(default)s)"
+        return text
+
+
+class HelpfulParser(argparse.ArgumentParser):
+    def __init__(self, *args: Any, **kwargs: Any):
+        kwargs.setdefault("formatter_class", DefaultsHelpFormatter)
+        super().__init__(*args, **kwargs)
 
 
 class VersionAction(argparse.Action):
@@ -140,9 +167,9 @@ def _add_units(parser: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="stickslip", description=__doc__)
+    parser = HelpfulParser(prog="stickslip", description=DESCRIPTION)
     parser.add_argument("--version", action=VersionAction, help="print the version and exit")
-    sub = parser.add_subparsers(dest="command", required=True)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=HelpfulParser)
 
     p = sub.add_parser("constants", help="derived constants of (3) and (7) as JSON")
     _add_well(p)
@@ -162,36 +189,63 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=finite_float, default=30.0, help="simulated seconds")
     p.add_argument("--disturbance", type=finite_float, default=0.0, help="bound W on |omega|")
     p.add_argument("--seed", type=int, default=0, help="seed of the disturbance")
-    p.add_argument("--derivative", choices=("centered", "backward", "exact"), default="centered")
+    p.add_argument(
+        "--derivative",
+        choices=("centered", "backward", "exact"),
+        default="centered",
+        help="how the compiled engine takes z'(t - tau) from the plant grid",
+    )
     p.add_argument("--max-step", type=finite_float, default=1e-3, help="largest plant step [s]")
     p.add_argument("--window", type=finite_float, default=None, help="metrics window [s]")
-    p.add_argument("--csv", type=output_file, default=None)
+    p.add_argument(
+        "--csv", type=output_file, default=None, help="signals as CSV (SI; a stride on long runs)"
+    )
     p.add_argument(
         "--summary", type=output_file, default=None, help="summary JSON (default: stdout)"
     )
-    p.add_argument("--plot", type=output_file, default=None)
+    p.add_argument("--plot", type=output_file, default=None, help="PNG of the run")
     _add_well(p)
 
     p = sub.add_parser("sweep", help="batch of in-process runs over a range of setpoints")
-    p.add_argument("--omega0-from", type=finite_float, required=True)
-    p.add_argument("--omega0-to", type=finite_float, required=True)
+    p.add_argument(
+        "--omega0-from", type=finite_float, required=True, help="first engagement speed [rad/s]"
+    )
+    p.add_argument(
+        "--omega0-to", type=finite_float, required=True, help="last engagement speed [rad/s]"
+    )
     p.add_argument("--count", type=int, default=12, help="number of engagement speeds")
     _add_law(p, default="paper", engine="compiled")
-    p.add_argument("--duration", type=finite_float, default=60.0)
-    p.add_argument("--disturbance", type=finite_float, default=0.0)
+    p.add_argument("--duration", type=finite_float, default=60.0, help="simulated seconds")
+    p.add_argument(
+        "--disturbance", type=finite_float, default=0.0, help="bound W on |omega| [rad/s^2]"
+    )
     p.add_argument("--out", type=output_file, default=None, help="JSON file (default: stdout)")
     _add_well(p)
 
     p = sub.add_parser("verify", help="check a certificate of Theorem 2 in float64")
     p.add_argument("certificate", type=Path)
     p.add_argument("--mu", type=finite_float, default=None, help="evaluate t*(mu, phi) of (14)")
-    p.add_argument("--phi-norm", type=finite_float, default=None)
+    p.add_argument(
+        "--phi-norm", type=finite_float, default=None, help="norm of the initial function in (14)"
+    )
     _add_well(p)
 
     p = sub.add_parser("synthesize", help="design gains and a certificate (cvxpy, Clarabel)")
-    p.add_argument("--sigma", type=finite_float, required=True)
-    p.add_argument("--omega-bound", type=finite_float, default=0.8)
-    p.add_argument("--objective", choices=("bound", "sigma"), default="bound")
+    p.add_argument(
+        "--sigma", type=finite_float, required=True, help="decay rate sigma > 0 of Theorem 2"
+    )
+    p.add_argument(
+        "--omega-bound",
+        type=finite_float,
+        default=0.8,
+        help="bound on the disturbance omega of (3) [rad/s^2]",
+    )
+    p.add_argument(
+        "--objective",
+        choices=("bound", "sigma"),
+        default="bound",
+        help="minimise the bound (13) or maximise sigma",
+    )
     p.add_argument(
         "--strongly-stable",
         action="store_true",
@@ -205,31 +259,45 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="certify these gains instead of searching",
     )
-    p.add_argument("--out", type=output_file, required=True)
+    p.add_argument("--out", type=output_file, required=True, help="certificate JSON")
     _add_well(p)
 
     p = sub.add_parser("envelope", help="check the certified envelope (13) in simulation")
     p.add_argument("certificate", type=Path)
-    p.add_argument("--omega0", type=finite_float, default=40.0)
-    p.add_argument("--trials", type=int, default=20)
-    p.add_argument("--duration", type=finite_float, default=12.0)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--omega0", type=finite_float, default=40.0, help="engagement speed Omega0 [rad/s]"
+    )
+    p.add_argument("--trials", type=int, default=20, help="disturbed runs")
+    p.add_argument("--duration", type=finite_float, default=12.0, help="seconds per run")
+    p.add_argument("--seed", type=int, default=0, help="seed of the first run's disturbance")
     _add_well(p)
 
     p = sub.add_parser("analyze", help="spectrum of the linearised closed loop")
     p.add_argument("certificate", type=Path)
-    p.add_argument("--omega0", type=finite_float, default=40.0)
+    p.add_argument(
+        "--omega0", type=finite_float, default=40.0, help="engagement speed Omega0 [rad/s]"
+    )
     p.add_argument("--derivative-filter", type=finite_float, default=0.05, help="T_f [s]")
     _add_well(p)
 
     p = sub.add_parser("hil", help="hardware-in-the-loop runs with real processes")
-    hil_sub = p.add_subparsers(dest="hil_command", required=True)
+    hil_sub = p.add_subparsers(dest="hil_command", required=True, parser_class=HelpfulParser)
     q = hil_sub.add_parser("run", help="run one scenario: CAN server, plant and controller")
     q.add_argument("--scenario", default="demo", help="built-in name or TOML file")
-    q.add_argument("--mode", choices=("lockstep", "realtime"), default=None)
-    q.add_argument("--transport", choices=("can", "zenoh"), default="can")
+    q.add_argument(
+        "--mode",
+        choices=("lockstep", "realtime"),
+        default=None,
+        help="override the scenario's [loop] mode",
+    )
+    q.add_argument(
+        "--transport",
+        choices=("can", "zenoh"),
+        default="can",
+        help="the MWD link: virtual CAN or Zenoh",
+    )
     q.add_argument("--duration", type=finite_float, default=None, help="override [s]")
-    q.add_argument("--out", type=Path, default=Path("runs/hil"))
+    q.add_argument("--out", type=Path, default=Path("runs/hil"), help="run directory")
     q = hil_sub.add_parser("scenarios", help="list the built-in scenarios, a line each")
     q.add_argument("--json", action="store_true", help="print JSON instead of text")
 
@@ -243,7 +311,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "demo", help="the main job: a closed-loop HIL demo (default: the paper's well)"
     )
-    p.add_argument("--out", type=Path, default=Path("runs/demo"))
+    p.add_argument("--out", type=Path, default=Path("runs/demo"), help="run directory")
     _add_well(p)
 
     p = sub.add_parser(
@@ -252,8 +320,16 @@ def build_parser() -> argparse.ArgumentParser:
         description="Every controller at every requested bit speed and case, from engagement "
         "at 10 rad/s for 60 s, metrics over the last 30 s: compare.json, compare.md, plots.",
     )
-    p.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), metavar="LAW")
-    p.add_argument("--setpoints", nargs="+", default=[f"{z:g}" for z in SETPOINTS], metavar="RAD_S")
+    p.add_argument(
+        "--controllers", nargs="+", default=list(CONTROLLERS), metavar="LAW", help="laws to run"
+    )
+    p.add_argument(
+        "--setpoints",
+        nargs="+",
+        default=[f"{z:g}" for z in SETPOINTS],
+        metavar="RAD_S",
+        help="requested bit speeds [rad/s]",
+    )
     p.add_argument(
         "--cases",
         nargs="+",
@@ -261,9 +337,9 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="CASE",
         help=f"any of {', '.join(CASE_NAMES)} (default: nominal inertia)",
     )
-    p.add_argument("--engine", choices=ENGINES, default="compiled")
+    p.add_argument("--engine", choices=ENGINES, default="compiled", help="see simulate --engine")
     p.add_argument("--workers", type=int, default=0, help="processes (default: one per core)")
-    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--out", type=Path, required=True, help="report directory")
     _add_well(p)
 
     p = sub.add_parser(
@@ -331,8 +407,10 @@ def build_parser() -> argparse.ArgumentParser:
     _add_study_flags(p)
 
     p = sub.add_parser("figures", help="the paper's figures 2-7 and their metrics")
-    p.add_argument("--out", type=Path, required=True)
-    p.add_argument("--duration", type=finite_float, default=40.0)
+    p.add_argument("--out", type=Path, required=True, help="figures directory")
+    p.add_argument(
+        "--duration", type=finite_float, default=40.0, help="simulated seconds per figure"
+    )
     _add_well(p)
     return parser
 
