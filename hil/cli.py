@@ -104,7 +104,7 @@ def _add_law(parser: argparse.ArgumentParser, default: str, engine: str) -> None
         "--setpoint",
         type=finite_float,
         default=None,
-        help="requested bit speed [rad/s] (default: --omega0, the paper's Omega0)",
+        help="requested bit speed [rad/s; rpm with --units field] (default: --omega0)",
     )
     parser.add_argument("--k0", type=finite_float, default=None, help="gain K0 of (26)")
     parser.add_argument("--k1", type=finite_float, default=None, help="gain K1 of (26)")
@@ -176,7 +176,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("simulate", help="in-process run in virtual time")
     p.add_argument(
-        "--omega0", type=finite_float, default=None, help="top-drive speed at engagement [rad/s]"
+        "--omega0",
+        type=finite_float,
+        default=None,
+        help="top-drive speed at engagement [rad/s; rpm with --units field]",
     )
     p.add_argument(
         "--scenario",
@@ -204,6 +207,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--summary", type=output_file, default=None, help="summary JSON (default: stdout)"
     )
     p.add_argument("--plot", type=output_file, default=None, help="PNG of the run")
+    _add_units(p)
     _add_well(p)
 
     p = sub.add_parser("sweep", help="batch of in-process runs over a range of setpoints")
@@ -307,6 +311,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--plot", type=output_file, default=None, help="PNG dashboard")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    _add_units(p)
 
     p = sub.add_parser(
         "demo", help="the main job: a closed-loop HIL demo (default: the paper's well)"

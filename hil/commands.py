@@ -50,6 +50,7 @@ def run_simulate(
     csv_path: Path | None,
     summary_path: Path | None,
     plot_path: Path | None,
+    units_name: str = "si",
 ) -> dict[str, Any]:
     keep = csv_path is not None or plot_path is not None
     stride = 1
@@ -83,10 +84,14 @@ def run_simulate(
     if plot_path is not None and trace is not None:
         from hil.studies.plots import plot_trace
 
+        units = UNITS[units_name]
+        omega0 = units.show("speed", scenario.omega0)
         plot_trace(
             trace,
             plot_path,
-            f"Omega0 = {scenario.omega0:g} rad/s, controller {scenario.controller}",
+            f"Omega0 = {omega0:g} {units.label('speed')}, controller {scenario.controller}",
+            setpoint=scenario.requested,
+            units=units,
         )
     write_json(summary, summary_path)
     return summary
@@ -137,14 +142,31 @@ def _run_hil_command(args: argparse.Namespace) -> Any:
 def _run_review(args: argparse.Namespace) -> None:
     from hil.review.report import format_text, plot_dashboard, review
 
+    units = UNITS[args.units]
     report, contents = review(*args.targets)
     if args.plot is not None:
-        plot_dashboard(contents, args.plot, f"stickslip run {', '.join(report['recording_ids'])}")
+        title = f"stickslip run {', '.join(report['recording_ids'])}"
+        plot_dashboard(contents, args.plot, title, units, _requested(args.targets))
         report["plot"] = str(args.plot)
     if args.json:
         write_json(report, None)
     else:
-        print(format_text(report))
+        print(format_text(report, units))
+
+
+def _requested(targets: Sequence[Path]) -> float | None:
+    """The requested bit speed of a run directory (its controller.toml), if there is one."""
+    import tomllib
+
+    for target in targets:
+        config = target / "controller.toml"
+        if config.is_file():
+            try:
+                setpoint = tomllib.loads(config.read_text()).get("law", {}).get("setpoint")
+            except (OSError, tomllib.TOMLDecodeError):
+                return None
+            return float(setpoint) if isinstance(setpoint, int | float) else None
+    return None
 
 
 def _cmd_constants(args: argparse.Namespace, well: Well) -> None:
@@ -168,11 +190,12 @@ def _case(args: argparse.Namespace, omega0: float) -> Case:
     from controller.config import SafetySettings
     from hil.studies.simulate import Case
 
+    units = UNITS[getattr(args, "units", "si")]
     case = Case(
-        omega0=omega0,
+        omega0=units.si("speed", omega0),
         duration=args.duration,
         controller=args.controller,
-        setpoint=args.setpoint,
+        setpoint=None if args.setpoint is None else units.si("speed", args.setpoint),
         tuning=_tuning(args),
         derivative=getattr(args, "derivative", "centered"),
         disturbance=args.disturbance,
@@ -194,7 +217,7 @@ def _cmd_simulate(args: argparse.Namespace, well: Well) -> None:
     if args.omega0 is None:
         raise ValueError("simulate: --omega0 or --scenario is required")
     case = _case(args, args.omega0)
-    run_simulate(well, case, args.window, args.csv, args.summary, args.plot)
+    run_simulate(well, case, args.window, args.csv, args.summary, args.plot, args.units)
 
 
 def _simulate_scenario(args: argparse.Namespace) -> None:

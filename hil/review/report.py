@@ -18,7 +18,8 @@ from controller.process.stats import LATENCY_HISTOGRAM, LOOP_HISTOGRAM, Duration
 from controller.runtime import SAMPLE_LATENCY_PATH
 from controller.wire import CommandSource
 from hil.review.rrd import RrdContents, read_rrd
-from hil.studies.metrics import METRIC_KEYS, summarize
+from hil.studies.metrics import STICK_SPEED_RAD_S, summarize
+from hil.units import SI, Units
 
 
 def rrd_files(target: Path) -> list[Path]:
@@ -78,56 +79,108 @@ def review(*targets: Path) -> tuple[dict[str, Any], RrdContents]:
     return report, contents
 
 
-def plot_dashboard(contents: RrdContents, path: Path, title: str) -> None:
+def plot_dashboard(
+    contents: RrdContents,
+    path: Path,
+    title: str,
+    units: Units = SI,
+    setpoint: float | None = None,
+) -> None:
+    """Speeds (with the requested bit speed), torques, axial y and timing of a run from its
+    traces; stick phases shaded, events marked, speeds and torques in ``units``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from hil.studies.plots import event_room, mark_events, plain_axes, save_figure, shade_stuck
+
     s = contents.series
+    k_speed, k_torque = units.speed[1], units.torque[1]
     panels = [
-        ("speed [rad/s]", ["plant/bit_speed", "plant/top_drive_speed", "controller/command"]),
-        ("torque on bit [N m]", ["plant/torque_on_bit"]),
-        ("axial y [m]", ["plant/axial_y"]),
-        ("timing [ms]", ["controller/latency_ms", "controller/lateness_ms"]),
-    ]
-    panels = [(label, [k for k in keys if k in s]) for label, keys in panels]
-    panels = [(label, keys) for label, keys in panels if keys]
+        (f"speed [{units.label('speed')}]", k_speed,
+         ["plant/bit_speed", "plant/top_drive_speed", "controller/command"]),
+        (f"torque [{units.label('torque')}]", k_torque,
+         ["plant/torque_on_bit", "plant/surface_torque"]),
+        ("axial y [m]", 1.0, ["plant/axial_y"]),
+        ("timing [ms]", 1.0, ["controller/latency_ms", "controller/lateness_ms"]),
+    ]  # fmt: skip
+    panels = [(label, k, [key for key in keys if key in s]) for label, k, keys in panels]
+    panels = [(label, k, keys) for label, k, keys in panels if keys]
     fig, axes = plt.subplots(
-        max(1, len(panels)), 1, figsize=(10, 2.4 * max(1, len(panels))), sharex=True, squeeze=False
+        max(1, len(panels)),
+        1,
+        figsize=(10.5, 2.5 * max(1, len(panels))),
+        sharex=True,
+        squeeze=False,
     )
-    for ax, (label, keys) in zip(axes[:, 0], panels, strict=False):
+    bit = s.get("plant/bit_speed")
+    for row, (ax, (label, factor, keys)) in enumerate(zip(axes[:, 0], panels, strict=False)):
         for key in keys:
             t, v = s[key]
-            ax.plot(t * 1e-9, v, lw=0.8, label=key)
+            ax.plot(t * 1e-9, v * factor, lw=0.8, label=key.rsplit("/", 1)[-1])
+        if row == 0 and setpoint is not None:
+            ax.axhline(setpoint * k_speed, color="tab:orange", ls="--", lw=1.0, label="requested")
+        if bit is not None:
+            shade_stuck(ax, bit[0] * 1e-9, bit[1] <= STICK_SPEED_RAD_S, label=row == 0)
         ax.set_ylabel(label)
-        ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize=7)
-    for t_ns, _, level, _text in contents.events:
-        if level == "WARN":
-            for ax in axes[:, 0]:
-                ax.axvline(t_ns * 1e-9, color="tab:red", lw=0.5, alpha=0.4)
+        plain_axes(ax)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
+    events = [(t_ns * 1e-9, text) for t_ns, _, _, text in contents.events]
+    mark_events(axes[:, 0], events)
     axes[-1, 0].set_xlabel("t [s]")
     fig.suptitle(title)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    save_figure(fig, path, bottom=event_room(events))
 
 
-def format_text(report: dict[str, Any]) -> str:
-    lines = [f"recordings: {', '.join(report['recording_ids'])}"]
+def _spread(stats: dict[str, Any], unit: str) -> str:
+    if not stats.get("count"):
+        return "none recorded"
+    return (
+        f"{stats['count']} samples: p50 {stats['p50']:.3g} {unit}, p99 {stats['p99']:.3g}, "
+        f"max {stats['max']:.3g}, mean {stats['mean']:.3g}"
+    )
+
+
+def format_text(report: dict[str, Any], units: Units = SI) -> str:
+    """The report for a reader: a line a figure, with its unit (speeds in ``units``)."""
+    speed = units.label("speed")
+
+    def shown(value: float) -> str:
+        return f"{units.show('speed', value):.4g}"
+
+    files = report.get("files", [])
+    lines = [f"run {', '.join(report['recording_ids'])} ({len(files)} files)"]
     for d in report.get("damaged", []):
         lines.append(
             f"damaged: {d['path']}: read {d['bytes_read']} of {d['bytes_total']} bytes "
             "(torn: a crash, a full disk or a copy cut short)"
         )
-    for key in (*METRIC_KEYS, "ticks"):
-        if key in report:
-            lines.append(f"{key:>16}: {report[key]}")
-    for key in ("timing", "latency_ms", "sources"):
-        if key in report:
-            lines.append(f"{key:>16}: {report[key]}")
+    if "bit_speed_mean" in report:
+        ssi = report["ssi"]
+        lines += [
+            f"{'bit speed':>12}: mean {shown(report['bit_speed_mean'])} {speed}, min "
+            f"{shown(report['bit_speed_min'])}, max {shown(report['bit_speed_max'])} over the "
+            f"last {report['window_s']:.1f} s",
+            f"{'stick-slip':>12}: {'YES' if report['stick_slip'] else 'no'} (stuck "
+            f"{100 * report['stick_fraction']:.1f} % of the window), SSI "
+            f"{'n/a (bit stalled)' if ssi is None else f'{ssi:.4f}'}",
+            f"{'axial':>12}: peak-to-peak {report['axial_p2p']:.4g} m",
+        ]
+    if "ticks" in report:
+        lines.append(f"{'ticks':>12}: {report['ticks']}")
+    timing = report.get("timing", {})
+    if "compute_ms" in timing:
+        lines.append(f"{'compute':>12}: {_spread(timing['compute_ms'], 'ms')}")
+    if "lateness_ms" in timing:
+        lateness = timing["lateness_ms"]
+        text = _spread(lateness, "ms") if lateness.get("count") else "none (lockstep: no deadlines)"
+        lines.append(f"{'lateness':>12}: {text}")
+    if "latency_ms" in report:
+        lines.append(f"{'latency':>12}: {_spread(report['latency_ms'], 'ms')}")
+    if "sources" in report:
+        used = ", ".join(f"{k} {v}" for k, v in report["sources"].items() if v)
+        lines.append(f"{'sources':>12}: {used or 'none'}")
     lines.append(f"events ({len(report['events'])}):")
     lines += [
         f"  {e['t_s']:9.3f} s  {e['level']:<5} {e['source']}: {e['text']}" for e in report["events"]

@@ -21,6 +21,7 @@ import numpy as np
 from controller.well import DEFAULT_WELL_RESOURCE, Well
 from hil.harness.scenario import load_scenario, merge_sections
 from hil.harness.session import run_hil
+from hil.review.rrd import read_rrd
 from hil.studies.figures import write_paper_figures
 from hil.studies.metrics import summarize
 from hil.studies.plots import plot_trace
@@ -60,13 +61,22 @@ def run_demo(well: Well, out: Path, well_path: Path | None = None) -> dict[str, 
         surface_torque=data["surface_torque"],
         stuck=data["bit_speed"] == 0.0,
     )
+    setpoint = float(scenario.controller["law"]["setpoint"])
+    events = read_rrd(out / "controller.rrd").events
     plot_trace(
         closed,
         out / "demo_closed_loop.png",
-        f"HIL demo: product controller, requested bit speed "
-        f"{scenario.controller['law']['setpoint']:g} rad/s",
+        f"HIL demo: product controller, engaged at {omega0:g} rad/s, asked for {setpoint:g} "
+        f"rad/s at the bit ({summary['stuck_s']:.1f} s stuck after the engagement)",
+        setpoint=setpoint,
+        events=[(t_ns * 1e-9, text) for t_ns, _, _, text in events],
     )
-    plot_trace(open_loop, out / "demo_open_loop.png", f"Open loop, Omega0 = {omega0:g} rad/s")
+    plot_trace(
+        open_loop,
+        out / "demo_open_loop.png",
+        f"Open loop, Omega0 = {omega0:g} rad/s: stick-slip",
+        setpoint=omega0,
+    )
     write_paper_figures(well, out / "paper_figures", FIGURE_DURATION_S)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
