@@ -200,6 +200,8 @@ class TraceSink:
         self._retry_at = 0.0
         self._blocks: queue.Queue[tuple[list[str], np.ndarray, np.ndarray] | None] = queue.Queue()
         self._sender: threading.Thread | None = None
+        self._views: Sequence[tuple[str, Sequence[str]]] | None = None  # for rotated files
+        self._labels: dict[str, str] = {}
         self.path = ""
         if path:
             os.environ.setdefault("RERUN_ANALYTICS", "0")
@@ -332,7 +334,8 @@ class TraceSink:
         if self._rec is not None:
             for path in paths:
                 if path in ENTITIES:
-                    self._rec.log(path, self._rr.SeriesLines(names=series_label(path)), static=True)
+                    self._labels[path] = series_label(path)
+                    self._rec.log(path, self._rr.SeriesLines(names=self._labels[path]), static=True)
         return buffer
 
     def send_block(self, paths: Sequence[str], t_ns: np.ndarray, values: np.ndarray) -> None:
@@ -390,6 +393,11 @@ class TraceSink:
             self._open_file()
         except TraceFileError as exc:
             log.error("%s; still writing %s, next try in %g s", exc, self.path, self.rotate_s)
+            return
+        if self._views is not None:  # each file opens alone with the run's layout
+            self.blueprint(self._views)
+        for path, label in self._labels.items():
+            self._rec.log(path, self._rr.SeriesLines(names=label), static=True)
 
     def event(self, t_ns: int, text: str, level: str = "INFO", path: str = "events") -> None:
         self.events_logged += 1
@@ -407,6 +415,7 @@ class TraceSink:
         the run's, :data:`controller.trace_layout.BLUEPRINT`)."""
         if self._rec is None:
             return
+        self._views = views
         import rerun.blueprint as rrb
 
         panels = [rrb.TimeSeriesView(name=title, contents=list(paths)) for title, paths in views]
