@@ -55,7 +55,7 @@ class LawSettings:
     well: str = ""
     stick_threshold: float = 0.1
     # 100 ms: the centred fit is also the derivative filter that keeps the paper's gains
-    # stable when the string's delay differs from tau (README, "Does the loop really work?")
+    # stable when the string's delay differs from tau (docs/controller.md)
     derivative_window_s: float = 0.1
     actuation_lead_s: float = -1.0  # < 0: half a control period (the actuator's hold)
     sensing: str = "mwd"  # mwd | surface | fused: where z(t - tau) comes from

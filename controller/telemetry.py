@@ -28,7 +28,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -39,6 +39,16 @@ log = logging.getLogger(__name__)
 TIMELINE = "sim_time"
 MAX_FLUSH_ROWS = 100_000  # rows held in memory between two writes
 APPLICATION_ID = "stickslip"
+
+
+def in_state_directory(path: str) -> str:
+    """A relative output path under ``$STATE_DIRECTORY`` when systemd gives one (its unit's
+    ``StateDirectory=``, /var/lib/stickslip), else as it is (the working directory): one
+    config serves the rig and a checkout."""
+    state = os.environ.get("STATE_DIRECTORY", "").split(":")[0]
+    if not path or not state or Path(path).is_absolute():
+        return path
+    return str(Path(state) / path)
 
 
 @dataclass(frozen=True)
@@ -64,7 +74,11 @@ class TraceSettings:
             "trace.rrd_path": self.rrd_path.replace("{start}", "start"),
         }
 
+    PATH_FIELDS: ClassVar[tuple[str, ...]] = ("rrd_path", "stats_path")
+
     def __post_init__(self) -> None:
+        for name in self.PATH_FIELDS:  # a relative path lives in the service's state folder
+            object.__setattr__(self, name, in_state_directory(getattr(self, name)))
         require_int_in("trace.flush_rows", self.flush_rows, 1, MAX_FLUSH_ROWS)
         require_int_in("trace.keep_files", self.keep_files, 0, 100_000)
         require_in("trace.rotate_minutes", self.rotate_minutes, 0.0, 525_600.0)  # a year

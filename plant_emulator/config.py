@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 from controller.settings import (
     MAX_DURATION_S,
@@ -82,6 +83,12 @@ def _plant_zenoh() -> ZenohSettings:
 class PlantTraceSettings(TraceSettings):
     """The controller's trace settings, plus the .npz of the true signals."""
 
+    PATH_FIELDS: ClassVar[tuple[str, ...]] = (
+        "rrd_path",
+        "stats_path",
+        "trace_path",
+        "mwd_log_path",
+    )
     rrd_path: str = "plant.rrd"
     trace_path: str = ""  # .npz of the true signals, for the harness's metrics
     mwd_log_path: str = ""  # memory-mode MWD: the tool's log, CSV, written at the end

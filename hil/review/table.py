@@ -13,15 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from controller.telemetry import TIMELINE
-
-
-def run_files(target: str | Path) -> list[Path]:
-    """The ``.rrd`` files of a run directory, or the one file given."""
-    path = Path(target)
-    files = sorted(path.glob("*.rrd")) if path.is_dir() else [path]
-    if not files:
-        raise ValueError(f"{target}: no .rrd files")
-    return files
+from hil.review.report import rrd_files
 
 
 def run_table(targets: Sequence[str | Path] | str | Path, contents: Sequence[str] = ()) -> Any:
@@ -31,7 +23,7 @@ def run_table(targets: Sequence[str | Path] | str | Path, contents: Sequence[str
     import rerun as rr
 
     items = [targets] if isinstance(targets, str | Path) else list(targets)
-    files = [f for item in items for f in run_files(item)]
+    files = [f for item in items for f in rrd_files(Path(item))]
     with rr.server.Server() as server:
         dataset = server.client().create_dataset("run")
         dataset.register([f.resolve().as_uri() for f in files], layer_name=[f.stem for f in files])

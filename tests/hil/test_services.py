@@ -60,6 +60,16 @@ def assert_rerun_native(run_dir, contents):
         assert done.returncode == 0, done.stderr
     table = run_table(run_dir)
     assert set(table["rerun_segment_id"]) == set(contents.recording_ids)
+    # the recipe in docs/traces.md, as written there, gives the same table
+    docs = (Path(__file__).resolve().parents[2] / "docs" / "traces.md").read_text()
+    recipe = docs.split("```python\n", 1)[1].split("```", 1)[0]
+    scope: dict = {}
+    exec(recipe.replace('Path("runs/demo")', f"Path({str(run_dir)!r})"), scope)
+    assert scope["table"].shape == table.shape
+    np.testing.assert_array_equal(
+        np.sort([float(v[0]) for v in scope["bit"]["/plant/bit_speed:Scalars:scalars"]]),
+        np.sort(contents.series["plant/bit_speed"][1]),
+    )
     for entity in ("plant/bit_speed", "controller/command", "controller/z_delayed"):
         column = table[f"/{entity}:Scalars:scalars"].dropna()
         values = np.array([float(v[0]) for v in column])

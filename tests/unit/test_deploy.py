@@ -93,8 +93,23 @@ def test_example_configs_load_and_stay_on_loopback():
         *plant.zenoh.connect,
     ]
     assert endpoints and all("127.0.0.1" in e for e in endpoints)
-    assert controller.trace.rrd_path.startswith("/var/lib/stickslip/")
     assert "127.0.0.1" in controller.can.channel
+
+
+def test_deploy_configs_write_to_the_state_directory_or_the_working_one(monkeypatch, tmp_path):
+    # systemd's StateDirectory=stickslip gives $STATE_DIRECTORY=/var/lib/stickslip; from a
+    # checkout the same configs write beside the caller
+    for name in ("controller.toml", "plant.toml"):  # the rig ones also need /etc/stickslip
+        cls = ControllerConfig if name.startswith("controller") else PlantConfig
+        monkeypatch.setenv("STATE_DIRECTORY", str(tmp_path))
+        config = load_settings(cls, ROOT / "deploy" / "config" / name)
+        assert config.trace.rrd_path.startswith(str(tmp_path) + "/")
+        assert config.trace.stats_path.startswith(str(tmp_path) + "/")
+        monkeypatch.delenv("STATE_DIRECTORY")
+        config = load_settings(cls, ROOT / "deploy" / "config" / name)
+        assert not Path(config.trace.rrd_path).is_absolute()
+    for unit in ("stickslip-controller.service", "stickslip-plant.service"):
+        assert "StateDirectory=stickslip" in (ROOT / "deploy" / "systemd" / unit).read_text()
 
 
 def test_dump_toml_round_trips():

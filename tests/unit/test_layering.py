@@ -1,4 +1,4 @@
-"""The import rules of the tree (README, "Architecture"), checked by parsing every module.
+"""The import rules of the tree (docs/architecture.md), checked by parsing every module.
 
 * ``controller`` imports neither ``plant_emulator`` nor ``hil``;
 * only ``controller.synthesis`` imports cvxpy; nothing in ``controller`` imports numba (the
