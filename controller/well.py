@@ -21,7 +21,7 @@ import tomllib
 from dataclasses import asdict, dataclass, fields
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -285,6 +285,21 @@ class DerivedConstants:
             static_torque=wr * well.mu_static,
             coulomb_torque=wr * well.mu_coulomb,
         )
+
+    UNITS: ClassVar[dict[str, str]] = {
+        "impedance": "N m s",
+        "psi": "1/s",
+        "upsilon": "-",
+        "pi": "1/s",
+        "tau": "s",
+        "a0": "1/s",
+        "a1": "1/s",
+        "d": "-",
+        "b": "1/s",
+        "top_transmission": "-",
+        "static_torque": "N m",
+        "coulomb_torque": "N m",
+    }
 
     def as_dict(self) -> dict[str, float]:
         return asdict(self)

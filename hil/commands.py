@@ -17,6 +17,16 @@ from hil.cli import EXIT_CHECK_FAILED, finite_float
 from hil.studies.names import DURATION_S, ENGAGEMENT_SPEED, OPEN_LOOP
 from hil.units import UNITS
 
+CSV_UNITS = {  # each CSV column is named with its unit, as config keys are
+    "t": "s",
+    "bit_speed": "rad_s",
+    "top_drive_speed": "rad_s",
+    "torque_on_bit": "n_m",
+    "axial_y": "m",
+    "surface_speed": "rad_s",
+    "surface_torque": "n_m",
+}
+
 if TYPE_CHECKING:  # the study modules load numba and scipy: imported by the commands
     from hil.studies.simulate import Case, Signals
 
@@ -36,11 +46,14 @@ def write_csv(trace: Signals, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     columns = trace.columns()
     table = np.column_stack([columns[name] for name in TRACE_COLUMNS])
-    np.savetxt(path, table, delimiter=",", header=",".join(TRACE_COLUMNS), comments="", fmt="%.9g")
+    header = ",".join(f"{name}_{CSV_UNITS[name]}" for name in TRACE_COLUMNS)
+    np.savetxt(path, table, delimiter=",", header=header, comments="", fmt="%.9g")
 
 
-def run_constants(well: Well) -> dict[str, float]:
-    return well.constants().as_dict()
+def run_constants(well: Well) -> dict[str, Any]:
+    """The derived constants of (3) and (7), and their units."""
+    constants = well.constants()
+    return {**constants.as_dict(), "units": dict(constants.UNITS)}
 
 
 def run_simulate(

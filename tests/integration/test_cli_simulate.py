@@ -32,13 +32,13 @@ def test_simulate_writes_csv_summary_and_plot(tmp_path):
     with csv_path.open() as f:
         rows = list(csv.reader(f))
     assert rows[0] == [
-        "t",
-        "bit_speed",
-        "top_drive_speed",
-        "torque_on_bit",
-        "axial_y",
-        "surface_speed",
-        "surface_torque",
+        "t_s",
+        "bit_speed_rad_s",
+        "top_drive_speed_rad_s",
+        "torque_on_bit_n_m",
+        "axial_y_m",
+        "surface_speed_rad_s",
+        "surface_torque_n_m",
     ]
     assert len(rows) > 12000
     summary = json.loads(summary_path.read_text())

@@ -28,6 +28,8 @@ def test_constants_cli_prints_json(capsys):
     for key in ("a0", "a1", "d", "b", "tau", "upsilon", "psi", "pi"):
         assert key in data
     assert round(data["b"], 4) == 5.8523
+    assert set(data["units"]) == set(data) - {"units"}
+    assert data["units"]["tau"] == "s" and data["units"]["impedance"] == "N m s"
 
 
 def _default_text() -> str:
