@@ -156,6 +156,13 @@ def _add_study_flags(parser: argparse.ArgumentParser) -> None:
     _add_well(parser)
 
 
+def _add_certificate_run(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("certificate", type=Path, help="a certificate JSON of synthesize")
+    parser.add_argument(
+        "--omega0", type=finite_float, default=40.0, help="engagement speed Omega0 [rad/s]"
+    )
+
+
 def _add_units(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--units",
@@ -267,20 +274,14 @@ def build_parser() -> argparse.ArgumentParser:
     _add_well(p)
 
     p = sub.add_parser("envelope", help="check the certified envelope (13) in simulation")
-    p.add_argument("certificate", type=Path)
-    p.add_argument(
-        "--omega0", type=finite_float, default=40.0, help="engagement speed Omega0 [rad/s]"
-    )
+    _add_certificate_run(p)
     p.add_argument("--trials", type=int, default=20, help="disturbed runs")
     p.add_argument("--duration", type=finite_float, default=12.0, help="seconds per run")
     p.add_argument("--seed", type=int, default=0, help="seed of the first run's disturbance")
     _add_well(p)
 
     p = sub.add_parser("analyze", help="spectrum of the linearised closed loop")
-    p.add_argument("certificate", type=Path)
-    p.add_argument(
-        "--omega0", type=finite_float, default=40.0, help="engagement speed Omega0 [rad/s]"
-    )
+    _add_certificate_run(p)
     p.add_argument("--derivative-filter", type=finite_float, default=0.05, help="T_f [s]")
     _add_well(p)
 

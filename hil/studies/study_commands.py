@@ -82,13 +82,11 @@ def run_map_command(
 ) -> dict[str, Any]:
     from hil.studies.map_plots import plot_map
 
-    cells = spec.cells()
-    jobs = _checked_jobs(well, spec.as_dict(), cells)
-    store = StudyStore(out, "map", {**spec.as_dict(), "well": well_path})
-    rows = run_study(store, jobs, run_cell, well, workers, scheduler)
+    jobs = _checked_jobs(well, spec.as_dict(), spec.cells())
+    identity = {**spec.as_dict(), "well": well_path}
+    rows = run_study(StudyStore(out, "map", identity), jobs, run_cell, well, workers, scheduler)
     document = map_document(spec, rows, well_path)
-    (out / "map.json").write_text(json.dumps(document, indent=1, allow_nan=False) + "\n")
-    _write_parquet(rows, out / "map.parquet")
+    _write_tables(document, rows, out / "map")
     plots = plot_map(document, out, units)
     stick_free = sum(1 for row in rows if not row["stick_slip"])
     return {
@@ -108,19 +106,20 @@ def run_montecarlo_command(
     workers: int | None,
     scheduler: str | None,
 ) -> dict[str, Any]:
-    run_spec = spec.run_spec()
-    jobs = _checked_jobs(well, run_spec, spec.draws(well))
-    store = StudyStore(out, "montecarlo", {**spec.as_dict(), "well": well_path})
+    jobs = _checked_jobs(well, spec.run_spec(), spec.draws(well))
+    identity = {**spec.as_dict(), "well": well_path}
+    store = StudyStore(out, "montecarlo", identity)
     rows = run_study(store, jobs, run_cell, well, workers, scheduler)
     document = {**summary(spec, rows), "well": well_path}
-    (out / "montecarlo.json").write_text(json.dumps(document, indent=1, allow_nan=False) + "\n")
-    _write_parquet(rows, out / "montecarlo.parquet")
+    _write_tables(document, rows, out / "montecarlo")
     return {k: v for k, v in document.items() if k != "cells"} | {
         "result": str(out / "montecarlo.json")
     }
 
 
-def _write_parquet(rows: list[dict[str, Any]], path: Path) -> None:
+def _write_tables(document: dict[str, Any], rows: list[dict[str, Any]], stem: Path) -> None:
+    """``stem``.json (the document) and ``stem``.parquet (its rows as a table)."""
     import pandas as pd
 
-    pd.DataFrame(rows).to_parquet(path, index=False)
+    stem.with_suffix(".json").write_text(json.dumps(document, indent=1, allow_nan=False) + "\n")
+    pd.DataFrame(rows).to_parquet(stem.with_suffix(".parquet"), index=False)
