@@ -52,9 +52,17 @@ def run_once(argv: list[str]) -> tuple[float, float]:
     return wall, usage.ru_maxrss / 1024.0
 
 
-def median_run(argv: list[str], repeats: int) -> tuple[float, float]:
+def timed_runs(argv: list[str], repeats: int) -> tuple[float, float, float]:
+    """Median and best wall seconds (the best is the cost with the least noise of this
+    shared VM, as timeit takes it), and the peak RSS [MB]."""
     runs = [run_once(argv) for _ in range(repeats)]
-    return statistics.median(r[0] for r in runs), max(r[1] for r in runs)
+    walls = [r[0] for r in runs]
+    return statistics.median(walls), min(walls), max(r[1] for r in runs)
+
+
+def median_run(argv: list[str], repeats: int) -> tuple[float, float]:
+    median, _, rss = timed_runs(argv, repeats)
+    return median, rss
 
 
 def main() -> None:
@@ -70,13 +78,18 @@ def main() -> None:
         verdict = "yes" if wall < 0.3 else "NO"
         print(f"| stickslip {' '.join(args)} | {wall:.3f} | {wall / numpy_floor:.2f} | {verdict} |")
     print()
-    print("| simulate --duration | wall [s] | x real time | peak RSS [MB] |")
-    print("|---|---|---|---|")
+    print(
+        "| simulate --duration | wall median [s] | best [s] | x real time (median, best) | peak RSS [MB] |"
+    )
+    print("|---|---|---|---|---|")
     for duration in (60.0, 3600.0):
         argv = [STICKSLIP, "simulate", "--omega0", "10", "--duration", f"{duration:g}"]
         run_once(argv)  # the kernel's compiled cache, once
-        wall, rss = median_run(argv, max(3, repeats // 2))
-        print(f"| {duration:g} s | {wall:.2f} | {duration / wall:.0f} | {rss:.0f} |")
+        median, best, rss = timed_runs(argv, max(5, repeats))
+        print(
+            f"| {duration:g} s | {median:.2f} | {best:.2f} | {duration / median:.0f}, "
+            f"{duration / best:.0f} | {rss:.0f} |"
+        )
 
 
 if __name__ == "__main__":

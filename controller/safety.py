@@ -27,10 +27,13 @@ import math
 import statistics
 from collections import deque
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-from controller.config import SafetySettings
 from controller.delay_line import EXTRAPOLATED, GAP, INTERPOLATED, DelayedValue
 from controller.wire import MWD_STATUS_OK, CommandSource
+
+if TYPE_CHECKING:  # the compiled study loop imports limit_command without the configs
+    from controller.config import SafetySettings
 
 SURFACE_SILENT = "surface_silent"  # a law that reads the surface signals has none fresh
 IMPLAUSIBLE = "implausible"  # the surface observer gives a bit speed outside the range

@@ -9,6 +9,7 @@ user's input (a bad well file, a NaN flag) end with a one-line message and exit 
 from __future__ import annotations
 
 import argparse
+import gc
 import math
 import os
 import sys
@@ -424,6 +425,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Exit status: 0 done, 1 a check that failed (``verify`` on a non-certificate), 2 bad
     input, 130 interrupted (Ctrl-C; no traceback).  A closed pipe (``| head``) ends quietly."""
+    # a command's start allocates some million long-lived objects (numba's, above all):
+    # collected at Python's default rate they cost a quarter of a second of traversals
+    gc.set_threshold(100_000, 50, 100)
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

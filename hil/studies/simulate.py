@@ -17,26 +17,38 @@ import math
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from controller.config import ControllerConfig, LawSettings, LoopSettings, SafetySettings
-from controller.laws.stiff import StiffLaw
 from controller.well import Well
 from hil.studies.fast_loop import DERIVATIVE_MODES, compiled_loop
 from hil.studies.names import ENGINES, OPEN_LOOP, controller_names
 from plant_emulator import kernel
-from plant_emulator.config import PlantConfig, PlantLoopSettings, RunSettings
 from plant_emulator.disturbance import bounded_disturbance
 from plant_emulator.stepper import DEFAULT_MAX_STEP_S, TRACE_COLUMNS, DrillstringStepper
 from plant_emulator.top_drive import TopDriveSettings, initial_state
 
+if TYPE_CHECKING:  # the controller's configs load its whole runtime: imported when used
+    from controller.config import LawSettings, SafetySettings
+
 RUNTIME_RATE_HZ = 200.0
-# no command limiter: limits no command reaches (the paper's ideal velocity source)
-IDEAL_ACTUATOR = SafetySettings.unchecked(
-    min_speed=-1e300, max_speed=1e300, max_acceleration=1e300, drive_rating_rad_s=1e300
-)
+
+
+def ideal_actuator() -> SafetySettings:
+    """No command limiter: limits no command reaches (the paper's ideal velocity source)."""
+    from controller.config import SafetySettings
+
+    return SafetySettings.unchecked(
+        min_speed=-1e300, max_speed=1e300, max_acceleration=1e300, drive_rating_rad_s=1e300
+    )
+
+
+def product_safety() -> SafetySettings:
+    """The controller's ``[safety]`` defaults: the product's command limits."""
+    from controller.config import SafetySettings
+
+    return SafetySettings()
 
 
 @dataclass(frozen=True)
@@ -65,7 +77,7 @@ class Case:
     seed: int = 0
     max_step: float = DEFAULT_MAX_STEP_S
     controller_tau: float | None = None
-    safety: SafetySettings | None = field(default_factory=SafetySettings)
+    safety: SafetySettings | None = field(default_factory=product_safety)
     engine: str = "compiled"
     rate_hz: float | None = None
     law_well: Well | None = None
@@ -109,6 +121,8 @@ class Case:
 
     def law_settings(self, tau: float) -> LawSettings:
         """The ``[law]`` table this case runs, as the controller service would read it."""
+        from controller.config import LawSettings
+
         return LawSettings(
             mode=self.controller,
             setpoint=self.requested,
@@ -221,7 +235,9 @@ class LawRun:
     loop on a top drive with inertia is the stiff law holding Omega0."""
 
     def __init__(self, stepper: DrillstringStepper, case: Case, lag_steps: int, every: int):
-        safety = case.safety or IDEAL_ACTUATOR
+        from controller.laws.stiff import StiffLaw
+
+        safety = case.safety or ideal_actuator()
         self.limits = np.array([safety.min_speed, safety.max_speed, safety.max_acceleration])
         if case.controller == OPEN_LOOP:  # the drive's own speed loop holds Omega0
             case = replace(case, controller=StiffLaw.name, setpoint=case.omega0)
@@ -263,7 +279,9 @@ class LawRun:
 
 
 def _simulate_runtime(well: Well, case: Case) -> Signals:
+    from controller.config import ControllerConfig, LoopSettings
     from hil.harness.virtual_loop import run_in_process
+    from plant_emulator.config import PlantConfig, PlantLoopSettings, RunSettings
 
     tau = (case.law_well or well).constants().tau
     rate_hz = case.rate_hz or RUNTIME_RATE_HZ
@@ -281,7 +299,7 @@ def _simulate_runtime(well: Well, case: Case) -> Signals:
     )
     controller = ControllerConfig(
         law=case.law_settings(tau),
-        safety=case.safety or IDEAL_ACTUATOR,
+        safety=case.safety or ideal_actuator(),
         loop=LoopSettings(mode="lockstep", rate_hz=rate_hz),
     )
     records = run_in_process(plant, controller, well, law_well=case.law_well).records
