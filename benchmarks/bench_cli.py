@@ -78,9 +78,7 @@ def main() -> None:
         verdict = "yes" if wall < 0.3 else "NO"
         print(f"| stickslip {' '.join(args)} | {wall:.3f} | {wall / numpy_floor:.2f} | {verdict} |")
     print()
-    print(
-        "| simulate --duration | wall median [s] | best [s] | x real time (median, best) | peak RSS [MB] |"
-    )
+    print("| simulate --duration | wall median [s] | best [s] | x real time | peak RSS [MB] |")
     print("|---|---|---|---|---|")
     for duration in (60.0, 3600.0):
         argv = [STICKSLIP, "simulate", "--omega0", "10", "--duration", f"{duration:g}"]
