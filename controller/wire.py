@@ -36,10 +36,6 @@ SEQUENCE_MODULO_CAN = 256
 SEQUENCE_MODULO_ZENOH = 1 << 32  # BitMeasurement.seq is a u32
 TIMESTAMP_MODULO_US = 1 << 32
 
-# plausible physical ranges; a value outside is rejected as a measurement fault
-BIT_SPEED_RANGE = (-50.0, 277.0)
-TORQUE_RANGE = (-32768.0, 32767.0)
-WOB_RANGE = (0.0, 655350.0)
 TOP_DRIVE_RANGE = (-50.0, 300.0)
 
 
@@ -253,16 +249,22 @@ class CanFrame:
     data: bytes
 
 
+def _clipped(message: Any, signal: str, value: float) -> float:
+    s = message.get_signal_by_name(signal)
+    return float(min(max(value, s.minimum), s.maximum))
+
+
 def encode_mwd_frames(m: BitMeasurement, status: int = MWD_STATUS_OK) -> list[CanFrame]:
-    """The two DBC frames of one measurement; values are clipped into the DBC ranges."""
+    """The two DBC frames of one measurement; values are clipped into their signals' ranges
+    as the DBC states them."""
     db = mwd_database()
     seq = m.seq % SEQUENCE_MODULO_CAN
     ts_us = (m.t_ns // 1000) % TIMESTAMP_MODULO_US
     speed = db.get_message_by_frame_id(CAN_ID_BIT_SPEED)
     loads = db.get_message_by_frame_id(CAN_ID_LOADS)
-    z = min(max(m.bit_speed, BIT_SPEED_RANGE[0]), BIT_SPEED_RANGE[1])
-    tob = min(max(m.torque_on_bit, TORQUE_RANGE[0]), TORQUE_RANGE[1])
-    wob = min(max(m.weight_on_bit, WOB_RANGE[0]), WOB_RANGE[1])
+    z = _clipped(speed, "BitSpeed", m.bit_speed)
+    tob = _clipped(loads, "TorqueOnBit", m.torque_on_bit)
+    wob = _clipped(loads, "WeightOnBit", m.weight_on_bit)
     return [
         CanFrame(
             CAN_ID_BIT_SPEED,

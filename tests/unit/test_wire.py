@@ -87,8 +87,14 @@ def test_can_round_trip_quantises_as_the_dbc_says():
 
 
 def test_out_of_range_values_are_clipped_on_encode():
-    speed, _ = encode_mwd_frames(BitMeasurement(0, 1, 1e6, 1e9, -5.0))
-    assert decode_mwd_frame(speed).bit_speed <= wire.BIT_SPEED_RANGE[1]
+    # the limits as the DBC file states them: BitSpeed [-50|277.675], TorqueOnBit
+    # [-32768|32767], WeightOnBit [0|655350]
+    speed, loads = encode_mwd_frames(BitMeasurement(0, 1, 1e6, 1e9, -5.0))
+    assert decode_mwd_frame(speed).bit_speed == pytest.approx(277.675, abs=0.0026)
+    assert decode_mwd_frame(loads).torque_on_bit == pytest.approx(32767.0)
+    assert decode_mwd_frame(loads).weight_on_bit == 0.0
+    low, _ = encode_mwd_frames(BitMeasurement(0, 1, -1e6, -1e9, 1e9))
+    assert decode_mwd_frame(low).bit_speed == pytest.approx(-50.0, abs=0.0026)
 
 
 @pytest.mark.parametrize(
