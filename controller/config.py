@@ -14,6 +14,7 @@ from typing import Any, ClassVar
 
 from controller.clock_sync import ClockSyncSettings
 from controller.laws import LAWS, KernelLaw, LawContext
+from controller.operator import OperatorSettings
 from controller.settings import (
     MAX_ACCELERATION,
     MAX_DURATION_S,
@@ -257,3 +258,4 @@ class ControllerConfig:
     can: CanSettings = field(default_factory=CanSettings)
     trace: TraceSettings = field(default_factory=TraceSettings)
     clock: ClockSyncSettings = field(default_factory=ClockSyncSettings)
+    operator: OperatorSettings = field(default_factory=OperatorSettings)

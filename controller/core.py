@@ -17,6 +17,7 @@ The runtime feeds :meth:`ControllerCore.ingest` with every decoded bit-speed sam
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
 from dataclasses import dataclass, field, replace
@@ -25,6 +26,7 @@ from controller.config import LawSettings, SafetySettings
 from controller.delay_line import INTERPOLATED, LATE, UNAVAILABLE, DelayedValue, DelayLine
 from controller.laws import LawInputs
 from controller.observer import SurfaceObserver
+from controller.operator import OperatorAction, OperatorSettings, refusal
 from controller.process.stats import LATENCY_HISTOGRAM, DurationHistogram
 from controller.safety import (
     IMPLAUSIBLE,
@@ -140,11 +142,19 @@ class ControllerCore:
         initial_speed: float | None = None,
         silent_until_heard: bool = False,
         well: Well | None = None,
+        operator: OperatorSettings | None = None,
     ):
         self.settings = law
         self.safety = safety
         self.period_s = period_s
+        self.well = well
         self.law = law.build(safety, well)
+        self.operator = operator or OperatorSettings()
+        self.setpoint = law.setpoint  # the request the law works to (ramped)
+        self.setpoint_target = law.setpoint  # the operator's request
+        self.disengaged = False  # handed back: the drive at the operator's speed
+        self.disengaged_target = 0.0
+        self.state = "engaging"
         self.observer: SurfaceObserver | None = None
         if law.sensing != "mwd":
             self.observer = SurfaceObserver(
@@ -322,7 +332,11 @@ class ControllerCore:
         if self._to_fuse:
             self._fuse_due()
         value, stale = self._law_inputs(now_ns)
-        if self.standby:
+        self._ramp_setpoint(dt)
+        if self.disengaged:
+            self.policy.engaged = False  # engages again bumplessly when asked to
+            decision = Decision(CommandSource.DISENGAGED)
+        elif self.standby:
             self.policy.engaged = False  # engages again, bumplessly, once the drive is ours
             decision = Decision(CommandSource.STARTUP)
         else:
@@ -353,6 +367,8 @@ class ControllerCore:
             events.append(f"fallback to {self.fallback_target:g} rad/s: {decision.fell_back}")
         if source == CommandSource.FALLBACK:
             target = self.fallback_target
+        elif source == CommandSource.DISENGAGED:
+            target = self.disengaged_target
         elif source == CommandSource.STARTUP and self.top_drive_speed is not None:
             measured = self.limiter.measured_speed  # a spoofed sample moves nothing
             target = self.top_drive_speed if measured is None else measured
@@ -360,8 +376,65 @@ class ControllerCore:
         published = self.policy.publishes(source, self.limiter.confirmed)
         self.limiter.commit(command, published)
         self.source_counts[CommandSource.NAMES[source]] += 1
+        self._track_state(source, decision.fell_back, events)
         z_t = value.t_ns if value.t_ns is not None else now_ns - self.tau_ns + self.lead_ns
         return TickResult(now_ns, command, u, value.z, value.zdot, source, events, published, z_t)
+
+    def apply(self, action: OperatorAction) -> list[str]:
+        """An operator action, taken or refused; the events that say which."""
+        why = refusal(action, self.operator, self.settings.mode)
+        if why is not None:
+            return [f"operator: refused {action.describe()}: {why}"]
+        if action.setpoint is not None:
+            self.setpoint_target = action.setpoint
+            return [f"operator: setpoint {action.setpoint:g} rad/s"]
+        if action.law is not None:
+            if action.law == self.settings.mode:
+                return [f"operator: law {action.law} already in use"]
+            self.settings = dataclasses.replace(self.settings, mode=action.law, tuning=None)
+            self.law = self.settings.build(self.safety, self.well)
+            self.law.retarget(self.setpoint)
+            self.law.hold(self.limiter.command)
+            self.policy.engaged = False  # the new law engages bumplessly from the drive's speed
+            return [f"operator: law {action.law}"]
+        if action.engage and self.disengaged:
+            self.disengaged = False
+            return ["operator: engage"]
+        if action.engage is False and not self.disengaged:
+            self.disengaged = True
+            self.disengaged_target = self._fallback_speed()
+            return [f"operator: hand back, the drive to {self.disengaged_target:g} rad/s"]
+        return [f"operator: {action.describe()}: already so"]
+
+    def _ramp_setpoint(self, dt: float) -> None:
+        """The request moves toward the operator's at ``operator.setpoint_rate_rad_s2``."""
+        gap = self.setpoint_target - self.setpoint
+        if gap == 0.0:
+            return
+        step = self.operator.setpoint_rate_rad_s2 * dt
+        self.setpoint = (
+            self.setpoint_target if abs(gap) <= step else self.setpoint + math.copysign(step, gap)
+        )
+        self.law.retarget(self.setpoint)
+
+    def _track_state(self, source: int, fell_back: str, events: list[str]) -> None:
+        """The driller's state of this period; a change is an event with its reason."""
+        if self.disengaged or self.standby:
+            state, why = (
+                "standby",
+                "handed back" if self.disengaged else "another writer holds the drive",
+            )
+        elif self.policy.latched:
+            state, why = "fault", self.policy.latched
+        elif source == CommandSource.FALLBACK:
+            state, why = "fallback", fell_back or "feedback lost"
+        elif source == CommandSource.STARTUP:
+            state, why = "engaging", "waiting for a usable bit speed"
+        else:
+            state, why = "active", "feedback"
+        if state != self.state:
+            events.append(f"state: {self.state} -> {state} ({why})")
+            self.state = state
 
     def _report_slow_start(self, value: DelayedValue, dt: float, events: list[str]) -> None:
         """One event when feedback has not engaged ``STARTUP_REPORT_S`` after the start."""

@@ -17,6 +17,7 @@ from typing import Any, TypeVar
 from controller.clock_sync import ToolClock
 from controller.config import ControllerConfig
 from controller.core import ControllerCore, TickResult
+from controller.operator import OperatorScript
 from controller.process.stats import LOOP_HISTOGRAM, DurationHistogram
 from controller.process.timebase import Timebase
 from controller.safety import RateLimit, SequenceCheck
@@ -75,7 +76,9 @@ class ControllerRuntime:
             self.period_s,
             silent_until_heard=config.loop.mode == "realtime",
             well=well,
+            operator=config.operator,
         )
+        self.script = OperatorScript(config.operator.script)
         self.mwd = mwd
         self.link = mwd_link(config.mwd.transport)
         self.sequence = SequenceCheck(self.link.sequence_modulo)
@@ -238,6 +241,8 @@ class ControllerRuntime:
         publish, trace."""
         started = time.perf_counter()
         self.probe_clock(now_ns)
+        for action in self.script.due((now_ns - self.timebase.origin_ns) * 1e-9):
+            self._events += self.core.apply(action)
         result = self.core.tick(now_ns)
         self._report_refusals()
         if self._events:

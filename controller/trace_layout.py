@@ -20,7 +20,11 @@ ENTITIES: dict[str, tuple[str, str]] = {
     "controller/u": ("law output u(t) of (26)", "rad/s"),
     "controller/z_delayed": ("z(t - tau) the law used", "rad/s"),
     "controller/zdot_delayed": ("z'(t - tau) the law used", "rad/s^2"),
-    "controller/source": ("command source (0 law, 1 hold, 2 extrapolated, 3 fallback...)", "-"),
+    "controller/source": (
+        "command source: 0 feedback, 1 extrapolated, 2 fallback, 3 stall guard, 4 start-up, "
+        "5 hold, 6 handed back",
+        "-",
+    ),
     "controller/latency_ms": ("age of the newest bit-speed sample at the tick", "ms"),
     "controller/lateness_ms": ("loop tick's lateness against its deadline", "ms"),
     "controller/compute_ms": ("control computation time of the tick", "ms"),

@@ -222,6 +222,7 @@ class CommandSource:
     STALL_GUARD = 3
     STARTUP = 4
     HOLD = 5
+    DISENGAGED = 6  # handed back by the operator: the drive at the operator's speed
     NAMES: ClassVar[dict[int, str]] = {
         0: "feedback",
         1: "extrapolated",
@@ -229,6 +230,7 @@ class CommandSource:
         3: "stall_guard",
         4: "startup",
         5: "hold",
+        6: "disengaged",
     }
 
 

@@ -128,6 +128,12 @@ class KernelLaw:
     def guard_event(self) -> str:
         return f"{self.name}: guard engaged"
 
+    def retarget(self, setpoint: float) -> None:
+        """A new requested bit speed: the parameters packed again, the state kept, so the
+        law carries on from where it is (the operator's ramp moves it in small steps)."""
+        self.context = dataclasses.replace(self.context, setpoint=setpoint)
+        self.params[:] = np.asarray(self.pack(self.tuning, self.context), dtype=float)
+
     def hold(self, command: float) -> None:
         """Feedback is not running and the top drive is at ``command`` (start-up, fallback)."""
 

@@ -80,6 +80,11 @@ def scenario_from_mapping(data: dict[str, Any], name: str, folder: Path | None =
     for section, body in data.items():
         if section == "loop":
             continue
+        if section == "operator":  # [[operator]]: the driller's script, for the controller
+            if not isinstance(body, list):
+                raise SettingsError(f"{name}: operator actions are [[operator]] tables")
+            controller["operator"] = {"script": body}
+            continue
         if not isinstance(body, dict):
             raise SettingsError(f"{name}: [{section}] must be a table")
         if section in PLANT_SECTIONS:

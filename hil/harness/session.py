@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from controller.operator import OperatorAction
 from hil.harness.scenario import Scenario
 from hil.studies.metrics import METRIC_KEYS, run_metrics, sensing_summary
 
@@ -360,7 +361,8 @@ class HilSession:
             if code != 0:
                 raise HarnessError(f"{name} exited with {code}; see {self.out / (name + '.log')}")
         self.close()
-        summary = summarize_run(self.out, self.scenario.controller_config({}).law.setpoint)
+        config = self.scenario.controller_config({})
+        summary = summarize_run(self.out, config.law.setpoint, config.operator.script)
         summary.update(
             scenario=self.scenario.name,
             mode=self.scenario.mode,
@@ -396,14 +398,32 @@ def run_hil(
         return session.finish()
 
 
-def summarize_run(out: Path, requested: float | None = None) -> dict[str, Any]:
+def summarize_run(
+    out: Path, requested: float | None = None, script: list[OperatorAction] | None = None
+) -> dict[str, Any]:
     """Metrics from the plant's true signals (.npz), or from its trace when it kept none;
-    with the ``requested`` bit speed, how the run met it (:func:`tracking`)."""
+    with the ``requested`` bit speed, how the run met it (:func:`tracking`); with an
+    operator ``script``, its ``segments`` (the commands read from the controller's trace)."""
     if (out / "plant_trace.npz").exists():
         data = np.load(out / "plant_trace.npz")
         summary = run_metrics(
             data["t"], data["bit_speed"], data["axial_y"], data["surface_torque"], requested
         )
+        if script and requested is not None:
+            from hil.review.rrd import read_rrd
+            from hil.studies.segments import segments
+
+            command_t, command = read_rrd(out / "controller.rrd").series["controller/command"]
+            summary["segments"] = segments(
+                data["t"],
+                data["bit_speed"],
+                data["axial_y"],
+                data["surface_torque"],
+                command_t * 1e-9,
+                command,
+                script,
+                requested,
+            )
     else:
         from hil.review.report import review
 

@@ -21,6 +21,7 @@ from controller.transport.faults import FaultInjector
 from controller.well import Well, load_well
 from hil.harness.scenario import CONTROLLER_SECTIONS, PLANT_SECTIONS, Scenario, merge_sections
 from hil.studies.metrics import run_metrics, sensing_summary
+from hil.studies.segments import segments
 from plant_emulator.config import PlantConfig
 from plant_emulator.emulator import PlantEmulator
 
@@ -123,4 +124,16 @@ def run_in_process(
         ctl_cfg.law.setpoint,
     )
     summary.update(sensing_summary(runtime.stats(), plant.stats()))
-    return VirtualRun(records, summary, runtime, plant, events, np.array(ticks))
+    ticks_array = np.array(ticks)
+    if ctl_cfg.operator.script:
+        summary["segments"] = segments(
+            records["t"],
+            records["bit_speed"],
+            records["axial_y"],
+            records["surface_torque"],
+            ticks_array[:, 0],
+            ticks_array[:, 1],
+            ctl_cfg.operator.script,
+            ctl_cfg.law.setpoint,
+        )
+    return VirtualRun(records, summary, runtime, plant, events, ticks_array)

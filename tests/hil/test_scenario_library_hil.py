@@ -39,3 +39,18 @@ def test_the_realtime_demo_runs_on_the_wall_clock(tmp_path):
     assert summary["mode"] == "realtime"
     assert summary["timing"]["lateness_ms"]["count"] == summary["controller"]["ticks"] > 1000
     assert summary["controller"]["sources"]["feedback"] > 0
+
+
+def test_a_scripted_driller_through_the_services(tmp_path):
+    # the controller process plays the script; segments come from the plant's signals and
+    # the commands in the controller's trace
+    summary = run_hil(load_scenario("driller_script"), "can", tmp_path)
+    segments = summary["segments"]
+    assert [s["engaged"] for s in segments] == [True, True, False, True, True]
+    assert [s["setpoint"] for s in segments] == [10.0, 5.0, 5.0, 5.0, 12.0]
+    for segment in segments:
+        assert segment["max_command_step"] <= 60.0 * 0.01 + 1e-9  # the limiter's, a period
+        if segment["engaged"]:
+            assert segment["stick_slip"] is False
+            assert segment["bit_speed_mean"] == pytest.approx(segment["setpoint"], rel=0.01)
+    assert summary["controller"]["sources"]["disengaged"] > 2900

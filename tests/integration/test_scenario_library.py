@@ -59,8 +59,17 @@ def with_refused(*reasons):
     return check
 
 
+def holds_every_engaged_segment(summary, controller, plant):
+    engaged = [s for s in summary["segments"] if s["engaged"]]
+    assert [s["setpoint"] for s in engaged] == [10.0, 5.0, 5.0, 12.0]
+    for segment in engaged:
+        assert segment["stick_slip"] is False
+        assert segment["bit_speed_mean"] == pytest.approx(segment["setpoint"], rel=0.01)
+
+
 # what each scenario's first line promises, from the issues' measured figures
 EXPECTED = {
+    "driller_script": holds_every_engaged_segment,
     "demo": stick_free_near(8.0, 0.01),
     "realtime_demo": None,  # the wall clock: run in the HIL tests
     "low_speed_3": stick_free_near(3.0, 0.01),

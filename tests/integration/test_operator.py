@@ -1,0 +1,152 @@
+"""The driller's script: a run 10 -> 5 -> 12 rad/s with a hand-back and a re-engage in
+between holds every request it is given, moves the top drive no faster than the command
+limiter allows at any action, and says what it did; bad actions are refused with a reason
+and never move the command out of its limits."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from controller.config import ControllerConfig, SafetySettings
+from controller.operator import OperatorAction
+from controller.settings import SettingsError, from_mapping
+from hil.harness.scenario import load_scenario, scenario_from_mapping
+from hil.harness.virtual_loop import run_virtual
+
+RATE_LIMIT = SafetySettings().max_acceleration  # rad/s^2, the command limiter's
+
+
+@pytest.fixture(scope="module")
+def scripted():
+    return run_virtual(load_scenario("driller_script"), "can")
+
+
+def test_every_active_segment_holds_its_request(scripted):
+    segments = scripted.summary["segments"]
+    expected = [  # (start, end, setpoint, engaged): the script of driller_script.toml
+        (0.0, 40.0, 10.0, True),
+        (40.0, 80.0, 5.0, True),
+        (80.0, 110.0, 5.0, False),
+        (110.0, 140.0, 5.0, True),
+        (140.0, 200.0, 12.0, True),
+    ]
+    # the edges are the script's times; the last ends at the plant's last sample
+    got = [(s["start_s"], round(s["end_s"], 2), s["setpoint"], s["engaged"]) for s in segments]
+    assert got == expected
+    period = 1.0 / load_scenario("driller_script").rate_hz
+    for segment in segments:
+        # never a command step above what the limiter allows in one period
+        assert segment["max_command_step"] <= RATE_LIMIT * period + 1e-9
+        if segment["engaged"]:
+            assert segment["stick_slip"] is False
+            assert segment["bit_speed_mean"] == pytest.approx(segment["setpoint"], rel=0.01)
+
+
+def test_handing_back_holds_the_drive_and_reengaging_is_bumpless(scripted):
+    ticks = scripted.ticks  # t, command, z_delayed, zdot, source, z's t
+    t, command = ticks[:, 0], ticks[:, 1]
+    handed = (t > 80.0) & (t < 110.0)
+    # the drive holds one speed while handed back (the operator's: the bit at 5 rad/s)
+    assert np.ptp(command[handed][10:]) < 1e-9
+    z = scripted.records["bit_speed"][
+        (scripted.records["t"] > 95.0) & (scripted.records["t"] < 110.0)
+    ]
+    assert np.mean(z) == pytest.approx(5.0, rel=0.01)
+    around = (t > 109.0) & (t < 111.0)
+    assert np.max(np.abs(np.diff(command[around]))) <= RATE_LIMIT * 0.01 + 1e-9
+    texts = [text for _, text in scripted.events]
+    assert "state: active -> standby (handed back)" in texts
+    assert "state: standby -> active (feedback)" in texts
+    assert scripted.controller.stats()["sources"]["disengaged"] == pytest.approx(3000, abs=2)
+
+
+def test_the_request_moves_at_the_operators_rate(scripted):
+    # from 10 to 5 rad/s at 0.5 rad/s^2: the law's request takes 10 s; the bit follows it
+    t, z = scripted.records["t"], scripted.records["bit_speed"]
+    mid = (t > 44.0) & (t < 46.0)  # 4-6 s into the ramp: the request is between 8 and 7
+    assert 6.5 < np.mean(z[mid]) < 8.5
+
+
+def _run(actions, **law):
+    data = {
+        "scenario": {"omega0": 10.0, "duration_s": 20.0},
+        "law": {"mode": "product", "setpoint": 8.0, **law},
+        "mwd": {"sample_rate_hz": 200.0, "latency_s": 0.05},
+        "loop": {"rate_hz": 100.0},
+        "operator": actions,
+    }
+    return run_virtual(scenario_from_mapping(data, "fuzz"), "can")
+
+
+def test_bad_actions_are_refused_with_a_reason_and_move_nothing():
+    run = _run(
+        [
+            {"at_s": 5.0, "setpoint": 1e6},
+            {"at_s": 6.0, "setpoint": -3.0},
+            {"at_s": 7.0, "law": "paper"},  # not among the allowed laws
+            {"at_s": 8.0, "engage": True},  # already engaged
+        ]
+    )
+    texts = [text for _, text in run.events]
+    assert sum(text.startswith("operator: refused setpoint") for text in texts) == 2
+    assert any("law 'paper' not allowed" in text for text in texts)
+    assert run.summary["bit_speed_mean"] == pytest.approx(8.0, rel=0.01)
+    command = run.ticks[:, 1]
+    safety = SafetySettings()
+    assert np.all(np.isfinite(command))
+    assert np.all((command >= safety.min_speed) & (command <= safety.max_speed))
+    assert np.max(np.abs(np.diff(command))) <= safety.max_acceleration * 0.01 + 1e-9
+
+
+def test_an_allowed_law_switch_is_bumpless():
+    data_actions = [{"at_s": 10.0, "law": "softspeed"}]
+    run = _run(data_actions)
+    # allowed only when the config lists it
+    assert any("not allowed" in text for _, text in run.events)
+    data = {
+        "scenario": {"omega0": 10.0, "duration_s": 40.0},
+        "law": {"mode": "product", "setpoint": 8.0},
+        "mwd": {"sample_rate_hz": 200.0, "latency_s": 0.05},
+        "loop": {"rate_hz": 100.0},
+        "operator": data_actions,
+    }
+    scenario = scenario_from_mapping(data, "switch")
+    scenario.controller.setdefault("operator", {})["laws"] = ["softspeed"]
+    run = run_virtual(scenario, "can")
+    texts = [text for _, text in run.events]
+    assert "operator: law softspeed" in texts
+    command = run.ticks[:, 1]
+    assert np.max(np.abs(np.diff(command))) <= RATE_LIMIT * 0.01 + 1e-9
+    assert run.summary["stick_slip"] is False
+
+
+@pytest.mark.parametrize(
+    "action",
+    [
+        {"at_s": 1.0},
+        {"at_s": 1.0, "setpoint": 5.0, "engage": True},
+        {"at_s": -1.0, "setpoint": 5.0},
+        {"at_s": math.inf, "setpoint": 5.0},
+        {"at_s": 1.0, "setpoint": "fast"},
+        {"at_s": 1.0, "engage": "yes"},
+    ],
+)
+def test_a_malformed_script_is_a_config_error(action):
+    with pytest.raises(SettingsError):
+        from_mapping(ControllerConfig, {"operator": {"script": [action]}})
+
+
+def test_a_script_out_of_time_order_is_a_config_error():
+    with pytest.raises(SettingsError, match="time order"):
+        from_mapping(
+            ControllerConfig,
+            {
+                "operator": {
+                    "script": [{"at_s": 5.0, "engage": False}, {"at_s": 1.0, "engage": True}]
+                }
+            },
+        )
+    assert OperatorAction(at_s=1.0, law="paper").describe() == "law paper"
