@@ -9,6 +9,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from controller.config import ControllerConfig, SafetySettings
 from controller.operator import OperatorAction
@@ -150,3 +152,42 @@ def test_a_script_out_of_time_order_is_a_config_error():
             },
         )
     assert OperatorAction(at_s=1.0, law="paper").describe() == "law paper"
+
+
+ACTIONS = st.one_of(
+    st.builds(
+        dict,
+        setpoint=st.one_of(
+            st.floats(allow_nan=True, allow_infinity=True), st.floats(-10, 200), st.just(5.0)
+        ),
+    ),
+    st.builds(dict, engage=st.booleans()),
+    st.builds(dict, law=st.sampled_from(["product", "paper", "softspeed", "stiff"])),
+)
+
+
+@settings(max_examples=8, deadline=None)
+@given(st.lists(st.tuples(st.floats(0.0, 14.0), ACTIONS), max_size=12))
+def test_any_operator_input_keeps_the_command_within_its_limits(script):
+    """Random actions (out of range, NaN, too fast one after another, racing an engage):
+    every command finite, inside the limiter's range, moving at most its rate a period."""
+    actions = [{"at_s": round(t, 2), **a} for t, a in sorted(script, key=lambda x: x[0])]
+    data = {
+        "scenario": {"omega0": 10.0, "duration_s": 15.0},
+        "law": {"mode": "product", "setpoint": 8.0},
+        "mwd": {"sample_rate_hz": 200.0, "latency_s": 0.05},
+        "loop": {"rate_hz": 100.0},
+        "operator": actions,
+    }
+    if any(not math.isfinite(a.get("setpoint", 0.0)) for a in actions):
+        with pytest.raises(SettingsError, match="finite"):  # a script is a config: refused
+            scenario_from_mapping(data, "fuzz")
+        return
+    scenario = scenario_from_mapping(data, "fuzz")
+    scenario.controller["operator"]["laws"] = ["softspeed", "stiff"]
+    run = run_virtual(scenario, "can")
+    command = run.ticks[:, 1]
+    safety = SafetySettings()
+    assert np.all(np.isfinite(command))
+    assert np.all((command >= safety.min_speed) & (command <= safety.max_speed))
+    assert np.max(np.abs(np.diff(command))) <= safety.max_acceleration * 0.01 + 1e-9
