@@ -72,15 +72,22 @@ def test_the_request_moves_at_the_operators_rate(scripted):
     assert 6.5 < np.mean(z[mid]) < 8.5
 
 
-def _run(actions, **law):
-    data = {
-        "scenario": {"omega0": 10.0, "duration_s": 20.0},
-        "law": {"mode": "product", "setpoint": 8.0, **law},
+def _data(actions, duration=20.0):
+    """A run engaged at 10 rad/s asked for 8, with these operator actions."""
+    return {
+        "scenario": {"omega0": 10.0, "duration_s": duration},
+        "law": {"mode": "product", "setpoint": 8.0},
         "mwd": {"sample_rate_hz": 200.0, "latency_s": 0.05},
         "loop": {"rate_hz": 100.0},
         "operator": actions,
     }
-    return run_virtual(scenario_from_mapping(data, "fuzz"), "can")
+
+
+def _run(actions, duration=20.0, laws=()):
+    scenario = scenario_from_mapping(_data(actions, duration), "operator")
+    if laws:
+        scenario.controller["operator"]["laws"] = list(laws)
+    return run_virtual(scenario, "can")
 
 
 def test_bad_actions_are_refused_with_a_reason_and_move_nothing():
@@ -108,16 +115,7 @@ def test_an_allowed_law_switch_is_bumpless():
     run = _run(data_actions)
     # allowed only when the config lists it
     assert any("not allowed" in text for _, text in run.events)
-    data = {
-        "scenario": {"omega0": 10.0, "duration_s": 40.0},
-        "law": {"mode": "product", "setpoint": 8.0},
-        "mwd": {"sample_rate_hz": 200.0, "latency_s": 0.05},
-        "loop": {"rate_hz": 100.0},
-        "operator": data_actions,
-    }
-    scenario = scenario_from_mapping(data, "switch")
-    scenario.controller.setdefault("operator", {})["laws"] = ["softspeed"]
-    run = run_virtual(scenario, "can")
+    run = _run(data_actions, duration=40.0, laws=["softspeed"])
     texts = [text for _, text in run.events]
     assert "operator: law softspeed" in texts
     command = run.ticks[:, 1]
@@ -172,20 +170,11 @@ def test_any_operator_input_keeps_the_command_within_its_limits(script):
     """Random actions (out of range, NaN, too fast one after another, racing an engage):
     every command finite, inside the limiter's range, moving at most its rate a period."""
     actions = [{"at_s": round(t, 2), **a} for t, a in sorted(script, key=lambda x: x[0])]
-    data = {
-        "scenario": {"omega0": 10.0, "duration_s": 15.0},
-        "law": {"mode": "product", "setpoint": 8.0},
-        "mwd": {"sample_rate_hz": 200.0, "latency_s": 0.05},
-        "loop": {"rate_hz": 100.0},
-        "operator": actions,
-    }
     if any(not math.isfinite(a.get("setpoint", 0.0)) for a in actions):
         with pytest.raises(SettingsError, match="finite"):  # a script is a config: refused
-            scenario_from_mapping(data, "fuzz")
+            scenario_from_mapping(_data(actions), "fuzz")
         return
-    scenario = scenario_from_mapping(data, "fuzz")
-    scenario.controller["operator"]["laws"] = ["softspeed", "stiff"]
-    run = run_virtual(scenario, "can")
+    run = _run(actions, duration=15.0, laws=["softspeed", "stiff"])
     command = run.ticks[:, 1]
     safety = SafetySettings()
     assert np.all(np.isfinite(command))

@@ -186,8 +186,12 @@ def test_a_law_that_gives_a_non_finite_command_latches_the_fallback():
     results = _run(core, 0, 2000, z=lambda t: 200.0)  # K1 (z - 10) overflows to inf
     assert all(math.isfinite(r.command) for r in results)
     assert all(0.0 <= r.command <= SafetySettings().max_speed for r in results)
-    latched = [e for r in results for e in r.events if "non-finite" in e]
+    latched = [
+        e for r in results for e in r.events if e.startswith("fallback") and "non-finite" in e
+    ]
     assert len(latched) == 1  # one event, no flood
+    faults = [e for r in results for e in r.events if e.startswith("state:")]
+    assert faults == ["state: engaging -> fault (the law gave a non-finite command (latched))"]
     assert results[-1].source == CommandSource.FALLBACK
     assert results[-1].command == pytest.approx(10.0)
 

@@ -55,7 +55,7 @@ def test_malformed_payloads_are_refused():
     with pytest.raises(WireError, match="version"):  # a version-1 command, without a writer
         TopDriveCommand.decode(struct.pack("<4sBqQdBIQ", b"SSCM", 1, 0, 0, 1.0, 0, 1, 1))
     with pytest.raises(WireError, match="source"):
-        TopDriveCommand.decode(struct.pack("<4sBqQdBIQ", b"SSCM", 2, 0, 0, 1.0, 6, 1, 1))
+        TopDriveCommand.decode(struct.pack("<4sBqQdBIQ", b"SSCM", 2, 0, 0, 1.0, 7, 1, 1))
     with pytest.raises(WireError, match="state"):
         TopDriveLease.decode(struct.pack("<4sBqIQBQ", b"SSLS", 1, 0, 1, 1, 3, 0))
 
