@@ -214,7 +214,6 @@ class TraceSink:
         self._retry_at = 0.0
         self._blocks: queue.Queue[tuple[list[str], np.ndarray, np.ndarray] | None] = queue.Queue()
         self._sender: threading.Thread | None = None
-        self._views: Sequence[tuple[str, Sequence[str]]] | None = None  # for rotated files
         self._labels: dict[str, str] = {}
         self.path = ""
         if path:
@@ -408,8 +407,8 @@ class TraceSink:
         except TraceFileError as exc:
             log.error("%s; still writing %s, next try in %g s", exc, self.path, self.rotate_s)
             return
-        if self._views is not None:  # each file opens alone with the run's layout
-            self.blueprint(self._views)
+        # the series keep their names in every file; the blueprint goes to the first only:
+        # the SDK keeps every blueprint stream it sends (0.75 MiB a rotation, measured)
         for path, label in self._labels.items():
             self._rec.log(path, self._rr.SeriesLines(names=label), static=True)
 
@@ -429,7 +428,6 @@ class TraceSink:
         the run's, :data:`controller.trace_layout.BLUEPRINT`)."""
         if self._rec is None:
             return
-        self._views = views
         import rerun.blueprint as rrb
 
         panels = [rrb.TimeSeriesView(name=title, contents=list(paths)) for title, paths in views]
