@@ -150,7 +150,6 @@ class ControllerCore:
         self.well = well
         self.law = law.build(safety, well)
         self.operator = operator or OperatorSettings()
-        self.setpoint = law.setpoint  # the request the law works to (ramped)
         self.setpoint_target = law.setpoint  # the operator's request
         self.disengaged = False  # handed back: the drive at the operator's speed
         self.disengaged_target = 0.0
@@ -217,6 +216,11 @@ class ControllerCore:
     @property
     def command(self) -> float:
         return self.limiter.command
+
+    @property
+    def setpoint(self) -> float:
+        """The request the law works to now (on its way to ``setpoint_target``)."""
+        return self.law.context.setpoint
 
     @property
     def engaged(self) -> bool:
@@ -391,9 +395,10 @@ class ControllerCore:
         if action.law is not None:
             if action.law == self.settings.mode:
                 return [f"operator: law {action.law} already in use"]
+            setpoint = self.setpoint
             self.settings = dataclasses.replace(self.settings, mode=action.law, tuning=None)
             self.law = self.settings.build(self.safety, self.well)
-            self.law.retarget(self.setpoint)
+            self.law.retarget(setpoint)
             self.law.hold(self.limiter.command)
             self.policy.engaged = False  # the new law engages bumplessly from the drive's speed
             return [f"operator: law {action.law}"]
@@ -412,10 +417,9 @@ class ControllerCore:
         if gap == 0.0:
             return
         step = self.operator.setpoint_rate_rad_s2 * dt
-        self.setpoint = (
+        self.law.retarget(
             self.setpoint_target if abs(gap) <= step else self.setpoint + math.copysign(step, gap)
         )
-        self.law.retarget(self.setpoint)
 
     def _track_state(self, source: int, fell_back: str, events: list[str]) -> None:
         """The driller's state of this period; a change is an event with its reason."""

@@ -114,15 +114,20 @@ def check_names(controllers: Sequence[str], cases: Sequence[str]) -> None:
             raise ValueError(f"--cases: unknown case {name!r}; known: {', '.join(CASES)}")
 
 
+def control_rate_hz(law: str) -> float:
+    """A law's control rate in the studies: the MWD's 200 Hz for a law on the bit speed,
+    the surface signals' 100 Hz for one on surface signals alone."""
+    return MWD_RATE_HZ if LAWS[law].reads_bit_speed else 1.0 / SURFACE_PERIOD_S
+
+
 def job_case(well: Well, job: Job) -> tuple[Well, Case]:
     """The plant's well and the run for one job (the law tuned on ``well``)."""
-    law = LAWS[job.controller]
     base = Case(
         omega0=ENGAGEMENT_SPEED,
         duration=DURATION_S,
         controller=job.controller,
         setpoint=job.setpoint,
-        rate_hz=MWD_RATE_HZ if law.reads_bit_speed else 1.0 / SURFACE_PERIOD_S,
+        rate_hz=control_rate_hz(job.controller),
         law_well=well,
         engine=job.engine,
     )

@@ -17,6 +17,7 @@ from hil.studies.metrics import (
     SETTLE_BAND,
     STICK_SLIP_MIN_FRACTION,
     STICK_SPEED_RAD_S,
+    trailing_window,
 )
 
 
@@ -30,10 +31,7 @@ class RunningMetrics:
         requested: float | None,
         window_s: float | None = None,
     ):
-        span = t_last - t_first
-        window = 0.5 * span if window_s is None else float(window_s)
-        if not (math.isfinite(window) and 0.0 < window <= span + 1e-12):
-            raise ValueError(f"window must lie in (0, {span:g}] s, got {window_s!r}")
+        window = trailing_window(np.array([t_first, t_last]), window_s)
         if requested is not None and not math.isfinite(requested):
             raise ValueError(f"requested bit speed must be finite, got {requested!r}")
         self.t_first = t_first

@@ -22,9 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from controller.laws import LAWS
 from controller.well import Well
-from hil.studies.compare import MWD_RATE_HZ, SURFACE_PERIOD_S
+from hil.studies.compare import control_rate_hz
 from hil.studies.metrics import run_metrics
 from hil.studies.simulate import OPEN_LOOP, Case, controller_names, simulate
 from hil.studies.study import finite_or_none
@@ -140,9 +139,7 @@ def cell_case(well: Well, spec: dict[str, Any], cell: dict[str, float]) -> tuple
         changes["weight_on_bit_n"] = cell["wob"]
     omega0 = cell.get("omega0", spec.get("omega0", 10.0))
     controller = spec["controller"]
-    rate_hz = None
-    if controller != OPEN_LOOP:
-        rate_hz = MWD_RATE_HZ if LAWS[controller].reads_bit_speed else 1.0 / SURFACE_PERIOD_S
+    rate_hz = None if controller == OPEN_LOOP else control_rate_hz(controller)
     case = Case(
         omega0=omega0,
         duration=spec["duration_s"],
