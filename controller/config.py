@@ -12,7 +12,9 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
+from controller.alarms import AlarmSettings
 from controller.clock_sync import ClockSyncSettings
+from controller.hmi.settings import HmiSettings
 from controller.laws import LAWS, KernelLaw, LawContext
 from controller.operator import OperatorSettings
 from controller.settings import (
@@ -26,6 +28,7 @@ from controller.settings import (
     require_cpus,
     require_in,
 )
+from controller.status import StatusSettings
 from controller.telemetry import TraceSettings
 from controller.transport.can import CanSettings
 from controller.transport.links import LINKS
@@ -259,3 +262,6 @@ class ControllerConfig:
     trace: TraceSettings = field(default_factory=TraceSettings)
     clock: ClockSyncSettings = field(default_factory=ClockSyncSettings)
     operator: OperatorSettings = field(default_factory=OperatorSettings)
+    status: StatusSettings = field(default_factory=StatusSettings)
+    alarms: AlarmSettings = field(default_factory=AlarmSettings)
+    hmi: HmiSettings = field(default_factory=HmiSettings)

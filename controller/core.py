@@ -154,6 +154,7 @@ class ControllerCore:
         self.disengaged = False  # handed back: the drive at the operator's speed
         self.disengaged_target = 0.0
         self.state = "engaging"
+        self.state_reason = "starting"
         self.observer: SurfaceObserver | None = None
         if law.sensing != "mwd":
             self.observer = SurfaceObserver(
@@ -438,7 +439,7 @@ class ControllerCore:
             state, why = "active", "feedback"
         if state != self.state:
             events.append(f"state: {self.state} -> {state} ({why})")
-            self.state = state
+            self.state, self.state_reason = state, why
 
     def _report_slow_start(self, value: DelayedValue, dt: float, events: list[str]) -> None:
         """One event when feedback has not engaged ``STARTUP_REPORT_S`` after the start."""

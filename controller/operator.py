@@ -5,8 +5,9 @@ of change), engage and hand back, the law in use, and a state a driller understa
 most this fast), ``min_setpoint_rad_s``/``max_setpoint_rad_s``, ``laws`` (the laws the
 operator may switch to; the configured one always), and ``script``: actions at given
 times (scenarios write them as ``[[operator]]`` tables), each with ``at_s`` and exactly one
-of ``setpoint``, ``engage`` or ``law``.  The same actions come one by one from a live
-operator interface.
+of ``setpoint``, ``engage``, ``law`` or ``acknowledge`` (an alarm's name, or ``all``).
+The same actions come one by one from the live operator interfaces (OPC UA, Zenoh, the
+web HMI) through an :class:`OperatorInbox`, which the control loop drains every period.
 
 States: ``standby`` (handed back: the drive holds or ramps to the operator's speed, the
 law does not command), ``engaging`` (waiting for a usable bit speed), ``active``
@@ -17,7 +18,11 @@ law does not command), ``engaging`` (waiting for a usable bit speed), ``active``
 from __future__ import annotations
 
 import math
+import threading
+import time
+from collections import deque
 from dataclasses import dataclass, field
+from typing import Any
 
 from controller.laws import LAWS
 from controller.settings import MAX_DURATION_S, MAX_SPEED_RAD_S, require, require_in
@@ -28,28 +33,49 @@ STATES = ("standby", "engaging", "active", "fallback", "fault")
 @dataclass(frozen=True)
 class OperatorAction:
     """One operator action at ``at_s`` [s from the run's start]: a new requested bit speed
-    [rad/s], engage (True) or hand back (False), or another law."""
+    [rad/s], engage (True) or hand back (False), another law, or the acknowledgement of
+    an alarm (its name, or ``all``)."""
 
     at_s: float = 0.0
     setpoint: float | None = None
     engage: bool | None = None
     law: str | None = None
+    acknowledge: str | None = None
 
     def __post_init__(self) -> None:
         require_in("operator.at_s", self.at_s, 0.0, MAX_DURATION_S)
-        given = [k for k in ("setpoint", "engage", "law") if getattr(self, k) is not None]
+        given = [k for k in ACTION_KEYS if getattr(self, k) is not None]
         require(
             len(given) == 1,
-            f"operator action at {self.at_s:g} s: exactly one of setpoint, engage, law "
+            f"operator action at {self.at_s:g} s: exactly one of {', '.join(ACTION_KEYS)} "
             f"(got {', '.join(given) or 'none'})",
         )
+        kinds: dict[str, type | tuple[type, ...]] = {
+            "setpoint": (int, float),
+            "engage": bool,
+            "law": str,
+            "acknowledge": str,
+        }
+        for key in given:
+            value = getattr(self, key)
+            boolean_as_number = key == "setpoint" and isinstance(value, bool)
+            require(
+                isinstance(value, kinds[key]) and not boolean_as_number,
+                f"operator.{key}: a {_KIND_NAMES[key]}, got {value!r}",
+            )
 
     def describe(self) -> str:
         if self.setpoint is not None:
             return f"setpoint {self.setpoint:g} rad/s"
         if self.engage is not None:
             return "engage" if self.engage else "hand back"
+        if self.acknowledge is not None:
+            return f"acknowledge {self.acknowledge}"
         return f"law {self.law}"
+
+
+ACTION_KEYS = ("setpoint", "engage", "law", "acknowledge")
+_KIND_NAMES = {"setpoint": "number", "engage": "boolean", "law": "string", "acknowledge": "string"}
 
 
 @dataclass(frozen=True)
@@ -100,4 +126,44 @@ class OperatorScript:
         while self.next < len(self.actions) and self.actions[self.next].at_s <= t_s + 1e-9:
             out.append(self.actions[self.next])
             self.next += 1
+        return out
+
+
+def action_from(payload: Any) -> OperatorAction:
+    """An action from a live interface's JSON object (``{"setpoint": 5.0}``, ...): exactly
+    one action key of the right type; anything else is a SettingsError."""
+    require(isinstance(payload, dict), f"an operator action is a JSON object, got {payload!r}")
+    unknown = sorted(set(payload) - set(ACTION_KEYS))
+    require(not unknown, f"operator action: unknown keys {unknown}; known: {list(ACTION_KEYS)}")
+    return OperatorAction(**payload)
+
+
+@dataclass(frozen=True)
+class Submitted:
+    action: OperatorAction
+    origin: str  # the interface and user, e.g. "opcua:driller"
+    at_ns: int  # time.monotonic_ns() when it was submitted
+
+
+class OperatorInbox:
+    """Actions from the live interfaces (their threads) to the control loop (its thread).
+
+    Bounded: a flood of writes keeps the newest ``capacity`` and counts what it dropped.
+    """
+
+    def __init__(self, capacity: int = 64):
+        self._lock = threading.Lock()
+        self._queue: deque[Submitted] = deque(maxlen=capacity)
+        self.dropped = 0
+
+    def submit(self, action: OperatorAction, origin: str) -> None:
+        with self._lock:
+            if len(self._queue) == self._queue.maxlen:
+                self.dropped += 1
+            self._queue.append(Submitted(action, origin, time.monotonic_ns()))
+
+    def drain(self) -> list[Submitted]:
+        with self._lock:
+            out = list(self._queue)
+            self._queue.clear()
         return out

@@ -11,16 +11,17 @@ import logging
 import math
 import time
 from collections import deque
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any, TypeVar
 
 from controller.clock_sync import ToolClock
 from controller.config import ControllerConfig
 from controller.core import ControllerCore, TickResult
-from controller.operator import OperatorScript
+from controller.operator import STATES, OperatorInbox, OperatorScript
 from controller.process.stats import LOOP_HISTOGRAM, DurationHistogram
 from controller.process.timebase import Timebase
 from controller.safety import RateLimit, SequenceCheck
+from controller.status import StatusMonitor
 from controller.telemetry import TraceSink
 from controller.transport.channel import Channel
 from controller.transport.links import ClockReading, mwd_link
@@ -50,6 +51,12 @@ TRACE_PATHS = (
     "controller/compute_ms",
 )
 SAMPLE_LATENCY_PATH = "controller/sample_latency_ms"
+STATUS_PATHS = (
+    "controller/ssi",
+    "controller/stick_fraction",
+    "controller/state",
+    "controller/alarms_active",
+)
 
 
 class ControllerRuntime:
@@ -79,6 +86,18 @@ class ControllerRuntime:
             operator=config.operator,
         )
         self.script = OperatorScript(config.operator.script)
+        self.inbox = OperatorInbox()  # actions from the live interfaces
+        self.monitor = StatusMonitor(
+            config.status, config.alarms, self.period_s, config.law.stick_threshold
+        )
+        self.status: dict[str, Any] = {}
+        self.status_listeners: list[Callable[[dict[str, Any]], None]] = []
+        self.operator_taken = 0
+        self.operator_refused = 0
+        self.operator_delay = DurationHistogram(resolution_s=1e-4, limit_s=10.0)
+        self.last_operator_event = ""
+        # more sources of operator actions, polled every period (their refusals as events)
+        self.operator_inputs: list[Callable[[], list[str]]] = []
         self.mwd = mwd
         self.link = mwd_link(config.mwd.transport)
         self.sequence = SequenceCheck(self.link.sequence_modulo)
@@ -96,6 +115,7 @@ class ControllerRuntime:
         self.trace = trace
         self.timebase = timebase or Timebase()
         self.series = trace.series(TRACE_PATHS)
+        self.status_series = trace.series(STATUS_PATHS)
         # per accepted sample: its latency, so that a review counts what the summary counts
         self.sample_series = trace.series((SAMPLE_LATENCY_PATH,))
         self.compute = DurationHistogram(*LOOP_HISTOGRAM)  # as traced
@@ -241,8 +261,7 @@ class ControllerRuntime:
         publish, trace."""
         started = time.perf_counter()
         self.probe_clock(now_ns)
-        for action in self.script.due((now_ns - self.timebase.origin_ns) * 1e-9):
-            self._events += self.core.apply(action)
+        self._take_operator_actions(now_ns)
         result = self.core.tick(now_ns)
         self._report_refusals()
         if self._events:
@@ -277,13 +296,76 @@ class ControllerRuntime:
                 compute * 1e3,
             ),
         )
+        self.monitor.observe(result.z_delayed, self.core.state, self.core.setpoint)
+        if self.monitor.due(self.ticks - 1):
+            result.events.extend(self._report_status(t_rel, now_ns, result))
         for text in result.events:
-            warn = ("fallback", "stall", "stick", "refused", "standby")
+            warn = ("fallback", "stall", "stick", "refused", "standby", "alarm raised")
             level = "WARN" if text.startswith(warn) else "INFO"
             self.trace.event(t_rel, text, level, path="controller/events")
             log.info("%s", text)
         self.last_result = result
         return result
+
+    def _take_operator_actions(self, now_ns: int) -> None:
+        """The script's actions that are due, then what the live interfaces sent."""
+        t_s = (now_ns - self.timebase.origin_ns) * 1e-9
+        for action in self.script.due(t_s):
+            self._events += self._apply(action, "script", t_s)
+        for poll in self.operator_inputs:
+            self._events += poll()
+        for submitted in self.inbox.drain():
+            self.operator_delay.add((time.monotonic_ns() - submitted.at_ns) * 1e-9)
+            self._events += self._apply(submitted.action, submitted.origin, t_s)
+
+    def _apply(self, action: Any, origin: str, t_s: float) -> list[str]:
+        if action.acknowledge is not None:
+            events = self.monitor.alarms.acknowledge(t_s, action.acknowledge, origin)
+        else:
+            events = self.core.apply(action)
+        if origin != "script":
+            events = [e.replace("operator:", f"operator ({origin}):", 1) for e in events]
+        refused = any("refused" in e for e in events)
+        self.operator_refused += refused
+        self.operator_taken += not refused
+        self.last_operator_event = events[-1] if events else ""
+        return events
+
+    def _report_status(self, t_rel: int, now_ns: int, result: TickResult) -> list[str]:
+        """The driller's status this status period: traced, handed to the listeners."""
+        clock = self.clock.summary(now_ns)
+        t_s = (now_ns - self.timebase.origin_ns) * 1e-9
+        status, events = self.monitor.report(
+            t_s, now_ns, self.core, result, clock, self.waiting_for_clock
+        )
+        status["operator"] = {
+            "taken": self.operator_taken,
+            "refused": self.operator_refused,
+            "last_event": self.last_operator_event,
+            "dropped": self.inbox.dropped,
+            "delay_ms_max": self.operator_delay.maximum * 1e3
+            if self.operator_delay.count
+            else None,
+        }
+        status["ticks"] = self.ticks
+        status["period_s"] = self.period_s
+        self.status = status
+        nan = math.nan
+        self.status_series.append(
+            t_rel,
+            (
+                nan if status["ssi"] is None else status["ssi"],
+                nan if status["stick_fraction"] is None else status["stick_fraction"],
+                float(STATES.index(self.core.state)),
+                float(status["alarms_active"]),
+            ),
+        )
+        for listener in self.status_listeners:
+            try:
+                listener(status)
+            except Exception:  # an HMI's failure must not stop the loop
+                log.exception("a status listener failed")
+        return events
 
     def _report_refusals(self) -> None:
         """An event when the count of refused inputs of a kind reaches 1, 10, 100, ...:
@@ -317,4 +399,15 @@ class ControllerRuntime:
             "mwd_waiting_for_clock": self.waiting_for_clock,
             "mwd_sequence": {"gaps": self.sequence.gaps, "reordered": self.sequence.reordered},
             "writer": {"id": self.writer, "epoch": self.epoch, "standby": self.core.standby},
+            "operator": {
+                "taken": self.operator_taken,
+                "refused": self.operator_refused,
+                "dropped": self.inbox.dropped,
+                "delay_ms": self.operator_delay.summary(),
+            },
+            "alarms": {
+                a.name: {"raised": a.raised_count, "state": a.state}
+                for a in self.monitor.alarms.alarms.values()
+            },
+            "state": self.core.state,
         }

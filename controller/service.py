@@ -21,15 +21,26 @@ from collections.abc import Sequence
 from typing import Any
 
 from controller.config import ControllerConfig
+from controller.hmi.board import StatusBoard
+from controller.hmi.thread import HmiError, HmiThread
+from controller.hmi.zenoh_operator import ZenohOperator
 from controller.process.clock import MonotonicClock
-from controller.process.entry import service_main
+from controller.process.entry import CONFIG_ERRORS, service_main
 from controller.process.fixed_rate import LoopTiming, run_fixed_rate
 from controller.process.lockstep import FollowerStats, follow
 from controller.process.resources import ServiceResources, write_stats
 from controller.process.timebase import Timebase
 from controller.runtime import ControllerRuntime
 from controller.transport.links import LinkEnds, mwd_link
-from controller.wire import KEY_CLOCK, KEY_COMMAND, KEY_LEASE, KEY_SURFACE, ClockTick
+from controller.wire import (
+    KEY_CLOCK,
+    KEY_COMMAND,
+    KEY_LEASE,
+    KEY_OPERATOR,
+    KEY_STATUS,
+    KEY_SURFACE,
+    ClockTick,
+)
 
 log = logging.getLogger("stickslip.controller")
 
@@ -57,6 +68,9 @@ def run(config: ControllerConfig, stop: threading.Event) -> dict[str, Any]:
         runtime = ControllerRuntime(
             config, mwd, surface, command, res.trace, timebase, downlink=probes, lease=lease
         )
+        hmi = _operator_interfaces(config, runtime, res)
+        if hmi is not None:
+            res.track(hmi)  # stopped with the channels
         if lockstep:
             clock = res.channel(KEY_CLOCK, publish=False, subscribe=True)
             res.ready(f"{loop.mode} at {loop.rate_hz:g} Hz")
@@ -78,6 +92,29 @@ def run(config: ControllerConfig, stop: threading.Event) -> dict[str, Any]:
         stats["malformed"] = runtime.malformed + follower.malformed
     write_stats(config.trace.stats_path, stats)
     return stats
+
+
+def _operator_interfaces(
+    config: ControllerConfig, runtime: ControllerRuntime, res: ServiceResources
+) -> HmiThread | None:
+    """The status board, the operator keys on Zenoh, and the HMI servers ``[hmi]`` asks for."""
+    board = StatusBoard(runtime.inbox, config.operator, config.law.mode)
+    runtime.status_listeners.append(board.post)
+    zenoh_operator = ZenohOperator(
+        res.channel(KEY_OPERATOR, publish=False, subscribe=True),
+        res.channel(KEY_STATUS, publish=True, subscribe=False),
+        board,
+    )
+    runtime.status_listeners.append(zenoh_operator.publish)
+    runtime.operator_inputs.append(zenoh_operator.poll)
+    if not (config.hmi.opcua or config.hmi.web):
+        return None
+    hmi = HmiThread(config.hmi, board, config.status.rate_hz).start()
+    served = [f"OPC UA {config.hmi.opcua_endpoint}"] if config.hmi.opcua else []
+    if config.hmi.web:
+        served.append(f"web http://{config.hmi.web_host}:{config.hmi.web_port}/")
+    log.info("HMI: %s", ", ".join(served))
+    return hmi
 
 
 def _realtime(
@@ -140,7 +177,8 @@ def _lockstep(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    return service_main("stickslip-controller", __doc__, ControllerConfig, run, argv)
+    errors = (*CONFIG_ERRORS, HmiError)
+    return service_main("stickslip-controller", __doc__, ControllerConfig, run, argv, errors)
 
 
 if __name__ == "__main__":

@@ -25,6 +25,8 @@ KEY_SURFACE = f"{KEY_PREFIX}/rig/surface"  # SurfaceSample
 KEY_COMMAND = f"{KEY_PREFIX}/rig/top_drive/command"  # TopDriveCommand
 KEY_LEASE = f"{KEY_PREFIX}/rig/top_drive/lease"  # TopDriveLease, the drive's writer
 KEY_CLOCK = f"{KEY_PREFIX}/sim/clock"  # ClockTick (lockstep only)
+KEY_OPERATOR = f"{KEY_PREFIX}/operator/action"  # an HMI's action, JSON (controller.operator)
+KEY_STATUS = f"{KEY_PREFIX}/operator/status"  # the controller's status, JSON (controller.status)
 
 CAN_ID_BIT_SPEED = 0x101
 CAN_ID_LOADS = 0x102

@@ -304,6 +304,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     q.add_argument("--duration", type=finite_float, default=None, help="override [s]")
     q.add_argument("--out", type=Path, default=Path("runs/hil"), help="run directory")
+    q.add_argument(
+        "--hmi",
+        action="store_true",
+        help="serve the driller's interfaces on loopback: OPC UA on port 4840, the web HMI on "
+        "http://127.0.0.1:8580/ (user driller, a password printed at start)",
+    )
+    q.add_argument("--hmi-users", type=Path, default=None, help="the HMI's users file (with --hmi)")
     q = hil_sub.add_parser("scenarios", help="list the built-in scenarios, a line each")
     q.add_argument("--json", action="store_true", help="print JSON instead of text")
 

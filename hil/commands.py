@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -149,7 +150,18 @@ def _run_hil_command(args: argparse.Namespace) -> Any:
     from hil.harness.session import run_hil
 
     scenario = load_scenario(args.scenario)
-    return run_hil(scenario, args.transport, args.out, args.mode, args.duration, progress=True)
+    overrides = None
+    if args.hmi:
+        from hil.harness.hmi import bench_hmi
+
+        overrides, hmi = bench_hmi(args.out, users_file=args.hmi_users)
+        login = f"user {hmi.user}, password {hmi.password}" if hmi.password else "your users"
+        print(
+            f"stickslip hil: OPC UA {hmi.opcua_url}, web HMI {hmi.web_url} ({login})",
+            file=sys.stderr,
+            flush=True,
+        )
+    return run_hil(scenario, args.transport, args.out, args.mode, args.duration, True, overrides)
 
 
 def _run_review(args: argparse.Namespace) -> None:

@@ -383,11 +383,12 @@ def run_hil(
     mode: str | None = None,
     duration: float | None = None,
     progress: bool = False,
+    overrides: dict[str, dict[str, dict[str, Any]]] | None = None,
 ) -> dict[str, Any]:
     """Run one scenario with real processes; returns (and writes) the summary.  Ctrl-C
     stops the services cleanly, writes the summary of what ran (``"interrupted": true``)
     and goes on up as KeyboardInterrupt."""
-    with HilSession(scenario, transport, out, mode, duration) as session:
+    with HilSession(scenario, transport, out, mode, duration, overrides) as session:
         try:
             session.wait_until_done(progress)
         except KeyboardInterrupt:  # stop the services cleanly and keep what they wrote

@@ -1,0 +1,58 @@
+"""The status board between the control loop and the HMI servers.
+
+The loop posts its status every status period (:mod:`controller.status`); the servers
+read the newest one, and hand the driller's writes to the loop's
+:class:`~controller.operator.OperatorInbox` once :meth:`StatusBoard.submit` has checked
+them against the operator settings (a refused write is answered at once, never queued).
+Alarm changes are kept as a numbered log so that each server sends every change once.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections import deque
+from typing import Any
+
+from controller.operator import OperatorAction, OperatorInbox, OperatorSettings, refusal
+
+ALARM_LOG = 256
+
+
+class StatusBoard:
+    def __init__(self, inbox: OperatorInbox, operator: OperatorSettings, law: str):
+        self.inbox = inbox
+        self.operator = operator
+        self._lock = threading.Lock()
+        self._status: dict[str, Any] = {"state": "engaging", "law": law, "alarms": []}
+        self._alarm_states: dict[str, str] = {}
+        self.alarm_log: deque[tuple[int, dict[str, Any]]] = deque(maxlen=ALARM_LOG)
+        self._alarm_seq = 0
+        self.version = 0
+
+    def post(self, status: dict[str, Any]) -> None:
+        """The loop's newest status (called from the control thread)."""
+        with self._lock:
+            self._status = status
+            self.version += 1
+            shown = {a["name"]: a for a in status.get("alarms", [])}
+            for name in set(shown) | set(self._alarm_states):
+                alarm = shown.get(name, {"name": name, "state": "normal", "active": False})
+                if self._alarm_states.get(name, "normal") != alarm["state"]:
+                    self._alarm_seq += 1
+                    self.alarm_log.append((self._alarm_seq, dict(alarm)))
+                    self._alarm_states[name] = alarm["state"]
+
+    def status(self) -> dict[str, Any]:
+        with self._lock:
+            return self._status
+
+    def alarm_changes(self, after: int) -> list[tuple[int, dict[str, Any]]]:
+        with self._lock:
+            return [(seq, a) for seq, a in self.alarm_log if seq > after]
+
+    def submit(self, action: OperatorAction, origin: str) -> str | None:
+        """Queue the action for the loop, or say why it is refused."""
+        why = refusal(action, self.operator, str(self.status().get("law", "")))
+        if why is None:
+            self.inbox.submit(action, origin)
+        return why

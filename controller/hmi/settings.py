@@ -1,0 +1,99 @@
+"""``[hmi]``: where the rig's HMI and a bench browser reach the controller.
+
+* ``opcua`` / ``web``: serve OPC UA (:mod:`controller.hmi.opcua_server`) and the web HMI
+  (:mod:`controller.hmi.web`); both off unless asked for;
+* ``opcua_endpoint`` (default ``opc.tcp://127.0.0.1:4840/stickslip/``), ``web_host`` and
+  ``web_port`` (127.0.0.1:8580): loopback unless ``allow_remote = true``, and never the
+  wildcard address;
+* ``opcua_security``: ``none`` (loopback bench) or ``sign_encrypt`` (Basic256Sha256, the
+  rig's: ``opcua_certificate``, ``opcua_private_key``, and the client certificates the
+  server trusts, ``opcua_trusted_clients``); an endpoint off loopback needs
+  ``sign_encrypt``;
+* ``users_file``: the users who may write (:mod:`controller.hmi.users`); without one
+  nobody can, and anonymous clients only ever read;
+* ``units``: ``rad/s`` or ``rpm``, the unit the driller reads and writes speeds in;
+* ``web_certificate`` / ``web_private_key``: serve the web HMI over HTTPS (a tablet on the
+  rig network); required with ``allow_remote``.
+"""
+
+from __future__ import annotations
+
+import ipaddress
+import math
+from dataclasses import dataclass, field
+from urllib.parse import urlparse
+
+from controller.settings import SettingsError, require, require_in
+
+UNITS = {"rad/s": 1.0, "rpm": 60.0 / (2.0 * math.pi)}  # factor from rad/s to the unit
+SECURITY = ("none", "sign_encrypt")
+WILDCARDS = ("0.0.0.0", "::", "")
+
+
+def _loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+@dataclass(frozen=True)
+class HmiSettings:
+    opcua: bool = False
+    web: bool = False
+    opcua_endpoint: str = "opc.tcp://127.0.0.1:4840/stickslip/"
+    opcua_security: str = "none"
+    opcua_certificate: str = ""
+    opcua_private_key: str = ""
+    opcua_trusted_clients: list[str] = field(default_factory=list)
+    web_host: str = "127.0.0.1"
+    web_port: int = 8580
+    web_certificate: str = ""
+    web_private_key: str = ""
+    users_file: str = ""
+    units: str = "rad/s"
+    allow_remote: bool = False
+
+    def __post_init__(self) -> None:
+        require(self.units in UNITS, f"hmi.units: one of {list(UNITS)}, got {self.units!r}")
+        require(
+            self.opcua_security in SECURITY,
+            f"hmi.opcua_security: one of {list(SECURITY)}, got {self.opcua_security!r}",
+        )
+        url = urlparse(self.opcua_endpoint)
+        require(
+            url.scheme == "opc.tcp" and url.hostname is not None,
+            f"hmi.opcua_endpoint: opc.tcp://HOST:PORT/PATH, got {self.opcua_endpoint!r}",
+        )
+        try:
+            port = url.port
+        except ValueError as exc:
+            raise SettingsError(f"hmi.opcua_endpoint: {exc}") from None
+        require(port is not None, f"hmi.opcua_endpoint: give a port, got {self.opcua_endpoint!r}")
+        require_in("hmi.web_port", self.web_port, 1, 65535)
+        for name, host in (("opcua_endpoint", url.hostname or ""), ("web_host", self.web_host)):
+            require(host not in WILDCARDS, f"hmi.{name}: not the wildcard address {host!r}")
+            require(
+                _loopback(host) or self.allow_remote,
+                f"hmi.{name}: {host!r} is not loopback; set hmi.allow_remote = true on a rig",
+            )
+        if self.opcua_security == "sign_encrypt" or not _loopback(url.hostname or ""):
+            require(
+                self.opcua_security == "sign_encrypt",
+                "hmi.opcua_security: an endpoint off loopback needs sign_encrypt",
+            )
+            require(
+                bool(self.opcua_certificate and self.opcua_private_key),
+                "hmi.opcua_security = sign_encrypt needs opcua_certificate and opcua_private_key",
+            )
+        if not _loopback(self.web_host):
+            require(
+                bool(self.web_certificate and self.web_private_key),
+                "hmi.web_host off loopback needs web_certificate and web_private_key (HTTPS)",
+            )
+
+    @property
+    def unit_factor(self) -> float:
+        return UNITS[self.units]
