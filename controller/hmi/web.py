@@ -137,7 +137,7 @@ class WebHmi:
         except ConnectionResetError:  # the browser went away
             pass
         finally:
-            self.streams.discard(task)  # type: ignore[arg-type]
+            self.streams.discard(task)
         return response
 
     def _user(self, request: web.Request) -> User | None:
