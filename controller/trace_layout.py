@@ -29,7 +29,17 @@ ENTITIES: dict[str, tuple[str, str]] = {
     "controller/lateness_ms": ("loop tick's lateness against its deadline", "ms"),
     "controller/compute_ms": ("control computation time of the tick", "ms"),
     "controller/sample_latency_ms": ("latency of each accepted sample", "ms"),
-    "controller/events": ("controller events (fallback, stick, clock, refusals)", "text"),
+    "controller/ssi": ("stick-slip severity over the status window (controller.status)", "-"),
+    "controller/stick_fraction": ("share of the status window with the bit stuck", "-"),
+    "controller/state": (
+        "driller's state: 0 standby, 1 engaging, 2 active, 3 fallback, 4 fault",
+        "-",
+    ),
+    "controller/alarms_active": ("alarms active (controller.alarms)", "-"),
+    "controller/events": (
+        "controller events (fallback, stick, clock, refusals, operator, alarms)",
+        "text",
+    ),
     "plant/events": ("plant events (lease, deadman, faults)", "text"),
 }
 
@@ -40,6 +50,10 @@ BLUEPRINT: tuple[tuple[str, tuple[str, ...]], ...] = (
     ),
     ("Torque on bit and surface torque [N m]", ("plant/torque_on_bit", "plant/surface_torque")),
     ("Axial y [m]", ("plant/axial_y",)),
+    (
+        "Stick-slip severity, state and alarms",
+        ("controller/ssi", "controller/stick_fraction", "controller/state", "controller/alarms_active"),
+    ),
     ("Timing [ms]", ("controller/latency_ms", "controller/lateness_ms", "controller/compute_ms")),
 )
 

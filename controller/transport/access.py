@@ -4,7 +4,10 @@ into the router's access-control policy (Zenoh 1.x ``access_control``).
 Default deny.  The router admits, from a client whose certificate (signed by the rig's
 CA, checked by mutual TLS) carries one of the role's common names:
 
-* ``controllers``: put the top-drive command and the MWD clock probes;
+* ``controllers``: put the top-drive command, the MWD clock probes and the operator
+  status;
+* ``operators`` (the rig's HMI): put operator actions (setpoint, engage, law,
+  acknowledge), which only the controller reads;
 * ``plants`` (the plant emulator, or the top-drive and MWD gateway on a rig): put the
   measurements, the surface signals, the drive's lease and the lockstep clock;
 * every role, ``readers`` too (an HMI, a review station): subscribe to ``stickslip/**``
@@ -27,11 +30,14 @@ from controller.wire import (
     KEY_LEASE,
     KEY_MWD,
     KEY_MWD_PROBE,
+    KEY_OPERATOR,
     KEY_PREFIX,
+    KEY_STATUS,
     KEY_SURFACE,
 )
 
-CONTROLLER_KEYS = (KEY_COMMAND, KEY_MWD_PROBE)
+CONTROLLER_KEYS = (KEY_COMMAND, KEY_MWD_PROBE, KEY_STATUS)
+OPERATOR_KEYS = (KEY_OPERATOR,)
 PLANT_KEYS = (KEY_MWD, KEY_SURFACE, KEY_LEASE, KEY_CLOCK)
 EVERYTHING = f"{KEY_PREFIX}/**"
 
@@ -43,10 +49,16 @@ class AccessSettings:
     enabled: bool = True
     controllers: list[str] = field(default_factory=lambda: ["controller"])
     plants: list[str] = field(default_factory=lambda: ["plant"])
-    readers: list[str] = field(default_factory=lambda: ["hmi"])
+    operators: list[str] = field(default_factory=lambda: ["hmi"])
+    readers: list[str] = field(default_factory=lambda: ["review"])
 
     def __post_init__(self) -> None:
-        roles = {"controllers": self.controllers, "plants": self.plants, "readers": self.readers}
+        roles = {
+            "controllers": self.controllers,
+            "plants": self.plants,
+            "operators": self.operators,
+            "readers": self.readers,
+        }
         seen: dict[str, str] = {}
         for role, names in roles.items():
             for name in names:
@@ -63,11 +75,16 @@ def access_control(settings: AccessSettings) -> dict[str, Any]:
     rules = [
         _rule("controllers-put", ["put"], ["ingress"], CONTROLLER_KEYS),
         _rule("plants-put", ["put"], ["ingress"], PLANT_KEYS),
+        _rule("operators-put", ["put"], ["ingress"], OPERATOR_KEYS),
         _rule("subscribe", ["declare_subscriber"], ["ingress", "egress"], (EVERYTHING,)),
         _rule("deliver", ["put"], ["egress"], (EVERYTHING,)),
     ]
-    roles = {"controllers": settings.controllers, "plants": settings.plants}
-    roles["readers"] = settings.readers
+    roles = {
+        "controllers": settings.controllers,
+        "plants": settings.plants,
+        "operators": settings.operators,
+        "readers": settings.readers,
+    }
     # a subject without common names would match every client: roles left empty are left out
     subjects: list[dict[str, Any]] = [
         {"id": r, "cert_common_names": list(n)} for r, n in roles.items() if n
@@ -76,7 +93,11 @@ def access_control(settings: AccessSettings) -> dict[str, Any]:
     everyone = sorted(present)
     policies: list[dict[str, Any]] = [
         {"id": f"{role}-publish", "rules": [rule], "subjects": [role]}
-        for role, rule in (("controllers", "controllers-put"), ("plants", "plants-put"))
+        for role, rule in (
+            ("controllers", "controllers-put"),
+            ("plants", "plants-put"),
+            ("operators", "operators-put"),
+        )
         if role in present
     ]
     if everyone:

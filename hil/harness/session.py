@@ -446,6 +446,9 @@ def summarize_run(
             "sync_timeouts",
             "ticks",
             "trace",
+            "operator",
+            "alarms",
+            "state",
         )
     }
     summary["plant"] = plant

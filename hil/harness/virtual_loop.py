@@ -34,6 +34,7 @@ class VirtualRun:
     plant: PlantEmulator
     events: list[tuple[float, str]]  # (t [s], text): what the controller said, in order
     ticks: np.ndarray  # per tick: t [s], command, z_delayed, zdot_delayed, source, z's t [s]
+    statuses: list[dict[str, Any]]  # the driller's status, every status period
 
 
 def run_virtual(
@@ -41,8 +42,10 @@ def run_virtual(
     transport: str = "can",
     overrides: dict[str, dict[str, Any]] | None = None,
     tamper: Any = None,
+    operator: Any = None,
 ) -> VirtualRun:
-    """Run ``scenario``; ``tamper(t_ns, mwd_channel)`` may inject raw items each tick."""
+    """Run ``scenario``; ``tamper(t_ns, mwd_channel)`` may inject raw items each tick, and
+    ``operator(t_ns, inbox)`` submit live actions (as the HMIs do) before each step."""
     overrides = overrides or {}
     unknown = set(overrides) - set(PLANT_SECTIONS) - set(CONTROLLER_SECTIONS)
     if unknown:
@@ -54,7 +57,8 @@ def run_virtual(
 
     plant_cfg = scenario.plant_config(merge_sections(sections(PLANT_SECTIONS), link))
     ctl_cfg = scenario.controller_config({**sections(CONTROLLER_SECTIONS), **link})
-    return run_in_process(plant_cfg, ctl_cfg, load_well(plant_cfg.scenario.well or None), tamper)
+    well = load_well(plant_cfg.scenario.well or None)
+    return run_in_process(plant_cfg, ctl_cfg, well, tamper, operator=operator)
 
 
 def run_in_process(
@@ -63,6 +67,7 @@ def run_in_process(
     well: Well,
     tamper: Any = None,
     law_well: Well | None = None,
+    operator: Any = None,
 ) -> VirtualRun:
     """The plant and the controller runtime over in-memory channels, lockstep at the
     controller's rate (the ClockTick handshake reduced to direct calls, in its order).
@@ -88,6 +93,8 @@ def run_in_process(
         downlink=downlink,
         lease=lease,
     )
+    statuses: list[dict[str, Any]] = []
+    runtime.status_listeners.append(statuses.append)
     period_ns = round(1e9 / ctl_cfg.loop.rate_hz)
     end_ns = int(plant_cfg.scenario.duration_s * 1e9)
     t_ns, seq = 0, 0
@@ -100,6 +107,8 @@ def run_in_process(
         plant.publish_lease()
         if tamper is not None:
             tamper(t_ns, mwd_wire)
+        if operator is not None:
+            operator(t_ns, runtime.inbox)
         runtime.poll_inputs(t_ns)
         result = runtime.step(t_ns, seq)
         events.extend((t_ns * 1e-9, text) for text in result.events)
@@ -136,4 +145,4 @@ def run_in_process(
             ctl_cfg.operator.script,
             ctl_cfg.law.setpoint,
         )
-    return VirtualRun(records, summary, runtime, plant, events, ticks_array)
+    return VirtualRun(records, summary, runtime, plant, events, ticks_array, statuses)

@@ -14,7 +14,7 @@ import pytest
 from controller.settings import SettingsError
 from controller.transport.channel import TransportConfigError
 from controller.transport.zenoh import TlsSettings, ZenohSession, ZenohSettings
-from controller.wire import KEY_COMMAND, KEY_SURFACE, TopDriveCommand
+from controller.wire import KEY_COMMAND, KEY_OPERATOR, KEY_STATUS, KEY_SURFACE, TopDriveCommand
 from hil.harness.scenario import scenario_from_mapping
 from hil.harness.session import HilSession
 
@@ -86,6 +86,40 @@ def test_the_closed_loop_runs_through_the_router_and_only_the_controller_command
     assert summary["stick_slip"] is False
     stats = json.loads((tmp_path / "controller_stats.json").read_text())
     assert stats["accepted"] > 1000  # the MWD samples came through the router
+
+
+def test_only_the_hmi_identity_commands_the_operator_model_over_the_router(tmp_path):
+    with HilSession(_scenario(), "zenoh", tmp_path, secure=True) as run:
+        time.sleep(3.0)
+        hmi, plant = _client(run, "hmi"), _client(run, "plant")
+        status = hmi.channel(KEY_STATUS, publish=False, subscribe=True)
+        ours = hmi.channel(KEY_OPERATOR, publish=True, subscribe=False)
+        theirs = plant.channel(KEY_OPERATOR, publish=True, subscribe=False)
+        time.sleep(0.5)
+        theirs.send(json.dumps({"setpoint": 9.0}).encode())  # the router drops it
+        theirs.send(json.dumps({"engage": False}).encode())
+        ours.send(json.dumps({"setpoint": 6.0}).encode())
+        ours.send(b"{not json")  # reaches the controller: refused there, counted
+        shown = None
+        deadline = time.monotonic() + 5.0
+        while time.monotonic() < deadline:
+            payload = status.recv(0.5)
+            if payload is not None and json.loads(payload)["setpoint_request"] == 6.0:
+                shown = json.loads(payload)
+                break
+        for channel in (status, ours, theirs):
+            channel.close()
+        hmi.close()
+        plant.close()
+        time.sleep(1.0)
+        run.finish()
+    assert shown is not None and shown["engaged"] is True and shown["state"] == "active"
+    stats = json.loads((tmp_path / "controller_stats.json").read_text())
+    assert stats["operator"]["taken"] == 1 and stats["operator"]["refused"] == 0
+    log = (tmp_path / "controller.log").read_text()
+    assert "operator (zenoh): setpoint 6 rad/s" in log
+    assert "refused a malformed action" in log
+    assert "setpoint 9" not in log and "hand back" not in log
 
 
 def test_remote_endpoints_need_mutual_tls_and_no_wildcard(tmp_path):

@@ -23,23 +23,25 @@ def _grants(policy):
     return out
 
 
-def test_only_the_controller_may_put_the_command_and_only_the_plant_the_measurements():
+def test_only_the_controller_may_put_the_command_the_plant_the_measurements_the_hmi_actions():
     policy = access_control(AccessSettings())
     assert policy["default_permission"] == "deny" and policy["enabled"] is True
     puts = {(n, k) for n, m, f, k in _grants(policy) if m == "put" and f == "ingress"}
     assert puts == {
         ("controller", "stickslip/rig/top_drive/command"),
         ("controller", "stickslip/mwd/probe"),
+        ("controller", "stickslip/operator/status"),
+        ("hmi", "stickslip/operator/action"),
         ("plant", "stickslip/mwd/bit"),
         ("plant", "stickslip/rig/surface"),
         ("plant", "stickslip/rig/top_drive/lease"),
         ("plant", "stickslip/sim/clock"),
     }
-    readers = {(n, m, f) for n, m, f, k in _grants(policy) if n == "hmi"}
+    readers = {(n, m, f) for n, m, f, k in _grants(policy) if n == "review"}
     assert readers == {
-        ("hmi", "declare_subscriber", "ingress"),
-        ("hmi", "declare_subscriber", "egress"),
-        ("hmi", "put", "egress"),  # what the router delivers to it
+        ("review", "declare_subscriber", "ingress"),
+        ("review", "declare_subscriber", "egress"),
+        ("review", "put", "egress"),  # what the router delivers to it
     }
 
 
