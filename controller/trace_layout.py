@@ -52,7 +52,12 @@ BLUEPRINT: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("Axial y [m]", ("plant/axial_y",)),
     (
         "Stick-slip severity, state and alarms",
-        ("controller/ssi", "controller/stick_fraction", "controller/state", "controller/alarms_active"),
+        (
+            "controller/ssi",
+            "controller/stick_fraction",
+            "controller/state",
+            "controller/alarms_active",
+        ),
     ),
     ("Timing [ms]", ("controller/latency_ms", "controller/lateness_ms", "controller/compute_ms")),
 )

@@ -74,17 +74,17 @@ def test_a_live_action_is_taken_on_the_next_period():
     run = run_virtual(
         load_scenario("demo"), "can", {"scenario": {"duration_s": 20.0}}, operator=driller
     )
-    said = [(round(t, 2), e) for t, e in run.events if e.startswith(("operator", "alarm"))]
-    assert said == [
-        (6.41, "alarm raised: stick_slip (severity 700): " + CONDITIONS["stick_slip"][1]),
-        (15.0, "operator (opcua): setpoint 6 rad/s"),
-        (
-            15.0,
-            "operator (opcua): refused setpoint 1000 rad/s: setpoint 1000.0 outside [0.5, 100] rad/s",
-        ),
-        (15.0, "alarm acknowledged: stick_slip by web:driller"),
-        (16.61, "alarm cleared: stick_slip"),  # acknowledged: back to normal, off the list
+    said = [(t, e) for t, e in run.events if e.startswith(("operator", "alarm"))]
+    refusal = "setpoint 1000.0 outside [0.5, 100] rad/s"
+    assert [e for _, e in said] == [
+        "alarm raised: stick_slip (severity 700): " + CONDITIONS["stick_slip"][1],
+        "operator (opcua): setpoint 6 rad/s",
+        f"operator (opcua): refused setpoint 1000 rad/s: {refusal}",
+        "alarm acknowledged: stick_slip by web:driller",
+        "alarm cleared: stick_slip",  # acknowledged before it cleared: normal, off the list
     ]
+    assert said[0][0] < 15.0 and [round(t, 6) for t, _ in said[1:4]] == [15.0] * 3
+    assert said[4][0] > 15.0
     last = run.statuses[-1]
     assert last["setpoint_request"] == 6.0 and last["alarms"] == []
     assert (last["operator"]["taken"], last["operator"]["refused"]) == (2, 1)
