@@ -125,6 +125,12 @@ class UsersManager:
         return User(role=UserRole.User if user.may_write else UserRole.Anonymous, name=user.name)
 
 
+def _encoding(path: str) -> str:
+    """PEM or DER, by the file's content (a ``.key`` or ``.crt`` says neither)."""
+    with open(path, "rb") as file:
+        return "pem" if file.read(11) == b"-----BEGIN " else "der"
+
+
 def _number(value: Any) -> float:
     return math.nan if value is None else float(value)
 
@@ -153,8 +159,9 @@ class OpcUaServer:
         await server.set_application_uri(APPLICATION_URI)
         ruleset = OperatorRuleset()
         if s.opcua_security == "sign_encrypt":
-            await server.load_certificate(s.opcua_certificate)
-            await server.load_private_key(s.opcua_private_key)
+            await server.load_certificate(s.opcua_certificate, _encoding(s.opcua_certificate))
+            key = s.opcua_private_key
+            await server.load_private_key(key, format=_encoding(key))
             policies = [ua.SecurityPolicyType.Basic256Sha256_SignAndEncrypt]
             trust = TrustStore([Path(p) for p in s.opcua_trusted_clients], [])
             await trust.load()

@@ -2,8 +2,9 @@
 
 Sections ``[scenario]`` (omega0, duration_s, disturbance, seed, well), ``[mwd]``
 (with its ``profile``), ``[faults]``, ``[actuator]``, ``[top_drive]``, ``[surface]`` and
-``[gateway]`` go to the plant; ``[law]`` (with ``sensing``), ``[safety]`` and ``[clock]``
-to the controller;
+``[gateway]`` go to the plant; ``[law]`` (with ``sensing``), ``[safety]``, ``[clock]``,
+``[status]`` and ``[alarms]`` to the controller, and ``[[operator]]`` tables (the driller's
+actions) to its ``operator.script``;
 ``[loop]`` holds ``rate_hz`` (both sides' control period) and ``mode``.
 Ports, paths and the transport are the harness's to fill in.  Built-in scenarios live in
 ``hil/harness/scenarios/`` and are named by file stem; the first line of each, a comment,
@@ -24,7 +25,7 @@ from hil.harness.library import builtin_folder, builtin_scenarios
 from plant_emulator.config import PlantConfig
 
 PLANT_SECTIONS = ("scenario", "mwd", "faults", "actuator", "top_drive", "surface", "gateway")
-CONTROLLER_SECTIONS = ("law", "safety", "clock")
+CONTROLLER_SECTIONS = ("law", "safety", "clock", "status", "alarms")
 
 
 @dataclass(frozen=True)

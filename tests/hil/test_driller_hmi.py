@@ -1,0 +1,175 @@
+"""The driller's interfaces on the real services, paced by the wall clock: an OPC UA write
+(ours, asyncua, and an independent client, o6 on open62541) takes effect within two
+control periods and is refused without credentials; the web HMI in a real headless
+Chromium shows the new value within 0.5 s, logs in, hands the drive back and engages
+it again, and no command steps beyond the limiter's rate at any action."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+from asyncua import Client, ua
+from asyncua.ua.uaerrors import BadUserAccessDenied
+
+from hil.harness.browser import headless_chromium
+from hil.harness.hmi import bench_hmi
+from hil.harness.scenario import load_scenario
+from hil.harness.session import HilSession, free_port
+from hil.review.rrd import read_rrd
+
+PERIOD_S = 0.01  # realtime_demo: 100 Hz
+RATE_LIMIT = 60.0  # safety.command_rate_limit's default [rad/s^2]
+O6_CLIENT = Path(__file__).with_name("o6_client.py")
+NS = "urn:stickslip:controller"
+
+
+@pytest.fixture(scope="module")
+def rig(tmp_path_factory):
+    out = tmp_path_factory.mktemp("driller_hmi")
+    overrides, hmi = bench_hmi(out, free_port(), free_port(), password="bench-only")
+    session = HilSession(load_scenario("realtime_demo"), "zenoh", out, duration=90.0, overrides=overrides)
+    with session:
+        time.sleep(4.0)  # engaged and settling
+        yield session, hmi
+    # the last test finishes the session; this closes whatever is left
+
+
+def _status(hmi):
+    with urllib.request.urlopen(hmi.web_url + "api/status", timeout=5) as response:
+        return json.load(response)
+
+
+def _wait_status(hmi, test, timeout=5.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        status = _status(hmi)
+        if test(status):
+            return status
+        time.sleep(0.02)
+    raise AssertionError(f"status never became as wanted: {status}")
+
+
+async def _write_setpoint(url, value, user=None, password=None):
+    client = Client(url)
+    if user is not None:
+        client.set_user(user)
+        client.set_password(password)
+    async with client:
+        idx = await client.get_namespace_index(NS)
+        node = client.get_node(f"ns={idx};s=StickSlipController.Setpoint")
+        await node.write_value(ua.DataValue(ua.Variant(value, ua.VariantType.Double)))
+
+
+def test_an_opcua_setpoint_needs_credentials_and_takes_effect_within_two_periods(rig):
+    _, hmi = rig
+    with pytest.raises(BadUserAccessDenied):
+        asyncio.run(_write_setpoint(hmi.opcua_url, 7.0))
+    assert _status(hmi)["setpoint_request"] == 8.0
+    asyncio.run(_write_setpoint(hmi.opcua_url, 7.0, hmi.user, hmi.password))
+    status = _wait_status(hmi, lambda s: s["setpoint_request"] == 7.0)
+    # from the write's arrival in the controller to the period that took it
+    assert status["operator"]["delay_ms_max"] <= 2 * PERIOD_S * 1e3
+    assert status["operator"]["last_event"] == "operator (opcua): setpoint 7 rad/s"
+
+
+def _o6(hmi, user, value):
+    run = subprocess.run(
+        [sys.executable, str(O6_CLIENT), hmi.opcua_url, user, hmi.password, str(value)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert run.returncode == 0, run.stderr[-2000:]
+    return json.loads(run.stdout.strip().splitlines()[-1])
+
+
+def test_an_independent_opcua_client_is_refused_anonymously_and_obeyed_with_credentials(rig):
+    _, hmi = rig
+    anonymous = _o6(hmi, "-", 9.0)
+    assert "BadUserAccessDenied".lower() in anonymous["write"].lower().replace("_", "")
+    driller = _o6(hmi, hmi.user, 7.5)
+    assert driller == {"before": anonymous["before"], "write": "good"}
+    status = _wait_status(hmi, lambda s: s["setpoint_request"] == 7.5)
+    assert status["operator"]["delay_ms_max"] <= 2 * PERIOD_S * 1e3
+
+
+def _text(driver, element_id):
+    return driver.find_element("id", element_id).get_attribute("textContent")
+
+
+def _wait_text(driver, element_id, wanted, timeout):
+    started = time.monotonic()
+    while time.monotonic() - started < timeout:
+        if _text(driver, element_id) == wanted:
+            return time.monotonic() - started
+        time.sleep(0.01)
+    raise AssertionError(f"#{element_id} shows {_text(driver, element_id)!r}, not {wanted!r}")
+
+
+def test_the_web_hmi_shows_a_new_setpoint_within_half_a_second_and_commands_the_drive(rig):
+    session, hmi = rig
+    with headless_chromium() as driver:
+        driver.get(hmi.web_url)
+        _wait_text(driver, "state", "active", 10.0)
+        delays = []
+        for value in (6.5, 7.25, 8.0):
+            asyncio.run(_write_setpoint(hmi.opcua_url, value, hmi.user, hmi.password))
+            delays.append(_wait_text(driver, "setpoint-request", f"{value:.2f}", 2.0))
+        assert max(delays) <= 0.5, delays
+        # a command from the page needs a login
+        driver.find_element("id", "hand-back").click()
+        _wait_text(driver, "message", "log in to command the controller", 2.0)
+        driver.find_element("id", "user").send_keys(hmi.user)
+        driver.find_element("id", "password").send_keys(hmi.password)
+        driver.find_element("id", "login-button").click()
+        _wait_text(driver, "who", f"logged in as {hmi.user}", 2.0)
+        driver.find_element("id", "hand-back").click()
+        _wait_text(driver, "state", "standby", 2.0)
+        assert _status(hmi)["command_source"] == "disengaged"
+        time.sleep(3.0)
+        driver.find_element("id", "engage").click()
+        _wait_text(driver, "state", "active", 5.0)
+        box = driver.find_element("id", "setpoint-input")
+        box.clear()
+        box.send_keys("500")
+        driver.find_element("id", "setpoint-send").click()
+        _wait_text(driver, "message", "refused: setpoint 500.0 outside [0.5, 100] rad/s", 2.0)
+        box.clear()
+        box.send_keys("9")
+        driver.find_element("id", "setpoint-send").click()
+        _wait_text(driver, "setpoint-request", "9.00", 2.0)
+        time.sleep(2.0)
+        driver.save_screenshot(str(session.out / "hmi.png"))
+    assert (session.out / "hmi.png").stat().st_size > 10_000
+
+
+def test_the_run_keeps_every_action_in_its_trace_and_no_command_jumps(rig):
+    session, _ = rig
+    summary = session.finish()
+    stats = json.loads((session.out / "controller_stats.json").read_text())
+    # opcua 7, o6 7.5, three from the browser test's writes, hand back, engage, 9; the 500
+    # from the page and the anonymous writes were refused before the loop saw them
+    assert stats["operator"]["taken"] == 8 and stats["operator"]["refused"] == 0
+    assert stats["operator"]["delay_ms"]["max"] <= 2 * PERIOD_S * 1e3
+    trace = read_rrd(session.out / "controller.rrd")
+    texts = [text for _, path, _, text in trace.events if path == "controller/events"]
+    assert "operator (opcua): setpoint 7 rad/s" in texts
+    assert any(t.startswith("operator (web:driller): hand back") for t in texts)
+    assert "operator (web:driller): engage" in texts
+    assert "state: standby -> engaging (waiting for a usable bit speed)" in texts or (
+        "state: standby -> active (feedback)" in texts
+    )
+    t, command = trace.series["controller/command"]
+    steps = np.abs(np.diff(command))
+    assert steps.max() <= RATE_LIMIT * PERIOD_S * 1.5  # a late tick moves a little further
+    for path in ("controller/ssi", "controller/stick_fraction", "controller/state"):
+        assert trace.series[path][1].size > 100
+    assert summary["controller"]["operator"]["taken"] == 8
