@@ -6,12 +6,14 @@ from __future__ import annotations
 
 import asyncio
 import socket
+import subprocess
 from pathlib import Path
 
 import pytest
 from asyncua import Client, ua
 from asyncua.crypto.cert_gen import setup_self_signed_certificate
 from asyncua.crypto.security_policies import SecurityPolicyBasic256Sha256
+from asyncua.crypto.uacrypto import CertProperties
 from asyncua.ua.uaerrors import BadUserAccessDenied
 from conftest import PASSWORDS, hmi_bench
 from cryptography.x509.oid import ExtendedKeyUsageOID
@@ -20,6 +22,7 @@ from controller.hmi.opcua_server import APPLICATION_URI
 from controller.operator import OperatorAction
 
 CLIENT_URI = "urn:stickslip:test:hmi"
+BENCH_CA = Path(__file__).resolve().parents[2] / "deploy" / "bench-ca.sh"
 
 
 def _certificate(folder: Path, name: str, uri: str, use) -> tuple[Path, Path]:
@@ -27,7 +30,9 @@ def _certificate(folder: Path, name: str, uri: str, use) -> tuple[Path, Path]:
     keys.mkdir(exist_ok=True)
     key, cert = keys / f"{name}.pem", folder / f"{name}.der"
     asyncio.run(
-        setup_self_signed_certificate(key, cert, uri, socket.gethostname(), [use], {"organizationName": "stickslip test"})
+        setup_self_signed_certificate(
+            key, cert, uri, socket.gethostname(), [use], {"organizationName": "stickslip test"}
+        )
     )
     return cert, key
 
@@ -58,13 +63,13 @@ def rig(tmp_path):
         yield bench, server_cert, (client_cert, client_key), (rogue_cert, rogue_key)
 
 
-async def _secure_write(url, server_cert, cert_key, user, value):
+async def _secure_write(url, server_cert, cert_key, user, value, uri=CLIENT_URI):
     client = Client(url)
-    client.application_uri = CLIENT_URI
+    client.application_uri = uri
     await client.set_security(
         SecurityPolicyBasic256Sha256,
-        str(cert_key[0]),
-        str(cert_key[1]),
+        CertProperties(str(cert_key[0]), "pem" if cert_key[0].suffix == ".pem" else "der"),
+        CertProperties(str(cert_key[1]), "pem"),
         server_certificate=str(server_cert),
         mode=ua.MessageSecurityMode.SignAndEncrypt,
     )
@@ -97,3 +102,25 @@ def test_an_untrusted_certificate_or_no_security_gets_no_session(rig):
     with pytest.raises(Exception):  # noqa: B017 - the endpoint offers no None policy
         asyncio.run(plain())
     assert bench.inbox.drain() == []
+
+
+def test_the_bench_ca_certificates_work_as_a_rig_s_would(tmp_path):
+    """deploy/bench-ca.sh's OPC UA certificates: the controller's server certificate, the
+    HMI's client certificate, both signed by the CA the trusted folder holds."""
+    pki = tmp_path / "pki"
+    subprocess.run(["bash", str(BENCH_CA), str(pki)], check=True, capture_output=True)
+    opcua = pki / "opcua"
+    with hmi_bench(
+        tmp_path,
+        web=False,
+        opcua_security="sign_encrypt",
+        opcua_certificate=str(opcua / "controller.pem"),
+        opcua_private_key=str(opcua / "controller.key"),
+        opcua_trusted_clients=[str(opcua / "trusted")],
+    ) as bench:
+        hmi = (opcua / "hmi.pem", opcua / "hmi.key")
+        server = opcua / "controller.pem"
+        asyncio.run(
+            _secure_write(bench.opcua_url, server, hmi, "driller", 6.5, "urn:stickslip:hmi")
+        )
+        assert [s.action for s in bench.inbox.drain()] == [OperatorAction(setpoint=6.5)]

@@ -94,6 +94,9 @@ def test_example_configs_load_and_stay_on_loopback():
     ]
     assert endpoints and all("127.0.0.1" in e for e in endpoints)
     assert "127.0.0.1" in controller.can.channel
+    hmi = controller.hmi
+    assert hmi.opcua and hmi.web and hmi.opcua_endpoint.startswith("opc.tcp://127.0.0.1:")
+    assert hmi.web_host == "127.0.0.1" and not hmi.allow_remote and hmi.users_file == ""
 
 
 def test_deploy_configs_write_to_the_state_directory_or_the_working_one(monkeypatch, tmp_path):
@@ -145,6 +148,9 @@ def test_rig_configs_are_mutual_tls_behind_the_router(bench_pki):
     plant = _rig(PlantConfig, "plant-rig.toml", bench_pki, "plant")
     assert plant.zenoh.connect == rig.zenoh.connect and plant.gateway.allowed_writers == [1]
     assert rig.command.writer_id == 1
+    hmi = rig.hmi
+    assert hmi.opcua_security == "sign_encrypt" and hmi.allow_remote and not hmi.web
+    assert hmi.opcua_trusted_clients and hmi.users_file
     router = _rig(RouterConfig, "router-rig.toml", bench_pki, "router")
     assert router.zenoh.listen == rig.zenoh.connect and router.access.enabled
     assert router.access.controllers == ["controller"]
