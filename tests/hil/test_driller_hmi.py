@@ -35,7 +35,8 @@ NS = "urn:stickslip:controller"
 def rig(tmp_path_factory):
     out = tmp_path_factory.mktemp("driller_hmi")
     overrides, hmi = bench_hmi(out, free_port(), free_port(), password="bench-only")
-    session = HilSession(load_scenario("realtime_demo"), "zenoh", out, duration=90.0, overrides=overrides)
+    scenario = load_scenario("realtime_demo")
+    session = HilSession(scenario, "zenoh", out, duration=90.0, overrides=overrides)
     with session:
         time.sleep(4.0)  # engaged and settling
         yield session, hmi
@@ -167,9 +168,10 @@ def test_the_run_keeps_every_action_in_its_trace_and_no_command_jumps(rig):
     assert "state: standby -> engaging (waiting for a usable bit speed)" in texts or (
         "state: standby -> active (feedback)" in texts
     )
-    t, command = trace.series["controller/command"]
-    steps = np.abs(np.diff(command))
-    assert steps.max() <= RATE_LIMIT * PERIOD_S * 1.5  # a late tick moves a little further
+    t_ns, command = trace.series["controller/command"]
+    # the limiter's rate between consecutive periods, whatever each period's length
+    rate = np.abs(np.diff(command)) / (np.diff(t_ns) * 1e-9)
+    assert rate.max() <= RATE_LIMIT * (1 + 1e-6)
     for path in ("controller/ssi", "controller/stick_fraction", "controller/state"):
         assert trace.series[path][1].size > 100
     assert summary["controller"]["operator"]["taken"] == 8
