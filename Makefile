@@ -7,7 +7,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT ?= runs/demo
 
-.PHONY: demo test lint bench bench-cli bench-compare bench-services bench-soak bench-trace-memory bench-safety figures clean
+.PHONY: demo test lint bench bench-cli bench-compare bench-services bench-soak bench-trace-memory bench-safety bench-hmi figures clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -22,6 +22,7 @@ figures: $(STAMP)
 	$(BIN)/stickslip figures --out runs/figures
 
 test: $(STAMP) lint
+	bash deploy/system-packages.sh
 	$(BIN)/python -m pytest
 
 lint: $(STAMP)
@@ -51,3 +52,6 @@ bench-trace-memory: $(STAMP)
 
 bench-safety: $(STAMP)
 	$(BIN)/python benchmarks/bench_safety_checks.py
+
+bench-hmi: $(STAMP)
+	$(BIN)/python benchmarks/bench_hmi.py --screenshot docs/img/hmi.png

@@ -36,6 +36,14 @@ function show(status) {
       cell.textContent = text;
       row.appendChild(cell);
     }
+    const cell = document.createElement("td");
+    if (!a.acknowledged) {
+      const button = document.createElement("button");
+      button.textContent = "Acknowledge";
+      button.addEventListener("click", () => post("/api/action", { acknowledge: a.name }));
+      cell.appendChild(button);
+    }
+    row.appendChild(cell);
     return row;
   }));
   if (status.operator && status.operator.last_event) $("message").textContent = status.operator.last_event;
