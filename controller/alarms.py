@@ -41,10 +41,10 @@ CONDITIONS: dict[str, tuple[int, str]] = {
 
 @dataclass(frozen=True)
 class AlarmSettings:
-    ssi_high: float = 0.5
-    stick_fraction_high: float = 0.01
-    on_delay_s: float = 1.0
-    off_delay_s: float = 3.0
+    ssi_high: float = 0.5  # stick-slip severity that raises stick_slip
+    stick_fraction_high: float = 0.01  # stuck share of the window that raises stick_slip
+    on_delay_s: float = 1.0  # a condition must hold this long to raise its alarm
+    off_delay_s: float = 3.0  # and be gone this long to clear it
 
     def __post_init__(self) -> None:
         require_in("alarms.ssi_high", self.ssi_high, 0.0, 10.0, True)

@@ -35,8 +35,8 @@ DRILLING_SHARE = 0.8
 
 @dataclass(frozen=True)
 class StatusSettings:
-    window_s: float = 10.0
-    rate_hz: float = 10.0
+    window_s: float = 10.0  # the stick-slip severity's sliding window
+    rate_hz: float = 10.0  # how often the status is made, published and traced
 
     def __post_init__(self) -> None:
         require_in("status.window_s", self.window_s, 0.5, 600.0)

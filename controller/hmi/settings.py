@@ -41,20 +41,20 @@ def _loopback(host: str) -> bool:
 
 @dataclass(frozen=True)
 class HmiSettings:
-    opcua: bool = False
-    web: bool = False
-    opcua_endpoint: str = "opc.tcp://127.0.0.1:4840/stickslip/"
-    opcua_security: str = "none"
-    opcua_certificate: str = ""
-    opcua_private_key: str = ""
-    opcua_trusted_clients: list[str] = field(default_factory=list)
-    web_host: str = "127.0.0.1"
+    opcua: bool = False  # serve OPC UA
+    web: bool = False  # serve the web HMI
+    opcua_endpoint: str = "opc.tcp://127.0.0.1:4840/stickslip/"  # where OPC UA listens
+    opcua_security: str = "none"  # none (loopback bench) or sign_encrypt (Basic256Sha256)
+    opcua_certificate: str = ""  # the server's application certificate (PEM or DER)
+    opcua_private_key: str = ""  # its private key
+    opcua_trusted_clients: list[str] = field(default_factory=list)  # folders of trusted certs
+    web_host: str = "127.0.0.1"  # where the web HMI listens
     web_port: int = 8580
-    web_certificate: str = ""
-    web_private_key: str = ""
-    users_file: str = ""
-    units: str = "rad/s"
-    allow_remote: bool = False
+    web_certificate: str = ""  # HTTPS certificate (a tablet on the rig network)
+    web_private_key: str = ""  # its private key
+    users_file: str = ""  # who may write (controller.hmi.users); empty: nobody
+    units: str = "rad/s"  # what the driller reads and writes speeds in: rad/s or rpm
+    allow_remote: bool = False  # listen beyond loopback (a rig's control network)
 
     def __post_init__(self) -> None:
         require(self.units in UNITS, f"hmi.units: one of {list(UNITS)}, got {self.units!r}")

@@ -46,7 +46,7 @@ function show(status) {
     row.appendChild(cell);
     return row;
   }));
-  if (status.operator && status.operator.last_event) $("message").textContent = status.operator.last_event;
+  if (status.operator && status.operator.last_event) $("last-event").textContent = status.operator.last_event;
   remember(status);
 }
 
