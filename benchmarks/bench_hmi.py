@@ -4,8 +4,8 @@
   takes it: p50/p99/max, against the control period (the figure to reach: two periods);
 * the same write to the web HMI showing it in headless Chromium: p50/max, against the
   status period (the status is made every ``status.rate_hz``; the figure: 0.5 s);
-* the control loop's lateness with both servers serving, against the same run's
-  budget (the period).
+* the control loop's lateness with both servers serving and a browser watching, against
+  the same scenario run just before with no HMI (the baseline, same length).
 
 Run: ``make bench-hmi`` or ``.venv/bin/python benchmarks/bench_hmi.py [--writes N]
 [--screenshot docs/img/hmi.png]``.
@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import logging
 import statistics
 import tempfile
 import time
@@ -55,12 +56,19 @@ def main() -> None:
     parser.add_argument("--writes", type=int, default=20)
     parser.add_argument("--screenshot", type=Path, default=None)
     args = parser.parse_args()
+    logging.getLogger("asyncua").setLevel(logging.ERROR)
     values = [7.0 + 0.25 * (k % 5) for k in range(args.writes)]
+    scenario = load_scenario("realtime_demo")
+    seconds = 6.0 + 0.6 * args.writes  # the HMI run's length, about
+    with tempfile.TemporaryDirectory(prefix="bench-hmi-base-") as folder:
+        with HilSession(scenario, "zenoh", Path(folder), duration=seconds + 30.0) as run:
+            time.sleep(seconds)
+            run.finish()
+        base = json.loads((Path(folder) / "controller_stats.json").read_text())
     with tempfile.TemporaryDirectory(prefix="bench-hmi-") as folder:
         out = Path(folder)
         overrides, hmi = bench_hmi(out, free_port(), free_port(), password="bench-only")
-        scenario = load_scenario("realtime_demo")
-        duration = 30.0 + 0.7 * args.writes
+        duration = seconds + 60.0
         with HilSession(scenario, "zenoh", out, duration=duration, overrides=overrides) as run:
             time.sleep(4.0)
             with headless_chromium() as driver:
@@ -80,6 +88,7 @@ def main() -> None:
     period_ms = 10.0
     status_ms = 100.0
     lateness = stats["timing"]["lateness_ms"]
+    baseline = base["timing"]["lateness_ms"]
     displayed = [s for s in shown if s == s]
     report = {
         "writes": args.writes,
@@ -92,7 +101,8 @@ def main() -> None:
         },
         "ratio_web_max_to_status_period": (max(displayed) * 1e3 / status_ms) if displayed else None,
         "loop_lateness_ms": lateness,
-        "ratio_lateness_p99_to_period": lateness["p99"] / period_ms,
+        "baseline_loop_lateness_ms": baseline,
+        "ratio_lateness_p99_to_baseline": lateness["p99"] / baseline["p99"],
     }
     print(json.dumps(report, indent=2))
 

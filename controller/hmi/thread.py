@@ -11,6 +11,7 @@ import asyncio
 import concurrent.futures
 import contextlib
 import logging
+import os
 import threading
 from typing import Any
 
@@ -34,7 +35,13 @@ class HmiThread:
         logging.getLogger("asyncua").setLevel(logging.WARNING)  # a line per request at INFO
         self.loop = asyncio.new_event_loop()
         self.servers: list[Any] = []
-        self.thread = threading.Thread(target=self.loop.run_forever, name="hmi", daemon=True)
+        self.thread = threading.Thread(target=self._serve, name="hmi", daemon=True)
+
+    def _serve(self) -> None:
+        # the loop's core and real-time priority are inherited: the HMI gives the priority up
+        with contextlib.suppress(AttributeError, OSError):
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+        self.loop.run_forever()
 
     async def _start(self) -> None:
         from controller.hmi.opcua_server import OpcUaServer
