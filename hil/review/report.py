@@ -42,6 +42,9 @@ def _stats(values_ms: np.ndarray, resolution_s: float, limit_s: float) -> dict[s
     return histogram.summary()
 
 
+RAISED = "alarm raised: "
+
+
 def review(*targets: Path) -> tuple[dict[str, Any], RrdContents]:
     """One report from run directories and/or files, e.g. a service's rotated files."""
     contents = RrdContents()
@@ -76,6 +79,8 @@ def review(*targets: Path) -> tuple[dict[str, Any], RrdContents]:
         {"t_s": t * 1e-9, "source": path, "level": level, "text": text}
         for t, path, level, text in contents.events
     ]
+    raised = [e["text"].split()[2] for e in report["events"] if e["text"].startswith(RAISED)]
+    report["alarms_raised"] = {name: raised.count(name) for name in sorted(set(raised))}
     return report, contents
 
 
@@ -181,6 +186,9 @@ def format_text(report: dict[str, Any], units: Units = SI) -> str:
     if "sources" in report:
         used = ", ".join(f"{k} {v}" for k, v in report["sources"].items() if v)
         lines.append(f"{'sources':>12}: {used or 'none'}")
+    if report.get("alarms_raised"):
+        said = ", ".join(f"{k} x{v}" for k, v in report["alarms_raised"].items())
+        lines.append(f"{'alarms':>12}: {said}")
     lines.append(f"events ({len(report['events'])}):")
     lines += [
         f"  {e['t_s']:9.3f} s  {e['level']:<5} {e['source']}: {e['text']}" for e in report["events"]

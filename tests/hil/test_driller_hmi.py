@@ -23,6 +23,7 @@ from hil.harness.browser import headless_chromium
 from hil.harness.hmi import bench_hmi
 from hil.harness.scenario import load_scenario
 from hil.harness.session import HilSession, free_port
+from hil.review.report import review
 from hil.review.rrd import read_rrd
 
 PERIOD_S = 0.01  # realtime_demo: 100 Hz
@@ -175,3 +176,7 @@ def test_the_run_keeps_every_action_in_its_trace_and_no_command_jumps(rig):
     for path in ("controller/ssi", "controller/stick_fraction", "controller/state"):
         assert trace.series[path][1].size > 100
     assert summary["controller"]["operator"]["taken"] == 8
+    # the review reads the alarms from the trace; the service counted them itself
+    report, _ = review(session.out)
+    counted = {k: v["raised"] for k, v in stats["alarms"].items() if v["raised"]}
+    assert report["alarms_raised"] == counted
