@@ -39,9 +39,7 @@ GARBAGE = st.binary(max_size=64)
 
 @settings(max_examples=6, deadline=None)
 @given(
-    st.lists(
-        st.tuples(st.integers(1, 1400), st.one_of(PAYLOADS, GARBAGE)), min_size=1, max_size=40
-    )
+    st.lists(st.tuples(st.integers(1, 1400), st.one_of(PAYLOADS, GARBAGE)), min_size=1, max_size=40)
 )
 def test_any_live_input_keeps_the_command_within_its_limits(sends):
     by_tick: dict[int, list[bytes]] = {}
