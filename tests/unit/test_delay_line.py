@@ -66,3 +66,72 @@ def test_noise_and_quantisation_are_averaged_out_of_the_derivative():
     errors = [line.evaluate(int(t * 1e9)).zdot - _signal(t)[1] for t in np.linspace(0.3, 1.6, 50)]
     # a two-sample difference would have noise 0.02 * sqrt(2) / 0.01 ~ 2.8 rad/s^2
     assert float(np.std(errors)) < 1.0
+
+
+def _line(samples_s, z_of_t, window_s=0.1, extrapolation_s=0.1):
+    line = DelayLine(horizon_s=5.0, window_s=window_s, max_extrapolation_s=extrapolation_s)
+    for t in samples_s:
+        line.push(round(t * 1e9), z_of_t(t))
+    return line
+
+
+def test_extrapolation_is_the_least_squares_line_of_the_last_window():
+    """Past the newest sample: the straight line fitted (numpy.polyfit, degree 1) to the
+    samples of the last full window (2 x half window = 0.1 s), read at the query, with its
+    slope as z' in rad/s^2."""
+    times = np.arange(0.0, 1.0001, 0.005)
+    line = _line(times, lambda t: 3.0 + 2.0 * t + 4.0 * t * t)  # curved: a line is not exact
+    query = 1.06
+    got = line.evaluate(round(query * 1e9))
+    kept = times[times >= 1.0 - 0.1 - 1e-12]
+    slope, offset = np.polyfit(kept - query, 3.0 + 2.0 * kept + 4.0 * kept**2, 1)
+    assert got.kind == EXTRAPOLATED and got.samples == kept.size
+    assert got.z == pytest.approx(offset, abs=1e-9)
+    assert got.zdot == pytest.approx(slope, abs=1e-7)
+    # on a straight line, exact: z' is the line's slope in rad/s per second
+    straight = _line(times, lambda t: 1.0 - 7.0 * t).evaluate(round(query * 1e9))
+    assert straight.z == pytest.approx(1.0 - 7.0 * query) and straight.zdot == pytest.approx(-7.0)
+
+
+def test_extrapolation_stops_at_its_limit_and_needs_two_samples():
+    line = _line(np.arange(0.0, 1.0001, 0.005), lambda t: t)
+    assert line.evaluate(round(1.099 * 1e9)).kind == EXTRAPOLATED  # 99 ms past the newest
+    late = line.evaluate(round(1.101 * 1e9))
+    assert (late.kind, late.reason) == (UNAVAILABLE, "late")
+    lonely = _line([0.0, 0.5], lambda t: t)  # one sample in the last window
+    assert lonely.evaluate(round(0.52 * 1e9)).kind == UNAVAILABLE
+
+
+def test_a_thin_window_is_widened_up_to_four_times_then_it_is_a_gap():
+    """Half window 0.05 s: samples 0.16 s either side of the query need the window widened
+    to 4 x 0.05 = 0.2 s and interpolate; 0.21 s either side is a gap."""
+    z = lambda t: 5.0 + 2.0 * t  # noqa: E731 - a line: any fit of it is exact
+    for reach, kind in ((0.16, INTERPOLATED), (0.21, UNAVAILABLE)):
+        q = 2.0
+        times = [q - reach - 0.01, q - reach, q + reach]  # three samples, one after q
+        got = _line(times, z).evaluate(round(q * 1e9))
+        assert got.kind == kind, reach
+        if kind == INTERPOLATED:
+            assert got.samples == 3 and got.z == pytest.approx(z(q))
+            assert got.zdot == pytest.approx(2.0)
+        else:
+            assert got.reason == "gap"
+
+
+def test_a_fit_needs_three_samples_with_one_on_each_side():
+    z = lambda t: 1.0 + t  # noqa: E731
+    q = 1.0
+    two = _line([q - 0.01, q + 0.01, q + 0.3], z).evaluate(round(q * 1e9))
+    assert two.kind == UNAVAILABLE  # two near, the third beyond every widening
+    three = _line([q - 0.02, q - 0.01, q + 0.01], z).evaluate(round(q * 1e9))
+    assert three.kind == INTERPOLATED and three.samples == 3  # the first window is enough
+    one_side = _line([q - 0.03, q - 0.02, q - 0.01, q + 0.4], z).evaluate(round(q * 1e9))
+    assert one_side.kind == UNAVAILABLE  # nothing after q within reach: a gap, not a fit
+
+
+def test_the_centred_fit_is_exact_for_a_parabola():
+    times = np.arange(0.0, 2.0, 0.005)
+    line = _line(times, lambda t: 3.0 - t + 0.5 * t * t)
+    got = line.evaluate(round(1.2345 * 1e9))
+    assert got.z == pytest.approx(3.0 - 1.2345 + 0.5 * 1.2345**2, abs=1e-9)
+    assert got.zdot == pytest.approx(-1.0 + 1.2345, abs=1e-7)

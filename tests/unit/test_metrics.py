@@ -57,3 +57,50 @@ def test_the_window_takes_the_same_samples_on_any_time_base():
         run = summarize(k * 1e-3, z, z)
         trace = summarize((offset_ns + k * 1_000_000) * 1e-9, z, z)
         assert trace["bit_speed_min"] == run["bit_speed_min"], offset_ns
+
+
+def _trace(last_half, first_half_value=8.0):
+    """101 samples at 0.1 s over 10 s: the first 50 at ``first_half_value``, the last 51
+    (5.0 s to 10.0 s, the default window) as given."""
+    t = np.round(np.arange(101) * 0.1, 10)
+    z = np.concatenate([np.full(50, first_half_value), np.asarray(last_half, float)])
+    return t, z
+
+
+def test_summarize_by_hand_on_a_window_with_a_positive_minimum():
+    last = np.full(51, 6.0)
+    last[10], last[20] = 2.0, 10.0  # min 2, max 10, mean 6
+    t, z = _trace(last, first_half_value=100.0)  # outside the window: must not count
+    y = np.where(t >= 5.0, np.where(t >= 7.5, 0.003, -0.001), 1.0)
+    m = summarize(t, z, y)
+    assert (m["bit_speed_min"], m["bit_speed_max"]) == (2.0, 10.0)
+    assert m["bit_speed_mean"] == pytest.approx(6.0)
+    assert m["ssi"] == pytest.approx((10.0 - 2.0) / (2 * 6.0))  # not (max + min) / (2 mean)
+    assert m["axial_p2p"] == pytest.approx(0.004)
+    assert m["stick_fraction"] == 0.0 and m["stick_slip"] is False
+    assert m["window_s"] == pytest.approx(5.0)
+
+
+def test_the_stick_threshold_is_0_1_rad_s_inclusive_and_in_absolute_value():
+    last = np.full(51, 8.0)
+    last[:3] = [0.1, -0.1, 0.1001]  # two at the threshold (stuck), one just above it
+    m = summarize(*_trace(last), np.zeros(101))
+    assert m["stick_fraction"] == pytest.approx(2 / 51)
+
+
+def test_stick_slip_is_one_percent_of_the_window_stuck():
+    t = np.round(np.arange(2001) * 0.01, 10)  # 20 s: the window is the last 1001 samples
+    z = np.full(2001, 8.0)
+    z[-10:] = 0.0  # 10 of 1001: just under 1 %
+    assert summarize(t, z, z)["stick_slip"] is False
+    z[-11:] = 0.0  # 11 of 1001: just over
+    assert summarize(t, z, z)["stick_slip"] is True
+
+
+def test_an_explicit_window_takes_its_last_seconds():
+    t, z = _trace(np.linspace(1.0, 6.0, 51))
+    m = summarize(t, z, z, window_s=1.0)  # 9.0 s to 10.0 s: the last 11 samples
+    assert m["bit_speed_min"] == pytest.approx(5.0) and m["window_s"] == 1.0
+    with pytest.raises(ValueError, match="window"):
+        summarize(t, z, z, window_s=20.0)
+    assert summarize(t, np.zeros(101), z)["ssi"] is None  # a stalled bit has no severity
