@@ -12,8 +12,10 @@ from plant_emulator.stepper import DrillstringStepper
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("omega0", [10.0, 40.0])
-def test_bit_speed_agrees_with_the_wave_equation(well, omega0):
+# measured: 0.27 % of the swing at 10 rad/s (stick-slip: break-away instants on two grids),
+# 0.008 % at 40 rad/s; the limits sit about twice above
+@pytest.mark.parametrize(("omega0", "limit"), [(10.0, 0.005), (40.0, 2e-4)])
+def test_bit_speed_agrees_with_the_wave_equation(well, omega0, limit):
     duration = 10.0
     stepper = DrillstringStepper(well, omega0)
     n = math.ceil(duration / stepper.grid.step)
@@ -23,7 +25,7 @@ def test_bit_speed_agrees_with_the_wave_equation(well, omega0):
     z_ref = np.interp(t, ref.t, ref.bit_speed)
     span = np.ptp(z_ref)
     assert span > 5.0
-    assert np.max(np.abs(z - z_ref)) <= 0.01 * span
+    assert np.max(np.abs(z - z_ref)) <= limit * span
     if omega0 == 10.0:
         assert np.mean(ref.bit_speed == 0.0) > 0.3, "the reference must stick-slip too"
 
