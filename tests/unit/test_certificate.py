@@ -207,3 +207,54 @@ def test_verify_cli(tmp_path, capsys):
     bad.write_text("{not json")
     assert main(["verify", str(bad)]) == 2
     assert "not valid JSON" in capsys.readouterr().err
+
+
+def test_the_whole_quadratic_form_with_q_and_the_s_procedure_terms(model):
+    """eta^T Phi eta against the scalar sum written out from (23), the neutral term Q,
+    both null terms of (24), (25) and the S-procedure terms, for any eta (not only
+    those on trajectories): every term counts, with its sign and its scale."""
+    rng = np.random.default_rng(4)
+    cert = _random_certificate(model, rng, with_f=True, with_q=True)
+    phi = phi_matrix(cert)
+    s = {key: float(v[0, 0]) for key, v in cert.multipliers.items()}
+    K0, K1 = cert.K0[0, 0], cert.K1[0, 0]
+    a0, a1, d, b = (float(x[0, 0]) for x in (model.A0, model.A1, model.D, model.B))
+    c0, c1 = float(model.C0[0, 0]), float(model.C1[0, 0])
+    e = math.exp(-2 * cert.sigma * model.tau)
+    fb2 = model.f_bound**2
+    for _ in range(20):
+        x, xd, xdot, xdd, u, f, fd, w = rng.normal(size=8)
+        eta = _eta(model, x=x, xd=xd, xdot=xdot, xdotd=xdd, u=u, f=f, fd=fd, w=w)
+        bound23 = (
+            2 * x * s["P"] * xdot
+            + cert.sigma * s["P"] * x**2
+            + s["S"] * x**2
+            - e * s["S"] * xd**2
+            - e * s["R"] * (x - xd) ** 2
+            + 4 * model.tau**2 * s["R"] * xdot**2
+        )
+        neutral = s["Q"] * xdot**2 - e * s["Q"] * xdd**2
+        first = (
+            s["P2"] * x
+            + s["P3"] * xdot
+            + s["P4"] * xdd
+            + s["P5"] * u
+            + s["P6"] * f
+            + s["P7"] * fd
+            + s["P8"] * w
+        )
+        model18 = -xdot - d * xdd + a0 * x + a1 * xd + b * u + c0 * f + c1 * fd + w
+        second = s["P9"] * u + s["P10"] * xdd + s["P11"] * xd
+        law20 = -u + K0 * xdd + K1 * xd
+        perturbation = -cert.beta * w**2 / cert.omega_bound
+        s_procedure = -cert.beta_f * f**2 / fb2 - cert.beta_fd * fd**2 / fb2
+        expected = (
+            bound23
+            + neutral
+            + 2 * first * model18
+            + 2 * second * law20
+            + perturbation
+            + s_procedure
+        )
+        assert eta @ phi @ eta == pytest.approx(expected, rel=1e-9, abs=1e-9)
+    assert (cert.beta_f, cert.beta_fd) == (0.5, 0.25)  # two different scales: both count
