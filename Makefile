@@ -7,7 +7,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT ?= runs/demo
 
-.PHONY: demo test lint bench bench-cli bench-compare bench-services bench-soak bench-trace-memory bench-safety bench-hmi figures clean
+.PHONY: demo test lint bench bench-cli bench-compare bench-services bench-soak bench-trace-memory bench-safety bench-hmi mutation figures clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -55,3 +55,7 @@ bench-safety: $(STAMP)
 
 bench-hmi: $(STAMP)
 	$(BIN)/python benchmarks/bench_hmi.py --screenshot docs/img/hmi.png
+
+mutation: $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[dev,mutation]'
+	$(BIN)/python benchmarks/mutation.py --json runs/mutation.json

@@ -104,3 +104,72 @@ def test_an_explicit_window_takes_its_last_seconds():
     with pytest.raises(ValueError, match="window"):
         summarize(t, z, z, window_s=20.0)
     assert summarize(t, np.zeros(101), z)["ssi"] is None  # a stalled bit has no severity
+
+
+def test_run_metrics_is_summarize_and_tracking_over_the_same_window():
+    from hil.studies.metrics import run_metrics
+
+    t = np.round(np.arange(1001) * 0.01, 10)  # 10 s
+    z = np.where(t < 1.0, 0.0, 5.0)
+    z[-100:] = 5.5  # the last second 10 % fast
+    torque = np.where(t < 1.0, 12_000.0, 7_000.0)
+    y = np.sin(t)
+    m = run_metrics(t, z, y, torque, 5.0, window_s=2.0)
+    # the last 2 s: 100 samples at 5.0 and 100 at 5.5, and the one at the edge (t = 8.0)
+    assert m["bit_speed_mean"] == pytest.approx((101 * 5.0 + 100 * 5.5) / 201)
+    assert m["bit_speed_error"] == pytest.approx(m["bit_speed_mean"] / 5.0 - 1.0)
+    assert m["settle_s"] is None  # it ends 10 % off
+    assert m["stuck_s"] == pytest.approx(1.0, abs=0.011)
+    assert m["peak_surface_torque"] == 12_000.0
+    assert m["window_s"] == 2.0
+    assert set(run_metrics(t, z, y, torque, None)) == set(summarize(t, z, y))
+    assert "settle_s" not in run_metrics(t, z, y, torque, 0.0)
+
+
+def test_sensing_summary_reads_the_services_statistics():
+    from hil.studies.metrics import sensing_summary
+
+    clock = {"replies": 3, "offset_estimate_s": 1.25, "method": "two_way"}
+    got = sensing_summary({"sensing": "fused", "tool_clock": clock}, {"mwd_profile": "mud_pulse"})
+    assert got == {
+        "sensing": "fused",
+        "mwd_profile": "mud_pulse",
+        "mwd_clock_offset_estimate_s": 1.25,
+        "mwd_clock_method": "two_way",
+    }
+    # no reply and no accepted sample: no MWD data, so no estimate, whatever the filter says
+    silent = sensing_summary({"tool_clock": {**clock, "replies": 0}, "accepted": 0}, {})
+    assert silent["mwd_clock_offset_estimate_s"] is None and silent["sensing"] is None
+    heard = sensing_summary({"tool_clock": {**clock, "replies": 0}, "accepted": 5}, {})
+    assert heard["mwd_clock_offset_estimate_s"] == 1.25
+    assert sensing_summary({}, {})["mwd_clock_method"] is None
+
+
+def test_the_window_edges():
+    from hil.studies.metrics import in_window, trailing_window
+
+    t = np.array([0.0, 1.0, 2.0, 4.0])
+    assert trailing_window(t, None) == 2.0  # half of 4 s
+    assert trailing_window(t, 4.0) == 4.0  # the whole run is allowed
+    for bad in (0.0, -1.0, 4.1, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="window"):
+            trailing_window(t, bad)
+    with pytest.raises(ValueError, match="empty"):
+        trailing_window(np.array([]), None)
+    assert in_window(t, 2.0).tolist() == [False, False, True, True]
+    # within 10 us of the edge is in; 20 us outside is out
+    assert in_window(np.array([1.99999, 4.0]), 2.0).tolist() == [True, True]
+    assert in_window(np.array([1.99998, 4.0]), 2.0).tolist() == [False, True]
+
+
+def test_tracking_counts_stuck_time_by_sample_spacing_and_settling_from_the_start():
+    t = np.array([10.0, 10.5, 11.0, 12.0, 14.0])  # uneven, not from 0
+    z = np.array([0.0, 0.1, 3.0, 5.0, 5.0])
+    m = tracking(t, z, np.array([1.0, -2.0, 0.0, 0.0, 0.0]), 5.0, window_s=2.0)
+    # stuck: the samples at 10.0 (its spacing 0) and 10.5 (0.5 s): |z| <= 0.1 inclusive
+    assert m["stuck_s"] == pytest.approx(0.5)
+    assert m["settle_s"] == pytest.approx(2.0)  # from the first sample to the first good one
+    assert m["peak_surface_torque"] == 2.0
+    assert m["bit_speed_error"] == pytest.approx(0.0)
+    assert tracking(t, np.full(5, 5.2), np.zeros(5), 5.0)["settle_s"] == 0.0  # within 5 %
+    assert tracking(t, np.full(5, 5.3), np.zeros(5), 5.0)["settle_s"] is None
