@@ -258,3 +258,80 @@ def test_the_whole_quadratic_form_with_q_and_the_s_procedure_terms(model):
         )
         assert eta @ phi @ eta == pytest.approx(expected, rel=1e-9, abs=1e-9)
     assert (cert.beta_f, cert.beta_fd) == (0.5, 0.25)  # two different scales: both count
+
+
+def _numpy_phi(cert, substitute_law=False, blocks=BLOCKS):
+    from controller.synthesis.phi import assemble, phi_terms
+
+    mult = dict(cert.multipliers)
+    mult.update(beta=cert.beta, beta_f=cert.beta_f, beta_fd=cert.beta_fd)
+    terms = phi_terms(
+        cert.model, cert.K0, cert.K1, mult, cert.sigma, cert.omega_bound, True, substitute_law
+    )
+    sizes = block_sizes(cert.model)
+    return assemble(terms, sizes, lambda r, c: np.zeros((r, c)), np.block, blocks)
+
+
+def test_the_law_substituted_phi_is_the_full_one_on_the_law_s_inputs(model):
+    """With u(t - tau) = K0 x'_d + K1 x_d put in, the second null term vanishes and the
+    input block drops out: on any eta whose u is the law's, the reduced form (P5 = 0)
+    equals the full one."""
+    from controller.synthesis.phi import REDUCED_BLOCKS
+
+    rng = np.random.default_rng(5)
+    cert = _random_certificate(model, rng, with_f=True, with_q=True)
+    cert.multipliers["P5"] = np.zeros_like(cert.multipliers["P5"])
+    full = _numpy_phi(cert)
+    reduced = _numpy_phi(cert, substitute_law=True, blocks=REDUCED_BLOCKS)
+    K0, K1 = cert.K0[0, 0], cert.K1[0, 0]
+    for _ in range(10):
+        x, xd, xdot, xdd, f, fd, w = rng.normal(size=7)
+        u = K0 * xdd + K1 * xd
+        eta = _eta(model, x=x, xd=xd, xdot=xdot, xdotd=xdd, u=u, f=f, fd=fd, w=w)
+        short = np.array([x, xd, xdot, xdd, f, fd, w])
+        assert short @ reduced @ short == pytest.approx(eta @ full @ eta, rel=1e-9)
+    assert reduced.shape == (7, 7) and full.shape == (8, 8)
+
+
+def test_assemble_fills_the_blocks_no_term_touches_with_zeros():
+    from controller.synthesis.phi import assemble
+
+    sizes = {"a": 1, "b": 2}
+    got = assemble(
+        [("a", "a", np.array([[3.0]])), ("a", "a", np.array([[1.0]]))],
+        sizes,
+        lambda r, c: np.zeros((r, c)),
+        np.block,
+        ("a", "b"),
+    )
+    assert got.tolist() == [[4.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
+
+
+def test_the_perturbation_and_s_procedure_terms_are_diagonal_on_two_states():
+    """A two-state model: the -beta/omega_bar and -beta_f/f_bar^2 terms are multiples of
+    the identity (off the diagonal: zero, not a division by zero)."""
+    from controller.synthesis.certificate import LinearModel
+    from controller.synthesis.phi import _add_perturbation_terms
+
+    two = LinearModel(
+        A0=np.eye(2),
+        A1=np.eye(2),
+        D=np.eye(2),
+        B=np.ones((2, 1)),
+        C0=np.ones((2, 2)),
+        C1=np.ones((2, 2)),
+        tau=0.4,
+        f_bound=2.0,
+    )
+    terms = []
+    _add_perturbation_terms(
+        lambda block, M: terms.append((block, M)),
+        two,
+        {"beta": 3.0, "beta_f": 8.0, "beta_fd": 4.0},
+        1.5,
+        True,
+    )
+    got = dict(terms)
+    assert np.array_equal(got["w"], -2.0 * np.eye(2))  # beta / omega_bar
+    assert np.array_equal(got["f"], -2.0 * np.eye(2))  # beta_f / f_bar^2
+    assert np.array_equal(got["fd"], -1.0 * np.eye(2))

@@ -135,3 +135,38 @@ def test_the_centred_fit_is_exact_for_a_parabola():
     got = line.evaluate(round(1.2345 * 1e9))
     assert got.z == pytest.approx(3.0 - 1.2345 + 0.5 * 1.2345**2, abs=1e-9)
     assert got.zdot == pytest.approx(-1.0 + 1.2345, abs=1e-7)
+
+
+def test_what_an_unavailable_value_says():
+    from controller.delay_line import DelayedValue
+
+    empty = DelayLine(1.0, 0.04, 0.05)
+    assert empty.evaluate(0) == DelayedValue(0.0, 0.0, UNAVAILABLE, 0, "late")
+    line = _line([0.0, 0.5, 1.0], lambda t: 3.0)
+    assert line.evaluate(round(0.25 * 1e9)) == DelayedValue(0.0, 0.0, UNAVAILABLE, 0, "gap")
+    assert line.evaluate(round(2.0 * 1e9)) == DelayedValue(0.0, 0.0, UNAVAILABLE, 0, "late")
+    assert line.span(round(0.1 * 1e9), round(0.2 * 1e9))[2] == 0
+    lo, hi, count = line.span(0, round(0.5 * 1e9))
+    assert (lo, hi, count) == (3.0, 3.0, 2)
+
+
+def test_a_sample_at_the_query_instant_counts_on_both_sides():
+    line = _line([0.98, 0.99, 1.0], lambda t: 2.0 * t)
+    got = line.evaluate(round(1.0 * 1e9))
+    assert got.kind == INTERPOLATED and got.z == pytest.approx(2.0)
+
+
+def test_the_horizon_keeps_a_sample_exactly_its_length_old():
+    line = DelayLine(horizon_s=1.0, window_s=0.04, max_extrapolation_s=0.05)
+    assert line.push(2_000_000_000, 1.0)
+    assert line.push(1_000_000_000, 1.0)  # exactly the horizon old: kept
+    assert not line.push(999_999_999, 1.0)  # a nanosecond older: refused
+    assert len(line) == 2
+
+
+@pytest.mark.parametrize(
+    "args", [(0.0, 0.1, 0.05), (1.0, 0.0, 0.05), (1.0, 0.1, -0.01), (-1.0, -1.0, -1.0)]
+)
+def test_bad_line_settings_are_refused(args):
+    with pytest.raises(ValueError, match="horizon and window must be > 0"):
+        DelayLine(*args)

@@ -129,3 +129,66 @@ def test_the_key_expressions_are_the_documented_ones():
         "stickslip/operator/action",
         "stickslip/operator/status",
     )
+
+
+# MWD_ClockProbe (259) / MWD_ClockReply (260): time 0|32 in us, ProbeId 32|8, Reserved.
+# 5 s -> 5_000_000 us = 0x004C4B40; probe 300 -> 300 mod 256 = 44 = 0x2C.
+CLOCK_FRAME = bytes([0x40, 0x4B, 0x4C, 0x00, 0x2C, 0x00, 0x00, 0x00])
+
+
+@pytest.mark.parametrize(("controller", "frame_id"), [(True, 259), (False, 260)])
+def test_clock_frames_are_the_dbc_bytes_both_ways(controller, frame_id):
+    from controller.wire import DecodedClock, encode_clock_frame
+
+    frame = encode_clock_frame(5_000_000_999, 300, controller)  # sub-us dropped, not rounded
+    assert (frame.arbitration_id, bytes(frame.data)) == (frame_id, CLOCK_FRAME)
+    assert decode_mwd_frame(CanFrame(frame_id, CLOCK_FRAME)) == DecodedClock(
+        5_000_000, 44, controller
+    )
+    wrapped = encode_clock_frame(((1 << 32) + 7) * 1000, 256 + 9, controller)
+    assert bytes(wrapped.data)[:5] == bytes([7, 0, 0, 0, 9])  # modulo 2^32 us, 256
+
+
+def test_sample_times_drop_sub_microseconds_rather_than_round_them():
+    speed, _ = encode_mwd_frames(BitMeasurement(1_000_000_999, 5, 10.0, 1234.0, 50_000.0))
+    assert bytes(speed.data) == SPEED_FRAME
+
+
+def test_unwrapping_picks_the_nearest_of_three_wraps_in_whole_nanoseconds():
+    from controller.wire import unwrap_timestamp_us
+
+    wrap_us = 1 << 32
+    reference = 5 * wrap_us * 1000 + 123_456_789  # not a whole microsecond
+    got = unwrap_timestamp_us(123_000, reference)
+    assert got == 5 * wrap_us * 1000 + 123_000_000 and isinstance(got, int)
+    # a sample from just before the wrap, seen just after it: the wrap below
+    assert unwrap_timestamp_us(wrap_us - 10, 5 * wrap_us * 1000 + 20_000) == (
+        (5 * wrap_us - 10) * 1000
+    )
+    # a sample from just after the next wrap (the tool's clock ahead): the wrap above
+    assert unwrap_timestamp_us(10, (6 * wrap_us - 20) * 1000) == (6 * wrap_us + 10) * 1000
+
+
+@pytest.mark.parametrize(
+    ("cls", "magic", "layout", "fields"),
+    [
+        (BitMeasurement, b"SSMW", "<qIddd", (0, 0, math.nan, 0.0, 0.0)),
+        (SurfaceSample, b"SSSF", "<qddd", (0, math.nan, 0.0, 0.0)),
+        (TopDriveCommand, b"SSCM", "<qQdBIQ", (0, 0, math.nan, 0, 1, 1)),
+    ],
+)
+def test_a_refusal_names_the_message(cls, magic, layout, fields):
+    version = 2 if cls is TopDriveCommand else 1
+    with pytest.raises(WireError, match=f"^{cls.__name__}: non-finite"):
+        cls.decode(magic + bytes([version]) + struct.pack(layout, *fields))
+    with pytest.raises(WireError, match=r"unsupported version 200$"):
+        cls.decode(magic + bytes([200]) + struct.pack(layout, *fields))
+    with pytest.raises(WireError, match=f"^{cls.__name__}: bad magic"):
+        cls.decode(b"XXXX" + bytes([version]) + struct.pack(layout, *fields))
+
+
+def test_frame_refusals_say_what_was_wrong():
+    with pytest.raises(WireError, match="unknown CAN id 0x7ff"):
+        decode_mwd_frame(CanFrame(0x7FF, bytes(8)))
+    with pytest.raises(WireError, match="MWD_BitSpeed: DLC 5, expected 8"):
+        decode_mwd_frame(CanFrame(257, bytes(5)))
