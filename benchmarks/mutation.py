@@ -102,7 +102,11 @@ GROUPS: dict[str, Group] = {
     ),
     "friction": Group(
         ("plant_emulator/friction.py",),
-        (UNIT + "test_drillstring_model.py", "tests/integration/test_kernel_references.py"),
+        (
+            UNIT + "test_well.py",
+            UNIT + "test_drillstring_model.py",
+            "tests/integration/test_kernel_references.py",
+        ),
         0.90,
     ),
     "kernel": Group(

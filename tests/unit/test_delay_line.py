@@ -170,3 +170,64 @@ def test_the_horizon_keeps_a_sample_exactly_its_length_old():
 def test_bad_line_settings_are_refused(args):
     with pytest.raises(ValueError, match="horizon and window must be > 0"):
         DelayLine(*args)
+
+
+def test_a_recent_duplicate_instant_is_refused_and_changes_nothing():
+    line = _line([0.0, 0.01, 0.02], lambda t: 1.0)
+    assert not line.push(round(0.01 * 1e9), 99.0)
+    assert len(line) == 3 and line.span(0, round(0.02 * 1e9))[:2] == (1.0, 1.0)
+
+
+def test_the_first_window_is_used_when_it_holds_enough():
+    """Samples every 30 ms: the first window (+-50 ms) holds 4 around 1.0 s, the second
+    (+-100 ms) would hold 7: the count says which one fitted."""
+    times = np.arange(0.0, 2.0, 0.03)
+    got = _line(times, lambda t: 4.0 - t).evaluate(round(1.0 * 1e9))
+    inside = np.count_nonzero(np.abs(times - 1.0) <= 0.05 + 1e-12)
+    assert got.kind == INTERPOLATED and got.samples == inside == 4
+    assert got.z == pytest.approx(3.0) and got.zdot == pytest.approx(-1.0, rel=1e-12)
+
+
+def test_a_window_that_starts_at_the_query_needs_that_sample_on_both_sides():
+    got = _line([1.0, 1.01, 1.02, 1.5], lambda t: 2.0 * t).evaluate(round(1.0 * 1e9))
+    assert got.kind == INTERPOLATED and got.z == pytest.approx(2.0)
+
+
+def test_three_samples_of_a_parabola_are_fitted_exactly():
+    z = lambda t: 1.0 + 2.0 * t + 30.0 * t * t  # noqa: E731
+    got = _line([0.99, 1.0, 1.02], z).evaluate(round(1.005 * 1e9))
+    assert got.samples == 3
+    assert got.z == pytest.approx(z(1.005), rel=1e-12)
+    assert got.zdot == pytest.approx(2.0 + 60.0 * 1.005, rel=1e-9)
+
+
+def test_extrapolation_reaches_exactly_its_limit_and_no_further():
+    line = _line(np.arange(0.0, 1.0001, 0.005), lambda t: t, extrapolation_s=0.1)
+    newest = round(1.0 * 1e9)
+    assert line.evaluate(newest + 100_000_000).kind == EXTRAPOLATED
+    assert line.evaluate(newest + 100_000_001).kind == UNAVAILABLE
+    two = _line([0.9, 1.0], lambda t: 5.0 * t)  # two samples in the last window: enough
+    got = two.evaluate(round(1.05 * 1e9))
+    assert got.kind == EXTRAPOLATED and got.samples == 2 and got.z == pytest.approx(5.25)
+
+
+def test_spans_count_the_samples_inside_whatever_comes_before():
+    line = _line(np.arange(0.0, 1.0, 0.1), lambda t: t)
+    lo, hi, count = line.span(round(0.45 * 1e9), round(0.75 * 1e9))
+    assert (lo, hi, count) == (pytest.approx(0.5), pytest.approx(0.7), 3)
+    many = _line(np.arange(0.0, 2.0, 0.005), lambda t: t).evaluate(round(1.5 * 1e9))
+    assert many.samples == 21  # +-50 ms at 5 ms: not the index of the window's end
+
+
+def test_no_extrapolation_at_all_is_a_valid_setting():
+    line = DelayLine(horizon_s=1.0, window_s=0.04, max_extrapolation_s=0.0)
+    line.push(0, 1.0)
+    line.push(10_000_000, 1.0)
+    assert line.evaluate(10_000_001).kind == UNAVAILABLE
+
+
+def test_the_derivative_is_in_rad_s_per_second_to_the_last_digit():
+    got = _line(np.arange(0.0, 2.0, 0.005), lambda t: 7.0 * t).evaluate(round(1.2 * 1e9))
+    assert got.zdot == pytest.approx(7.0, rel=1e-12)
+    late = _line(np.arange(0.0, 1.0001, 0.005), lambda t: 7.0 * t).evaluate(round(1.05 * 1e9))
+    assert late.zdot == pytest.approx(7.0, rel=1e-12)

@@ -97,3 +97,34 @@ def test_default_toml_is_what_the_paper_prints():
     assert data["string"]["length_m"] == 1172.0
     assert data["bit"]["weight_on_bit_n"] == 97347.0
     assert data["axial"]["stiffness_kg_s2"] == 1.55e6
+
+
+def test_the_open_loop_operating_point_by_hand():
+    """T(z*) = c_a (Omega0 - z*) solved by bisection here; a bit the drive cannot break
+    free (c_a Omega0 at or below W R mu_s) or a drive at rest or reversed: z* = 0."""
+    import math
+
+    from controller.well import default_well
+    from plant_emulator.friction import steady_bit_speed
+
+    well = default_well()
+    c_a = well.top_damping_n_m_s
+    static = well.weight_on_bit_n * well.bit_radius_m * well.mu_static
+
+    def torque(z):
+        mu = well.mu_coulomb + (well.mu_static - well.mu_coulomb) * math.exp(
+            -well.stribeck_decay * z / well.stribeck_velocity_rad_s
+        )
+        return well.bit_viscous_damping_n_m_s * z + well.weight_on_bit_n * well.bit_radius_m * mu
+
+    lo, hi = 1e-12, 30.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if torque(mid) - c_a * (30.0 - mid) < 0 else (lo, mid)
+    assert steady_bit_speed(well, 30.0) == pytest.approx(lo, abs=1e-10)
+    threshold = static / c_a  # 6.06 rad/s on this well
+    assert steady_bit_speed(well, threshold) == 0.0  # exactly at static friction: stuck
+    assert steady_bit_speed(well, 0.5) == 0.0 and steady_bit_speed(well, 0.0) == 0.0
+    assert steady_bit_speed(well, -5.0) == 0.0
+    assert steady_bit_speed(well, 1.0001 * threshold) > 0.0
+    assert 0.0 < steady_bit_speed(well, 7.0) < 7.0
