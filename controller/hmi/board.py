@@ -13,6 +13,8 @@ import threading
 from collections import deque
 from typing import Any
 
+from controller.hmi.settings import HmiSettings
+from controller.hmi.users import Users
 from controller.operator import OperatorAction, OperatorInbox, OperatorSettings, refusal
 
 ALARM_LOG = 256
@@ -56,3 +58,13 @@ class StatusBoard:
         if why is None:
             self.inbox.submit(action, origin)
         return why
+
+
+class BoardServer:
+    """What each HMI server holds: its settings, the board, the users and its period."""
+
+    def __init__(self, settings: HmiSettings, board: StatusBoard, users: Users, rate_hz: float):
+        self.settings = settings
+        self.board = board
+        self.users = users
+        self.period_s = 1.0 / rate_hz

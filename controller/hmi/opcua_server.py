@@ -39,7 +39,7 @@ from asyncua.crypto.truststore import TrustStore
 from asyncua.crypto.validator import CertificateValidator, CertificateValidatorOptions
 from asyncua.server.address_space import NodeData
 
-from controller.hmi.board import StatusBoard
+from controller.hmi.board import BoardServer, StatusBoard
 from controller.hmi.settings import HmiSettings
 from controller.hmi.users import Users
 from controller.operator import OperatorAction
@@ -135,14 +135,11 @@ def _number(value: Any) -> float:
     return math.nan if value is None else float(value)
 
 
-class OpcUaServer:
+class OpcUaServer(BoardServer):
     """Serves the board; :meth:`start` and :meth:`stop` on the HMI thread's event loop."""
 
     def __init__(self, settings: HmiSettings, board: StatusBoard, users: Users, rate_hz: float):
-        self.settings = settings
-        self.board = board
-        self.users = users
-        self.period_s = 1.0 / rate_hz
+        super().__init__(settings, board, users, rate_hz)
         self.server = Server(user_manager=UsersManager(users))
         self.nodes: dict[str, Any] = {}
         self._updating = False

@@ -26,7 +26,7 @@ from typing import Any
 
 from aiohttp import web
 
-from controller.hmi.board import StatusBoard
+from controller.hmi.board import BoardServer, StatusBoard
 from controller.hmi.settings import HmiSettings
 from controller.hmi.users import User, Users
 from controller.operator import action_from
@@ -68,12 +68,9 @@ def in_units(status: dict[str, Any], settings: HmiSettings) -> dict[str, Any]:
     return out
 
 
-class WebHmi:
+class WebHmi(BoardServer):
     def __init__(self, settings: HmiSettings, board: StatusBoard, users: Users, rate_hz: float):
-        self.settings = settings
-        self.board = board
-        self.users = users
-        self.period_s = 1.0 / rate_hz
+        super().__init__(settings, board, users, rate_hz)
         self.sessions: dict[str, User] = {}
         self.runner: web.AppRunner | None = None
         self.streams: set[asyncio.Task[Any]] = set()

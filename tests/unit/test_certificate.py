@@ -93,6 +93,20 @@ def _eta(model, **parts):
     return np.concatenate([np.atleast_1d(parts.get(b, np.zeros(sizes[b]))) for b in BLOCKS])
 
 
+def _bound23(s, sigma, tau, x, xd, xdot):
+    """(23) written out for scalars: 2 x P x' + sigma P x^2 + S x^2 - e S x_d^2
+    - e R (x - x_d)^2 + 4 tau^2 R x'^2, with e = exp(-2 sigma tau)."""
+    e = math.exp(-2 * sigma * tau)
+    return (
+        2 * x * s["P"] * xdot
+        + sigma * s["P"] * x**2
+        + s["S"] * x**2
+        - e * s["S"] * xd**2
+        - e * s["R"] * (x - xd) ** 2
+        + 4 * tau**2 * s["R"] * xdot**2
+    )
+
+
 def test_null_terms_vanish_on_trajectories(model):
     """On eta consistent with (18) and (20), eta^T Phi eta is the bound (23) alone, plus (25)."""
     rng = np.random.default_rng(1)
@@ -102,20 +116,12 @@ def test_null_terms_vanish_on_trajectories(model):
     K0, K1 = cert.K0[0, 0], cert.K1[0, 0]
     a0, a1, d, b = (float(x[0, 0]) for x in (model.A0, model.A1, model.D, model.B))
     c0, c1 = float(model.C0[0, 0]), float(model.C1[0, 0])
-    e = math.exp(-2 * cert.sigma * model.tau)
     for _ in range(20):
         x, xd, xdd, f, fd, w = rng.normal(size=6)
         u = K0 * xdd + K1 * xd
         xdot = -d * xdd + a0 * x + a1 * xd + b * u + c0 * f + c1 * fd + w
         eta = _eta(model, x=x, xd=xd, xdot=xdot, xdotd=xdd, u=u, f=f, fd=fd, w=w)
-        bound23 = (
-            2 * x * s["P"] * xdot
-            + cert.sigma * s["P"] * x**2
-            + s["S"] * x**2
-            - e * s["S"] * xd**2
-            - e * s["R"] * (x - xd) ** 2
-            + 4 * model.tau**2 * s["R"] * xdot**2
-        )
+        bound23 = _bound23(s, cert.sigma, model.tau, x, xd, xdot)
         assert eta @ phi @ eta == pytest.approx(
             bound23 - cert.beta * w**2 / cert.omega_bound, rel=1e-9
         )
@@ -225,14 +231,7 @@ def test_the_whole_quadratic_form_with_q_and_the_s_procedure_terms(model):
     for _ in range(20):
         x, xd, xdot, xdd, u, f, fd, w = rng.normal(size=8)
         eta = _eta(model, x=x, xd=xd, xdot=xdot, xdotd=xdd, u=u, f=f, fd=fd, w=w)
-        bound23 = (
-            2 * x * s["P"] * xdot
-            + cert.sigma * s["P"] * x**2
-            + s["S"] * x**2
-            - e * s["S"] * xd**2
-            - e * s["R"] * (x - xd) ** 2
-            + 4 * model.tau**2 * s["R"] * xdot**2
-        )
+        bound23 = _bound23(s, cert.sigma, model.tau, x, xd, xdot)
         neutral = s["Q"] * xdot**2 - e * s["Q"] * xdd**2
         first = (
             s["P2"] * x
