@@ -170,3 +170,53 @@ def test_another_well_converges_on_its_own_friction_balance():
     # gamma z / v_f, not gamma z v_f: that well (v_f = 0.5) would sit 1.5e-3 rad/s higher
     swapped = dataclasses.replace(well, stribeck_velocity_rad_s=0.5)
     assert abs(z[-1] - _friction_balance(swapped, omega0)) > 1e-3
+
+
+def test_the_sliding_bit_after_break_away_follows_its_own_ode():
+    """From rest with the drive ramping at a: the bit breaks away at t_b (above), then
+    I_B z' = Z (2 b - z) - T(z), b(t) = c a (t - tau) still (no reflection back before
+    t_b + 2 tau), T of (4)-(5) sliding forwards: scipy integrates it from z(t_b) = 0."""
+    well = default_well()
+    c = well.constants()
+    a = 60.0
+    stepper = DrillstringStepper(well, 0.0)
+    h = stepper.grid.step
+    n = round(3 * c.tau / h) - 2
+    t = np.arange(1, n + 1) * h
+    rows = stepper.run(a * t)
+    static = well.weight_on_bit_n * well.bit_radius_m * well.mu_static
+    t_break = c.tau + static / (2.0 * c.impedance * c.top_transmission * a)
+    ib = well.bha_inertia_kg_m2
+
+    def rhs(s, z):
+        b = c.top_transmission * a * (s - c.tau)
+        mu = well.mu_coulomb + (well.mu_static - well.mu_coulomb) * math.exp(
+            -well.stribeck_decay * abs(z[0]) / well.stribeck_velocity_rad_s
+        )
+        torque = (
+            well.bit_viscous_damping_n_m_s * z[0] + well.weight_on_bit_n * well.bit_radius_m * mu
+        )
+        return [(c.impedance * (2.0 * b - z[0]) - torque) / ib]
+
+    after = t > t_break + h
+    ref = solve_ivp(
+        rhs, (t_break, t[-1]), [0.0], t_eval=t[after], method="DOP853", rtol=1e-12, atol=1e-12
+    )
+    swing = np.ptp(ref.y[0])
+    assert swing > 1.0  # it slides well away from rest within the interval
+    # measured: 2.9e-9 of the 25 rad/s swing (RK4 on the model's grid)
+    assert np.max(np.abs(rows[after, Z] - ref.y[0])) <= 1e-8 * swing
+
+
+def test_a_slow_engagement_starts_sliding_forwards():
+    """Engaged at 0.5 rad/s: the bit's first torque is the forward sliding torque (4)-(5)
+    at 0.5, and it decelerates from there (the string carries half the speed each way)."""
+    well = default_well()
+    stepper = DrillstringStepper(well, 0.5)
+    mu = well.mu_coulomb + (well.mu_static - well.mu_coulomb) * math.exp(
+        -well.stribeck_decay * 0.5 / well.stribeck_velocity_rad_s
+    )
+    forward = well.bit_viscous_damping_n_m_s * 0.5 + well.weight_on_bit_n * well.bit_radius_m * mu
+    assert stepper.sample().torque_on_bit == pytest.approx(forward, rel=1e-12)
+    rows = stepper.run(np.full(5, 0.5))
+    assert np.all(rows[:, TOB] > 0.0) and rows[0, Z] < 0.5
