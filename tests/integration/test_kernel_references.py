@@ -20,6 +20,14 @@ from plant_emulator.stepper import DrillstringStepper
 Z, TOB, Y, SURF_SPEED, SURF_TORQUE, OMEGA, ZDOT, STUCK = range(8)
 
 
+def _forward_torque(well, z):
+    """T(z) of (4)-(5) for a bit sliding forwards, written out here."""
+    mu = well.mu_coulomb + (well.mu_static - well.mu_coulomb) * math.exp(
+        -well.stribeck_decay * abs(z) / well.stribeck_velocity_rad_s
+    )
+    return well.bit_viscous_damping_n_m_s * z + well.weight_on_bit_n * well.bit_radius_m * mu
+
+
 def _run(well, omega0, commands, disturbance=None):
     stepper = DrillstringStepper(well, omega0)
     rows = stepper.run(np.asarray(commands, float), disturbance)
@@ -35,10 +43,7 @@ def test_the_axial_model_matches_solve_ivp_driven_by_the_kernel_torque():
     well = default_well()
     stepper, t, rows = _run(well, 10.0, np.full(20_000, 10.0))
     h, n = stepper.grid.step, stepper.grid.steps_per_round_trip
-    mu = well.mu_coulomb + (well.mu_static - well.mu_coulomb) * math.exp(
-        -well.stribeck_decay * 10.0 / well.stribeck_velocity_rad_s
-    )
-    t0 = well.bit_viscous_damping_n_m_s * 10.0 + well.weight_on_bit_n * well.bit_radius_m * mu
+    t0 = _forward_torque(well, 10.0)
     torque = np.concatenate([np.zeros(n), [t0], rows[:, TOB]])  # steps -n .. len(t)
     mu1 = well.bit_geometry_per_m
     force = -mu1 * (torque[n:] - torque[:-n])  # at steps 0 .. len(t)
@@ -146,11 +151,7 @@ def _friction_balance(well, omega0):
     """c_a (Omega0 - z) = c_b z + W R (mu_c + (mu_s - mu_c) exp(-gamma z / v_f)), z > 0."""
 
     def balance(z):
-        mu = well.mu_coulomb + (well.mu_static - well.mu_coulomb) * math.exp(
-            -well.stribeck_decay * z / well.stribeck_velocity_rad_s
-        )
-        bit = well.bit_viscous_damping_n_m_s * z + well.weight_on_bit_n * well.bit_radius_m * mu
-        return well.top_damping_n_m_s * (omega0 - z) - bit
+        return well.top_damping_n_m_s * (omega0 - z) - _forward_torque(well, z)
 
     return brentq(balance, 1e-9, omega0)
 
@@ -213,10 +214,6 @@ def test_a_slow_engagement_starts_sliding_forwards():
     at 0.5, and it decelerates from there (the string carries half the speed each way)."""
     well = default_well()
     stepper = DrillstringStepper(well, 0.5)
-    mu = well.mu_coulomb + (well.mu_static - well.mu_coulomb) * math.exp(
-        -well.stribeck_decay * 0.5 / well.stribeck_velocity_rad_s
-    )
-    forward = well.bit_viscous_damping_n_m_s * 0.5 + well.weight_on_bit_n * well.bit_radius_m * mu
-    assert stepper.sample().torque_on_bit == pytest.approx(forward, rel=1e-12)
+    assert stepper.sample().torque_on_bit == pytest.approx(_forward_torque(well, 0.5), rel=1e-12)
     rows = stepper.run(np.full(5, 0.5))
     assert np.all(rows[:, TOB] > 0.0) and rows[0, Z] < 0.5
