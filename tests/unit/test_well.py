@@ -128,3 +128,27 @@ def test_the_open_loop_operating_point_by_hand():
     assert steady_bit_speed(well, -5.0) == 0.0
     assert steady_bit_speed(well, 1.0001 * threshold) > 0.0
     assert 0.0 < steady_bit_speed(well, 7.0) < 7.0
+
+
+def test_the_friction_of_another_well_by_hand():
+    """(4)-(5) on a well whose numbers are not the paper's (v_f = 2, R_b = 0.2 m), for
+    any sign and integers: mu(z) = mu_c + (mu_s - mu_c) exp(-gamma |z| / v_f), T(z) =
+    c_b z + W R mu(z) sign(z); the static and Coulomb torques are W R mu_s and W R mu_c."""
+    import dataclasses
+    import math
+
+    from controller.well import default_well, sliding_bit_torque, sliding_friction_coefficient
+
+    well = dataclasses.replace(default_well(), stribeck_velocity_rad_s=2.0, bit_radius_m=0.2)
+    wr = well.weight_on_bit_n * 0.2
+    for z in (-3, -0.5, 0.25, 1, 4):  # ints too: no integer arithmetic
+        mu = well.mu_coulomb + (well.mu_static - well.mu_coulomb) * math.exp(
+            -well.stribeck_decay * abs(z) / 2.0
+        )
+        assert float(sliding_friction_coefficient(well, z)) == pytest.approx(mu, rel=1e-12)
+        torque = well.bit_viscous_damping_n_m_s * z + wr * mu * math.copysign(1.0, z)
+        assert float(sliding_bit_torque(well, z)) == pytest.approx(torque, rel=1e-12)
+    assert float(sliding_bit_torque(well, 0.0)) == 0.0
+    c = well.constants()
+    assert c.static_torque == pytest.approx(wr * well.mu_static, rel=1e-12)
+    assert c.coulomb_torque == pytest.approx(wr * well.mu_coulomb, rel=1e-12)
