@@ -31,12 +31,14 @@ from controller.process.stats import LATENCY_HISTOGRAM, DurationHistogram
 from controller.safety import (
     IMPLAUSIBLE,
     MWD_IMPLAUSIBLE,
+    MWD_JUMPS,
     MWD_STUCK,
     REJECT_REASONS,
     SURFACE_SILENT,
     CommandLimiter,
     Decision,
     FallbackPolicy,
+    JumpFlood,
     MeasurementGate,
     StuckSignal,
 )
@@ -183,6 +185,7 @@ class ControllerCore:
         self._to_fuse: deque[tuple[int, float]] = deque(maxlen=10_000)
         self._last_bias_ns: int | None = None
         self.stuck_mwd = StuckSignal(STUCK_AFTER_S, STUCK_MIN_SAMPLES)
+        self.jump_flood = JumpFlood()
         self.tau_ns = round(law.tau * 1e9)
         lead = law.actuation_lead_s if law.actuation_lead_s >= 0 else 0.5 * period_s
         self.lead_ns = round(lead * 1e9)
@@ -276,6 +279,8 @@ class ControllerCore:
             reason = "duplicate"
         if reason is not None:
             self.gate.reject(reason)
+            if reason == "implausible_jump":
+                self.jump_flood.add(arrival_ns)
             return False
         self.gate.accept(arrival_ns, t_sample_ns, bit_speed)
         self.latency.add((arrival_ns - t_sample_ns) * 1e-9)
@@ -477,6 +482,8 @@ class ControllerCore:
             value, stale = self.delay_line.evaluate(query), self.gate.stale(now_ns)
             if self.stuck_mwd.stuck:
                 value = DelayedValue(math.nan, math.nan, UNAVAILABLE, 0, MWD_STUCK)
+            elif self.jump_flood.flooded(now_ns):
+                value = DelayedValue(math.nan, math.nan, UNAVAILABLE, 0, MWD_JUMPS)
             elif self.plausibility is not None and self.plausibility.suspect(now_ns):
                 value = DelayedValue(math.nan, math.nan, UNAVAILABLE, 0, MWD_IMPLAUSIBLE)
         needs_surface = self.law.reads_surface or self.observer is not None

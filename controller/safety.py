@@ -39,6 +39,9 @@ SURFACE_SILENT = "surface_silent"  # a law that reads the surface signals has no
 IMPLAUSIBLE = "implausible"  # the surface observer gives a bit speed outside the range
 MWD_STUCK = "mwd_stuck"  # the MWD repeats one value while the surface moves
 MWD_IMPLAUSIBLE = "mwd_implausible"  # the MWD contradicts what the surface says of the bit
+MWD_JUMPS = "mwd_jumps"  # implausible jumps one after another: forged or faulty samples
+JUMP_FLOOD_WINDOW_S = 1.0
+JUMP_FLOOD_COUNT = 20  # within the window: 10 % of a 200 Hz tool, twice a 5 % corruption
 REJECT_REASONS = (
     "non_finite",
     "out_of_range",
@@ -52,6 +55,23 @@ REJECT_REASONS = (
     "implausible_jump",  # a change of bit speed no bit can make in the time between
 )
 JUMP_MARGIN_RAD_S = 0.5  # noise and quantisation allowed on top of the acceleration bound
+
+
+class JumpFlood:
+    """Implausible jumps one after another.  A faulty frame now and then is refused and
+    forgotten; ``JUMP_FLOOD_COUNT`` within ``JUMP_FLOOD_WINDOW_S`` are forged or faulty
+    samples, and the MWD is not to be trusted until they stop (a forged value that slips
+    through a gap between real samples would otherwise steer the law)."""
+
+    def __init__(self) -> None:
+        self._times: deque[int] = deque(maxlen=JUMP_FLOOD_COUNT)
+
+    def add(self, t_ns: int) -> None:
+        self._times.append(t_ns)
+
+    def flooded(self, now_ns: int) -> bool:
+        full = len(self._times) == JUMP_FLOOD_COUNT
+        return full and now_ns - self._times[0] <= JUMP_FLOOD_WINDOW_S * 1e9
 
 
 class MeasurementGate:
@@ -317,6 +337,8 @@ class FallbackPolicy:
                 reason = "the MWD repeats one value while the surface moves (tool stuck)"
             elif value.reason == MWD_IMPLAUSIBLE:
                 reason = "the MWD contradicts the surface signals (forged or faulty samples)"
+            elif value.reason == MWD_JUMPS:
+                reason = "the MWD jumps faster than a bit can turn (forged or faulty samples)"
             elif stale:
                 reason = f"stale data, nothing accepted for {timeout:g} s"
             else:

@@ -1,6 +1,7 @@
 """Forged MWD frames on the CAN bus, with current timestamps, against the real services:
-detected (an event), refused where they repeat a sequence number, and the bit held at its
-setpoint by the fallback instead of being pulled off it."""
+detected (a flood of implausible jumps: the MWD is not trusted while it lasts), refused
+where they repeat a sequence number, and the bit held at its setpoint by the fallback
+instead of being pulled off it."""
 
 from __future__ import annotations
 
@@ -41,7 +42,10 @@ def test_forged_downhole_data_is_detected_on_the_bus(tmp_path):
         time.sleep(3.0)
         summary = run.finish()
     texts = [e["text"] for e in review(tmp_path)[0]["events"]]
-    assert any("contradicts the surface signals" in t for t in texts)
+    # detected: the forged values jump too far from the real ones, one after another, and
+    # the controller stops trusting the MWD until they stop (a fallback with the reason)
+    assert any("the MWD jumps faster than a bit can turn" in t for t in texts)
+    assert summary["controller"]["rejected"]["implausible_jump"] > 100
     assert any(t.startswith("refused inputs:") and "repeated_sequence" in t for t in texts)
     data = np.load(tmp_path / "plant_trace.npz")
     attacked = (data["t"] > 8.0) & (data["t"] < 13.0)

@@ -187,3 +187,27 @@ def test_stick_slip_and_the_stall_guard_leave_their_events_and_counts():
     # the guard ends when the delayed bit speed leaves the stick threshold: tau after the
     # slip, less the lead and the half window (50 ms) of the centred fit that sees it first
     assert 3000.0 + TAU_S * 1e3 - 2.5 - 55.0 <= (first_free + 1) * 5.0 <= 3000.0 + TAU_S * 1e3
+
+
+def test_a_flood_of_implausible_jumps_stops_trusting_the_mwd_until_it_ends():
+    """19 refused jumps within a second are faults and forgotten; the 20th makes the MWD
+    untrusted (fallback, with the reason) until a second has passed without 20."""
+    core = _core(mode="paper")
+    _run(core, 0, 2000, ramp)
+
+    def jumps(t_ms, count):
+        for k in range(count):
+            taken = t_ms - 20.0 + 0.01 * k
+            core.ingest(round(taken * MS), 100.0, round(t_ms * MS))  # 88 rad/s in 20 ms
+
+    jumps(2000.0, 19)
+    assert core.rejected["implausible_jump"] == 19
+    assert _tick(core, 2005.0, ramp).source == CommandSource.FEEDBACK
+    jumps(2010.0, 1)
+    fell = _tick(core, 2015.0, ramp)
+    assert fell.source == CommandSource.FALLBACK
+    assert any("the MWD jumps faster than a bit can turn" in e for e in fell.events)
+    # the flood ends: once its 20 jumps are more than a second old, feedback again
+    results = _run(core, 2020.0, 3100.0, ramp)
+    back = next(i for i, r in enumerate(results) if r.source == CommandSource.FEEDBACK)
+    assert 2020.0 + 5.0 * back == pytest.approx(3000.0, abs=10.0)
