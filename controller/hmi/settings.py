@@ -27,7 +27,14 @@ from controller.settings import SettingsError, require, require_in
 
 UNITS = {"rad/s": 1.0, "rpm": 60.0 / (2.0 * math.pi)}  # factor from rad/s to the unit
 SECURITY = ("none", "sign_encrypt")
-WILDCARDS = ("0.0.0.0", "::", "")
+def _wildcard(host: str) -> bool:
+    """Every interface: an empty host, or any spelling of 0.0.0.0 or :: (``::0`` too)."""
+    if not host:
+        return True
+    try:
+        return ipaddress.ip_address(host).is_unspecified
+    except ValueError:
+        return False
 
 
 def _loopback(host: str) -> bool:
@@ -74,7 +81,7 @@ class HmiSettings:
         require(port is not None, f"hmi.opcua_endpoint: give a port, got {self.opcua_endpoint!r}")
         require_in("hmi.web_port", self.web_port, 1, 65535)
         for name, host in (("opcua_endpoint", url.hostname or ""), ("web_host", self.web_host)):
-            require(host not in WILDCARDS, f"hmi.{name}: not the wildcard address {host!r}")
+            require(not _wildcard(host), f"hmi.{name}: not the wildcard address {host!r}")
             require(
                 _loopback(host) or self.allow_remote,
                 f"hmi.{name}: {host!r} is not loopback; set hmi.allow_remote = true on a rig",

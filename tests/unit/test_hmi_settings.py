@@ -19,6 +19,8 @@ from controller.settings import SettingsError
         ({"opcua_endpoint": "opc.tcp://0.0.0.0:4840/"}, "wildcard"),
         ({"web_host": "0.0.0.0"}, "wildcard"),
         ({"web_host": "::", "allow_remote": True}, "wildcard"),
+        ({"web_host": "::0", "allow_remote": True}, "wildcard"),
+        ({"opcua_endpoint": "opc.tcp://[0:0::0]:4840/", "allow_remote": True}, "wildcard"),
         ({"opcua_endpoint": "opc.tcp://10.0.0.5:4840/"}, "not loopback"),
         ({"web_host": "192.168.1.20"}, "not loopback"),
         ({"opcua_endpoint": "opc.tcp://10.0.0.5:4840/", "allow_remote": True}, "sign_encrypt"),
