@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 
 from controller.settings import require_in
 
+RAISED = "alarm raised: "  # the event's prefix; the alarm's name follows
+
 NORMAL, UNACKNOWLEDGED, ACKNOWLEDGED, RETURNED = (
     "normal",
     "unacknowledged",
@@ -122,9 +124,7 @@ class AlarmTable:
                 alarm.raised_s, alarm.cleared_s = t_s, None
                 alarm.acknowledged_s = alarm.acknowledged_by = None
                 alarm.raised_count += 1
-                events.append(
-                    f"alarm raised: {alarm.name} (severity {alarm.severity}): {alarm.message}"
-                )
+                events.append(f"{RAISED}{alarm.name} (severity {alarm.severity}): {alarm.message}")
             else:
                 alarm.cleared_s = t_s
                 alarm.state = NORMAL if alarm.state == ACKNOWLEDGED else RETURNED

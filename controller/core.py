@@ -465,12 +465,21 @@ class ControllerCore:
             f"feedback not engaged after {STARTUP_REPORT_S:g} s: {why}; the drive holds its speed"
         )
 
+    @property
+    def needs_surface(self) -> bool:
+        """The law reads the surface signals, or the sensing observes the bit from them."""
+        return self.law.reads_surface or self.observer is not None
+
+    def surface_silent(self, now_ns: int) -> bool:
+        """No surface sample within ``safety.stale_timeout_s``."""
+        heard = self.last_surface_ns
+        return heard is None or now_ns - heard > self.safety.stale_timeout_s * 1e9
+
     def _law_inputs(self, now_ns: int) -> tuple[DelayedValue, bool]:
         """z, z' at t - tau (NaN for a law on surface signals alone) and whether the data
         the law reads is stale; a law that reads the surface signals, or a sensing mode
         that observes the bit from them, also needs one within ``stale_timeout_s``."""
-        heard = self.last_surface_ns
-        silent = heard is None or now_ns - heard > self.safety.stale_timeout_s * 1e9
+        silent = self.surface_silent(now_ns)
         query = now_ns - self.tau_ns + self.lead_ns
         if not self.law.reads_bit_speed:
             value, stale = DelayedValue(math.nan, math.nan, INTERPOLATED, 1), False
@@ -486,8 +495,7 @@ class ControllerCore:
                 value = DelayedValue(math.nan, math.nan, UNAVAILABLE, 0, MWD_JUMPS)
             elif self.plausibility is not None and self.plausibility.suspect(now_ns):
                 value = DelayedValue(math.nan, math.nan, UNAVAILABLE, 0, MWD_IMPLAUSIBLE)
-        needs_surface = self.law.reads_surface or self.observer is not None
-        if needs_surface and silent:
+        if self.needs_surface and silent:
             return DelayedValue(math.nan, math.nan, UNAVAILABLE, 0, SURFACE_SILENT), stale
         return value, stale
 

@@ -14,6 +14,7 @@ from collections import deque
 from collections.abc import Callable, Iterator
 from typing import Any, TypeVar
 
+from controller.alarms import RAISED
 from controller.clock_sync import ToolClock
 from controller.config import ControllerConfig
 from controller.core import ControllerCore, TickResult
@@ -90,7 +91,6 @@ class ControllerRuntime:
         self.monitor = StatusMonitor(
             config.status, config.alarms, self.period_s, config.law.stick_threshold
         )
-        self.status: dict[str, Any] = {}
         self.status_listeners: list[Callable[[dict[str, Any]], None]] = []
         self.operator_taken = 0
         self.operator_refused = 0
@@ -300,7 +300,7 @@ class ControllerRuntime:
         if self.monitor.due(self.ticks - 1):
             result.events.extend(self._report_status(t_rel, now_ns, result))
         for text in result.events:
-            warn = ("fallback", "stall", "stick", "refused", "standby", "alarm raised")
+            warn = ("fallback", "stall", "stick", "refused", "standby", RAISED)
             level = "WARN" if text.startswith(warn) else "INFO"
             self.trace.event(t_rel, text, level, path="controller/events")
             log.info("%s", text)
@@ -339,17 +339,14 @@ class ControllerRuntime:
             t_s, now_ns, self.core, result, clock, self.waiting_for_clock
         )
         status["operator"] = {
-            "taken": self.operator_taken,
-            "refused": self.operator_refused,
+            **self._operator_counts(),
             "last_event": self.last_operator_event,
-            "dropped": self.inbox.dropped,
             "delay_ms_max": self.operator_delay.maximum * 1e3
             if self.operator_delay.count
             else None,
         }
         status["ticks"] = self.ticks
         status["period_s"] = self.period_s
-        self.status = status
         nan = math.nan
         self.status_series.append(
             t_rel,
@@ -366,6 +363,13 @@ class ControllerRuntime:
             except Exception:  # an HMI's failure must not stop the loop
                 log.exception("a status listener failed")
         return events
+
+    def _operator_counts(self) -> dict[str, int]:
+        return {
+            "taken": self.operator_taken,
+            "refused": self.operator_refused,
+            "dropped": self.inbox.dropped,
+        }
 
     def _report_refusals(self) -> None:
         """An event when the count of refused inputs of a kind reaches 1, 10, 100, ...:
@@ -399,12 +403,7 @@ class ControllerRuntime:
             "mwd_waiting_for_clock": self.waiting_for_clock,
             "mwd_sequence": {"gaps": self.sequence.gaps, "reordered": self.sequence.reordered},
             "writer": {"id": self.writer, "epoch": self.epoch, "standby": self.core.standby},
-            "operator": {
-                "taken": self.operator_taken,
-                "refused": self.operator_refused,
-                "dropped": self.inbox.dropped,
-                "delay_ms": self.operator_delay.summary(),
-            },
+            "operator": {**self._operator_counts(), "delay_ms": self.operator_delay.summary()},
             "alarms": {
                 a.name: {"raised": a.raised_count, "state": a.state}
                 for a in self.monitor.alarms.alarms.values()

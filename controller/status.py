@@ -117,10 +117,7 @@ class StatusMonitor:
         reads_mwd = core.law.reads_bit_speed and core.settings.sensing != "surface"
         if reads_mwd and core.gate.stale(now_ns):
             holding.add("mwd_link")
-        reads_surface = core.law.reads_surface or core.observer is not None
-        heard = core.last_surface_ns
-        timeout_ns = core.safety.stale_timeout_s * 1e9
-        if reads_surface and (heard is None or now_ns - heard > timeout_ns):
+        if core.needs_surface and core.surface_silent(now_ns):
             holding.add("surface_link")
         if waiting_for_clock:
             holding.add("tool_clock")

@@ -9,6 +9,7 @@ Alarm changes are kept as a numbered log so that each server sends every change 
 
 from __future__ import annotations
 
+import math
 import threading
 from collections import deque
 from typing import Any
@@ -18,6 +19,17 @@ from controller.hmi.users import Users
 from controller.operator import OperatorAction, OperatorInbox, OperatorSettings, refusal
 
 ALARM_LOG = 256
+
+
+def json_safe(value: Any) -> Any:
+    """JSON has no NaN: a non-finite number is shown as unknown (null)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    return value
 
 
 class StatusBoard:

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import asyncio
 import json
-import math
 import secrets
 import ssl
 from pathlib import Path
@@ -26,7 +25,7 @@ from typing import Any
 
 from aiohttp import web
 
-from controller.hmi.board import BoardServer, StatusBoard
+from controller.hmi.board import BoardServer, StatusBoard, json_safe
 from controller.hmi.settings import HmiSettings
 from controller.hmi.users import User, Users
 from controller.operator import action_from
@@ -42,17 +41,6 @@ SPEED_KEYS = (
     "top_drive_command",
 )
 MAX_SESSIONS = 64
-
-
-def json_safe(value: Any) -> Any:
-    """JSON has no NaN: a non-finite number is shown as unknown (null)."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [json_safe(v) for v in value]
-    return value
 
 
 def in_units(status: dict[str, Any], settings: HmiSettings) -> dict[str, Any]:

@@ -13,8 +13,7 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from controller.hmi.board import StatusBoard
-from controller.hmi.web import json_safe
+from controller.hmi.board import StatusBoard, json_safe
 from controller.operator import action_from
 from controller.settings import SettingsError
 from controller.transport.channel import Channel

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from controller.alarms import RAISED
 from controller.process.stats import LATENCY_HISTOGRAM, LOOP_HISTOGRAM, DurationHistogram
 from controller.runtime import SAMPLE_LATENCY_PATH
 from controller.wire import CommandSource
@@ -40,9 +41,6 @@ def _stats(values_ms: np.ndarray, resolution_s: float, limit_s: float) -> dict[s
     for value in values_ms[np.isfinite(values_ms)]:
         histogram.add(float(value) * 1e-3)
     return histogram.summary()
-
-
-RAISED = "alarm raised: "
 
 
 def review(*targets: Path) -> tuple[dict[str, Any], RrdContents]:

@@ -31,8 +31,21 @@ def test_severity_agrees_with_the_study_metrics_on_a_stick_slip_cycle():
     assert stuck == pytest.approx(reference["stick_fraction"])
 
 
+class _FakeCore(SimpleNamespace):
+    """The core's fields the status reads, and its surface rule written out here: the
+    law or an observer reads the surface, silent past the stale timeout."""
+
+    @property
+    def needs_surface(self):
+        return self.law.reads_surface or self.observer is not None
+
+    def surface_silent(self, now_ns):
+        heard = self.last_surface_ns
+        return heard is None or now_ns - heard > self.safety.stale_timeout_s * 1e9
+
+
 def _core(**changes):
-    core = SimpleNamespace(
+    core = _FakeCore(
         state="active",
         standby=False,
         period_s=0.01,
