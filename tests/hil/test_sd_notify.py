@@ -35,6 +35,16 @@ def _collect(sock: socket.socket, seconds: float) -> list[tuple[float, str]]:
     return out
 
 
+def _collect_past_ready(sock: socket.socket, after_s: float) -> list[tuple[float, str]]:
+    """Everything up to READY=1 (however slow the start on a loaded machine), then
+    `after_s` more seconds."""
+    out: list[tuple[float, str]] = []
+    deadline = time.monotonic() + 60.0
+    while not any(m == "READY=1" for _, m in out) and time.monotonic() < deadline:
+        out += _collect(sock, 0.2)
+    return out + _collect(sock, after_s)
+
+
 def _start_controller(
     tmp_path: Path, *settings: str
 ) -> tuple[subprocess.Popen[str], socket.socket]:
@@ -69,7 +79,7 @@ def _start_controller(
 def test_ready_watchdog_cadence_and_stopping(tmp_path):
     proc, sock = _start_controller(tmp_path)
     try:
-        messages = _collect(sock, 6.0)
+        messages = _collect_past_ready(sock, 5.0)
         ready = [t for t, m in messages if m == "READY=1"]
         assert len(ready) == 1
         pings = [t for t, m in messages if m == "WATCHDOG=1" and t > ready[0]]
@@ -89,11 +99,12 @@ def test_ready_watchdog_cadence_and_stopping(tmp_path):
 def test_a_stalled_loop_stops_the_watchdog(tmp_path):
     proc, sock = _start_controller(tmp_path, "--set", "loop.fault_stall_after_s=2.0")
     try:
-        messages = _collect(sock, 7.0)
+        messages = _collect_past_ready(sock, 6.0)
+        window_end = time.monotonic()
         ready = next(t for t, m in messages if m == "READY=1")
         pings = [t for t, m in messages if m == "WATCHDOG=1"]
         assert pings and pings[-1] < ready + 3.0
-        assert messages[-1][0] - pings[-1] > 0.4 or time.monotonic() - pings[-1] > 3.0
+        assert window_end - pings[-1] > 2.5  # silent for six WATCHDOG_USEC periods
         assert proc.poll() is None  # alive but silent: systemd's WatchdogSec would kill it
     finally:
         os.killpg(proc.pid, signal.SIGKILL)
