@@ -52,7 +52,12 @@ UNIT = "tests/unit/"
 GROUPS: dict[str, Group] = {
     "law": Group(
         ("controller/laws/base.py", "controller/laws/paper.py", "controller/laws/product.py"),
-        (UNIT + "test_law.py", UNIT + "test_controller_core.py", UNIT + "test_safety_states.py"),
+        (
+            UNIT + "test_law.py",
+            UNIT + "test_product_law.py",
+            UNIT + "test_controller_core.py",
+            UNIT + "test_safety_states.py",
+        ),
         0.95,
     ),
     "safety": Group(

@@ -1,0 +1,437 @@
+"""The ``product`` law step by step, against what its equations say the top drive must do.
+
+Expectations are derived here from the well and the law's documented equations, not read
+back from the law: in steady rotation the command is the rigid-rotation top-drive speed
+z_ref + T(z_ref) / c_a (BC (2) with the bit's torque at the top); the up-going wave
+phi' = (v - T_s / zeta) / 2 is low-passed at the absorb corner; a stuck bit gets preload
+times the break-away wave W R mu_s / (2 zeta), ramped at ``ramp_rate``; the wave the bit
+slipped on (2 tau before the slip is seen) measures the friction scale; the top's torque
+zeta (psi - phi') never exceeds (1 + margin) times the break-away torque.
+"""
+
+from __future__ import annotations
+
+import cmath
+import math
+
+import pytest
+
+from controller.laws import LawContext, LawInputs
+from controller.laws.base import LAWS, KernelLaw, law_class, register
+from controller.laws.product import (
+    ProductLaw,
+    ProductTuning,
+    bit_pole,
+    proportional_gain,
+    slip_speed,
+)
+from controller.settings import SettingsError
+from controller.well import Well, default_well, sliding_bit_torque
+
+DT = 0.005
+SETPOINT = 8.0
+STICK = 0.5
+WELL = default_well()
+# v_f = 2 and a longer string: a rule written with v_f or L in the wrong place shows
+OTHER_WELL = WELL.with_changes(
+    stribeck_velocity_rad_s=2.0, length_m=1500.0, weight_on_bit_n=80_000.0, top_damping_n_m_s=1500.0
+)
+
+
+def _terms(well: Well) -> dict[str, float]:
+    """The wave quantities of sec. 2, from the well's parameters."""
+    zeta = math.sqrt(well.shear_modulus_pa * well.polar_moment_m4 * well.inertia_per_length_kg_m)
+    ca = well.top_damping_n_m_s
+    stiffness = well.shear_modulus_pa * well.polar_moment_m4
+    wave_speed = math.sqrt(stiffness / well.inertia_per_length_kg_m)
+    static = well.weight_on_bit_n * well.bit_radius_m * well.mu_static
+    return {
+        "zeta": zeta,
+        "ca": ca,
+        "ups": (ca - zeta) / (ca + zeta),  # reflection at the top
+        "c": ca / (ca + zeta),  # share of the commanded speed the top sends down
+        "tau": well.length_m / wave_speed,
+        "level": static / (2.0 * zeta),  # the wave whose reflection breaks a stuck bit free
+        "static": static,
+    }
+
+
+def _torque(well: Well, z: float) -> float:
+    return float(sliding_bit_torque(well, z))
+
+
+def _law(setpoint=SETPOINT, well=WELL, sensing="mwd", max_speed=120.0, **tuning) -> ProductLaw:
+    context = LawContext(setpoint, STICK, 0.0, max_speed, well, sensing=sensing)
+    return ProductLaw(ProductTuning(**tuning), context)
+
+
+def _steady(well: Well, z: float, zdot: float = 0.0, dt: float = DT) -> LawInputs:
+    """The string turning rigidly at z: the top at z, the bit's torque at the top."""
+    return LawInputs(z, zdot, z, _torque(well, z), dt)
+
+
+def _rigid_speed(well: Well, z: float, friction_scale: float = 1.0) -> float:
+    return z + friction_scale * _torque(well, z) / well.top_damping_n_m_s
+
+
+def _upgoing(well: Well, x: LawInputs) -> float:
+    return 0.5 * (x.surface_speed - x.surface_torque / _terms(well)["zeta"])
+
+
+def _command_for(well: Well, psi: float, upgoing: float) -> float:
+    t = _terms(well)
+    return (psi + t["ups"] * upgoing) / t["c"]
+
+
+def _run(law: ProductLaw, x: LawInputs, seconds: float):
+    steps = [law.step(x) for _ in range(round(seconds / x.dt))]
+    return steps
+
+
+# --- tuning rules ---------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("well", [WELL, OTHER_WELL], ids=["paper", "vf2"])
+@pytest.mark.parametrize("z", [1.0, 4.0, -3.0])
+def test_bit_pole_is_the_matched_bit_rate_with_the_stribeck_slope(well, z):
+    h = 1e-5
+    slope = (_torque(well, z + h) - _torque(well, z - h)) / (2 * h)
+    expected = (_terms(well)["zeta"] + slope) / well.bha_inertia_kg_m2
+    assert bit_pole(well, z) == pytest.approx(expected, rel=1e-6, abs=1e-9)
+
+
+@pytest.mark.parametrize("well", [WELL, OTHER_WELL], ids=["paper", "vf2"])
+@pytest.mark.parametrize("bandwidth", [0.3, 0.8])
+def test_proportional_gain_is_the_crossover_gain_detuned_by_the_bandwidth(well, bandwidth):
+    context = LawContext(SETPOINT, STICK, 0.0, 120.0, well)
+    kp = proportional_gain(context, bandwidth)
+    zeta, inertia = _terms(well)["zeta"], well.bha_inertia_kg_m2
+    slope = (_torque(well, SETPOINT + 1e-5) - _torque(well, SETPOINT - 1e-5)) / 2e-5
+    pole = (zeta + slope) / inertia
+    loop = kp * (2 * zeta / inertia) / (1j * bandwidth + pole)
+    assert abs(loop) == pytest.approx(bandwidth / 1.0, rel=1e-6)  # w_b / (1 rad/s)
+    assert abs(cmath.phase(loop)) < math.pi / 2  # a positive gain on the error
+
+
+def test_the_bandwidth_bound_is_the_phase_the_loop_delay_may_cost():
+    tau = _terms(WELL)["tau"]
+    limit = 0.9 / (2 * tau)
+    _law(bandwidth=0.99 * limit)
+    with pytest.raises(SettingsError, match=r"law\.bandwidth"):
+        _law(bandwidth=1.01 * limit)
+
+
+@pytest.mark.parametrize(
+    ("name", "good", "bad"),
+    [
+        ("bandwidth", 10.0, 0.0),
+        ("integral_ratio", 0.0, 1.01),
+        ("kd", 1.0, -0.01),
+        ("preload", 0.0, 1.01),
+        ("ramp_rate", 100.0, 0.0),
+        ("handover_s", 60.0, 0.0),
+        ("integral_band", 1.0, 0.0),
+        ("absorb_bandwidth_hz", 100.0, 0.0),
+        ("friction_time_s", 600.0, 0.0),
+        ("torque_margin", 0.0, 1.01),
+    ],
+)
+def test_tuning_ranges_accept_their_bounds_and_refuse_past_them(name, good, bad):
+    ProductTuning(**{name: good})
+    with pytest.raises(SettingsError, match=rf"law\.{name}"):
+        ProductTuning(**{name: bad})
+
+
+def test_slip_speed_on_mwd_is_the_stick_threshold_and_on_an_observer_the_larger_rule():
+    def context(sensing, stick, setpoint):
+        return LawContext(setpoint, stick, 0.0, 120.0, WELL, sensing=sensing)
+
+    assert slip_speed(context("mwd", 0.5, 8.0)) == 0.5
+    assert slip_speed(context("surface", 0.5, 8.0)) == 4.0  # half the request
+    assert slip_speed(context("fused", 2.0, 8.0)) == 6.0  # three thresholds
+
+
+# --- steady state and handover --------------------------------------------------------
+
+
+@pytest.mark.parametrize("well", [WELL, OTHER_WELL], ids=["paper", "vf2"])
+def test_steady_rotation_holds_the_rigid_rotation_speed(well):
+    law = _law(well=well)
+    x = _steady(well, SETPOINT)
+    rigid = _rigid_speed(well, SETPOINT)
+    law.start(rigid, x)
+    steps = _run(law, x, 10.0)
+    assert all(s.target == pytest.approx(rigid, abs=1e-9) for s in steps)
+    assert all(s.u == pytest.approx(rigid - SETPOINT, abs=1e-9) for s in steps)
+    assert not any(s.guarded or s.events for s in steps)
+    assert law.fallback_speed() == pytest.approx(rigid, rel=1e-12)
+
+
+def test_engagement_is_bumpless_and_hands_over_at_the_handover_time():
+    law = _law(handover_s=0.5)
+    x = _steady(WELL, SETPOINT)
+    rigid = _rigid_speed(WELL, SETPOINT)
+    law.start(rigid + 1.0, x)
+    targets = [s.target for s in _run(law, x, 3.0)]
+    assert targets[0] == pytest.approx(rigid + 1.0, abs=1e-9)  # the drive's own speed
+    at = {t: targets[round(t / DT)] - rigid for t in (0.5, 1.0, 2.0)}  # the first at t = 0
+    for t, excess in at.items():  # a first-order lag of 0.5 s (backward Euler: 1 % per s)
+        assert excess == pytest.approx(math.exp(-t / 0.5), rel=0.025)
+    assert at[2.0] < 0.02  # not a slower handover
+
+
+def test_the_upgoing_wave_is_low_passed_at_the_absorb_corner():
+    dt = 0.001
+    law = _law(absorb_bandwidth_hz=1.0)
+    x = _steady(WELL, SETPOINT, dt=dt)
+    rigid = _rigid_speed(WELL, SETPOINT)
+    law.start(rigid, x)
+    kick = 2.0  # the top speeds up: an up-going wave of 1 rad/s arrives
+    moved = x._replace(surface_speed=x.surface_speed + kick)
+    targets = [s.target for s in _run(law, moved, 0.5)]
+    t = _terms(WELL)
+    corner = 1.0 / (2 * math.pi)
+    for time_s in (0.05, 0.159, 0.4):
+        expected = t["ups"] / t["c"] * 0.5 * kick * (1 - math.exp(-time_s / corner))
+        assert targets[round(time_s / dt) - 1] - rigid == pytest.approx(expected, rel=0.01)
+
+
+# --- break-away -------------------------------------------------------------------------
+
+
+def _stuck_law(command: float = 1.0, **tuning):
+    law = _law(**tuning)
+    x = LawInputs(0.0, 0.0, 1.0, 0.5 * _terms(WELL)["static"], DT)
+    law.start(command, x)
+    return law, x
+
+
+def test_a_stuck_bit_gets_the_preload_of_the_break_away_wave_then_the_ramp():
+    law, x = _stuck_law(preload=0.9, ramp_rate=1.0)
+    steps = _run(law, x, 1.0)
+    t = _terms(WELL)
+    psi0 = 0.9 * t["level"]
+    up = _upgoing(WELL, x)
+    assert steps[0].guarded and len(steps[0].events) == 1
+    assert "break-away" in steps[0].events[0]
+    assert all(s.guarded and not s.events for s in steps[1:])
+    assert steps[0].target == pytest.approx(_command_for(WELL, psi0, up), rel=1e-9)
+    slope = (steps[-1].target - steps[0].target) / ((len(steps) - 1) * DT)
+    assert slope == pytest.approx(1.0 / t["c"], rel=1e-9)
+
+
+def test_a_low_preload_starts_the_ramp_at_the_steady_state_wave():
+    law, x = _stuck_law(preload=0.2)
+    first = law.step(x)
+    hold = SETPOINT / 2 + _torque(WELL, SETPOINT) / (2 * _terms(WELL)["zeta"])
+    assert first.target == pytest.approx(_command_for(WELL, hold, _upgoing(WELL, x)), rel=1e-9)
+
+
+def test_a_stuck_bit_is_never_twisted_past_the_break_away_torque_cap():
+    # at a high request the steady-state wave is above what breaking free takes
+    law = _law(setpoint=40.0, torque_margin=0.02)
+    x = LawInputs(0.0, 0.0, 1.0, 0.5 * _terms(WELL)["static"], DT)
+    law.start(1.0, x)
+    first = law.step(x)
+    psi = 1.02 * _terms(WELL)["level"]
+    assert first.target == pytest.approx(_command_for(WELL, psi, _upgoing(WELL, x)), rel=1e-9)
+
+
+def test_a_wave_already_above_the_preload_is_kept():
+    law, x = _stuck_law(command=30.0)
+    up = _upgoing(WELL, x)
+    psi_before = _terms(WELL)["c"] * 30.0 - _terms(WELL)["ups"] * up
+    first = law.step(x)
+    assert first.target == pytest.approx(_command_for(WELL, psi_before, up), rel=1e-9)
+
+
+def _slip(law: ProductLaw, x: LawInputs, z: float = SETPOINT):
+    """The bit slips; the surface signals as they were (the law reads them apart)."""
+    return law.step(x._replace(z=z))
+
+
+@pytest.mark.parametrize(
+    ("stuck_s", "ramp_rate", "expected_scale"),
+    [
+        # slipped on the ramp: the wave 2 tau before the slip is the static level
+        (3.0, 1.0, lambda t: (0.9 * t["level"] + 1.0 * (3.0 - DT - 2 * t["tau"])) / t["level"]),
+        # slipped on the first wave: the static level is at most that
+        (0.5, 1.0, lambda t: 0.9),
+        (0.8, 1.0, lambda t: (0.9 * t["level"] + 1.0 * (0.8 - DT - 2 * t["tau"])) / t["level"]),
+        # a friction far above the model's is clipped at 3
+        (3.0, 50.0, lambda t: 3.0),
+    ],
+    ids=["on-ramp", "first-wave", "just-past-2tau", "clipped"],
+)
+def test_the_wave_the_bit_slipped_on_measures_the_friction(stuck_s, ramp_rate, expected_scale):
+    law, x = _stuck_law(ramp_rate=ramp_rate)
+    _run(law, x, stuck_s)
+    slipped = _slip(law, x)
+    assert not slipped.guarded
+    scale = expected_scale(_terms(WELL))
+    assert law.fallback_speed() == pytest.approx(_rigid_speed(WELL, SETPOINT, scale), rel=1e-9)
+    # straight after the slip the steady-state wave on the measured friction, no P, no I
+    hold = SETPOINT / 2 + scale * _torque(WELL, SETPOINT) / (2 * _terms(WELL)["zeta"])
+    assert slipped.target == pytest.approx(_command_for(WELL, hold, _upgoing(WELL, x)), rel=1e-9)
+
+
+def test_after_a_slip_p_fades_in_over_two_bands():
+    band = 0.1 * SETPOINT
+    kp = proportional_gain(LawContext(SETPOINT, STICK, 0.0, 120.0, WELL), 0.8)
+    for over, fade in ((3.0, 0.0), (1.5, 0.5)):
+        law, x = _stuck_law()
+        _run(law, x, 0.5)  # slips on the first wave: friction scale 0.9
+        step = _slip(law, x, SETPOINT + over * band)
+        hold = SETPOINT / 2 + 0.9 * _torque(WELL, SETPOINT) / (2 * _terms(WELL)["zeta"])
+        psi = hold - fade * kp * band
+        assert step.target == pytest.approx(_command_for(WELL, psi, _upgoing(WELL, x)), rel=1e-9)
+
+
+def test_stuck_again_at_once_resumes_the_ramp_where_it_was():
+    law, x = _stuck_law()
+    _run(law, x, 3.0)
+    ramp_level = 0.9 * _terms(WELL)["level"] + 1.0 * (3.0 - DT)
+    _run(law, x._replace(z=SETPOINT), 0.2)  # slid for less than 2 tau
+    again = law.step(x)
+    assert again.guarded and again.events
+    expected = _command_for(WELL, ramp_level, _upgoing(WELL, x))
+    assert again.target == pytest.approx(expected, rel=1e-9)
+
+
+def test_stuck_again_after_sliding_starts_from_the_preload_on_the_new_friction():
+    law, x = _stuck_law()
+    _run(law, x, 0.5)  # friction scale 0.9
+    _run(law, x._replace(z=SETPOINT, zdot=5.0), 1.0)  # not steady: no estimate update
+    again = law.step(x)
+    psi = 0.9 * 0.9 * _terms(WELL)["level"]
+    assert again.target == pytest.approx(_command_for(WELL, psi, _upgoing(WELL, x)), rel=1e-9)
+
+
+def test_an_observed_bit_speed_must_clear_the_slip_speed_for_a_while():
+    law = _law(sensing="surface")
+    x = LawInputs(0.0, 0.0, 1.0, 0.5 * _terms(WELL)["static"], DT)
+    law.start(1.0, x)
+    _run(law, x, 0.5)
+    below = _run(law, x._replace(z=3.0), 0.5)  # above the stick threshold, below z_ref / 2
+    assert all(s.guarded for s in below)
+    blips = _run(law, x._replace(z=5.0), 0.09)
+    assert all(s.guarded for s in blips)
+    _run(law, x._replace(z=1.0), 0.05)  # the observer's transient ends
+    long_enough = _run(law, x._replace(z=5.0), 0.11)
+    assert long_enough[-1].guarded is False
+    assert all(s.guarded for s in long_enough[:19])
+
+
+def test_on_the_mwd_any_speed_above_the_threshold_is_a_slip():
+    law, x = _stuck_law()
+    _run(law, x, 0.5)
+    assert law.step(x._replace(z=STICK + 0.01)).guarded is False
+
+
+# --- integral action and its guards -------------------------------------------------------
+
+
+def _ki() -> float:
+    kp = proportional_gain(LawContext(SETPOINT, STICK, 0.0, 120.0, WELL), 0.8)
+    return kp * 0.25 * 0.8
+
+
+def _slope(targets, t0, t1):
+    return (targets[round(t1 / DT)] - targets[round(t0 / DT)]) / (t1 - t0)
+
+
+def test_integral_action_within_the_band():
+    law = _law()
+    x = _steady(WELL, SETPOINT - 0.4)  # half a band short
+    law.start(_rigid_speed(WELL, SETPOINT), x)
+    targets = [s.target for s in _run(law, x, 10.5)]
+    assert _slope(targets, 8.0, 10.0) == pytest.approx(_ki() * 0.4 / _terms(WELL)["c"], rel=1e-5)
+
+
+def test_no_integral_outside_the_band_while_the_bit_is_coming_in():
+    law = _law()
+    x = _steady(WELL, SETPOINT - 1.2, zdot=0.5)
+    law.start(_rigid_speed(WELL, SETPOINT), x)
+    targets = [s.target for s in _run(law, x, 10.5)]
+    assert abs(_slope(targets, 8.0, 10.0)) < 1e-6  # the handover's last e^-16
+
+
+def test_a_bit_stalled_short_of_the_band_is_integrated_at_the_band():
+    law = _law()
+    x = _steady(WELL, SETPOINT - 1.2)  # z' = 0: stalled
+    law.start(_rigid_speed(WELL, SETPOINT), x)
+    targets = [s.target for s in _run(law, x, 10.5)]
+    assert _slope(targets, 8.0, 10.0) == pytest.approx(_ki() * 0.8 / _terms(WELL)["c"], rel=1e-5)
+
+
+def test_anti_windup_freezes_the_integral_when_the_wave_is_past_the_drive_range():
+    law = _law(max_speed=15.0)  # the steady-state wave needs psi / c = 19 rad/s
+    x = _steady(WELL, SETPOINT - 0.4)
+    law.start(_rigid_speed(WELL, SETPOINT), x)
+    targets = [s.target for s in _run(law, x, 10.5)]
+    assert abs(_slope(targets, 8.0, 10.0)) < 1e-6  # the handover's last e^-16
+
+
+def test_the_torque_cap_holds_while_sliding():
+    law = _law(torque_margin=0.02)
+    x = _steady(WELL, SETPOINT)
+    law.start(40.0, x)  # a handover wave far above the cap
+    step = law.step(x)
+    t = _terms(WELL)
+    up = _upgoing(WELL, x)
+    psi = 1.02 * t["static"] / t["zeta"] + up  # zeta (psi - phi') = 1.02 W R mu_s
+    assert step.target == pytest.approx(_command_for(WELL, psi, up), rel=1e-9)
+
+
+# --- the friction estimate while sliding --------------------------------------------------
+
+
+@pytest.mark.parametrize(("ratio", "expected"), [(1.5, 1.5), (0.1, 0.3), (5.0, 3.0)])
+def test_steady_sliding_tracks_the_surface_torque_with_its_time_constant(ratio, expected):
+    law = _law(friction_time_s=2.0)
+    x = _steady(WELL, SETPOINT)
+    x = x._replace(surface_torque=ratio * x.surface_torque)
+    law.start(_rigid_speed(WELL, SETPOINT), x)
+    tau = _terms(WELL)["tau"]
+    # the estimate starts once the bit has slid for 2 tau, then is first order in 2 s
+    _run(law, x, 2 * tau)
+    _run(law, x, 2.0)
+    after_one = law.fallback_speed()
+    _run(law, x, 30.0)
+    settled = law.fallback_speed()
+    assert settled == pytest.approx(_rigid_speed(WELL, SETPOINT, expected), rel=1e-4)
+    share = 1 - math.exp(-1.0)
+    halfway = 1.0 + (expected - 1.0) * share
+    assert after_one == pytest.approx(_rigid_speed(WELL, SETPOINT, halfway), rel=2e-3)
+
+
+# --- the seam ---------------------------------------------------------------------------
+
+
+def test_retarget_repacks_for_the_new_request_and_keeps_the_state():
+    law = _law()
+    x = _steady(WELL, SETPOINT)
+    law.start(_rigid_speed(WELL, SETPOINT), x)
+    _run(law, x, 1.0)
+    state = law.state.copy()
+    law.retarget(12.0)
+    assert law.context.setpoint == 12.0
+    assert (law.state == state).all()
+    assert law.fallback_speed() == pytest.approx(_rigid_speed(WELL, 12.0), rel=1e-12)
+    assert law.params[0] == 12.0 and law.params[4] == 6.0  # z_ref and z_ref / 2
+
+
+def test_a_law_is_found_by_name_and_an_unknown_name_lists_the_registered():
+    assert law_class("product") is ProductLaw
+    with pytest.raises(ValueError, match=r"unknown law 'nope'; registered: .*paper.*product"):
+        law_class("nope")
+
+
+def test_a_law_without_a_dataclass_tuning_is_refused():
+    class Broken(KernelLaw):
+        name = "broken"
+        Tuning = dict
+
+    with pytest.raises(TypeError, match="law 'broken': Tuning must be a dataclass"):
+        register(Broken)
+    assert "broken" not in LAWS
