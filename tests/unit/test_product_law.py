@@ -180,9 +180,9 @@ def test_engagement_is_bumpless_and_hands_over_at_the_handover_time():
     assert at[2.0] < 0.02  # not a slower handover
 
 
-def test_the_upgoing_wave_is_low_passed_at_the_absorb_corner():
-    dt = 0.001
-    law = _law(absorb_bandwidth_hz=1.0)
+@pytest.mark.parametrize(("corner_hz", "dt", "rel"), [(1.0, 0.001, 0.01), (2.0, 0.01, 0.08)])
+def test_the_upgoing_wave_is_low_passed_at_the_absorb_corner(corner_hz, dt, rel):
+    law = _law(absorb_bandwidth_hz=corner_hz)
     x = _steady(WELL, SETPOINT, dt=dt)
     rigid = _rigid_speed(WELL, SETPOINT)
     law.start(rigid, x)
@@ -190,10 +190,11 @@ def test_the_upgoing_wave_is_low_passed_at_the_absorb_corner():
     moved = x._replace(surface_speed=x.surface_speed + kick)
     targets = [s.target for s in _run(law, moved, 0.5)]
     t = _terms(WELL)
-    corner = 1.0 / (2 * math.pi)
-    for time_s in (0.05, 0.159, 0.4):
-        expected = t["ups"] / t["c"] * 0.5 * kick * (1 - math.exp(-time_s / corner))
-        assert targets[round(time_s / dt) - 1] - rigid == pytest.approx(expected, rel=0.01)
+    lag = 1.0 / (2 * math.pi * corner_hz)
+    for share_of_lag in (0.3, 1.0, 2.5):  # backward Euler: a few % at dt = lag / 8
+        steps = round(share_of_lag * lag / dt)
+        expected = t["ups"] / t["c"] * 0.5 * kick * (1 - math.exp(-steps * dt / lag))
+        assert targets[steps - 1] - rigid == pytest.approx(expected, rel=rel)
 
 
 # --- break-away -------------------------------------------------------------------------
@@ -337,7 +338,8 @@ def _ki() -> float:
 
 
 def _slope(targets, t0, t1):
-    return (targets[round(t1 / DT)] - targets[round(t0 / DT)]) / (t1 - t0)
+    i0, i1 = round(t0 / DT), round(t1 / DT)
+    return (targets[i1] - targets[i0]) / ((i1 - i0) * DT)
 
 
 def test_integral_action_within_the_band():
@@ -350,7 +352,7 @@ def test_integral_action_within_the_band():
 
 def test_no_integral_outside_the_band_while_the_bit_is_coming_in():
     law = _law()
-    x = _steady(WELL, SETPOINT - 1.2, zdot=0.5)
+    x = _steady(WELL, SETPOINT - 1.2, zdot=0.1)  # above 10 % of the 0.8 band per s
     law.start(_rigid_speed(WELL, SETPOINT), x)
     targets = [s.target for s in _run(law, x, 10.5)]
     assert abs(_slope(targets, 8.0, 10.0)) < 1e-6  # the handover's last e^-16
@@ -386,23 +388,26 @@ def test_the_torque_cap_holds_while_sliding():
 # --- the friction estimate while sliding --------------------------------------------------
 
 
-@pytest.mark.parametrize(("ratio", "expected"), [(1.5, 1.5), (0.1, 0.3), (5.0, 3.0)])
-def test_steady_sliding_tracks_the_surface_torque_with_its_time_constant(ratio, expected):
-    law = _law(friction_time_s=2.0)
+@pytest.mark.parametrize(
+    ("ratio", "expected", "lag", "rel"),
+    [(1.5, 1.5, 2.0, 2e-3), (0.1, 0.3, 2.0, 2e-3), (5.0, 3.0, 2.0, 2e-3), (1.5, 1.5, 0.05, 0.05)],
+)
+def test_steady_sliding_tracks_the_surface_torque_with_its_time_constant(ratio, expected, lag, rel):
+    law = _law(friction_time_s=lag)
     x = _steady(WELL, SETPOINT)
     x = x._replace(surface_torque=ratio * x.surface_torque)
     law.start(_rigid_speed(WELL, SETPOINT), x)
     tau = _terms(WELL)["tau"]
     # the estimate starts once the bit has slid for 2 tau, then is first order in 2 s
     _run(law, x, 2 * tau)
-    _run(law, x, 2.0)
-    after_one = law.fallback_speed()
+    _run(law, x, lag)
+    moved = law.fallback_speed() - _rigid_speed(WELL, SETPOINT)
     _run(law, x, 30.0)
     settled = law.fallback_speed()
     assert settled == pytest.approx(_rigid_speed(WELL, SETPOINT, expected), rel=1e-4)
-    share = 1 - math.exp(-1.0)
-    halfway = 1.0 + (expected - 1.0) * share
-    assert after_one == pytest.approx(_rigid_speed(WELL, SETPOINT, halfway), rel=2e-3)
+    share = 1 - math.exp(-1.0)  # one time constant (backward Euler: 3 % at dt = lag / 10)
+    whole = _rigid_speed(WELL, SETPOINT, expected) - _rigid_speed(WELL, SETPOINT)
+    assert moved == pytest.approx(share * whole, rel=rel)
 
 
 # --- the seam ---------------------------------------------------------------------------
@@ -435,3 +440,140 @@ def test_a_law_without_a_dataclass_tuning_is_refused():
     with pytest.raises(TypeError, match="law 'broken': Tuning must be a dataclass"):
         register(Broken)
     assert "broken" not in LAWS
+
+
+# --- boundaries and the paths the tests above do not take -----------------------------------
+
+
+def test_the_bandwidth_bound_is_inclusive_and_its_refusal_gives_the_bound():
+    tau = _terms(WELL)["tau"]
+    loop_delay = 2 * LawContext(SETPOINT, STICK, 0.0, 120.0, WELL).delay
+    edge = 0.9 / loop_delay
+    while edge * loop_delay > 0.9:
+        edge = math.nextafter(edge, 0.0)
+    while math.nextafter(edge, 2.0) * loop_delay <= 0.9:
+        edge = math.nextafter(edge, 2.0)
+    assert edge * loop_delay <= 0.9
+    _law(bandwidth=edge)  # exactly at the bound: accepted
+    with pytest.raises(SettingsError, match=rf"= {0.9 / (2 * tau):.3g} rad/s for this well"):
+        _law(bandwidth=math.nextafter(edge, 2.0) * 1.001)
+
+
+def test_the_break_away_event_names_itself():
+    law, x = _stuck_law()
+    (event,) = law.step(x).events
+    assert event.startswith("break-away: bit stuck")
+
+
+def test_a_bit_exactly_at_the_stick_threshold_is_stuck():
+    law, x = _stuck_law()
+    assert law.step(x._replace(z=STICK)).guarded
+
+
+def test_an_observed_slip_counts_from_the_stuck_entry_and_needs_z_above_the_slip_speed():
+    law = _law(sensing="surface")
+    x = LawInputs(0.0, 0.0, 1.0, 0.5 * _terms(WELL)["static"], DT)
+    law.start(1.0, x)
+    assert law.step(x).guarded  # stuck: the slip timer starts from zero
+    at_once = _run(law, x._replace(z=5.0), 0.11)
+    assert all(s.guarded for s in at_once[:19]) and not at_once[-1].guarded
+    again = _law(sensing="surface")
+    again.start(1.0, x)
+    again.step(x)
+    at_the_slip_speed = _run(again, x._replace(z=4.0), 0.5)  # z = z_ref / 2: not above it
+    assert all(s.guarded for s in at_the_slip_speed)
+
+
+def test_engagement_is_bumpless_with_an_error_and_a_derivative_term():
+    law = _law(kd=0.5)
+    z, zdot = SETPOINT - 0.4, 0.3  # within the band, turning
+    x = LawInputs(z, zdot, 9.0, 6000.0, DT)
+    law.start(12.0, x)
+    first = law.step(x)
+    step_of_i = _ki() * 0.4 * DT / _terms(WELL)["c"]
+    assert first.target == pytest.approx(12.0 + step_of_i, abs=1e-9)
+
+
+def test_the_derivative_term_brakes_a_rising_bit():
+    kd = 0.5
+    x = _steady(WELL, SETPOINT - 0.4, zdot=0.3)
+    targets = {}
+    for name, gain in (("pd", kd), ("p", 0.0)):
+        law = _law(kd=gain)
+        law.start(_rigid_speed(WELL, SETPOINT), x)
+        targets[name] = _run(law, x, 10.0)[-1].target
+    kp = proportional_gain(LawContext(SETPOINT, STICK, 0.0, 120.0, WELL), 0.8)
+    expected = -kp * kd * 0.3 / _terms(WELL)["c"]
+    assert targets["pd"] - targets["p"] == pytest.approx(expected, rel=1e-4)
+
+
+def test_p_fades_right_after_engagement_too():
+    band = 0.1 * SETPOINT
+    kp = proportional_gain(LawContext(SETPOINT, STICK, 0.0, 120.0, WELL), 0.8)
+    x = _steady(WELL, SETPOINT - 1.5 * band, zdot=0.5)  # coming in, not stalled
+    law = _law()
+    law.start(_rigid_speed(WELL, SETPOINT), x)
+    settled = _run(law, x, 10.0)[-1].target
+    hold = SETPOINT / 2 + _torque(WELL, SETPOINT) / (2 * _terms(WELL)["zeta"])
+    psi = hold + 0.5 * kp * band  # fade 2 - 1.5 = 0.5 on the clipped error
+    assert settled == pytest.approx(_command_for(WELL, psi, _upgoing(WELL, x)), rel=1e-6)
+
+
+def test_a_just_stalled_bit_waits_two_tau_before_integrating():
+    tau = _terms(WELL)["tau"]
+    law = _law(handover_s=0.01)
+    coming = _steady(WELL, SETPOINT - 1.2, zdot=0.1)  # 0.1 > 10 % of the 0.8 band per s
+    law.start(_rigid_speed(WELL, SETPOINT), coming)
+    assert abs(_slope([s.target for s in _run(law, coming, 3.0)], 2.0, 2.95)) < 1e-9
+    stalled = [s.target for s in _run(law, coming._replace(zdot=0.0), 3.0)]
+    assert abs(_slope(stalled, 0.2, 2 * tau - 0.05)) < 1e-9
+    rising = _slope(stalled, 2 * tau + 0.05, 3 * tau - 0.05)
+    assert rising == pytest.approx(_ki() * 0.8 / _terms(WELL)["c"], rel=1e-6)
+
+
+def test_at_the_band_edge_the_error_is_integrated_and_the_bit_steady():
+    setpoint = 10.0  # band = 1.0 exactly, z' = band exactly
+    law = _law(setpoint=setpoint, handover_s=0.01, friction_time_s=0.05)
+    x = LawInputs(9.0, 1.0, 9.0, 2.0 * _torque(WELL, 9.0), DT)
+    law.start(_rigid_speed(WELL, setpoint), x)
+    targets = [s.target for s in _run(law, x, 4.0)]
+    kp = proportional_gain(LawContext(setpoint, STICK, 0.0, 120.0, WELL), 0.8)
+    ki = kp * 0.25 * 0.8
+    # steady at z' = band: the friction estimate went to 2, so the wave moved by T / zeta
+    assert law.fallback_speed() == pytest.approx(_rigid_speed(WELL, setpoint, 2.0), rel=1e-6)
+    assert _slope(targets, 2.0, 3.9) == pytest.approx(ki * 1.0 / _terms(WELL)["c"], rel=1e-6)
+
+
+def test_a_stalled_bit_exactly_at_the_stall_rate_is_stalled():
+    law = _law(setpoint=10.0, handover_s=0.01)
+    x = _steady(WELL, 8.5, zdot=0.1)  # 10 % of the 1.0 band per s, exactly
+    law.start(_rigid_speed(WELL, 10.0), x)
+    targets = [s.target for s in _run(law, x, 3.0)]
+    kp = proportional_gain(LawContext(10.0, STICK, 0.0, 120.0, WELL), 0.8)
+    assert _slope(targets, 1.5, 2.9) == pytest.approx(kp * 0.25 * 0.8 / _terms(WELL)["c"], rel=1e-6)
+
+
+def test_a_law_registers_by_name():
+    from dataclasses import dataclass
+
+    @dataclass(frozen=True)
+    class Fixed:
+        speed: float = 5.0
+
+    class FixedLaw(KernelLaw):
+        name = "fixed-for-test"
+        Tuning = Fixed
+
+    try:
+        assert register(FixedLaw) is FixedLaw
+        assert LAWS["fixed-for-test"] is FixedLaw
+        assert law_class("fixed-for-test") is FixedLaw
+    finally:
+        LAWS.pop("fixed-for-test", None)
+
+
+def test_an_unknown_law_lists_the_registered_ones_comma_separated():
+    with pytest.raises(ValueError) as refused:
+        law_class("nope")
+    listed = str(refused.value).split("registered: ")[1].split(", ")
+    assert listed == sorted(LAWS)
