@@ -1,0 +1,409 @@
+"""The controller core's paths that no closed loop is needed to reach: what it says when
+feedback does not engage, every state change and its reason, the operator's actions and
+the setpoint ramp, surface samples it must ignore, the MWD checks that end feedback
+(stuck tool, jump flood, implausible against the surface), the fused observer's bias,
+and the counters it reports.  Expectations come from the rule each path documents."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import pytest
+
+from controller.config import LawSettings, SafetySettings
+from controller.core import ControllerCore
+from controller.laws import LAWS, KernelLaw
+from controller.operator import OperatorAction, OperatorSettings
+from controller.well import default_well, sliding_bit_torque
+from controller.wire import CommandSource
+
+WELL = default_well()
+MS = 1_000_000
+PERIOD_MS = 5.0
+SETPOINT = 10.0
+TAU_MS = WELL.constants().tau * 1e3
+
+
+def _core(mode="paper", sensing="mwd", operator=None, law=None, **safety) -> ControllerCore:
+    law_settings = LawSettings(mode=mode, setpoint=SETPOINT, sensing=sensing, **(law or {}))
+    safety.setdefault("max_acceleration", 1e6)
+    return ControllerCore(
+        law_settings, SafetySettings.unchecked(**safety), PERIOD_MS * 1e-3, operator=operator
+    )
+
+
+def _surface(core: ControllerCore, t_ms: float, z: float) -> None:
+    """The string turning rigidly at z: its top at z, the bit's torque at the top."""
+    torque = float(sliding_bit_torque(WELL, z))
+    core.observe_surface(z + torque / WELL.top_damping_n_m_s, z, torque, round(t_ms * MS))
+
+
+@dataclass
+class Script:
+    """Ticks every 5 ms from ``t0_ms``; an MWD sample every ``every`` ticks, ``latency_ms``
+    old, of value ``mwd(t)`` (None: none); the surface at ``surface(t)`` (None: silent)."""
+
+    mwd: object = None
+    surface: object = None
+    every: int = 1
+    latency_ms: float = 20.0
+
+
+def _run(core: ControllerCore, t0_ms: float, t1_ms: float, script: Script):
+    results = []
+    n0 = round(t0_ms / PERIOD_MS)
+    for n in range(n0, round(t1_ms / PERIOD_MS)):
+        t = n * PERIOD_MS
+        taken = t - script.latency_ms
+        if script.mwd is not None and n % script.every == 0 and taken >= 0:
+            core.ingest(round(taken * MS), script.mwd(taken), round(t * MS))
+        if script.surface is not None:
+            _surface(core, t, script.surface(t))
+        results.append((t, core.tick(round(t * MS))))
+    return results
+
+
+def _events(results) -> list[tuple[float, str]]:
+    return [(t, e) for t, r in results for e in r.events]
+
+
+def _steady(value=SETPOINT):
+    return lambda t: value
+
+
+# --- a start that does not engage says why, once, after 5 s -------------------------------
+
+
+@pytest.mark.parametrize(
+    ("mode", "script", "why"),
+    [
+        (
+            "paper",
+            Script(surface=_steady()),
+            "no bit-speed sample accepted (link silent, or every sample refused)",
+        ),
+        ("product", Script(), "no surface sample (the top drive's speed and torque are silent)"),
+        (
+            "paper",
+            Script(mwd=_steady(), surface=_steady(), latency_ms=600.0),
+            f"samples arrive, none as recent as t - tau (latency above {TAU_MS:.0f} ms?)",
+        ),
+        (
+            "paper",
+            Script(mwd=_steady(), surface=_steady(), every=100),
+            "no usable z(t - tau) (gap)",
+        ),
+    ],
+    ids=["mwd-silent", "surface-silent", "late", "gap"],
+)
+def test_a_start_that_does_not_engage_says_why_once_after_five_seconds(mode, script, why):
+    core = _core(mode)
+    events = _events(_run(core, 0.0, 10_000.0, script))
+    assert [e for _, e in events] == [
+        f"feedback not engaged after 5 s: {why}; the drive holds its speed"
+    ]
+    assert 4_990.0 <= events[0][0] <= 5_010.0
+    assert core.state == "engaging"
+
+
+def test_a_start_that_engages_in_time_says_nothing_of_it():
+    core = _core()
+    events = _run(core, 0.0, 10_000.0, Script(mwd=_steady(), surface=_steady()))
+    assert not any("not engaged" in e for _, e in _events(events))
+
+
+# --- states and their reasons --------------------------------------------------------------
+
+
+def test_every_state_change_is_an_event_with_its_reason():
+    core = _core(mode="paper")
+    live = Script(mwd=_steady(12.0), surface=_steady(12.0))
+    said = _events(_run(core, 0.0, 1_000.0, live))
+    assert ("state: engaging -> active (feedback)") in [e for _, e in said]
+    assert (core.state, core.state_reason) == ("active", "feedback")
+    silent = _events(_run(core, 1_000.0, 2_000.0, Script(surface=_steady(12.0))))
+    texts = [e for _, e in silent]
+    reason = "no sample after t - tau (link silent, or latency above tau)"
+    assert f"state: active -> fallback ({reason})" in texts
+    assert f"fallback to {SETPOINT:g} rad/s: {reason}" in texts  # the paper's Omega0
+    back = [e for _, e in _events(_run(core, 2_000.0, 3_000.0, live))]
+    assert "state: fallback -> active (feedback)" in back and "feedback recovered" in back
+    core.standby = True
+    held = _run(core, 3_000.0, 3_100.0, live)
+    assert "state: active -> standby (another writer holds the drive)" in [
+        e for _, e in _events(held)
+    ]
+    assert all(r.source == CommandSource.STARTUP for _, r in held)
+    core.standby = False
+    again = [e for _, e in _events(_run(core, 3_100.0, 3_200.0, live))]
+    assert "state: standby -> active (feedback)" in again
+
+
+@pytest.fixture
+def nan_law():
+    """A law whose target is not a number: the core must latch the fallback."""
+
+    @dataclass(frozen=True)
+    class NoTuning:
+        pass
+
+    class NanLaw(KernelLaw):
+        name = "nan-for-test"
+        Tuning = NoTuning
+
+        @staticmethod
+        def pack(tuning, context):
+            return (context.setpoint,)
+
+        @staticmethod
+        def update(p, s, z, zdot, v, tq, dt):
+            return math.nan
+
+        @staticmethod
+        def engage(p, s, command, z, zdot, v, tq):
+            return None
+
+    LAWS[NanLaw.name] = NanLaw
+    yield NanLaw.name
+    del LAWS[NanLaw.name]
+
+
+def test_a_non_finite_law_latches_a_fault_at_the_fallback_speed(nan_law):
+    core = _core(mode=nan_law, fallback_speed=7.0)
+    results = _run(core, 0.0, 2_000.0, Script(mwd=_steady(), surface=_steady()))
+    texts = [e for _, e in _events(results)]
+    reason = "the law gave a non-finite command (latched)"
+    assert f"fallback to 7 rad/s: {reason}" in texts
+    assert f"state: engaging -> fault ({reason})" in texts
+    latched = [r for _, r in results if r.source == CommandSource.FALLBACK]
+    assert latched and all(r.command == 7.0 and r.u == 0.0 for r in latched[1:])
+    assert results[-1][1].source == CommandSource.FALLBACK  # samples keep coming: still latched
+    assert core.counters()["non_finite_targets"] == 0  # the core never passed it on
+    assert (core.state, core.state_reason) == ("fault", reason)
+
+
+# --- the operator ----------------------------------------------------------------------------
+
+
+def test_a_new_setpoint_ramps_at_the_operators_rate_and_stops_on_it():
+    core = _core(operator=OperatorSettings(setpoint_rate_rad_s2=0.5))
+    assert core.apply(OperatorAction(setpoint=12.0)) == ["operator: setpoint 12 rad/s"]
+    live = Script(mwd=_steady(), surface=_steady())
+    _run(core, 0.0, 1_000.0, live)
+    assert core.setpoint == pytest.approx(10.5, abs=1e-9)  # 200 periods of 2.5 mrad/s
+    _run(core, 1_000.0, 5_000.0, live)
+    assert core.setpoint == 12.0
+    core.apply(OperatorAction(setpoint=11.0))
+    _run(core, 5_000.0, 6_000.0, live)
+    assert core.setpoint == pytest.approx(11.5, abs=1e-9)  # down at the same rate
+
+
+def test_an_action_outside_what_the_operator_may_do_is_refused_and_changes_nothing():
+    core = _core(operator=OperatorSettings(max_setpoint_rad_s=30.0, laws=["product"]))
+    (said,) = core.apply(OperatorAction(setpoint=31.0))
+    assert said == "operator: refused setpoint 31 rad/s: setpoint 31.0 outside [0.5, 30] rad/s"
+    (said,) = core.apply(OperatorAction(law="softtorque"))
+    assert said.startswith("operator: refused law softtorque: law 'softtorque' not allowed")
+    assert core.setpoint_target == SETPOINT and core.settings.mode == "paper"
+
+
+def test_a_law_switch_keeps_the_request_and_engages_the_new_law_bumplessly():
+    core = _core(operator=OperatorSettings(laws=["product"]))
+    live = Script(mwd=_steady(), surface=_steady())
+    _run(core, 0.0, 1_000.0, live)
+    assert core.apply(OperatorAction(law="paper")) == ["operator: law paper already in use"]
+    core.apply(OperatorAction(setpoint=11.0))
+    _run(core, 1_000.0, 1_500.0, live)  # half way up the ramp
+    before = core.command
+    assert core.apply(OperatorAction(law="product")) == ["operator: law product"]
+    assert core.law.name == "product" and core.settings.mode == "product"
+    assert core.setpoint == pytest.approx(10.25, abs=1e-9) and not core.engaged
+    (_t, first), *_ = _run(core, 1_500.0, 1_505.0, live)
+    assert "feedback engaged" in first.events or "feedback recovered" in first.events
+    assert first.command == pytest.approx(before, abs=0.05)
+
+
+def test_hand_back_and_engage_each_once():
+    core = _core(fallback_speed=6.0)
+    live = Script(mwd=_steady(), surface=_steady())
+    _run(core, 0.0, 1_000.0, live)
+    assert core.apply(OperatorAction(engage=True)) == ["operator: engage: already so"]
+    assert core.apply(OperatorAction(engage=False)) == ["operator: hand back, the drive to 6 rad/s"]
+    assert core.apply(OperatorAction(engage=False)) == ["operator: hand back: already so"]
+    handed = _run(core, 1_000.0, 1_100.0, live)
+    assert all(r.source == CommandSource.DISENGAGED and r.command == 6.0 for _, r in handed)
+    assert "state: active -> standby (handed back)" in [e for _, e in _events(handed)]
+    assert core.apply(OperatorAction(engage=True)) == ["operator: engage"]
+    back = _run(core, 1_100.0, 1_200.0, live)
+    assert back[0][1].source == CommandSource.FEEDBACK
+
+
+# --- surface samples -----------------------------------------------------------------------
+
+
+def test_surface_samples_the_core_must_not_take():
+    core = _core(mode="product")
+    core.observe_surface(math.nan, 5.0, 100.0, 0)
+    core.observe_surface(5.0, math.inf, 100.0, 0)
+    assert core.top_drive_speed is None and core.last_surface_ns is None
+    core.observe_surface(300.5, 5.0, 100.0, 0)  # beyond the drive's range
+    core.observe_surface(-50.5, 5.0, 100.0, 0)
+    assert core.counters()["implausible_surface"] == 2 and core.top_drive_speed is None
+    core.observe_surface(300.0, 5.0, 100.0, None)  # at the range's end, but undated
+    assert core.top_drive_speed == 300.0 and core.last_surface_ns is None
+    assert core.surface_silent(0)
+    core.observe_surface(4.0, 5.0, 100.0, 7 * MS)
+    assert core.last_surface_ns == 7 * MS
+    assert not core.surface_silent(7 * MS + 500 * MS)
+    assert core.surface_silent(7 * MS + 500 * MS + 1)
+
+
+def test_the_initial_speed_is_saturated_and_held_until_feedback():
+    core = _core(max_speed=50.0)
+    core.set_initial_speed(80.0)
+    assert core.command == 50.0 and core.top_drive_speed == 80.0
+    (_, first), *_ = _run(core, 0.0, 5.0, Script())
+    assert first.command == 50.0 and first.source == CommandSource.STARTUP
+
+
+# --- the MWD checks that end feedback --------------------------------------------------------
+
+
+def test_an_mwd_stuck_on_one_value_while_the_surface_moves_ends_feedback():
+    core = _core(mwd_plausibility_rad_s=0.0)
+    moving = Script(mwd=_steady(12.0), surface=lambda t: 12.0 + 0.001 * t)  # 1 rad/s^2
+    results = _run(core, 0.0, 4_000.0, moving)
+    reason = "the MWD repeats one value while the surface moves (tool stuck)"
+    lost = [t for t, e in _events(results) if e.endswith(reason)]
+    assert lost and 2_000.0 <= lost[0] <= 2_100.0  # 2 s of one value, the surface 2 rad/s on
+    assert core.counters()["mwd_stuck"] is True
+    still = _core(mwd_plausibility_rad_s=0.0)
+    _run(still, 0.0, 4_000.0, Script(mwd=_steady(12.0), surface=_steady(12.0)))
+    assert still.state == "active" and still.counters()["mwd_stuck"] is False
+
+
+@pytest.mark.parametrize(("jumps", "lost"), [(19, False), (20, True)])
+def test_twenty_implausible_jumps_within_a_second_end_feedback(jumps, lost):
+    core = _core(mwd_plausibility_rad_s=0.0)
+    live = Script(mwd=_steady(), surface=_steady())
+    _run(core, 0.0, 1_000.0, live)
+    for k in range(jumps):  # forged samples 40 rad/s off, between the real ones
+        t = 1_000.0 + 40.0 * k
+        core.ingest(round((t - 17.0) * MS), SETPOINT + 40.0, round(t * MS))
+        _run(core, t, t + 40.0, live)
+    assert core.rejected["implausible_jump"] == jumps
+    reason = "the MWD jumps faster than a bit can turn (forged or faulty samples)"
+    assert (core.state == "fallback") is lost
+    if lost:
+        assert core.state_reason == reason
+
+
+def test_an_mwd_far_from_what_the_surface_says_ends_feedback():
+    core = _core(mwd_plausibility_rad_s=3.0)
+    _run(core, 0.0, 6_000.0, Script(mwd=_steady(14.0), surface=_steady(8.0)))
+    reason = "the MWD contradicts the surface signals (forged or faulty samples)"
+    assert core.state == "fallback" and core.state_reason == reason
+    counts = core.counters()["mwd_plausibility"]
+    assert counts["failed"] == counts["checked"] > 20
+    near = _core(mwd_plausibility_rad_s=3.0)
+    _run(near, 0.0, 6_000.0, Script(mwd=_steady(10.5), surface=_steady(8.0)))
+    assert near.state == "active"
+    assert near.counters()["mwd_plausibility"]["failed"] == 0
+    off = _core(mwd_plausibility_rad_s=0.0)
+    _run(off, 0.0, 6_000.0, Script(mwd=_steady(14.0), surface=_steady(8.0)))
+    assert off.state == "active" and off.counters()["mwd_plausibility"] is None
+
+
+def test_an_observed_bit_speed_outside_the_plausible_range_ends_feedback():
+    core = _core(sensing="surface", bit_speed_max=20.0)
+    _run(core, 0.0, 2_000.0, Script(surface=_steady(12.0)))
+    assert core.state == "active"
+    _run(core, 2_000.0, 4_000.0, Script(surface=_steady(25.0)))
+    assert core.state_reason == "the surface observer's bit speed is implausible"
+
+
+# --- the fused observer's bias ----------------------------------------------------------------
+
+
+def test_the_fused_bias_is_a_first_order_filter_on_the_mwd_residual():
+    fusion = {"fusion_time_s": 4.0, "fusion_window_s": 0.5}
+    core = _core(sensing="fused", law=fusion)
+    mud_pulse = Script(mwd=_steady(8.3), surface=_steady(8.0), every=100)  # 2 Hz
+    results = _run(core, 0.0, 10_000.0, mud_pulse)
+    n = core.bias_samples
+    assert n >= 15
+    # the first sample weighs 1 - e^-1 (spacing = the time constant), then 0.5 s apart
+    expected = 0.3 * (1.0 - math.exp(-1.0) * math.exp(-(n - 1) * 0.5 / 4.0))
+    assert core.bias == pytest.approx(expected, rel=1e-3)
+    assert results[-1][1].z_delayed == pytest.approx(8.0 + core.bias, abs=1e-3)
+    counters = core.counters()
+    assert counters["observer_bias"] == core.bias and counters["sensing"] == "fused"
+    assert counters["fusion"] == {"samples": n, "outliers": 0}
+
+
+def test_a_fused_residual_beyond_the_bias_limit_is_an_outlier():
+    core = _core(sensing="fused", law={"fusion_window_s": 0.5, "fusion_max_bias_rad_s": 1.0})
+    _run(core, 0.0, 5_000.0, Script(mwd=_steady(9.1), surface=_steady(8.0), every=100))
+    fusion = core.counters()["fusion"]
+    assert fusion["samples"] == 0 and fusion["outliers"] >= 8
+    assert core.bias == 0.0
+
+
+@pytest.mark.parametrize(("until_ms", "fused"), [(2_800.0, 0), (3_000.0, 1)])
+def test_fused_samples_wait_until_the_observer_covers_their_window(until_ms, fused):
+    core = _core(sensing="fused", law={"fusion_window_s": 2.0, "fusion_time_s": 1.0})
+    _run(core, 0.0, until_ms, Script(mwd=_steady(8.3), surface=_steady(8.0), every=100))
+    # the first sample, taken at 480 ms, needs the bit observed until 2480 ms: the surface
+    # shows the bit tau later (at 2852 ms); the next one, at 980 ms, needs 3352 ms
+    assert core.bias_samples == fused
+
+
+# --- what the core reports --------------------------------------------------------------------
+
+
+def test_the_counters_of_a_scripted_run():
+    core = _core(mwd_plausibility_rad_s=0.0)
+    results = _run(core, 0.0, 2_000.0, Script(mwd=_steady(), surface=_steady()))
+    core.ingest(0, math.nan, 2_000 * MS)
+    core.ingest(0, 5.0, 2_000 * MS, status=3)
+    core.ingest(round(2_100 * MS), 5.0, 2_000 * MS)  # 100 ms in the future
+    counters = core.counters()
+    ticks = len(results)
+    assert counters["accepted"] == ticks - 4  # every tick's sample, from 20 ms on
+    assert counters["rejected"]["non_finite"] == 1
+    assert counters["rejected"]["tool_fault"] == 1
+    assert counters["rejected"]["future"] == 1
+    assert counters["rejected_total"] == 3
+    assert sum(counters["sources"].values()) == ticks
+    engaged_at = next(i for i, (_, r) in enumerate(results) if r.source == CommandSource.FEEDBACK)
+    assert counters["sources"]["feedback"] == ticks - engaged_at
+    assert counters["sources"]["startup"] == engaged_at
+    assert counters["latency_ms"]["count"] == ticks - 4
+    assert counters["latency_ms"]["p50"] == pytest.approx(20.0, rel=0.05)
+    assert counters["observer_bias"] is None and counters["sensing"] == "mwd"
+    assert counters["fusion"] == {"samples": 0, "outliers": 0}
+    assert counters["mwd_stuck"] is False and counters["implausible_surface"] == 0
+    assert counters["non_finite_targets"] == 0
+
+
+def test_a_duplicate_sample_is_refused_as_such():
+    core = _core()
+    assert core.ingest(10 * MS, 5.0, 30 * MS)
+    assert not core.ingest(10 * MS, 5.0, 31 * MS)
+    assert core.rejected["duplicate"] == 1 and core.accepted == 1
+
+
+def test_stick_and_slip_are_events_once_each_tau_after_the_bit():
+    core = _core()
+    speeds = {0: 5.0, 1: 0.0, 2: 0.0, 3: 2.0}  # one a second
+
+    def z(t):
+        return speeds[min(int(t // 1_000), 3)]
+
+    texts = [(t, e) for t, e in _events(_run(core, 0.0, 4_000.0, Script(mwd=z, surface=z)))]
+    sticks = [t for t, e in texts if e == "stick detected"]
+    slips = [t for t, e in texts if e == "bit slipping again"]
+    # seen tau later, give or take the fit's half window (50 ms) and the 20 ms latency
+    assert len(sticks) == 1 and abs(sticks[0] - (1_000.0 + TAU_MS)) <= 60.0
+    assert len(slips) == 1 and abs(slips[0] - (3_000.0 + TAU_MS)) <= 60.0
