@@ -81,7 +81,12 @@ GROUPS: dict[str, Group] = {
     ),
     "sensing": Group(
         ("controller/observer.py", "controller/clock_sync.py"),
-        (UNIT + "test_observer.py", UNIT + "test_clock_sync.py"),
+        (
+            UNIT + "test_observer.py",
+            UNIT + "test_observer_rules.py",
+            UNIT + "test_clock_sync.py",
+            UNIT + "test_clock_rules.py",
+        ),
         0.95,
     ),
     "wire": Group(

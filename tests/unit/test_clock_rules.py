@@ -1,0 +1,304 @@
+"""The tool-clock estimator's rules at their edges, from exchanges built by hand: the
+settings' ranges, the report and its units, probe pacing, reply matching, the round-trip
+slack, the step rule, the outlier rule, the drift span and the one-way fallback."""
+
+from __future__ import annotations
+
+import itertools
+
+import pytest
+
+from controller.clock_sync import ClockSyncSettings, ToolClock
+from controller.settings import SettingsError
+
+S = 1_000_000_000
+MS = 1_000_000
+
+
+def _reply(clock: ToolClock, now_ns: int, offset_ns: int, down_ns: int, up_ns: int):
+    """The due probe at ``now_ns``, stamped by the tool on arrival, answered ``up_ns`` later
+    (None when no probe is due)."""
+    probe = clock.due_probe(now_ns)
+    if probe is None:
+        return None
+    downhole = probe.t_ns + down_ns
+    return clock.on_reply(downhole + offset_ns, probe.probe_id, downhole + up_ns)
+
+
+def _settle(clock: ToolClock, offset_ns: int, until_s: float, rtt_ns: int = 4 * MS, t0_s=0.0):
+    events = []
+    for k in range(int(t0_s * 1000), int(until_s * 1000)):  # every ms; probes when due
+        got = _reply(clock, k * MS, offset_ns, rtt_ns // 2, rtt_ns // 2)
+        events += got or []
+    return events
+
+
+# --- settings ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("key", "good", "bad"),
+    [
+        ("probe_interval_s", (0.01, 60.0), (0.0099, 60.01)),
+        ("window", (3, 1000), (2, 1001)),
+        ("rtt_slack_s", (0.0, 10.0), (-0.001, 10.01)),
+        ("tolerance_s", (1e-9, 1.0), (0.0, 1.01)),
+        ("step_s", (1e-9, 3600.0), (0.0, 3600.1)),
+        ("one_way_after_s", (1e-9, 3600.0), (0.0, 3600.1)),
+        ("link_latency_s", (0.0, 60.0), (-0.001, 60.1)),
+        ("max_pending", (1, 10_000_000), (0, 10_000_001)),
+    ],
+)
+def test_each_clock_setting_accepts_its_range_and_names_itself_outside(key, good, bad):
+    for value in good:
+        assert getattr(ClockSyncSettings(**{key: value}), key) == value
+    for value in bad:
+        with pytest.raises(SettingsError, match=rf"clock\.{key}"):
+            ClockSyncSettings(**{key: value})
+
+
+def test_the_method_is_one_of_three():
+    for method in ("two_way", "one_way", "none"):
+        assert ClockSyncSettings(method=method).method == method
+    with pytest.raises(SettingsError, match=r"clock\.method: one of .*'ntp'"):
+        ClockSyncSettings(method="ntp")
+
+
+# --- probes and replies ---------------------------------------------------------------------
+
+
+def test_probes_come_ten_times_faster_for_the_first_ten_and_while_unreliable():
+    clock = ToolClock(ClockSyncSettings(probe_interval_s=1.0), start_ns=5 * S)
+    assert clock.due_probe(5 * S - 1) is None  # not before the start
+    sent = []
+    for k in range(40_000):  # 40 s, every ms; the tool never answers
+        probe = clock.due_probe(5 * S + k * MS)
+        if probe is not None:
+            sent.append(probe)
+    times = [p.t_ns for p in sent]
+    assert all(b - a == 100 * MS for a, b in itertools.pairwise(times))  # unreliable
+    assert [p.probe_id for p in sent[:3]] == [0, 1, 2]
+    assert sent[256].probe_id == 0  # the DBC's 8-bit ProbeId wraps
+    assert clock.summary(0)["probes_sent"] == len(sent) == 400
+
+
+def test_reliable_after_ten_probes_the_interval_is_the_configured_one():
+    clock = ToolClock(ClockSyncSettings(probe_interval_s=1.0))
+    _settle(clock, 250 * MS, 5.0)
+    assert clock.reliable
+    times = []
+    for k in range(5_000, 9_000):
+        now = k * MS
+        if _reply(clock, now, 250 * MS, 2 * MS, 2 * MS) is not None:
+            times.append(now)
+    assert [b - a for a, b in itertools.pairwise(times)] == [S] * (len(times) - 1)
+
+
+def test_replies_that_match_no_probe_are_counted_and_ignored():
+    clock = ToolClock(ClockSyncSettings())
+    probe = clock.due_probe(10 * S)
+    assert clock.on_reply(11 * S, probe.probe_id + 1, 10 * S + 4 * MS) == []  # unknown id
+    assert clock.on_reply(11 * S, probe.probe_id, 10 * S - 1) == []  # before it was sent
+    assert clock.summary(10 * S)["replies_unmatched"] == 2
+    again = clock.due_probe(10 * S + 100 * MS)
+    clock.on_reply(11 * S, again.probe_id + 256, 10 * S + 104 * MS)  # the id, mod 256
+    assert clock.summary(10 * S)["replies"] == 1
+    assert clock.on_reply(11 * S, again.probe_id, 10 * S + 105 * MS) == []  # answered already
+    assert clock.summary(10 * S)["replies_unmatched"] == 3
+
+
+def test_the_round_trip_slack_is_inclusive():
+    clock = ToolClock(ClockSyncSettings(rtt_slack_s=0.003))
+    for k, rtt in enumerate((4 * MS, 4 * MS, 4 * MS, 7 * MS, 7 * MS + 2)):
+        probe = clock.due_probe(k * 100 * MS)
+        sent = probe.t_ns
+        clock.on_reply(sent + rtt // 2 + 250 * MS, probe.probe_id, sent + rtt)
+    # the 7 ms reply is kept (4 + 3 ms), the 7 ms + 2 ns one is not
+    assert clock.summary(0)["min_rtt_ms"] == 4.0
+    assert len(clock._points) == 4
+
+
+def test_a_one_way_estimate_gives_way_to_the_first_reply():
+    clock = ToolClock(ClockSyncSettings(one_way_after_s=1.0), start_ns=0)
+    for k in range(200):
+        clock.on_sample(k * 10 * MS + 2 * S, k * 10 * MS + 30 * MS)
+    assert clock.method == "one_way"
+    probe = clock.due_probe(2 * S)
+    clock.on_reply(2 * S + 2 * MS + 500 * MS, probe.probe_id, 2 * S + 4 * MS)
+    assert clock.method == "two_way"
+    assert clock.on_sample(3 * S, 3 * S) == []  # samples no longer place the clock
+
+
+# --- the report -------------------------------------------------------------------------------
+
+
+def test_the_summary_in_its_units():
+    clock = ToolClock(ClockSyncSettings())
+    _settle(clock, 250 * MS, 3.0, rtt_ns=6 * MS)
+    summary = clock.summary(3 * S)
+    assert summary == {
+        "method": "two_way",
+        "reliable": True,
+        "offset_estimate_s": pytest.approx(0.25, abs=1e-9),
+        "drift_ppm": 0.0,
+        "scatter_ms": pytest.approx(0.0, abs=1e-9),
+        "probes_sent": summary["probes_sent"],
+        "replies": summary["probes_sent"],
+        "replies_unmatched": 0,
+        "min_rtt_ms": 6.0,
+        "steps": 0,
+    }
+    assert summary["probes_sent"] == 12  # ten at 10 Hz (0 to 0.9 s), then 1 Hz: 1 s, 2 s
+    fresh = ToolClock(ClockSyncSettings()).summary(0)
+    assert fresh["offset_estimate_s"] is None and fresh["min_rtt_ms"] is None
+    assert fresh["reliable"] is False and fresh["method"] == "two_way"
+
+
+def test_the_reliable_report_and_the_unreliable_one_say_their_numbers():
+    clock = ToolClock(ClockSyncSettings(tolerance_s=0.002, window=3))
+    events = _settle(clock, -1_500 * MS, 1.0)
+    assert events == ["tool clock: offset -1500.0 ms, drift +0.0 ppm (3 probes, scatter 0.00 ms)"]
+    said: list[str] = []
+    for k, wobble in enumerate((20, -20, 20, -20)):  # replies scattered by +-20 ms
+        said = _one(clock, 2 * S + k * 100 * MS, -1_500 * MS + wobble * MS)
+        if said:
+            break
+    (unreliable,) = said
+    prefix = "tool clock estimate unreliable: scatter "
+    assert unreliable.startswith(prefix) and unreliable.endswith(" ms")
+    scatter_ms = float(unreliable[len(prefix) : -3])
+    # unreliable: the standard error scatter / sqrt(3) is above the 2 ms tolerance
+    assert scatter_ms / 3**0.5 > 2.0
+    assert clock.summary(3 * S)["scatter_ms"] == pytest.approx(scatter_ms, abs=0.05)
+
+
+# --- steps and outliers ----------------------------------------------------------------------
+
+
+def _steady_clock(offset_ns=0) -> ToolClock:
+    clock = ToolClock(ClockSyncSettings(step_s=0.05, probe_interval_s=0.1))
+    _settle(clock, offset_ns, 3.0)
+    assert clock.reliable
+    return clock
+
+
+def _one(clock: ToolClock, now_ns: int, offset_ns: int) -> list[str]:
+    clock._next_probe_ns = now_ns  # send now, whatever the pacing
+    return _reply(clock, now_ns, offset_ns, 2 * MS, 2 * MS) or []
+
+
+def test_a_jump_of_exactly_the_step_threshold_is_not_a_step():
+    clock = _steady_clock()
+    assert _one(clock, 4 * S, 50 * MS) == []
+    assert _one(clock, 4 * S + 100 * MS, 50 * MS) == []
+    assert clock.steps == 0
+
+
+def test_a_step_beyond_the_threshold_is_an_event_once_confirmed():
+    clock = _steady_clock()
+    assert _one(clock, 4 * S, 100 * MS) == []  # suspect: one reply says nothing yet
+    assert clock.offset_at(4 * S) == pytest.approx(0.0, abs=1e3)
+    assert _one(clock, 4 * S + 100 * MS, 100 * MS) == ["tool clock stepped by +100.0 ms"]
+    assert clock.steps == 1 and not clock.reliable
+    _one(clock, 4 * S + 200 * MS, 100 * MS)
+    assert clock.reliable and clock.offset_at(5 * S) == pytest.approx(100 * MS, abs=1e3)
+    assert clock.summary(5 * S)["steps"] == 1
+
+
+def test_a_second_wild_reply_unlike_the_first_is_a_new_suspect_not_a_step():
+    clock = _steady_clock()
+    _one(clock, 4 * S, 100 * MS)
+    # 100 ms off the line, 49 ms from the first: within half the jump, a step
+    # 300 ms off, 200 ms from the first: more than half of 300, not the same step
+    assert _one(clock, 4 * S + 100 * MS, 300 * MS) == []
+    assert clock.steps == 0
+    assert _one(clock, 4 * S + 200 * MS, 300 * MS) == ["tool clock stepped by +300.0 ms"]
+
+
+def test_a_reply_far_off_the_line_before_the_estimate_is_reliable_is_dropped_by_the_fit():
+    clock = ToolClock(ClockSyncSettings(tolerance_s=0.002))
+    replies = [0, 0, 0, 0, 0, 0, 80 * MS]  # the last one 80 ms off, before any step rule
+    for k, off in enumerate(replies):
+        _one(clock, k * 100 * MS, off)
+    clock_points = [p.offset_ns for p in clock._points]
+    assert 80 * MS not in clock_points  # more than 4 robust sigmas and the tolerance off
+    assert clock.offset_at(S) == pytest.approx(0.0, abs=1e3)
+
+
+def test_replies_within_the_tolerance_are_kept_however_tight_the_rest():
+    clock = ToolClock(ClockSyncSettings(tolerance_s=0.002))
+    for k, off in enumerate([0, 0, 0, 0, 0, 2 * MS]):
+        _one(clock, k * 100 * MS, off)
+    assert 2 * MS in [p.offset_ns for p in clock._points]  # the tolerance floors the limit
+
+
+# --- the drift -------------------------------------------------------------------------------
+
+
+def _spaced(clock: ToolClock, n: int, span_s: float, drift_ppm: float):
+    for k in range(n):
+        now = round(k * span_s / (n - 1) * S)
+        _one(clock, now, round(drift_ppm * 1e-6 * now))
+
+
+def test_a_drift_needs_five_replies_spanning_thirty_seconds():
+    for n, span, fitted in ((5, 30.0, True), (4, 40.0, False), (5, 29.9, False)):
+        clock = ToolClock(ClockSyncSettings(tolerance_s=0.1, step_s=1.0))
+        _spaced(clock, n, span, 100.0)
+        assert (clock.drift_ppm == pytest.approx(100.0, rel=1e-3)) is fitted, (n, span)
+        if not fitted:
+            assert clock.drift_ppm == 0.0
+
+
+def test_a_fitted_drift_carries_the_offset_forward():
+    clock = ToolClock(ClockSyncSettings(tolerance_s=0.1, step_s=1.0))
+    _spaced(clock, 7, 60.0, -50.0)
+    assert clock.offset_at(120 * S) == pytest.approx(-50e-6 * 120 * S, rel=1e-3)
+    assert clock.summary(120 * S)["drift_ppm"] == pytest.approx(-50.0, rel=1e-3)
+
+
+# --- one way ---------------------------------------------------------------------------------
+
+
+def test_one_way_waits_for_the_reply_time_then_places_the_clock_once():
+    clock = ToolClock(ClockSyncSettings(one_way_after_s=3.0, link_latency_s=0.02), start_ns=0)
+    assert clock.on_sample(2_000 * MS, 2_999 * MS) == []  # 2.999 s: still waiting
+    (said,) = clock.on_sample(2_001 * MS, 3 * S)  # the tool 999 ms behind, as before
+    assert said == "tool clock: no clock reply, one-way offset -979.0 ms " + (
+        "(assumes a link latency of 20 ms)"
+    )
+    assert clock.offset_at(3 * S) == pytest.approx(-979 * MS, abs=1)
+    assert clock.on_sample(4 * S, 4 * S + 100 * MS) == []  # said once
+    assert clock.summary(4 * S)["method"] == "one_way"
+
+
+def test_one_way_configured_places_at_once_and_keeps_the_least_delayed_minute():
+    clock = ToolClock(ClockSyncSettings(method="one_way", link_latency_s=0.0), start_ns=0)
+    assert clock.due_probe(0) is None  # no probes on a one-way link
+    clock.on_sample(10 * S, 1 * S)  # tool 9 s ahead, seen at once
+    assert clock.offset_at(S) == pytest.approx(9 * S)
+    clock.on_sample(70 * S, 61 * S)  # a minute on: the first falls out of the window
+    clock.on_sample(62 * S + 3 * S, 62 * S)
+    assert clock.offset_at(62 * S) == pytest.approx(9 * S)
+    clock.on_sample(130 * S, 122 * S)  # only the last minute counts: 8 s now
+    assert clock.offset_at(122 * S) == pytest.approx(8 * S)
+
+
+def test_one_way_refuses_stamps_beyond_half_an_hour():
+    clock = ToolClock(ClockSyncSettings(method="one_way", link_latency_s=0.0), start_ns=0)
+    assert clock.on_sample(1_800 * S + 1, 0) == []
+    assert clock.offset_at(0) is None
+    assert clock.on_sample(1_800 * S, 0) != []
+    assert clock.offset_at(0) == pytest.approx(1_800 * S)
+
+
+def test_a_tool_that_answers_is_never_placed_one_way():
+    clock = ToolClock(ClockSyncSettings(one_way_after_s=0.001))
+    _settle(clock, 0, 1.0)
+    assert clock.on_sample(5 * S + 7 * S, 5 * S) == []
+    assert clock.method == "two_way" and clock.offset_at(5 * S) == pytest.approx(0.0, abs=1e3)
+
+
+def test_none_ignores_samples():
+    clock = ToolClock(ClockSyncSettings(method="none"))
+    assert clock.on_sample(10 * S, 0) == [] and clock.offset_at(0) == 0.0
