@@ -107,6 +107,7 @@ GROUPS: dict[str, Group] = {
         ("controller/well.py",),
         (
             UNIT + "test_well.py",
+            UNIT + "test_well_rules.py",
             UNIT + "test_drillstring_model.py",
             "tests/integration/test_kernel_references.py",
         ),
@@ -116,6 +117,7 @@ GROUPS: dict[str, Group] = {
         ("plant_emulator/friction.py",),
         (
             UNIT + "test_well.py",
+            UNIT + "test_well_rules.py",
             UNIT + "test_drillstring_model.py",
             "tests/integration/test_kernel_references.py",
         ),
