@@ -12,6 +12,7 @@ from controller.config import SafetySettings
 from controller.delay_line import EXTRAPOLATED, GAP, INTERPOLATED, LATE, UNAVAILABLE, DelayedValue
 from controller.safety import (
     IMPLAUSIBLE,
+    JUMP_FLOOD_COUNT,
     JUMP_MARGIN_RAD_S,
     MWD_IMPLAUSIBLE,
     MWD_JUMPS,
@@ -19,6 +20,7 @@ from controller.safety import (
     SURFACE_SILENT,
     CommandLimiter,
     FallbackPolicy,
+    JumpFlood,
     MeasurementGate,
     RateLimit,
     SequenceCheck,
@@ -209,6 +211,7 @@ def test_stuck_after_the_time_and_the_count_with_the_surface_moving():
     signal = StuckSignal(after_s=0.5, min_samples=100)
     # 101 samples 5 ms apart: the 101st is 500 ms after the first, 100 repeats
     _feed(signal, 0, 100, 7.0, lambda i: 10.0 + 0.01 * i)
+    assert StuckSignal(after_s=0.5, min_samples=1).stuck is False  # before any sample
     assert signal.stuck is False  # 495 ms, 99 repeats
     signal.observe(500 * MS, 7.0, 11.1, floor=0.1)
     assert signal.stuck is True
@@ -227,7 +230,7 @@ def test_a_new_value_or_a_stuck_bit_restarts_the_count():
     t = _feed(signal, 0, 30, 7.0, lambda i: 10.0 + i)
     assert signal.stuck
     signal.observe(t, 7.5, 50.0, floor=0.1)
-    assert not signal.stuck
+    assert signal.stuck is False
     t = _feed(signal, t + 5 * MS, 10, 7.5, lambda i: 50.0)  # surface still: not stuck
     assert not signal.stuck
     zero = StuckSignal(after_s=0.1, min_samples=5)
@@ -364,3 +367,43 @@ def test_a_latched_fault_keeps_the_fallback_whatever_comes():
     unlatched.lose_feedback("a reason")
     assert unlatched.latched == ""
     assert unlatched.decide(_value(INTERPOLATED), stale=False).engage
+
+
+def test_stuck_exactly_after_s_after_the_first_repeat_to_the_nanosecond():
+    signal = StuckSignal(after_s=2.0, min_samples=1)
+    signal.observe(0, 7.0, 10.0, floor=0.1)
+    signal.observe(2 * S - 1, 7.0, 11.0, floor=0.1)
+    assert signal.stuck is False
+    signal.observe(2 * S, 7.0, 11.0, floor=0.1)
+    assert signal.stuck is True
+
+
+# --- the jump flood ------------------------------------------------------------------------
+
+
+def test_a_flood_is_twenty_jumps_within_one_second_to_the_nanosecond():
+    flood = JumpFlood()
+    for k in range(JUMP_FLOOD_COUNT):
+        flood.add(k * 10 * MS)
+    first = 0
+    assert flood.flooded(first + S)  # the window's edge is in
+    assert not flood.flooded(first + S + 1)
+    for k in range(JUMP_FLOOD_COUNT, 3 * JUMP_FLOOD_COUNT):  # more of them: still a flood
+        flood.add(k * 10 * MS)
+    assert flood.flooded(3 * JUMP_FLOOD_COUNT * 10 * MS)
+
+
+def test_nineteen_recent_jumps_and_an_old_one_are_no_flood():
+    flood = JumpFlood()
+    flood.add(0)
+    for k in range(JUMP_FLOOD_COUNT - 1):
+        flood.add(600 * MS + k * MS)
+    assert not flood.flooded(1_100 * MS)  # the oldest of the twenty is 1.1 s back
+    assert not JumpFlood().flooded(0)
+
+
+def test_the_default_repeat_window_is_a_quarter_second():
+    check = SequenceCheck(256)
+    check.refusal(9, 0)
+    assert check.refusal(9, 250 * MS) == "repeated_sequence"
+    assert check.refusal(9, 500 * MS + 1) is None
