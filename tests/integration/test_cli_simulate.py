@@ -5,10 +5,18 @@ from __future__ import annotations
 import csv
 import json
 
+import matplotlib.pyplot as plt
+import numpy as np
 import pytest
 
 from hil.cli import main
 from hil.studies.metrics import METRIC_KEYS, TRACKING_KEYS
+
+
+def _columns(csv_path):
+    with csv_path.open() as f:
+        rows = list(csv.reader(f))
+    return rows[0], np.array(rows[1:], dtype=float)
 
 
 def test_simulate_writes_csv_summary_and_plot(tmp_path):
@@ -29,9 +37,8 @@ def test_simulate_writes_csv_summary_and_plot(tmp_path):
         ]
     )
     assert code == 0
-    with csv_path.open() as f:
-        rows = list(csv.reader(f))
-    assert rows[0] == [
+    header, data = _columns(csv_path)
+    assert header == [
         "t_s",
         "bit_speed_rad_s",
         "top_drive_speed_rad_s",
@@ -40,16 +47,27 @@ def test_simulate_writes_csv_summary_and_plot(tmp_path):
         "surface_speed_rad_s",
         "surface_torque_n_m",
     ]
-    assert len(rows) > 12000
+    t, z = data[:, 0], data[:, 1]
+    assert t[0] == 0.0 and t[-1] == pytest.approx(12.0, abs=2e-3)
+    assert np.all(np.diff(t) > 0) and np.diff(t).max() < 2e-3  # every model step, in order
+    assert np.all(data[:, 2] == 10.0)  # open loop: the top drive at Omega0
     summary = json.loads(summary_path.read_text())
     for key in METRIC_KEYS:
         assert key in summary
-    assert summary["stick_slip"] is True
-    assert summary["window_s"] == pytest.approx(6.0, abs=1e-3)
-    assert summary["ssi"] == pytest.approx(
-        (summary["bit_speed_max"] - summary["bit_speed_min"]) / (2 * summary["bit_speed_mean"])
-    )
-    assert plot_path.stat().st_size > 10000
+    # the summary's metrics, recomputed by hand from the CSV over the last half (6 s)
+    last = z[t >= t[-1] - 6.0]
+    mean = last.mean()
+    assert summary["bit_speed_mean"] == pytest.approx(mean, rel=2e-3)
+    assert summary["bit_speed_max"] == pytest.approx(last.max(), rel=1e-6)
+    assert summary["bit_speed_min"] == pytest.approx(last.min(), abs=1e-6)
+    assert summary["ssi"] == pytest.approx((last.max() - last.min()) / (2 * mean), rel=2e-3)
+    stuck = np.mean(np.abs(last) <= 0.1)
+    assert summary["stick_fraction"] == pytest.approx(stuck, abs=2e-3)
+    assert summary["stick_slip"] is bool(stuck >= 0.01) is True
+    assert summary["peak_surface_torque"] == pytest.approx(np.abs(data[:, 6]).max(), rel=1e-6)
+    image = plt.imread(plot_path)
+    assert image.shape[0] > 200 and image.shape[1] > 300
+    assert len(np.unique(image.reshape(-1, image.shape[-1]), axis=0)) > 20  # drawn, not blank
 
 
 def test_closed_loop_at_40_has_no_stick_slip(capsys):
@@ -59,9 +77,17 @@ def test_closed_loop_at_40_has_no_stick_slip(capsys):
     assert summary["bit_speed_max"] - summary["bit_speed_min"] < 0.01
 
 
-def test_window_flag(capsys):
-    assert main(["simulate", "--omega0", "40", "--duration", "10", "--window", "2"]) == 0
-    assert json.loads(capsys.readouterr().out)["window_s"] == 2.0
+def test_window_flag(capsys, tmp_path):
+    csv_path = tmp_path / "r.csv"
+    args = ["simulate", "--omega0", "10", "--duration", "10", "--window", "2"]
+    assert main([*args, "--csv", str(csv_path)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["window_s"] == 2.0
+    _, data = _columns(csv_path)
+    t, z = data[:, 0], data[:, 1]
+    last = z[t >= t[-1] - 2.0]  # the metrics are of the last 2 s, not the last half
+    assert summary["bit_speed_max"] == pytest.approx(last.max(), rel=1e-6)
+    assert summary["bit_speed_mean"] == pytest.approx(last.mean(), rel=2e-3)
 
 
 @pytest.mark.parametrize(
