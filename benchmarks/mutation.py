@@ -69,6 +69,7 @@ GROUPS: dict[str, Group] = {
             UNIT + "test_command_gate.py",
             UNIT + "test_safety_rules.py",
             UNIT + "test_core_paths.py",
+            UNIT + "test_plausibility_rules.py",
             UNIT + "test_sequence.py",
             UNIT + "test_properties.py",
         ),

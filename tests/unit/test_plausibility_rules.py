@@ -1,0 +1,145 @@
+"""The MWD plausibility check and the steady-level rule it and fusion share, on an observed
+bit speed set by hand: where the observed bit is steady (range within 2 % of the level, or
+of 1 rad/s below it, from 3 samples) over 0.25 s either side of an MWD sample, the sample
+must lie within the tolerance; the MWD is suspect once a fifth of at least 20 checks in the
+last 2 s failed."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import pytest
+
+from controller.core import PlausibilityCheck, steady_level
+from controller.delay_line import DelayLine
+
+MS = 1_000_000
+S = 1_000_000_000
+
+
+@dataclass
+class ObservedBit:
+    """The part of the surface observer the check reads: the observed z over bit time."""
+
+    line: DelayLine = field(
+        default_factory=lambda: DelayLine(horizon_s=60.0, window_s=0.01, max_extrapolation_s=0.05)
+    )
+
+    @property
+    def newest_ns(self):
+        return self.line.newest_ns
+
+    def fill(self, t0_ns: int, t1_ns: int, z, step_ns: int = 5 * MS) -> None:
+        for t in range(t0_ns, t1_ns, step_ns):
+            self.line.push(t, z(t))
+
+
+def test_a_steady_stretch_gives_the_middle_of_its_range():
+    bit = ObservedBit()
+    bit.fill(0, S, lambda t: (10.0, 10.05, 10.19, 10.1)[(t // (5 * MS)) % 4])
+    assert steady_level(bit, 500 * MS, 250 * MS) == pytest.approx(10.095)
+
+
+def test_two_percent_of_the_level_is_steady_and_just_more_is_not():
+    bit = ObservedBit()
+    bit.fill(0, S, lambda t: 10.0 if (t // (5 * MS)) % 2 else 10.2)
+    assert steady_level(bit, 500 * MS, 250 * MS) == pytest.approx(10.1)  # 0.2 <= 0.02 * 10.1
+    wider = ObservedBit()
+    wider.fill(0, S, lambda t: 10.0 if (t // (5 * MS)) % 2 else 10.25)
+    assert steady_level(wider, 500 * MS, 250 * MS) is None
+
+
+def test_below_one_rad_s_the_scale_is_one():
+    bit = ObservedBit()
+    bit.fill(0, S, lambda t: 0.3 if (t // (5 * MS)) % 2 else 0.319)  # 0.019 <= 0.02 * 1
+    assert steady_level(bit, 500 * MS, 250 * MS) == pytest.approx(0.3095)
+    assert steady_level(bit, 500 * MS, 250 * MS, scale=-0.5) == pytest.approx(0.3095)
+    negative = ObservedBit()
+    negative.fill(0, S, lambda t: -20.0 if (t // (5 * MS)) % 2 else -20.39)  # |level| scales
+    assert steady_level(negative, 500 * MS, 250 * MS) == pytest.approx(-20.195)
+
+
+def test_the_scale_given_replaces_the_level():
+    bit = ObservedBit()
+    bit.fill(0, S, lambda t: 10.0 if (t // (5 * MS)) % 2 else 10.3)
+    assert steady_level(bit, 500 * MS, 250 * MS) is None  # 0.3 > 0.02 * 10.15
+    assert steady_level(bit, 500 * MS, 250 * MS, scale=20.0) == pytest.approx(10.15)
+
+
+def test_three_samples_are_needed():
+    bit = ObservedBit()
+    for t in (400 * MS, 500 * MS):
+        bit.line.push(t, 10.0)
+    assert steady_level(bit, 450 * MS, 100 * MS) is None
+    bit.line.push(550 * MS, 10.0)
+    assert steady_level(bit, 450 * MS, 100 * MS) == 10.0  # the reach includes its ends
+
+
+def _checked(mwd_values, observed=8.0, tolerance=3.0, spacing_ns=50 * MS):
+    """MWD samples ``spacing_ns`` apart from 1 s on, against a bit observed steady at
+    ``observed``; the check run once the observer covers them all."""
+    bit = ObservedBit()
+    check = PlausibilityCheck(bit, tolerance)
+    times = [S + k * spacing_ns for k in range(len(mwd_values))]
+    for t, z in zip(times, mwd_values, strict=True):
+        check.add(t, z)
+    bit.fill(0, times[-1] + 300 * MS, lambda t: observed)
+    return check, times[-1] + 300 * MS
+
+
+@pytest.mark.parametrize(
+    ("bad", "total", "suspect"),
+    [(4, 20, True), (3, 20, False), (19, 19, False), (5, 25, True), (4, 21, False)],
+)
+def test_suspect_once_a_fifth_of_at_least_twenty_checks_failed(bad, total, suspect):
+    values = [8.0] * (total - bad) + [11.5] * bad  # 3.5 rad/s off: beyond the tolerance
+    check, now = _checked(values)
+    assert check.suspect(now) is suspect
+    assert check.counts() == {"checked": total, "failed": bad}
+
+
+def test_a_sample_exactly_at_the_tolerance_passes():
+    check, now = _checked([11.0] * 20)  # 3.0 off, the tolerance itself
+    assert not check.suspect(now)
+    assert check.counts()["failed"] == 0
+
+
+def test_only_the_last_two_seconds_of_checks_count():
+    # 10 bad checks, then 3 s later 20 good ones: the bad fall out of the window
+    values = [11.5] * 10 + [8.0] * 20
+    bit = ObservedBit()
+    check = PlausibilityCheck(bit, 3.0)
+    times = [S + k * 50 * MS for k in range(10)] + [4 * S + k * 50 * MS for k in range(20)]
+    for t, z in zip(times, values, strict=True):
+        check.add(t, z)
+    bit.fill(0, times[-1] + 300 * MS, lambda t: 8.0)
+    assert not check.suspect(times[-1] + 300 * MS)
+    assert check.counts() == {"checked": 30, "failed": 10}
+    recent = PlausibilityCheck(bit, 3.0)  # the same ten bad ones within 2 s are a verdict
+    for k in range(20):
+        recent.add(S + k * 50 * MS, 8.0)
+    for k in range(10):
+        recent.add(2 * S + k * 50 * MS, 11.5)
+    assert recent.suspect(times[-1] + 300 * MS)
+
+
+def test_a_sample_waits_until_the_observer_covers_a_quarter_second_past_it():
+    bit = ObservedBit()
+    check = PlausibilityCheck(bit, 3.0)
+    for k in range(25):
+        check.add(S + k * 10 * MS, 20.0)  # all bad, from 1.0 to 1.24 s
+    bit.fill(0, S + 240 * MS + 250 * MS, lambda t: 8.0)  # observed up to 1.485 s
+    check.suspect(0)
+    assert check.counts()["checked"] == 24  # the last one needs 1.49 s
+    bit.fill(S + 490 * MS, S + 495 * MS, lambda t: 8.0)
+    assert check.suspect(0) and check.counts()["checked"] == 25
+
+
+def test_during_stick_slip_nothing_is_judged():
+    bit = ObservedBit()
+    check = PlausibilityCheck(bit, 3.0)
+    for k in range(30):
+        check.add(S + k * 50 * MS, 20.0)
+    bit.fill(0, 3 * S, lambda t: 0.0 if (t // (200 * MS)) % 2 else 15.0)  # not steady
+    assert not check.suspect(3 * S)
+    assert check.counts() == {"checked": 0, "failed": 0}
