@@ -407,3 +407,12 @@ def test_stick_and_slip_are_events_once_each_tau_after_the_bit():
     # seen tau later, give or take the fit's half window (50 ms) and the 20 ms latency
     assert len(sticks) == 1 and abs(sticks[0] - (1_000.0 + TAU_MS)) <= 60.0
     assert len(slips) == 1 and abs(slips[0] - (3_000.0 + TAU_MS)) <= 60.0
+
+
+def test_a_fused_sample_older_than_the_last_fused_one_moves_nothing():
+    core = _core(sensing="fused", law={"fusion_time_s": 1.0, "fusion_window_s": 0.5})
+    core.ingest(1_000 * MS, 8.3, 1_020 * MS)
+    core.ingest(800 * MS, 8.6, 1_030 * MS)  # taken earlier, arrived later: no time between
+    _run(core, 0.0, 3_000.0, Script(surface=_steady(8.0)))
+    assert core.bias_samples == 2
+    assert core.bias == pytest.approx(0.3 * (1.0 - math.exp(-1.0)), abs=1e-3)
