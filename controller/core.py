@@ -121,7 +121,7 @@ class PlausibilityCheck:
             self.checked += 1
             self.failed += bad
 
-    def suspect(self, now_ns: int) -> bool:
+    def suspect(self) -> bool:
         self._judge_due()
         if not self._checks:
             return False
@@ -493,7 +493,7 @@ class ControllerCore:
                 value = DelayedValue(math.nan, math.nan, UNAVAILABLE, 0, MWD_STUCK)
             elif self.jump_flood.flooded(now_ns):
                 value = DelayedValue(math.nan, math.nan, UNAVAILABLE, 0, MWD_JUMPS)
-            elif self.plausibility is not None and self.plausibility.suspect(now_ns):
+            elif self.plausibility is not None and self.plausibility.suspect():
                 value = DelayedValue(math.nan, math.nan, UNAVAILABLE, 0, MWD_IMPLAUSIBLE)
         if self.needs_surface and silent:
             return DelayedValue(math.nan, math.nan, UNAVAILABLE, 0, SURFACE_SILENT), stale

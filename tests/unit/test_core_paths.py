@@ -6,6 +6,7 @@ and the counters it reports.  Expectations come from the rule each path document
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -25,12 +26,24 @@ SETPOINT = 10.0
 TAU_MS = WELL.constants().tau * 1e3
 
 
-def _core(mode="paper", sensing="mwd", operator=None, law=None, **safety) -> ControllerCore:
+def _core(
+    mode="paper", sensing="mwd", operator=None, law=None, well=None, initial=None, **safety
+) -> ControllerCore:
     law_settings = LawSettings(mode=mode, setpoint=SETPOINT, sensing=sensing, **(law or {}))
     safety.setdefault("max_acceleration", 1e6)
     return ControllerCore(
-        law_settings, SafetySettings.unchecked(**safety), PERIOD_MS * 1e-3, operator=operator
+        law_settings,
+        SafetySettings.unchecked(**safety),
+        PERIOD_MS * 1e-3,
+        initial_speed=initial,
+        well=well,
+        operator=operator,
     )
+
+
+def _no_bit_speed(result) -> bool:
+    """A period without a usable z(t - tau) traces NaN, never a stale or made-up number."""
+    return math.isnan(result.z_delayed) and math.isnan(result.zdot_delayed)
 
 
 def _surface(core: ControllerCore, t_ms: float, z: float) -> None:
@@ -177,7 +190,7 @@ def test_a_non_finite_law_latches_a_fault_at_the_fallback_speed(nan_law):
     assert f"fallback to 7 rad/s: {reason}" in texts
     assert f"state: engaging -> fault ({reason})" in texts
     latched = [r for _, r in results if r.source == CommandSource.FALLBACK]
-    assert latched and all(r.command == 7.0 and r.u == 0.0 for r in latched[1:])
+    assert latched and all(r.command == 7.0 and r.u == 0.0 for r in latched)
     assert results[-1][1].source == CommandSource.FALLBACK  # samples keep coming: still latched
     assert core.counters()["non_finite_targets"] == 0  # the core never passed it on
     assert (core.state, core.state_reason) == ("fault", reason)
@@ -250,7 +263,9 @@ def test_surface_samples_the_core_must_not_take():
     core.observe_surface(300.5, 5.0, 100.0, 0)  # beyond the drive's range
     core.observe_surface(-50.5, 5.0, 100.0, 0)
     assert core.counters()["implausible_surface"] == 2 and core.top_drive_speed is None
-    core.observe_surface(300.0, 5.0, 100.0, None)  # at the range's end, but undated
+    core.observe_surface(-50.0, 5.0, 100.0, None)  # at the range's ends, but undated
+    assert core.top_drive_speed == -50.0
+    core.observe_surface(300.0, 5.0, 100.0, None)
     assert core.top_drive_speed == 300.0 and core.last_surface_ns is None
     assert core.surface_silent(0)
     core.observe_surface(4.0, 5.0, 100.0, 7 * MS)
@@ -278,6 +293,7 @@ def test_an_mwd_stuck_on_one_value_while_the_surface_moves_ends_feedback():
     lost = [t for t, e in _events(results) if e.endswith(reason)]
     assert lost and 2_000.0 <= lost[0] <= 2_100.0  # 2 s of one value, the surface 2 rad/s on
     assert core.counters()["mwd_stuck"] is True
+    assert all(_no_bit_speed(r) for t, r in results if t >= lost[0])
     still = _core(mwd_plausibility_rad_s=0.0)
     _run(still, 0.0, 4_000.0, Script(mwd=_steady(12.0), surface=_steady(12.0)))
     assert still.state == "active" and still.counters()["mwd_stuck"] is False
@@ -297,13 +313,15 @@ def test_twenty_implausible_jumps_within_a_second_end_feedback(jumps, lost):
     assert (core.state == "fallback") is lost
     if lost:
         assert core.state_reason == reason
+        assert _no_bit_speed(core.tick(round(1_000.0 + 40.0 * jumps + 40.0) * MS))
 
 
 def test_an_mwd_far_from_what_the_surface_says_ends_feedback():
     core = _core(mwd_plausibility_rad_s=3.0)
-    _run(core, 0.0, 6_000.0, Script(mwd=_steady(14.0), surface=_steady(8.0)))
+    results = _run(core, 0.0, 6_000.0, Script(mwd=_steady(14.0), surface=_steady(8.0)))
     reason = "the MWD contradicts the surface signals (forged or faulty samples)"
     assert core.state == "fallback" and core.state_reason == reason
+    assert _no_bit_speed(results[-1][1])
     counts = core.counters()["mwd_plausibility"]
     assert counts["failed"] == counts["checked"] > 20
     near = _core(mwd_plausibility_rad_s=3.0)
@@ -319,8 +337,9 @@ def test_an_observed_bit_speed_outside_the_plausible_range_ends_feedback():
     core = _core(sensing="surface", bit_speed_max=20.0)
     _run(core, 0.0, 2_000.0, Script(surface=_steady(12.0)))
     assert core.state == "active"
-    _run(core, 2_000.0, 4_000.0, Script(surface=_steady(25.0)))
+    results = _run(core, 2_000.0, 4_000.0, Script(surface=_steady(25.0)))
     assert core.state_reason == "the surface observer's bit speed is implausible"
+    assert _no_bit_speed(results[-1][1])
 
 
 # --- the fused observer's bias ----------------------------------------------------------------
@@ -330,9 +349,13 @@ def test_the_fused_bias_is_a_first_order_filter_on_the_mwd_residual():
     fusion = {"fusion_time_s": 4.0, "fusion_window_s": 0.5}
     core = _core(sensing="fused", law=fusion)
     mud_pulse = Script(mwd=_steady(8.3), surface=_steady(8.0), every=100)  # 2 Hz
-    results = _run(core, 0.0, 10_000.0, mud_pulse)
+    results, biases = [], []
+    for second in range(10):
+        results += _run(core, second * 1_000.0, (second + 1) * 1_000.0, mud_pulse)
+        biases.append(core.bias)
     n = core.bias_samples
     assert n >= 15
+    assert all(0.0 <= b <= c < 0.3 for b, c in itertools.pairwise(biases))  # never overshoots
     # the first sample weighs 1 - e^-1 (spacing = the time constant), then 0.5 s apart
     expected = 0.3 * (1.0 - math.exp(-1.0) * math.exp(-(n - 1) * 0.5 / 4.0))
     assert core.bias == pytest.approx(expected, rel=1e-3)
@@ -346,7 +369,11 @@ def test_a_fused_residual_beyond_the_bias_limit_is_an_outlier():
     core = _core(sensing="fused", law={"fusion_window_s": 0.5, "fusion_max_bias_rad_s": 1.0})
     _run(core, 0.0, 5_000.0, Script(mwd=_steady(9.1), surface=_steady(8.0), every=100))
     fusion = core.counters()["fusion"]
-    assert fusion["samples"] == 0 and fusion["outliers"] >= 8
+    # 2 Hz samples taken from 0.48 s on, each fused once the observer covers +-0.5 s
+    # around it (the bit seen tau late): those taken up to 5 s - tau - 0.5 s
+    taken = [480.0 + 500.0 * k for k in range(10)]
+    due = [t for t in taken if t + 500.0 <= 4_995.0 - TAU_MS]
+    assert fusion == {"samples": 0, "outliers": len(due)}
     assert core.bias == 0.0
 
 
@@ -416,3 +443,188 @@ def test_a_fused_sample_older_than_the_last_fused_one_moves_nothing():
     _run(core, 0.0, 3_000.0, Script(surface=_steady(8.0)))
     assert core.bias_samples == 2
     assert core.bias == pytest.approx(0.3 * (1.0 - math.exp(-1.0)), abs=1e-3)
+
+
+def test_a_silent_surface_traces_no_bit_speed():
+    core = _core(mode="product")
+    results = _run(core, 0.0, 1_000.0, Script(mwd=_steady()))
+    assert all(_no_bit_speed(r) for _, r in results)
+
+
+# --- start-up, fallback speed and the well the core is given --------------------------------
+
+
+@pytest.mark.parametrize(
+    ("fallback", "initial"), [(-1.0, SETPOINT), (0.0, 0.0), (0.5, 0.5), (7.0, 7.0)]
+)
+def test_before_any_measurement_the_drive_is_held_at_the_fallback_speed(fallback, initial):
+    core = _core(fallback_speed=fallback)
+    assert core.command == initial
+    (_, first), *_ = _run(core, 0.0, 5.0, Script())
+    assert first.command == initial and first.source == CommandSource.STARTUP
+
+
+def test_a_given_initial_speed_wins_over_the_fallback_speed():
+    assert _core(fallback_speed=7.0, initial=3.0).command == 3.0
+
+
+@pytest.mark.parametrize("fallback", [0.0, 0.5])
+def test_a_configured_fallback_speed_is_used_down_to_zero(fallback):
+    core = _core(fallback_speed=fallback)
+    _run(core, 0.0, 1_000.0, Script(mwd=_steady(), surface=_steady()))
+    said = _events(_run(core, 1_000.0, 2_000.0, Script(surface=_steady())))
+    assert any(e.startswith(f"fallback to {fallback:g} rad/s:") for _, e in said)
+    assert core.command == fallback
+
+
+OTHER_WELL = WELL.with_changes(top_damping_n_m_s=1500.0, weight_on_bit_n=60_000.0)
+
+
+def _rigid_speed(well, z):
+    return z + float(sliding_bit_torque(well, z)) / well.top_damping_n_m_s
+
+
+def test_the_law_is_tuned_for_the_well_the_core_is_given():
+    core = _core(mode="product", well=OTHER_WELL)
+    core.apply(OperatorAction(engage=False))  # hand back: the law's steady-state speed
+    assert core.disengaged_target == pytest.approx(_rigid_speed(OTHER_WELL, SETPOINT), rel=1e-9)
+
+
+def test_a_law_switch_keeps_the_well_the_core_was_given():
+    core = _core(mode="paper", well=OTHER_WELL, operator=OperatorSettings(laws=["product"]))
+    core.apply(OperatorAction(law="product"))
+    core.apply(OperatorAction(engage=False))
+    assert core.disengaged_target == pytest.approx(_rigid_speed(OTHER_WELL, SETPOINT), rel=1e-9)
+
+
+@pytest.mark.parametrize("mode", ["paper_pi"])
+def test_a_law_that_holds_the_drive_hands_back_at_the_speed_it_holds(mode):
+    core = _core(mode=mode)
+    core.set_initial_speed(6.0)
+    core.apply(OperatorAction(engage=False))
+    assert core.disengaged_target == 6.0
+    core.apply(OperatorAction(engage=True))
+    _surface(core, 0.0, 7.0)  # the drive measured at 7 + T / c_a before feedback
+    core.apply(OperatorAction(engage=False))
+    assert core.disengaged_target == pytest.approx(_rigid_speed(WELL, 7.0), rel=1e-12)
+
+
+def test_a_switched_law_holds_the_drive_where_it_is():
+    core = _core(mode="paper", operator=OperatorSettings(laws=["paper_pi"]), initial=4.0)
+    core.apply(OperatorAction(law="paper_pi"))
+    core.apply(OperatorAction(engage=False))
+    assert core.disengaged_target == 4.0
+
+
+# --- what the delay line keeps --------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("sensing", "age_s", "kept"),
+    [
+        ("mwd", 1.70, True),  # 2 tau + 1 s = 1.74 s
+        ("mwd", 1.80, False),
+        ("fused", 30.0, True),  # mud pulse: the MWD only corrects the observer
+        ("fused", 41.0, False),
+    ],
+)
+def test_how_old_a_sample_may_be(sensing, age_s, kept):
+    core = _core(sensing=sensing)
+    arrival = 100 * 1_000 * MS
+    assert core.ingest(arrival - round(age_s * 1e9), 10.0, arrival) is kept
+    assert core.rejected["too_old"] == (0 if kept else 1)
+
+
+def test_plausibility_checks_run_for_any_positive_tolerance_and_a_slow_link():
+    core = _core(mwd_plausibility_rad_s=0.5)
+    _run(core, 0.0, 6_000.0, Script(mwd=_steady(8.0), surface=_steady(8.0), latency_ms=1_600.0))
+    assert core.counters()["mwd_plausibility"]["checked"] > 20
+
+
+def test_the_surface_observer_smooths_with_the_configured_time():
+    core = _core(sensing="surface", law={"observer_smoothing_s": 0.2})
+    assert core.observer is not None and core.observer.smoothing_ns == 0.2e9
+
+
+# --- periods, instants, re-engagement -------------------------------------------------------
+
+
+def test_the_setpoint_ramp_counts_the_time_between_ticks_not_the_ticks():
+    core = _core(operator=OperatorSettings(setpoint_rate_rad_s2=0.5))
+    core.apply(OperatorAction(setpoint=12.0))
+    for k in range(101):  # ticks 10 ms apart for 1 s
+        core.tick(k * 10 * MS)
+    # the first tick counts one period (5 ms), then 100 gaps of 10 ms
+    assert core.setpoint == pytest.approx(SETPOINT + 0.5 * (0.005 + 1.0), abs=1e-9)
+
+
+def test_each_result_says_its_instant_and_the_bit_instant_it_used():
+    core = _core()
+    results = _run(core, 0.0, 1_000.0, Script(mwd=_steady(), surface=_steady()))
+    t, last = results[-1]
+    assert last.t_ns == round(t * MS)
+    lead_ns = round(0.5 * PERIOD_MS * MS)  # the actuator's hold: half a period
+    assert last.z_t_ns == round(t * MS) - round(WELL.constants().tau * 1e9) + lead_ns
+    observed = _core(sensing="surface")
+    results = _run(observed, 0.0, 2_000.0, Script(surface=_steady()))
+    t, last = results[-1]
+    # the observer has seen the bit up to tau before the newest surface sample, less its lag
+    newest = observed.observer.newest_ns
+    assert last.z_t_ns == newest < round(t * MS) - round(WELL.constants().tau * 1e9)
+
+
+@pytest.mark.parametrize("away", ["hand_back", "standby"])
+def test_coming_back_engages_feedback_again_bumplessly(away):
+    core = _core()
+    live = Script(mwd=_steady(), surface=_steady())
+    _run(core, 0.0, 1_000.0, live)
+    if away == "hand_back":
+        core.apply(OperatorAction(engage=False))
+    else:
+        core.standby = True
+    _run(core, 1_000.0, 1_500.0, live)
+    held = core.command
+    if away == "hand_back":
+        core.apply(OperatorAction(engage=True))
+    else:
+        core.standby = False
+    (_, back), *_ = _run(core, 1_500.0, 1_505.0, live)
+    assert any(e in back.events for e in ("feedback engaged", "feedback recovered"))
+    if away == "hand_back":  # handed back at the paper law's Omega0, its own command here
+        assert back.command == pytest.approx(held, abs=1e-9)
+
+
+def test_a_gap_outlasting_the_stale_timeout_ends_feedback_as_stale():
+    # samples 600 ms apart: z(t - tau) falls between two of them (a gap, held), and
+    # nothing is accepted for longer than the 0.1 s timeout
+    core = _core(stale_timeout_s=0.1)
+    _run(core, 0.0, 1_000.0, Script(mwd=_steady(), surface=_steady()))
+    slow = _run(core, 1_000.0, 4_000.0, Script(mwd=_steady(), surface=_steady(), every=120))
+    said = [e for _, e in _events(slow)]
+    assert said[0] == "fallback to 10 rad/s: stale data, nothing accepted for 0.1 s"
+
+
+def test_back_from_standby_without_a_bit_speed_says_why():
+    core = _core()
+    _run(core, 0.0, 1_000.0, Script(mwd=_steady(), surface=_steady()))
+    core.standby = True
+    _run(core, 1_000.0, 1_600.0, Script(surface=_steady()))  # past t - tau's last sample
+    core.standby = False
+    said = [e for _, e in _events(_run(core, 1_600.0, 1_700.0, Script(surface=_steady())))]
+    assert "state: standby -> engaging (waiting for a usable bit speed)" in said
+
+
+def test_back_from_standby_after_a_fallback_stays_in_fallback_and_says_so():
+    core = _core()
+    _run(core, 0.0, 1_000.0, Script(mwd=_steady(), surface=_steady()))
+    _run(core, 1_000.0, 2_000.0, Script(surface=_steady()))  # falls back
+    core.standby = True
+    _run(core, 2_000.0, 2_100.0, Script(surface=_steady()))
+    core.standby = False
+    said = [e for _, e in _events(_run(core, 2_100.0, 2_200.0, Script(surface=_steady())))]
+    assert "state: standby -> fallback (feedback lost)" in said
+
+
+def test_a_fresh_core_is_engaging_because_it_is_starting():
+    core = _core()
+    assert (core.state, core.state_reason) == ("engaging", "starting")

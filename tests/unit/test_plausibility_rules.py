@@ -77,14 +77,14 @@ def test_three_samples_are_needed():
 
 def _checked(mwd_values, observed=8.0, tolerance=3.0, spacing_ns=50 * MS):
     """MWD samples ``spacing_ns`` apart from 1 s on, against a bit observed steady at
-    ``observed``; the check run once the observer covers them all."""
+    ``observed`` until the observer covers them all."""
     bit = ObservedBit()
     check = PlausibilityCheck(bit, tolerance)
     times = [S + k * spacing_ns for k in range(len(mwd_values))]
     for t, z in zip(times, mwd_values, strict=True):
         check.add(t, z)
     bit.fill(0, times[-1] + 300 * MS, lambda t: observed)
-    return check, times[-1] + 300 * MS
+    return check
 
 
 @pytest.mark.parametrize(
@@ -93,14 +93,14 @@ def _checked(mwd_values, observed=8.0, tolerance=3.0, spacing_ns=50 * MS):
 )
 def test_suspect_once_a_fifth_of_at_least_twenty_checks_failed(bad, total, suspect):
     values = [8.0] * (total - bad) + [11.5] * bad  # 3.5 rad/s off: beyond the tolerance
-    check, now = _checked(values)
-    assert check.suspect(now) is suspect
+    check = _checked(values)
+    assert check.suspect() is suspect
     assert check.counts() == {"checked": total, "failed": bad}
 
 
 def test_a_sample_exactly_at_the_tolerance_passes():
-    check, now = _checked([11.0] * 20)  # 3.0 off, the tolerance itself
-    assert not check.suspect(now)
+    check = _checked([11.0] * 20)  # 3.0 off, the tolerance itself
+    assert not check.suspect()
     assert check.counts()["failed"] == 0
 
 
@@ -113,14 +113,14 @@ def test_only_the_last_two_seconds_of_checks_count():
     for t, z in zip(times, values, strict=True):
         check.add(t, z)
     bit.fill(0, times[-1] + 300 * MS, lambda t: 8.0)
-    assert not check.suspect(times[-1] + 300 * MS)
+    assert not check.suspect()
     assert check.counts() == {"checked": 30, "failed": 10}
     recent = PlausibilityCheck(bit, 3.0)  # the same ten bad ones within 2 s are a verdict
     for k in range(20):
         recent.add(S + k * 50 * MS, 8.0)
     for k in range(10):
         recent.add(2 * S + k * 50 * MS, 11.5)
-    assert recent.suspect(times[-1] + 300 * MS)
+    assert recent.suspect()
 
 
 def test_a_sample_waits_until_the_observer_covers_a_quarter_second_past_it():
@@ -129,10 +129,10 @@ def test_a_sample_waits_until_the_observer_covers_a_quarter_second_past_it():
     for k in range(25):
         check.add(S + k * 10 * MS, 20.0)  # all bad, from 1.0 to 1.24 s
     bit.fill(0, S + 240 * MS + 250 * MS, lambda t: 8.0)  # observed up to 1.485 s
-    check.suspect(0)
+    check.suspect()
     assert check.counts()["checked"] == 24  # the last one needs 1.49 s
     bit.fill(S + 490 * MS, S + 495 * MS, lambda t: 8.0)
-    assert check.suspect(0) and check.counts()["checked"] == 25
+    assert check.suspect() and check.counts()["checked"] == 25
 
 
 def test_during_stick_slip_nothing_is_judged():
@@ -141,5 +141,5 @@ def test_during_stick_slip_nothing_is_judged():
     for k in range(30):
         check.add(S + k * 50 * MS, 20.0)
     bit.fill(0, 3 * S, lambda t: 0.0 if (t // (200 * MS)) % 2 else 15.0)  # not steady
-    assert not check.suspect(3 * S)
+    assert not check.suspect()
     assert check.counts() == {"checked": 0, "failed": 0}
