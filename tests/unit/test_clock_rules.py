@@ -53,7 +53,7 @@ def test_each_clock_setting_accepts_its_range_and_names_itself_outside(key, good
     for value in good:
         assert getattr(ClockSyncSettings(**{key: value}), key) == value
     for value in bad:
-        with pytest.raises(SettingsError, match=rf"clock\.{key}"):
+        with pytest.raises(SettingsError, match=rf"^clock\.{key}: "):
             ClockSyncSettings(**{key: value})
 
 
@@ -152,6 +152,7 @@ def test_the_summary_in_its_units():
     fresh = ToolClock(ClockSyncSettings()).summary(0)
     assert fresh["offset_estimate_s"] is None and fresh["min_rtt_ms"] is None
     assert fresh["reliable"] is False and fresh["method"] == "two_way"
+    assert fresh["scatter_ms"] == 0.0
 
 
 def test_the_reliable_report_and_the_unreliable_one_say_their_numbers():
@@ -199,10 +200,13 @@ def test_a_step_beyond_the_threshold_is_an_event_once_confirmed():
     assert _one(clock, 4 * S, 100 * MS) == []  # suspect: one reply says nothing yet
     assert clock.offset_at(4 * S) == pytest.approx(0.0, abs=1e3)
     assert _one(clock, 4 * S + 100 * MS, 100 * MS) == ["tool clock stepped by +100.0 ms"]
-    assert clock.steps == 1 and not clock.reliable
+    assert clock.steps == 1 and clock.summary(4 * S)["reliable"] is False
     _one(clock, 4 * S + 200 * MS, 100 * MS)
     assert clock.reliable and clock.offset_at(5 * S) == pytest.approx(100 * MS, abs=1e3)
     assert clock.summary(5 * S)["steps"] == 1
+    _one(clock, 6 * S, 300 * MS)
+    assert _one(clock, 6 * S + 100 * MS, 300 * MS) == ["tool clock stepped by +200.0 ms"]
+    assert clock.summary(7 * S)["steps"] == 2
 
 
 def test_a_second_wild_reply_unlike_the_first_is_a_new_suspect_not_a_step():
@@ -215,14 +219,17 @@ def test_a_second_wild_reply_unlike_the_first_is_a_new_suspect_not_a_step():
     assert _one(clock, 4 * S + 200 * MS, 300 * MS) == ["tool clock stepped by +300.0 ms"]
 
 
-def test_a_reply_far_off_the_line_before_the_estimate_is_reliable_is_dropped_by_the_fit():
-    clock = ToolClock(ClockSyncSettings(tolerance_s=0.002))
+def test_a_reply_far_off_the_line_is_dropped_by_the_fit():
+    clock = ToolClock(ClockSyncSettings(tolerance_s=0.002, step_s=1.0, window=9))
     replies = [0, 0, 0, 0, 0, 0, 80 * MS]  # the last one 80 ms off, before any step rule
     for k, off in enumerate(replies):
         _one(clock, k * 100 * MS, off)
     clock_points = [p.offset_ns for p in clock._points]
     assert 80 * MS not in clock_points  # more than 4 robust sigmas and the tolerance off
     assert clock.offset_at(S) == pytest.approx(0.0, abs=1e3)
+    for k in range(7, 20):
+        _one(clock, k * 100 * MS, 0)
+    assert len(clock._points) == 9  # the window still holds after the drop
 
 
 def test_replies_within_the_tolerance_are_kept_however_tight_the_rest():
@@ -255,6 +262,7 @@ def test_a_fitted_drift_carries_the_offset_forward():
     _spaced(clock, 7, 60.0, -50.0)
     assert clock.offset_at(120 * S) == pytest.approx(-50e-6 * 120 * S, rel=1e-3)
     assert clock.summary(120 * S)["drift_ppm"] == pytest.approx(-50.0, rel=1e-3)
+    assert clock.summary(120 * S)["scatter_ms"] < 1e-3  # the points lie on the fitted line
 
 
 # --- one way ---------------------------------------------------------------------------------
@@ -302,3 +310,102 @@ def test_a_tool_that_answers_is_never_placed_one_way():
 def test_none_ignores_samples():
     clock = ToolClock(ClockSyncSettings(method="none"))
     assert clock.on_sample(10 * S, 0) == [] and clock.offset_at(0) == 0.0
+
+
+def test_the_robust_spread_keeps_a_reply_within_four_sigmas():
+    # +-1 ms replies and one 9 ms off: the median |residual| is 2.29 ms, sigma 3.39 ms,
+    # the limit 13.6 ms: all kept (a spread of the third smallest, or not scaled to a
+    # sigma, would drop the 9 ms reply or the -1 ms ones)
+    clock = ToolClock(ClockSyncSettings(tolerance_s=0.002, step_s=1.0))
+    for k, off in enumerate((1, -1, 1, -1, 1, -1, 9)):
+        _one(clock, k * 100 * MS, off * MS)
+    assert sorted(p.offset_ns for p in clock._points) == sorted(
+        off * MS for off in (1, -1, 1, -1, 1, -1, 9)
+    )
+
+
+def test_the_reliable_report_gives_the_scatter_of_its_probes():
+    clock = ToolClock(ClockSyncSettings(tolerance_s=0.002, step_s=1.0))
+    said = []
+    for k, off in enumerate((0, 1, -1)):  # residuals 0, +1, -1 ms: rms sqrt(2/3) ms
+        said += _one(clock, k * 100 * MS, off * MS)
+    assert said == ["tool clock: offset +0.0 ms, drift +0.0 ppm (3 probes, scatter 0.82 ms)"]
+
+
+def test_the_window_bounds_the_replies_kept():
+    clock = ToolClock(ClockSyncSettings(window=3))
+    for k in range(6):
+        _one(clock, k * 100 * MS, 0)
+    assert len(clock._points) == 3
+
+
+def test_a_lucky_quick_reply_is_forgotten_after_twenty_more():
+    clock = ToolClock(ClockSyncSettings(rtt_slack_s=0.003))
+    probe = clock.due_probe(0)
+    clock.on_reply(500 * MS, probe.probe_id, 1 * MS)  # 1 ms round trip, once
+    for k in range(1, 22):
+        probe = clock.due_probe(k * S)
+        clock.on_reply(k * S + 5 * MS + 500 * MS, probe.probe_id, k * S + 10 * MS)
+    assert clock.summary(30 * S)["min_rtt_ms"] == 10.0
+    assert clock.reliable  # the 10 ms replies count again
+
+
+def test_a_quicker_reply_drops_the_slower_points_but_keeps_the_quick_ones():
+    clock = ToolClock(ClockSyncSettings(rtt_slack_s=0.003))
+    for k, rtt in enumerate((10, 8)):  # within 3 ms of each other: both kept
+        probe = clock.due_probe(k * S)
+        clock.on_reply(k * S + rtt // 2 * MS, probe.probe_id, k * S + rtt * MS)
+    assert [p.rtt_ns for p in clock._points] == [10 * MS, 8 * MS]
+    probe = clock.due_probe(5 * S)
+    events = clock.on_reply(5 * S + 3 * MS, probe.probe_id, 5 * S + 6 * MS)
+    assert [p.rtt_ns for p in clock._points] == [8 * MS, 6 * MS]  # 10 > 6 + 3 >= 8
+    assert events == [] and clock.reliable is False
+
+
+def test_the_step_rule_waits_for_a_reliable_estimate():
+    clock = ToolClock(ClockSyncSettings(step_s=0.05))
+    _one(clock, 0, 0)
+    _one(clock, 100 * MS, 0)
+    _one(clock, 200 * MS, 200 * MS)  # not yet reliable: a point like any other
+    assert clock.offset_at(200 * MS) == pytest.approx(200 * MS / 3, rel=1e-6)
+
+
+def test_a_confirming_reply_within_half_the_jump_is_the_step():
+    clock = _steady_clock()
+    _one(clock, 4 * S, 140 * MS)
+    # 100 ms off the line and 40 ms from the first: within half of 100 ms, the same step
+    assert _one(clock, 4 * S + 100 * MS, 100 * MS) == ["tool clock stepped by +100.0 ms"]
+
+
+def test_a_reply_with_no_time_on_the_link_is_still_a_reply():
+    clock = ToolClock(ClockSyncSettings())
+    probe = clock.due_probe(7 * S)
+    clock.on_reply(8 * S, probe.probe_id, 7 * S)  # arrived the instant it was sent
+    assert clock.summary(7 * S)["replies"] == 1 and clock.summary(7 * S)["min_rtt_ms"] == 0.0
+
+
+def test_the_offset_of_one_exchange_is_exact_to_the_nanosecond():
+    clock = ToolClock(ClockSyncSettings())
+    probe = clock.due_probe(1_000)
+    clock.on_reply(10**9 + 7, probe.probe_id, 1_003)  # midpoint 1001 ns (floored)
+    assert clock.offset_at(1_001) == 10**9 + 7 - 1_001
+
+
+def test_one_way_counts_its_wait_from_the_clocks_start():
+    clock = ToolClock(ClockSyncSettings(one_way_after_s=3.0), start_ns=100 * S)
+    assert clock.on_sample(102_900 * MS, 102_900 * MS) == []  # 2.9 s after the start
+    assert clock.on_sample(103_000 * MS, 103_000 * MS) != []
+
+
+def test_one_way_at_late_hours_is_placed():
+    clock = ToolClock(ClockSyncSettings(method="one_way", link_latency_s=0.0), start_ns=0)
+    assert clock.on_sample(1_001 * S, 1_000 * S) != []  # both stamps near 17 minutes
+    assert clock.offset_at(1_000 * S) == 1 * S
+
+
+def test_one_way_keeps_a_sample_exactly_a_minute_old_and_holds_the_offset_flat():
+    clock = ToolClock(ClockSyncSettings(method="one_way", link_latency_s=0.0), start_ns=0)
+    clock.on_sample(10 * S, 1 * S)  # 9 s ahead
+    clock.on_sample(68 * S, 61 * S)  # 7 s ahead, exactly 60 s later: the first still counts
+    assert clock.offset_at(61 * S) == 9 * S
+    assert clock.offset_at(61 * S + 3_600 * S) == 9 * S  # no drift on a one-way estimate
