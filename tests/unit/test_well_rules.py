@@ -21,6 +21,7 @@ from controller.well import (
     sliding_bit_torque,
     sliding_friction_coefficient,
     validate_well,
+    well_from_mapping,
 )
 
 WELL = default_well()
@@ -33,6 +34,8 @@ OTHER = WELL.with_changes(
     mu_static=0.6,
     mu_coulomb=0.4,
 )
+# a long string on a heavy BHA: the first mode far below 1 rad/s
+SLOW = WELL.with_changes(length_m=6000.0, bha_inertia_kg_m2=1000.0)
 
 
 def _lumped_first_mode(well: Well, segments: int = 400) -> float:
@@ -54,7 +57,7 @@ def _lumped_first_mode(well: Well, segments: int = 400) -> float:
     return float(math.sqrt(eigh(k, np.diag(m), eigvals_only=True, subset_by_index=[0, 0])[0]))
 
 
-@pytest.mark.parametrize("well", [WELL, OTHER], ids=["paper", "other"])
+@pytest.mark.parametrize("well", [WELL, OTHER, SLOW], ids=["paper", "other", "slow"])
 def test_the_first_torsional_mode_is_the_lumped_strings_lowest_frequency(well):
     assert first_torsional_mode(well) == pytest.approx(_lumped_first_mode(well), rel=1e-4)
 
@@ -192,3 +195,8 @@ def test_travel_times_exactly_at_the_range_ends_are_accepted(length, modulus, po
     )
     assert well.constants().tau == tau
     validate_well(well)
+
+
+def test_a_mapping_without_a_source_is_named_as_a_mapping():
+    with pytest.raises(WellError, match=r"^<mapping>: unknown section \[pump\]$"):
+        well_from_mapping({"pump": {}})
