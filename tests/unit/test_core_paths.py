@@ -537,7 +537,8 @@ def test_how_old_a_sample_may_be(sensing, age_s, kept):
 
 def test_plausibility_checks_run_for_any_positive_tolerance_and_a_slow_link():
     core = _core(mwd_plausibility_rad_s=0.5)
-    _run(core, 0.0, 6_000.0, Script(mwd=_steady(8.0), surface=_steady(8.0), latency_ms=1_600.0))
+    # a sample 1.7 s late needs the observed bit from 1.7 - tau + 0.25 s back: 1.58 s
+    _run(core, 0.0, 6_000.0, Script(mwd=_steady(8.0), surface=_steady(8.0), latency_ms=1_700.0))
     assert core.counters()["mwd_plausibility"]["checked"] > 20
 
 
@@ -628,3 +629,16 @@ def test_back_from_standby_after_a_fallback_stays_in_fallback_and_says_so():
 def test_a_fresh_core_is_engaging_because_it_is_starting():
     core = _core()
     assert (core.state, core.state_reason) == ("engaging", "starting")
+
+
+def test_a_law_that_holds_the_drive_starts_holding_the_initial_command():
+    core = _core(mode="paper_pi", initial=4.0)
+    core.apply(OperatorAction(engage=False))
+    assert core.disengaged_target == 4.0
+
+
+def test_a_law_on_surface_signals_alone_traces_no_bit_speed():
+    core = _core(mode="softtorque")
+    results = _run(core, 0.0, 500.0, Script(surface=_steady()))
+    assert results[-1][1].source == CommandSource.FEEDBACK
+    assert _no_bit_speed(results[-1][1])

@@ -143,3 +143,32 @@ def test_during_stick_slip_nothing_is_judged():
     bit.fill(0, 3 * S, lambda t: 0.0 if (t // (200 * MS)) % 2 else 15.0)  # not steady
     assert not check.suspect()
     assert check.counts() == {"checked": 0, "failed": 0}
+
+
+def test_between_one_and_two_rad_s_the_scale_is_the_level():
+    bit = ObservedBit()
+    bit.fill(0, S, lambda t: 1.5 if (t // (5 * MS)) % 2 else 1.535)  # 0.035 > 0.02 * 1.52
+    assert steady_level(bit, 500 * MS, 250 * MS) is None
+
+
+def test_an_unsteady_stretch_does_not_hold_up_the_checks_after_it():
+    bit = ObservedBit()
+    check = PlausibilityCheck(bit, 3.0)
+    check.add(S, 11.5)  # during a transient: not judged
+    for k in range(20):
+        check.add(3 * S + k * 50 * MS, 11.5)  # steady: judged, all bad
+    bit.fill(0, 2 * S, lambda t: 0.0 if (t // (100 * MS)) % 2 else 15.0)
+    bit.fill(2 * S, 5 * S, lambda t: 8.0)
+    assert check.suspect()  # one call judges all that are due
+    assert check.counts() == {"checked": 20, "failed": 20}
+
+
+def test_a_check_exactly_two_seconds_before_the_newest_still_counts():
+    bit = ObservedBit()
+    check = PlausibilityCheck(bit, 3.0)
+    for _ in range(4):
+        check.add(S, 11.5)  # four bad checks at 1 s
+    for k in range(16):
+        check.add(S + 50 * MS + k * round(1.95e9 / 15), 8.0)  # good ones up to 3 s
+    bit.fill(0, 4 * S, lambda t: 8.0)
+    assert check.suspect()  # 4 of 20 within [1 s, 3 s]: a fifth
