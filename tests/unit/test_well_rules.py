@@ -200,3 +200,14 @@ def test_travel_times_exactly_at_the_range_ends_are_accepted(length, modulus, po
 def test_a_mapping_without_a_source_is_named_as_a_mapping():
     with pytest.raises(WellError, match=r"^<mapping>: unknown section \[pump\]$"):
         well_from_mapping({"pump": {}})
+
+
+def test_a_light_bit_slides_below_one_rad_s_where_torque_balances_the_string():
+    from plant_emulator.friction import steady_bit_speed
+
+    light = WELL.with_changes(weight_on_bit_n=1_000.0)  # static torque 124 N m < c_a * 0.9
+    z = steady_bit_speed(light, 0.9)
+    assert 0.0 < z < 0.9
+    # T(z*) = c_a (Omega0 - z*): the bit's torque is what the string transmits
+    assert float(sliding_bit_torque(light, z)) == pytest.approx(2_000.0 * (0.9 - z), rel=1e-9)
+    assert steady_bit_speed(light, 0.0) == 0.0
