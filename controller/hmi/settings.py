@@ -27,6 +27,8 @@ from controller.settings import SettingsError, require, require_in
 
 UNITS = {"rad/s": 1.0, "rpm": 60.0 / (2.0 * math.pi)}  # factor from rad/s to the unit
 SECURITY = ("none", "sign_encrypt")
+
+
 def _wildcard(host: str) -> bool:
     """Every interface: an empty host, or any spelling of 0.0.0.0 or :: (``::0`` too)."""
     if not host:
