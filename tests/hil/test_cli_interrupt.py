@@ -6,16 +6,25 @@ from __future__ import annotations
 import json
 import signal
 import subprocess
+import sys
 import time
 
-from hil.harness.session import entry_point
+# Ctrl-C's default action in the CLI, whatever this suite inherited: a shell that starts a
+# job in the background (``cmd &`` without job control) ignores SIGINT for it, an ignored
+# signal stays ignored across exec, and Python then installs no KeyboardInterrupt handler
+AS_FROM_A_TERMINAL = (
+    "import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+    "from hil.cli import main; sys.exit(main(sys.argv[1:]))"
+)
 
 
 def test_ctrl_c_stops_the_services_and_keeps_a_summary(tmp_path):
     out = tmp_path / "run"
     run = subprocess.Popen(
         [
-            *entry_point("stickslip"),
+            sys.executable,
+            "-c",
+            AS_FROM_A_TERMINAL,
             "hil",
             "run",
             "--scenario",
