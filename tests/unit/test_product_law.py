@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import cmath
 import math
+from dataclasses import dataclass
 
 import pytest
 
@@ -200,11 +201,14 @@ def test_the_upgoing_wave_is_low_passed_at_the_absorb_corner(corner_hz, dt, rel)
 # --- break-away -------------------------------------------------------------------------
 
 
+# the bit stuck; the top turning at 1 rad/s with half the static torque in the string
+STUCK = LawInputs(0.0, 0.0, 1.0, 0.5 * _terms(WELL)["static"], DT)
+
+
 def _stuck_law(command: float = 1.0, **tuning):
     law = _law(**tuning)
-    x = LawInputs(0.0, 0.0, 1.0, 0.5 * _terms(WELL)["static"], DT)
-    law.start(command, x)
-    return law, x
+    law.start(command, STUCK)
+    return law, STUCK
 
 
 def test_a_stuck_bit_gets_the_preload_of_the_break_away_wave_then_the_ramp():
@@ -231,7 +235,7 @@ def test_a_low_preload_starts_the_ramp_at_the_steady_state_wave():
 def test_a_stuck_bit_is_never_twisted_past_the_break_away_torque_cap():
     # at a high request the steady-state wave is above what breaking free takes
     law = _law(setpoint=40.0, torque_margin=0.02)
-    x = LawInputs(0.0, 0.0, 1.0, 0.5 * _terms(WELL)["static"], DT)
+    x = STUCK
     law.start(1.0, x)
     first = law.step(x)
     psi = 1.02 * _terms(WELL)["level"]
@@ -278,7 +282,7 @@ def test_the_wave_the_bit_slipped_on_measures_the_friction(stuck_s, ramp_rate, e
 
 def test_after_a_slip_p_fades_in_over_two_bands():
     band = 0.1 * SETPOINT
-    kp = proportional_gain(LawContext(SETPOINT, STICK, 0.0, 120.0, WELL), 0.8)
+    kp = _kp()
     for over, fade in ((3.0, 0.0), (1.5, 0.5)):
         law, x = _stuck_law()
         _run(law, x, 0.5)  # slips on the first wave: friction scale 0.9
@@ -310,7 +314,7 @@ def test_stuck_again_after_sliding_starts_from_the_preload_on_the_new_friction()
 
 def test_an_observed_bit_speed_must_clear_the_slip_speed_for_a_while():
     law = _law(sensing="surface")
-    x = LawInputs(0.0, 0.0, 1.0, 0.5 * _terms(WELL)["static"], DT)
+    x = STUCK
     law.start(1.0, x)
     _run(law, x, 0.5)
     below = _run(law, x._replace(z=3.0), 0.5)  # above the stick threshold, below z_ref / 2
@@ -332,9 +336,13 @@ def test_on_the_mwd_any_speed_above_the_threshold_is_a_slip():
 # --- integral action and its guards -------------------------------------------------------
 
 
-def _ki() -> float:
-    kp = proportional_gain(LawContext(SETPOINT, STICK, 0.0, 120.0, WELL), 0.8)
-    return kp * 0.25 * 0.8
+def _kp(setpoint: float = SETPOINT) -> float:
+    """K_p at the default bandwidth (0.8 rad/s), checked on its own above."""
+    return proportional_gain(LawContext(setpoint, STICK, 0.0, 120.0, WELL), 0.8)
+
+
+def _ki(setpoint: float = SETPOINT) -> float:
+    return _kp(setpoint) * 0.25 * 0.8  # integral_ratio times the bandwidth
 
 
 def _slope(targets, t0, t1):
@@ -472,7 +480,7 @@ def test_a_bit_exactly_at_the_stick_threshold_is_stuck():
 
 def test_an_observed_slip_counts_from_the_stuck_entry_and_needs_z_above_the_slip_speed():
     law = _law(sensing="surface")
-    x = LawInputs(0.0, 0.0, 1.0, 0.5 * _terms(WELL)["static"], DT)
+    x = STUCK
     law.start(1.0, x)
     assert law.step(x).guarded  # stuck: the slip timer starts from zero
     at_once = _run(law, x._replace(z=5.0), 0.11)
@@ -502,14 +510,14 @@ def test_the_derivative_term_brakes_a_rising_bit():
         law = _law(kd=gain)
         law.start(_rigid_speed(WELL, SETPOINT), x)
         targets[name] = _run(law, x, 10.0)[-1].target
-    kp = proportional_gain(LawContext(SETPOINT, STICK, 0.0, 120.0, WELL), 0.8)
+    kp = _kp()
     expected = -kp * kd * 0.3 / _terms(WELL)["c"]
     assert targets["pd"] - targets["p"] == pytest.approx(expected, rel=1e-4)
 
 
 def test_p_fades_right_after_engagement_too():
     band = 0.1 * SETPOINT
-    kp = proportional_gain(LawContext(SETPOINT, STICK, 0.0, 120.0, WELL), 0.8)
+    kp = _kp()
     x = _steady(WELL, SETPOINT - 1.5 * band, zdot=0.5)  # coming in, not stalled
     law = _law()
     law.start(_rigid_speed(WELL, SETPOINT), x)
@@ -537,8 +545,7 @@ def test_at_the_band_edge_the_error_is_integrated_and_the_bit_steady():
     x = LawInputs(9.0, 1.0, 9.0, 2.0 * _torque(WELL, 9.0), DT)
     law.start(_rigid_speed(WELL, setpoint), x)
     targets = [s.target for s in _run(law, x, 4.0)]
-    kp = proportional_gain(LawContext(setpoint, STICK, 0.0, 120.0, WELL), 0.8)
-    ki = kp * 0.25 * 0.8
+    ki = _ki(setpoint)
     # steady at z' = band: the friction estimate went to 2, so the wave moved by T / zeta
     assert law.fallback_speed() == pytest.approx(_rigid_speed(WELL, setpoint, 2.0), rel=1e-6)
     assert _slope(targets, 2.0, 3.9) == pytest.approx(ki * 1.0 / _terms(WELL)["c"], rel=1e-6)
@@ -549,13 +556,10 @@ def test_a_stalled_bit_exactly_at_the_stall_rate_is_stalled():
     x = _steady(WELL, 8.5, zdot=0.1)  # 10 % of the 1.0 band per s, exactly
     law.start(_rigid_speed(WELL, 10.0), x)
     targets = [s.target for s in _run(law, x, 3.0)]
-    kp = proportional_gain(LawContext(10.0, STICK, 0.0, 120.0, WELL), 0.8)
-    assert _slope(targets, 1.5, 2.9) == pytest.approx(kp * 0.25 * 0.8 / _terms(WELL)["c"], rel=1e-6)
+    assert _slope(targets, 1.5, 2.9) == pytest.approx(_ki(10.0) / _terms(WELL)["c"], rel=1e-6)
 
 
 def test_a_law_registers_by_name():
-    from dataclasses import dataclass
-
     @dataclass(frozen=True)
     class Fixed:
         speed: float = 5.0
