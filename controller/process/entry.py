@@ -62,5 +62,6 @@ def service_main(
     except config_errors as exc:
         print(f"{prog}: config error: {exc}", file=sys.stderr)
         return 2
-    ignore_stop_signals()
+    finally:
+        ignore_stop_signals()
     return 0

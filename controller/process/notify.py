@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import _thread
 import logging
 import math
 import os
@@ -67,17 +68,26 @@ class Notifier:
 
 
 def install_stop_handlers(stop: threading.Event) -> None:
-    """SIGTERM and SIGINT set ``stop``; the loop then ends its tick and shuts down cleanly."""
+    """SIGTERM and SIGINT set ``stop``; the loop then ends its tick and shuts down cleanly.
+
+    A Python signal handler runs on the main thread between two bytecodes, possibly while
+    that thread holds ``stop``'s own lock (inside ``stop.wait``): calling ``stop.set()``
+    there would wait for that lock for ever.  The handler therefore hands ``set`` to a
+    new bare thread, which takes no lock of the main thread's, and ignores both signals
+    from then on, so that a burst of stop requests is met once.
+    """
 
     def handler(signum: int, _frame: Any) -> None:
-        stop.set()
+        ignore_stop_signals()
+        _thread.start_new_thread(stop.set, ())
 
     signal.signal(signal.SIGTERM, handler)
     signal.signal(signal.SIGINT, handler)
 
 
 def ignore_stop_signals() -> None:
-    """After the loop has ended and shut down: a stop request arriving now is already met.
+    """Once a stop is under way (requested, or the loop has ended by itself), a stop
+    request arriving now is already met.
 
     While the interpreter finalises it gives handled signals their default action back, so
     a SIGTERM in that window would turn a clean exit into death by signal; an ignored
