@@ -35,12 +35,12 @@ from controller.well import WellError, load_well
 from controller.wire import KEY_CLOCK, KEY_COMMAND, KEY_LEASE, KEY_SURFACE
 from plant_emulator.config import PlantConfig
 from plant_emulator.emulator import TRACE_PATHS, PlantEmulator
+from plant_emulator.stepper import load_kernels
 
 
 def run(config: PlantConfig, stop: threading.Event) -> dict[str, Any]:
     well = load_well(config.scenario.well or None)
     lockstep = config.loop.mode == "lockstep"
-    timebase = Timebase.for_run(lockstep, config.trace.epoch_ns)
     emulator: PlantEmulator | None = None
     mwd: Channel[Any] | None = None
     extra: dict[str, Any] = {}
@@ -57,6 +57,10 @@ def run(config: PlantConfig, stop: threading.Event) -> dict[str, Any]:
         probes = link.open_downlink(ends, uplink, True)
         if probes is not uplink:
             res.track(probes)
+        # t = 0 once the set-up is done: a realtime loop starting late would first catch
+        # up on the set-up's time, the model running ahead of the wall clock
+        load_kernels(well, config.scenario.omega0, config.loop.max_step_s)
+        timebase = Timebase.for_run(lockstep, config.trace.epoch_ns)
         emulator = PlantEmulator(
             config,
             well,

@@ -227,6 +227,12 @@ class DrillstringStepper:
         self._row[:] = row
 
 
+def load_kernels(well: Well, omega0: float, max_step: float = DEFAULT_MAX_STEP_S) -> None:
+    """Load the compiled kernels (numba's cache: most of a second) with one throwaway step
+    of this well, so that a realtime run can take its t = 0 after the load, not before."""
+    DrillstringStepper(well, omega0, max_step).step(omega0)
+
+
 def sample_from_row(t: float, row: np.ndarray) -> PlantSample:
     return PlantSample(
         t=t,

@@ -103,7 +103,8 @@ def test_realtime_over_zenoh_runs_on_the_wall_clock(tmp_path):
     timing = summary["timing"]
     assert timing["ticks"] > 0.8 * 8.0 * 100
     assert timing["lateness_ms"]["count"] == timing["ticks"]
-    assert summary["plant"]["commands_applied"] > 0.8 * timing["ticks"]
+    # the plant starts its clock once set up: no second of catching up while commands go by
+    assert summary["plant"]["commands_applied"] > 0.9 * timing["ticks"]
     assert summary["latency_ms"]["p50"] == pytest.approx(50.0, abs=10.0)  # the MWD's 50 ms
 
 
