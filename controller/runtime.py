@@ -108,6 +108,7 @@ class ControllerRuntime:
         slack = self.period_s + config.clock.rtt_slack_s
         self.clock = ToolClock(dataclasses.replace(config.clock, rtt_slack_s=slack))
         self._clock_started = False
+        self.probes_sent = 0  # announced in every command (lockstep: the plant takes them)
         self._waiting: deque[tuple[BitReading, int]] = deque(maxlen=config.clock.max_pending)
         self._events: list[str] = []
         self.surface = surface
@@ -154,6 +155,7 @@ class ControllerRuntime:
         probe = self.clock.due_probe(now_ns)
         if probe is not None:
             self.downlink.send(self.link.encode_probe(probe))
+            self.probes_sent += 1
 
     def _decoded(self, channel: Channel[bytes] | None, message: type[M]) -> Iterator[M]:
         """Every ``message`` waiting on ``channel``; malformed payloads are counted."""
@@ -270,7 +272,13 @@ class ControllerRuntime:
         if result.published:
             self.command_channel.send(
                 TopDriveCommand(
-                    now_ns, seq, result.command, result.source, self.writer, self.epoch
+                    now_ns,
+                    seq,
+                    result.command,
+                    result.source,
+                    self.writer,
+                    self.epoch,
+                    self.probes_sent,
                 ).encode()
             )
         published = now_ns if self.config.loop.mode == "lockstep" else time.monotonic_ns()
@@ -386,7 +394,9 @@ class ControllerRuntime:
         if self.last_result is not None:
             r = self.last_result
             self.command_channel.send(
-                TopDriveCommand(r.t_ns, seq, r.command, r.source, self.writer, self.epoch).encode()
+                TopDriveCommand(
+                    r.t_ns, seq, r.command, r.source, self.writer, self.epoch, self.probes_sent
+                ).encode()
             )
 
     def stats(self) -> dict[str, Any]:

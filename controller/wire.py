@@ -153,11 +153,13 @@ class SurfaceSample(_Packed):
 class TopDriveCommand(_Packed):
     """The controller's top-drive speed command for tick ``seq`` at ``t_ns``, from writer
     ``writer`` in its run ``epoch`` (the top drive takes one writer at a time; ``seq``
-    grows within an epoch)."""
+    grows within an epoch), with the number of clock probes the writer has sent so far
+    (``probes``: in lockstep the plant takes them all before it advances, as the
+    controller waits for the MWD items a tick announces)."""
 
     MAGIC: ClassVar[bytes] = b"SSCM"
-    VERSION: ClassVar[int] = 2
-    FORMAT: ClassVar[str] = "qQdBIQ"
+    VERSION: ClassVar[int] = 3
+    FORMAT: ClassVar[str] = "qQdBIQI"
 
     t_ns: int
     seq: int
@@ -165,14 +167,15 @@ class TopDriveCommand(_Packed):
     source: int  # CommandSource
     writer: int = 0
     epoch: int = 0
+    probes: int = 0
 
     @classmethod
     def decode(cls, payload: bytes) -> TopDriveCommand:
-        t_ns, seq, omega, source, writer, epoch = cls._unpack(payload)
+        t_ns, seq, omega, source, writer, epoch, probes = cls._unpack(payload)
         _finite("TopDriveCommand", omega)
         if source not in CommandSource.NAMES:
             raise WireError(f"TopDriveCommand: unknown source {source}")
-        return cls(t_ns, seq, omega, source, writer, epoch)
+        return cls(t_ns, seq, omega, source, writer, epoch, probes)
 
 
 LEASE_FREE, LEASE_HELD, LEASE_DEADMAN = 0, 1, 2

@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
+import time
 from typing import Any
 
 import numpy as np
@@ -90,6 +91,9 @@ class PlantEmulator:
         self.malformed_commands = 0
         self.last_command: TopDriveCommand | None = None
         self.commands_applied = 0
+        self.probes_taken = 0
+        self.probes_announced = 0  # by the last command applied
+        self.probe_timeouts = 0
         self._chunk = -1
         self._disturbance = np.zeros(0)
         self._records: list[np.ndarray] = []
@@ -172,16 +176,32 @@ class PlantEmulator:
             dataclasses.replace(status, t_ns=self.timebase.absolute(self.t_ns)).encode()
         )
 
-    def _take_probes(self) -> None:
+    def _take_probes(self, timeout_s: float = 0.0) -> None:
+        """Answer the clock probes waiting on the downlink (the first wait up to ``timeout_s``)."""
         if self.downlink is None:
             return
-        while (item := self.downlink.recv(0.0)) is not None:
+        while (item := self.downlink.recv(timeout_s)) is not None:
+            timeout_s = 0.0
             now = self.timebase.absolute(self.t_ns)
             try:
                 probe = self.link.decode_probe(item, now)
             except WireError:
                 continue  # the bus's other traffic
+            self.probes_taken += 1
             self.mwd.probe(probe.t_ns - self.timebase.origin_ns, probe.probe_id)
+
+    def take_announced_probes(self, timeout_s: float) -> bool:
+        """Lockstep: before the model advances, take every clock probe the last command
+        counted (its ``probes``), so that a reply's timing does not depend on how fast the
+        downlink carried the probe.  False (and counted) if they did not come in time."""
+        deadline = time.monotonic() + timeout_s
+        while self.downlink is not None and self.probes_taken < self.probes_announced:
+            left = deadline - time.monotonic()
+            if left <= 0.0:
+                self.probe_timeouts += 1
+                return False
+            self._take_probes(min(left, 0.05))
+        return True
 
     def _deliver(self, t_ns: int) -> None:
         for m in self.mwd.due(t_ns):
@@ -227,6 +247,7 @@ class PlantEmulator:
                 self.malformed_commands += 1
                 continue
             self.last_command = cmd
+            self.probes_announced = cmd.probes
             self.commands_applied += 1
             if wanted_seq is not None and cmd.seq == wanted_seq:
                 got = True
@@ -239,6 +260,7 @@ class PlantEmulator:
             "steps": self.stepper.step_index,
             "simulated_s": self.stepper.t,
             "commands_applied": self.commands_applied,
+            "probe_timeouts": self.probe_timeouts,
             "malformed_commands": self.malformed_commands,
             "actuator_refused": self.top_drive.refused,
             "mwd_sampled": self.mwd.sampled,

@@ -116,7 +116,10 @@ def _lockstep(
         return wire.sent
 
     def answered(seq: int, timeout: float) -> bool:
-        return emulator.poll_commands(seq, timeout=timeout)
+        if not emulator.poll_commands(seq, timeout=timeout):
+            return False
+        emulator.take_announced_probes(config.loop.command_timeout_s)
+        return True
 
     stats = lead(
         round(1e9 / config.loop.control_rate_hz),

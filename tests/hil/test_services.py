@@ -122,6 +122,7 @@ def test_two_lockstep_demo_runs_are_bit_identical_and_match_simulate(tmp_path):
         (t1, v1), (t2, v2) = traces[0].series[path], traces[1].series[path]
         assert np.array_equal(t1, t2) and np.array_equal(v1, v2), path
     assert runs[0]["controller"]["sync_timeouts"] == 0
+    assert [r["plant"]["probe_timeouts"] for r in runs] == [0, 0]
     offline = simulate(
         default_well(),
         Case(omega0=10.0, setpoint=8.0, duration=60.0, controller="product", engine="runtime"),

@@ -58,9 +58,9 @@ def test_a_surface_sample_round_trips(t_ns, omega, v, s):
 
 
 @PROPERTY
-@given(i64, u64, finite, st.integers(0, 5), u32, u64)
-def test_a_command_round_trips(t_ns, seq, omega, source, writer, epoch):
-    command = TopDriveCommand(t_ns, seq, omega, source, writer, epoch)
+@given(i64, u64, finite, st.integers(0, 5), u32, u64, u32)
+def test_a_command_round_trips(t_ns, seq, omega, source, writer, epoch, probes):
+    command = TopDriveCommand(t_ns, seq, omega, source, writer, epoch, probes)
     assert TopDriveCommand.decode(command.encode()) == command
 
 

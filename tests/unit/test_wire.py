@@ -28,7 +28,7 @@ from controller.wire import (
         BitMeasurement(123_456_789, 7, 12.5, 7600.0, 97347.0),
         SurfaceSample(5, 40.0, 39.5, 7000.0),
         TopDriveCommand(99, 3, 37.5, 0),
-        TopDriveCommand(99, 2**64 - 1, 37.5, 5, 2**32 - 1, 2**64 - 1),
+        TopDriveCommand(99, 2**64 - 1, 37.5, 5, 2**32 - 1, 2**64 - 1, 2**32 - 1),
         TopDriveLease(7, 3, 1_700_000_000_000_000_000, 2, 12),
         ClockTick(10_000_000, 1, 42),
     ],
@@ -46,16 +46,18 @@ def test_malformed_payloads_are_refused():
     with pytest.raises(WireError, match="version"):
         BitMeasurement.decode(good[:4] + b"\x09" + good[5:])
     with pytest.raises(WireError, match="magic"):
-        TopDriveCommand.decode(SurfaceSample(1, 1.0, 1.0, 1.0).encode().ljust(42, b"\0"))
+        TopDriveCommand.decode(SurfaceSample(1, 1.0, 1.0, 1.0).encode().ljust(46, b"\0"))
     nan = struct.pack("<4sBqIddd", b"SSMW", 1, 1, 1, math.nan, 0.0, 0.0)
     with pytest.raises(WireError, match="non-finite"):
         BitMeasurement.decode(nan)
     with pytest.raises(WireError, match="non-finite"):
-        TopDriveCommand.decode(struct.pack("<4sBqQdBIQ", b"SSCM", 2, 0, 0, math.inf, 0, 1, 1))
-    with pytest.raises(WireError, match="version"):  # a version-1 command, without a writer
-        TopDriveCommand.decode(struct.pack("<4sBqQdBIQ", b"SSCM", 1, 0, 0, 1.0, 0, 1, 1))
+        TopDriveCommand.decode(struct.pack("<4sBqQdBIQI", b"SSCM", 3, 0, 0, math.inf, 0, 1, 1, 0))
+    with pytest.raises(WireError, match="bytes"):  # a version-2 command, without probes
+        TopDriveCommand.decode(struct.pack("<4sBqQdBIQ", b"SSCM", 2, 0, 0, 1.0, 0, 1, 1))
+    with pytest.raises(WireError, match="version"):  # version 2's fields and a count
+        TopDriveCommand.decode(struct.pack("<4sBqQdBIQI", b"SSCM", 2, 0, 0, 1.0, 0, 1, 1, 0))
     with pytest.raises(WireError, match="source"):
-        TopDriveCommand.decode(struct.pack("<4sBqQdBIQ", b"SSCM", 2, 0, 0, 1.0, 7, 1, 1))
+        TopDriveCommand.decode(struct.pack("<4sBqQdBIQI", b"SSCM", 3, 0, 0, 1.0, 7, 1, 1, 0))
     with pytest.raises(WireError, match="state"):
         TopDriveLease.decode(struct.pack("<4sBqIQBQ", b"SSLS", 1, 0, 1, 1, 3, 0))
 
