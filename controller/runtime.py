@@ -108,7 +108,6 @@ class ControllerRuntime:
         slack = self.period_s + config.clock.rtt_slack_s
         self.clock = ToolClock(dataclasses.replace(config.clock, rtt_slack_s=slack))
         self._clock_started = False
-        self.probes_sent = 0  # announced in every command (lockstep: the plant takes them)
         self._waiting: deque[tuple[BitReading, int]] = deque(maxlen=config.clock.max_pending)
         self._events: list[str] = []
         self.surface = surface
@@ -155,7 +154,6 @@ class ControllerRuntime:
         probe = self.clock.due_probe(now_ns)
         if probe is not None:
             self.downlink.send(self.link.encode_probe(probe))
-            self.probes_sent += 1
 
     def _decoded(self, channel: Channel[bytes] | None, message: type[M]) -> Iterator[M]:
         """Every ``message`` waiting on ``channel``; malformed payloads are counted."""
@@ -270,17 +268,7 @@ class ControllerRuntime:
             result.events[:0] = self._events
             self._events = []
         if result.published:
-            self.command_channel.send(
-                TopDriveCommand(
-                    now_ns,
-                    seq,
-                    result.command,
-                    result.source,
-                    self.writer,
-                    self.epoch,
-                    self.probes_sent,
-                ).encode()
-            )
+            self._send_command(seq, result)
         published = now_ns if self.config.loop.mode == "lockstep" else time.monotonic_ns()
         for t_sample in self._pending_sample_ns:
             self.measurement_to_command.add((published - t_sample) * 1e-9)
@@ -392,12 +380,22 @@ class ControllerRuntime:
     def resend_last(self, seq: int) -> None:
         """Answer a repeated lockstep tick with the command already computed for it."""
         if self.last_result is not None:
-            r = self.last_result
-            self.command_channel.send(
-                TopDriveCommand(
-                    r.t_ns, seq, r.command, r.source, self.writer, self.epoch, self.probes_sent
-                ).encode()
-            )
+            self._send_command(seq, self.last_result)
+
+    def _send_command(self, seq: int, result: TickResult) -> None:
+        """The top-drive command of ``result`` for tick ``seq``, with the clock probes sent
+        so far (lockstep: the plant takes them before it advances)."""
+        self.command_channel.send(
+            TopDriveCommand(
+                result.t_ns,
+                seq,
+                result.command,
+                result.source,
+                self.writer,
+                self.epoch,
+                self.clock.probes_sent,
+            ).encode()
+        )
 
     def stats(self) -> dict[str, Any]:
         counters = self.core.counters()

@@ -92,7 +92,6 @@ class PlantEmulator:
         self.last_command: TopDriveCommand | None = None
         self.commands_applied = 0
         self.probes_taken = 0
-        self.probes_announced = 0  # by the last command applied
         self.probe_timeouts = 0
         self._chunk = -1
         self._disturbance = np.zeros(0)
@@ -194,13 +193,14 @@ class PlantEmulator:
         """Lockstep: before the model advances, take every clock probe the last command
         counted (its ``probes``), so that a reply's timing does not depend on how fast the
         downlink carried the probe.  False (and counted) if they did not come in time."""
+        announced = 0 if self.last_command is None else self.last_command.probes
         deadline = time.monotonic() + timeout_s
-        while self.downlink is not None and self.probes_taken < self.probes_announced:
+        while self.downlink is not None and self.probes_taken < announced:
             left = deadline - time.monotonic()
             if left <= 0.0:
                 self.probe_timeouts += 1
                 return False
-            self._take_probes(min(left, 0.05))
+            self._take_probes(left)
         return True
 
     def _deliver(self, t_ns: int) -> None:
@@ -247,7 +247,6 @@ class PlantEmulator:
                 self.malformed_commands += 1
                 continue
             self.last_command = cmd
-            self.probes_announced = cmd.probes
             self.commands_applied += 1
             if wanted_seq is not None and cmd.seq == wanted_seq:
                 got = True
