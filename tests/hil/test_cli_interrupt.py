@@ -7,6 +7,7 @@ import json
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 # Ctrl-C's default action in the CLI, whatever this suite inherited: a shell that starts a
@@ -43,12 +44,19 @@ def test_ctrl_c_stops_the_services_and_keeps_a_summary(tmp_path):
         text=True,
         cwd=tmp_path,
     )
-    time.sleep(10.0)
+    lines: list[str] = []
+    reader = threading.Thread(target=lambda: lines.extend(run.stderr), daemon=True)
+    reader.start()
+    # interrupted once it has said how far it is (a loaded machine starts the services late)
+    deadline = time.monotonic() + 90.0
+    while not any("stickslip hil: 5 of 30 s" in line for line in lines):
+        assert run.poll() is None and time.monotonic() < deadline, "".join(lines)
+        time.sleep(0.1)
     run.send_signal(signal.SIGINT)
-    _, err = run.communicate(timeout=60)
-    assert run.returncode == 130
+    assert run.wait(timeout=60) == 130
+    reader.join(timeout=10)
+    err = "".join(lines)
     assert "Traceback" not in err and "stickslip: interrupted" in err
-    assert "stickslip hil: 5 of 30 s" in err  # progress while it ran
     summary = json.loads((out / "summary.json").read_text())
     assert summary["interrupted"] is True
     assert 0 < summary["controller"]["ticks"] < 30 * 100  # stopped well before the end
