@@ -12,8 +12,8 @@ import json
 import os
 import time
 
-from controller.well import default_well
 from hil.studies.compare import CONTROLLERS, SETPOINTS, run_compare
+from rigkit.well import default_well
 
 
 def _timed(workers: int) -> float:

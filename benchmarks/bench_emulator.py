@@ -13,10 +13,10 @@ import time
 
 import numpy as np
 
-from controller.well import default_well
-from hil.studies.simulate import Case, simulate
+from hil.engines.simulate import Case, simulate
 from hil.studies.sweep import case_grid, sweep
 from plant_emulator.reference import simulate_distributed
+from rigkit.well import default_well
 
 SIM_SECONDS = 60.0
 REPEATS = 7

@@ -27,8 +27,8 @@ from asyncua import Client, ua
 
 from hil.harness.browser import headless_chromium
 from hil.harness.hmi import bench_hmi
-from hil.harness.scenario import load_scenario
 from hil.harness.session import HilSession, free_port
+from hil.scenarios.scenario import load_scenario
 
 
 async def _write(url: str, user: str, password: str, value: float) -> float:

@@ -10,8 +10,8 @@ from __future__ import annotations
 import argparse
 import time
 
-from hil.harness.scenario import load_scenario
-from hil.harness.virtual_loop import run_virtual
+from hil.engines.virtual_loop import run_virtual
+from hil.scenarios.scenario import load_scenario
 
 
 def main() -> None:

@@ -26,11 +26,11 @@ import time
 from pathlib import Path
 from typing import Any
 
-from controller.process.clock import MonotonicClock
-from controller.process.stats import DurationHistogram
-from hil.harness.scenario import load_scenario, scenario_from_mapping
+from hil.engines.virtual_loop import run_virtual
 from hil.harness.session import HilSession, run_hil
-from hil.harness.virtual_loop import run_virtual
+from hil.scenarios.scenario import load_scenario, scenario_from_mapping
+from rigkit.process.clock import MonotonicClock
+from rigkit.process.stats import DurationHistogram
 
 # a bare loop "overruns" when it wakes so late that a tick's typical compute would not fit
 OVERRUN_MARGIN = 0.8

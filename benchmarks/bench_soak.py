@@ -21,8 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from hil.harness.scenario import scenario_from_mapping
 from hil.harness.session import HilSession
+from hil.scenarios.scenario import scenario_from_mapping
 
 
 def rss_mib(pid: int) -> float:

@@ -45,9 +45,9 @@ def drive(variant: str, minutes: float, sample_minutes: float, rrd_path: str) ->
         TraceSettings,
     )
     from controller.runtime import ControllerRuntime
-    from controller.telemetry import TraceSink
-    from controller.transport.channel import InMemoryChannel
-    from controller.wire import BitMeasurement
+    from rigkit.telemetry import TraceSink
+    from rigkit.transport.channel import InMemoryChannel
+    from rigkit.wire import BitMeasurement
 
     config = ControllerConfig(
         law=LawSettings(setpoint=30.0),

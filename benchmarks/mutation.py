@@ -91,7 +91,7 @@ GROUPS: dict[str, Group] = {
         0.95,
     ),
     "wire": Group(
-        ("controller/wire.py",),
+        ("rigkit/wire.py",),
         (
             UNIT + "test_wire.py",
             UNIT + "test_wire_golden.py",
@@ -100,12 +100,12 @@ GROUPS: dict[str, Group] = {
         ),
         0.95,
     ),
-    "phi": Group(("controller/synthesis/phi.py",), (UNIT + "test_certificate.py",), 0.95),
+    "phi": Group(("hil/certify/synthesis/phi.py",), (UNIT + "test_certificate.py",), 0.95),
     "metrics": Group(
-        ("hil/studies/metrics.py",), (UNIT + "test_metrics.py", UNIT + "test_status.py"), 0.90
+        ("hil/evaluation/metrics.py",), (UNIT + "test_metrics.py", UNIT + "test_status.py"), 0.90
     ),
     "well": Group(
-        ("controller/well.py",),
+        ("rigkit/well.py",),
         (
             UNIT + "test_well.py",
             UNIT + "test_well_rules.py",

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from controller.settings import require_in
+from rigkit.settings import require_in
 
 RAISED = "alarm raised: "  # the event's prefix; the alarm's name follows
 

@@ -4,7 +4,7 @@ The tool stamps each sample with its own clock.  Arrival times alone cannot tell
 clock offset from the link's latency, so the controller runs a two-way exchange over the
 MWD link: every ``probe_interval_s`` (ten times faster for the first probes and while the
 estimate is not reliable) it sends a
-:class:`~controller.wire.ClockProbe` at t1 (its clock); the tool answers with its clock
+:class:`~rigkit.wire.ClockProbe` at t1 (its clock); the tool answers with its clock
 t2 at the instant the probe arrived; the reply arrives at t4.  Then
 
     offset = t2 - (t1 + t4) / 2,   exact when the downlink and uplink latencies are equal;
@@ -35,8 +35,8 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
-from controller.settings import require, require_in
-from controller.wire import ClockProbe
+from rigkit.settings import require, require_in
+from rigkit.wire import ClockProbe
 
 METHODS = ("two_way", "one_way", "none")
 PROBE_ID_MODULO = 256  # the DBC's ProbeId

@@ -2,7 +2,7 @@
 [mwd], [trace], [clock].
 
 See ``deploy/config/controller.toml`` for a commented example and
-:mod:`controller.settings` for the precedence (defaults < file < ``--set`` overrides).
+:mod:`rigkit.settings` for the precedence (defaults < file < ``--set`` overrides).
 """
 
 from __future__ import annotations
@@ -17,7 +17,8 @@ from controller.clock_sync import ClockSyncSettings
 from controller.hmi.settings import HmiSettings
 from controller.laws import LAWS, KernelLaw, LawContext
 from controller.operator import OperatorSettings
-from controller.settings import (
+from controller.status import StatusSettings
+from rigkit.settings import (
     MAX_ACCELERATION,
     MAX_DURATION_S,
     MAX_SPEED_RAD_S,
@@ -28,12 +29,11 @@ from controller.settings import (
     require_cpus,
     require_in,
 )
-from controller.status import StatusSettings
-from controller.telemetry import TraceSettings
-from controller.transport.can import CanSettings
-from controller.transport.links import LINKS
-from controller.transport.zenoh import ZenohSettings
-from controller.well import Well, WellError, default_well, load_well
+from rigkit.telemetry import TraceSettings
+from rigkit.transport.can import CanSettings
+from rigkit.transport.links import LINKS
+from rigkit.transport.zenoh import ZenohSettings
+from rigkit.well import Well, WellError, default_well, load_well
 
 LOOP_MODES = ("realtime", "lockstep")
 SENSING_MODES = ("mwd", "surface", "fused")
@@ -239,7 +239,7 @@ class CommandSettings:
 
 @dataclass(frozen=True)
 class MwdLinkSettings:
-    """``transport``: the MWD link by name (:data:`controller.transport.links.LINKS`)."""
+    """``transport``: the MWD link by name (:data:`rigkit.transport.links.LINKS`)."""
 
     transport: str = "can"
 

@@ -27,7 +27,6 @@ from controller.delay_line import INTERPOLATED, LATE, UNAVAILABLE, DelayedValue,
 from controller.laws import LawInputs
 from controller.observer import SurfaceObserver
 from controller.operator import OperatorAction, OperatorSettings, refusal
-from controller.process.stats import LATENCY_HISTOGRAM, DurationHistogram
 from controller.safety import (
     IMPLAUSIBLE,
     MWD_IMPLAUSIBLE,
@@ -42,8 +41,9 @@ from controller.safety import (
     MeasurementGate,
     StuckSignal,
 )
-from controller.well import Well
-from controller.wire import MWD_STATUS_OK, TOP_DRIVE_RANGE, CommandSource
+from rigkit.process.stats import LATENCY_HISTOGRAM, DurationHistogram
+from rigkit.well import Well
+from rigkit.wire import MWD_STATUS_OK, TOP_DRIVE_RANGE, CommandSource
 
 __all__ = ["REJECT_REASONS", "ControllerCore", "TickResult"]
 

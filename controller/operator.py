@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from controller.laws import LAWS
-from controller.settings import MAX_DURATION_S, MAX_SPEED_RAD_S, require, require_in
+from rigkit.settings import MAX_DURATION_S, MAX_SPEED_RAD_S, require, require_in
 
 STATES = ("standby", "engaging", "active", "fallback", "fault")
 

@@ -19,15 +19,15 @@ from controller.clock_sync import ToolClock
 from controller.config import ControllerConfig
 from controller.core import ControllerCore, TickResult
 from controller.operator import STATES, OperatorInbox, OperatorScript
-from controller.process.stats import LOOP_HISTOGRAM, DurationHistogram
-from controller.process.timebase import Timebase
 from controller.safety import RateLimit, SequenceCheck
 from controller.status import StatusMonitor
-from controller.telemetry import TraceSink
-from controller.transport.channel import Channel
-from controller.transport.links import ClockReading, mwd_link
-from controller.well import Well
-from controller.wire import (
+from rigkit.process.stats import LOOP_HISTOGRAM, DurationHistogram
+from rigkit.process.timebase import Timebase
+from rigkit.telemetry import TraceSink
+from rigkit.transport.channel import Channel
+from rigkit.transport.links import ClockReading, mwd_link
+from rigkit.well import Well
+from rigkit.wire import (
     LEASE_HELD,
     BitReading,
     CommandSource,

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from controller.delay_line import EXTRAPOLATED, GAP, INTERPOLATED, DelayedValue
-from controller.wire import MWD_STATUS_OK, CommandSource
+from rigkit.wire import MWD_STATUS_OK, CommandSource
 
 if TYPE_CHECKING:  # the compiled study loop imports limit_command without the configs
     from controller.config import SafetySettings

@@ -1,11 +1,11 @@
 """``stickslip-controller``: the fixed-rate controller service.
 
 realtime: one loop on absolute deadlines of CLOCK_MONOTONIC at ``loop.rate_hz``
-(:mod:`controller.process.fixed_rate`); per tick it drains the measurement channels,
+(:mod:`rigkit.process.fixed_rate`); per tick it drains the measurement channels,
 evaluates the law with delay compensation, applies safety, publishes the top-drive
 command and records lateness, overruns and compute time.
 lockstep: the same per-tick work, paced by the plant's ClockTick messages
-(:mod:`controller.process.lockstep`).
+(:mod:`rigkit.process.lockstep`).
 
 Start-up prints ``READY`` on stdout and sends READY=1 once the loop runs; WATCHDOG=1 is
 sent from inside the loop; SIGTERM or SIGINT ends the loop, sends STOPPING=1, flushes the
@@ -24,15 +24,15 @@ from controller.config import ControllerConfig
 from controller.hmi.board import StatusBoard
 from controller.hmi.thread import HmiError, HmiThread
 from controller.hmi.zenoh_operator import ZenohOperator
-from controller.process.clock import MonotonicClock
-from controller.process.entry import CONFIG_ERRORS, service_main
-from controller.process.fixed_rate import LoopTiming, run_fixed_rate
-from controller.process.lockstep import FollowerStats, follow
-from controller.process.resources import ServiceResources, write_stats
-from controller.process.timebase import Timebase
 from controller.runtime import ControllerRuntime
-from controller.transport.links import LinkEnds, mwd_link
-from controller.wire import (
+from rigkit.process.clock import MonotonicClock
+from rigkit.process.entry import CONFIG_ERRORS, service_main
+from rigkit.process.fixed_rate import LoopTiming, run_fixed_rate
+from rigkit.process.lockstep import FollowerStats, follow
+from rigkit.process.resources import ServiceResources, write_stats
+from rigkit.process.timebase import Timebase
+from rigkit.transport.links import LinkEnds, mwd_link
+from rigkit.wire import (
     KEY_CLOCK,
     KEY_COMMAND,
     KEY_LEASE,

@@ -26,8 +26,8 @@ from typing import Any
 import numpy as np
 
 from controller.alarms import AlarmSettings, AlarmTable
-from controller.settings import require_in
-from controller.wire import CommandSource
+from rigkit.settings import require_in
+from rigkit.wire import CommandSource
 
 SOURCES = {"mwd": "mwd", "surface": "observer", "fused": "fused"}
 DRILLING_SHARE = 0.8

@@ -27,7 +27,7 @@ done
 [ -e "$CONF_DIR/router.toml" ] || install -m 0644 "$PREFIX/deploy/config/router-rig.toml" "$CONF_DIR/router.toml"
 install -d -m 0750 -g stickslip "$CONF_DIR/pki"
 # the well the rig config derives tau from: the paper's table until the operator's own
-[ -e "$CONF_DIR/well.toml" ] || install -m 0644 "$PREFIX/controller/default_well.toml" "$CONF_DIR/well.toml"
+[ -e "$CONF_DIR/well.toml" ] || install -m 0644 "$PREFIX/rigkit/default_well.toml" "$CONF_DIR/well.toml"
 for unit in "$PREFIX"/deploy/systemd/stickslip*.*; do
     sed "s|@PREFIX@|$PREFIX|g" "$unit" > "$UNIT_DIR/$(basename "$unit")"
     chmod 0644 "$UNIT_DIR/$(basename "$unit")"

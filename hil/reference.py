@@ -18,8 +18,8 @@ from typing import Any
 
 from controller.config import ControllerConfig
 from controller.laws import LAWS
-from controller.settings import recorded_ranges
 from plant_emulator.config import PlantConfig
+from rigkit.settings import recorded_ranges
 
 UNIT_SUFFIXES = (
     ("_rad_s2", "rad/s^2"),
@@ -150,8 +150,8 @@ def _config_lines(title: str, config: type, ranges: dict[str, str]) -> list[str]
 
 
 def reference() -> str:
-    from hil.harness.library import scenario_catalogue
-    from hil.harness.scenario import CONTROLLER_SECTIONS, PLANT_SECTIONS
+    from hil.scenarios.library import scenario_catalogue
+    from hil.scenarios.scenario import CONTROLLER_SECTIONS, PLANT_SECTIONS
 
     with recorded_ranges() as ranges:
         ControllerConfig()

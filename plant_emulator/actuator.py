@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from controller.settings import MAX_ACCELERATION, MAX_SPEED_RAD_S, require, require_in
+from rigkit.settings import MAX_ACCELERATION, MAX_SPEED_RAD_S, require, require_in
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
 """The top-drive gateway's command gate: one writer at a time, and a deadman.
 
-Every :class:`~controller.wire.TopDriveCommand` carries its writer's id, the epoch of the
+Every :class:`~rigkit.wire.TopDriveCommand` carries its writer's id, the epoch of the
 writer's run and a sequence number.  The gate admits commands from one (writer, epoch),
 the lease holder, in increasing ``seq``; it refuses, counts and reports
 
@@ -22,8 +22,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from controller.settings import require, require_in
-from controller.wire import LEASE_DEADMAN, LEASE_FREE, LEASE_HELD, TopDriveCommand, TopDriveLease
+from rigkit.settings import require, require_in
+from rigkit.wire import LEASE_DEADMAN, LEASE_FREE, LEASE_HELD, TopDriveCommand, TopDriveLease
 
 REFUSALS = ("not_allowed", "lease_held", "replayed", "out_of_range")
 

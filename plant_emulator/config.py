@@ -5,7 +5,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import ClassVar
 
-from controller.settings import (
+from plant_emulator.actuator import ActuatorSettings
+from plant_emulator.command_gate import GatewaySettings
+from plant_emulator.mwd import MwdSettings
+from plant_emulator.top_drive import TopDriveSettings
+from rigkit.settings import (
     MAX_DURATION_S,
     MAX_SPEED_RAD_S,
     SEED_RANGE,
@@ -14,14 +18,10 @@ from controller.settings import (
     require_in,
     require_int_in,
 )
-from controller.telemetry import TraceSettings
-from controller.transport.can import CanSettings
-from controller.transport.faults import FaultSettings
-from controller.transport.zenoh import ZenohSettings
-from plant_emulator.actuator import ActuatorSettings
-from plant_emulator.command_gate import GatewaySettings
-from plant_emulator.mwd import MwdSettings
-from plant_emulator.top_drive import TopDriveSettings
+from rigkit.telemetry import TraceSettings
+from rigkit.transport.can import CanSettings
+from rigkit.transport.faults import FaultSettings
+from rigkit.transport.zenoh import ZenohSettings
 
 
 @dataclass(frozen=True)

@@ -2,9 +2,9 @@
 
 Transport-agnostic like the controller's runtime: the service gives it Zenoh/CAN
 channels, the in-process harness in-memory ones.  It speaks the controller's wire
-protocol (:mod:`controller.wire`).  Time is the run's clock in ns from t = 0, the
+protocol (:mod:`rigkit.wire`).  Time is the run's clock in ns from t = 0, the
 instant the bit engages; messages and traces place it with the run's
-:class:`~controller.process.timebase.Timebase`.
+:class:`~rigkit.process.timebase.Timebase`.
 """
 
 from __future__ import annotations
@@ -17,18 +17,18 @@ from typing import Any
 
 import numpy as np
 
-from controller.process.timebase import Timebase
-from controller.telemetry import TraceSink
-from controller.transport.channel import Channel
-from controller.transport.links import mwd_link
-from controller.well import Well
-from controller.wire import ClockReply, SurfaceSample, TopDriveCommand, WireError
 from plant_emulator.command_gate import CommandGate
 from plant_emulator.config import PlantConfig
 from plant_emulator.disturbance import bounded_disturbance
 from plant_emulator.mwd import MwdTool
 from plant_emulator.stepper import TRACE_COLUMNS, DrillstringStepper, PlantSample
 from plant_emulator.top_drive import make_top_drive
+from rigkit.process.timebase import Timebase
+from rigkit.telemetry import TraceSink
+from rigkit.transport.channel import Channel
+from rigkit.transport.links import mwd_link
+from rigkit.well import Well
+from rigkit.wire import ClockReply, SurfaceSample, TopDriveCommand, WireError
 
 
 def _signals(sample: PlantSample) -> tuple[float, ...]:

@@ -10,7 +10,7 @@ the functions here give the torque of a sliding bit.
 
 from __future__ import annotations
 
-from controller.well import Well, sliding_bit_torque, sliding_friction_coefficient
+from rigkit.well import Well, sliding_bit_torque, sliding_friction_coefficient
 
 __all__ = ["sliding_bit_torque", "sliding_friction_coefficient", "steady_bit_speed"]
 

@@ -27,9 +27,9 @@ import random
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-from controller.settings import MAX_DURATION_S, SEED_RANGE, require, require_in, require_int_in
-from controller.transport.links import LINKS
-from controller.wire import BitMeasurement, ClockReply
+from rigkit.settings import MAX_DURATION_S, SEED_RANGE, require, require_in, require_int_in
+from rigkit.transport.links import LINKS
+from rigkit.wire import BitMeasurement, ClockReply
 
 BIT_SPEED_RESOLUTION = 0.005  # rad/s, the DBC's BitSpeed factor
 

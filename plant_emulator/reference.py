@@ -23,8 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controller.well import Well
 from plant_emulator.friction import sliding_friction_coefficient
+from rigkit.well import Well
 
 
 @dataclass(frozen=True)

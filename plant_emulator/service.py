@@ -4,7 +4,7 @@ realtime: the model is stepped on CLOCK_MONOTONIC (1 ms steps on the shared fixe
 loop, caught up in batches if the process falls behind), commands are applied as they
 arrive, MWD samples leave at their delivery times, surface signals at
 ``surface_rate_hz``.
-lockstep: the leading half of the handshake of :mod:`controller.process.lockstep`: per
+lockstep: the leading half of the handshake of :mod:`rigkit.process.lockstep`: per
 control period the plant advances one period, sends what the MWD tool has delivered by
 then and a surface sample, publishes a ClockTick and waits for the controller's command.
 
@@ -22,20 +22,20 @@ from typing import Any
 
 import numpy as np
 
-from controller.process.clock import MonotonicClock
-from controller.process.entry import CONFIG_ERRORS, service_main
-from controller.process.fixed_rate import LoopTiming, run_fixed_rate
-from controller.process.lockstep import lead
-from controller.process.resources import ServiceResources, write_stats
-from controller.process.timebase import Timebase
-from controller.transport.channel import Channel, CountingChannel
-from controller.transport.faults import FaultInjector
-from controller.transport.links import LinkEnds, mwd_link
-from controller.well import WellError, load_well
-from controller.wire import KEY_CLOCK, KEY_COMMAND, KEY_LEASE, KEY_SURFACE
 from plant_emulator.config import PlantConfig
 from plant_emulator.emulator import TRACE_PATHS, PlantEmulator
 from plant_emulator.stepper import load_kernels
+from rigkit.process.clock import MonotonicClock
+from rigkit.process.entry import CONFIG_ERRORS, service_main
+from rigkit.process.fixed_rate import LoopTiming, run_fixed_rate
+from rigkit.process.lockstep import lead
+from rigkit.process.resources import ServiceResources, write_stats
+from rigkit.process.timebase import Timebase
+from rigkit.transport.channel import Channel, CountingChannel
+from rigkit.transport.faults import FaultInjector
+from rigkit.transport.links import LinkEnds, mwd_link
+from rigkit.well import WellError, load_well
+from rigkit.wire import KEY_CLOCK, KEY_COMMAND, KEY_LEASE, KEY_SURFACE
 
 
 def run(config: PlantConfig, stop: threading.Event) -> dict[str, Any]:

@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controller.well import Well
 from plant_emulator import kernel
 from plant_emulator.friction import sliding_bit_torque
 from plant_emulator.top_drive import upgoing_next
+from rigkit.well import Well
 
 DEFAULT_MAX_STEP_S = 1e-3
 # the columns a trace of the drillstring has, in CSV and .npz order (PlantSample's names)

@@ -23,9 +23,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from controller.settings import require_in
 from plant_emulator import kernel
 from plant_emulator.actuator import ActuatorSettings, TopDrive
+from rigkit.settings import require_in
 
 D_J, D_KP, D_KI, D_TMAX = range(4)
 N_DRIVE = 4

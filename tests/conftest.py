@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from controller.well import Well, default_well
+from rigkit.well import Well, default_well
 
 PROCESS_FOLDERS = {"hil": pytest.mark.hil, "security": pytest.mark.security}
 

@@ -23,7 +23,7 @@ import math
 from dataclasses import dataclass, field
 from urllib.parse import urlparse
 
-from controller.settings import SettingsError, require, require_in
+from rigkit.settings import SettingsError, require, require_in
 
 UNITS = {"rad/s": 1.0, "rpm": 60.0 / (2.0 * math.pi)}  # factor from rad/s to the unit
 SECURITY = ("none", "sign_encrypt")

@@ -23,7 +23,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from controller.settings import SettingsError, require
+from rigkit.settings import SettingsError, require
 
 ROLES = ("operator", "viewer")
 SCHEME = "pbkdf2_sha256"

@@ -29,7 +29,7 @@ from controller.hmi.board import BoardServer, StatusBoard, json_safe
 from controller.hmi.settings import HmiSettings
 from controller.hmi.users import User, Users
 from controller.operator import action_from
-from controller.settings import SettingsError
+from rigkit.settings import SettingsError
 
 STATIC = Path(__file__).with_name("static")
 COOKIE = "stickslip_session"

@@ -4,7 +4,7 @@ as the web HMI's ``/api/action``: ``{"setpoint": 5.0}``, ``{"engage": false}``,
 ``stickslip/operator/status`` (JSON, every status period).
 
 On a rig's router only the ``operators`` role (the HMI's certificate) may put actions
-(:mod:`controller.transport.access`).  A malformed or refused action is counted and
+(:mod:`rigkit.router.access`).  A malformed or refused action is counted and
 said in an event, never raised.
 """
 
@@ -15,8 +15,8 @@ from typing import Any
 
 from controller.hmi.board import StatusBoard, json_safe
 from controller.operator import action_from
-from controller.settings import SettingsError
-from controller.transport.channel import Channel
+from rigkit.settings import SettingsError
+from rigkit.transport.channel import Channel
 
 MAX_ACTION_BYTES = 4096
 

@@ -13,7 +13,7 @@ parameters, ``s`` the state) in the subset of Python that numba compiles:
 ``update(p, s, z, zdot, v, tq, dt) -> target`` and ``engage(p, s, command, z, zdot, v, tq)``
 (v the string-top speed, tq the surface torque) (bumpless start: the
 first target equals ``command``).  The controller runs them interpreted through
-:class:`KernelLaw`; the offline study loop (:mod:`hil.studies.fast_loop`) compiles the very
+:class:`KernelLaw`; the offline study loop (:mod:`hil.engines.fast_loop`) compiles the very
 same functions.  State slot :data:`S_U` holds the last u and :data:`S_GUARD` is 1 while a
 guard overrides the feedback.
 
@@ -31,7 +31,7 @@ from typing import Any, ClassVar, NamedTuple, TypeVar
 
 import numpy as np
 
-from controller.well import Well, default_well
+from rigkit.well import Well, default_well
 
 S_U = 0
 S_GUARD = 1

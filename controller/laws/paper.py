@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from controller.laws.base import S_GUARD, S_U, KernelLaw, LawContext, Vec, register
-from controller.settings import require
+from rigkit.settings import require
 
 PAPER_K0 = -0.1264
 PAPER_K1 = 0.3984

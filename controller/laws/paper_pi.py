@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 from controller.laws.base import S_GUARD, S_U, KernelLaw, LawContext, Vec, register
 from controller.laws.paper import PAPER_K0, PAPER_K1
-from controller.settings import require
+from rigkit.settings import require
 
 P_K0, P_K1, P_SETPOINT, P_KI, P_GUARD, P_STICK, P_MIN, P_MAX = range(8)
 S_I = 2

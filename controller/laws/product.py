@@ -40,8 +40,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from controller.laws.base import S_GUARD, S_U, KernelLaw, LawContext, Vec, register
-from controller.settings import SettingsError, require_in
-from controller.well import Well, sliding_bit_torque
+from rigkit.settings import SettingsError, require_in
+from rigkit.well import Well, sliding_bit_torque
 
 (
     P_SETPOINT,

@@ -11,7 +11,7 @@ zeta makes the top nearly absorbing for torsional waves (a damper of P against a
 of impedance zeta), the integral gives the low-frequency stiffness that breaks a stuck
 bit free and removes the steady-state error.  Tuning rule: P = ``p_factor`` zeta,
 Ki = ``i_factor`` zeta w1, w1 the first torsional mode of the well
-(:func:`controller.well.first_torsional_mode`); 1.5 and 0.2 by default.
+(:func:`rigkit.well.first_torsional_mode`); 1.5 and 0.2 by default.
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from controller.laws.base import S_GUARD, S_U, KernelLaw, LawContext, Vec, register
-from controller.settings import require_in
-from controller.well import first_torsional_mode
+from rigkit.settings import require_in
+from rigkit.well import first_torsional_mode
 
 P_SETPOINT, P_P, P_KI, P_CA, P_MIN, P_MAX = range(6)
 S_INT = 2

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 from controller.laws.base import LawContext, register
 from controller.laws.trim import MAX_FILTER_TIME_S, HighPassTrimLaw, check_trim_rate
-from controller.settings import SettingsError, require_in
+from rigkit.settings import SettingsError, require_in
 
 MAX_K_FACTOR = 2.0  # twice the absorbing gain: the top reflects with r = Upsilon / (1 + 2 Upsilon)
 

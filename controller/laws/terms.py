@@ -11,8 +11,8 @@ c = c_a / (c_a + zeta).  A top drive commanding Omega = (Upsilon / c) phi' there
 absorbs every up-going wave (no reflection), which is the idea behind Z-Torque; a torque
 feedback Omega = -k S does the same for k = 1 / zeta - 1 / c_a (SoftTorque).
 
-The quantities are the well's own (:class:`controller.well.DerivedConstants`: ``impedance``
+The quantities are the well's own (:class:`rigkit.well.DerivedConstants`: ``impedance``
 zeta, ``upsilon``, ``top_transmission`` c, ``static_torque``, ``coulomb_torque``; c_a is
-``Well.top_damping_n_m_s``; the first mode :func:`controller.well.first_torsional_mode`),
+``Well.top_damping_n_m_s``; the first mode :func:`rigkit.well.first_torsional_mode`),
 which each law's ``pack`` reads from the well it is given.
 """

@@ -14,7 +14,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from controller.laws.base import S_GUARD, S_U, KernelLaw, LawContext, Vec
-from controller.settings import require_in
+from rigkit.settings import require_in
 
 S_I, S_LP = 2, 3
 P_SETPOINT, P_TRIM, P_G, P_ZETA, P_TIME, P_MIN, P_MAX, P_WAVE = range(8)

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 from controller.laws.base import LawContext, register
 from controller.laws.trim import MAX_FILTER_TIME_S, HighPassTrimLaw, check_trim_rate
-from controller.settings import require, require_in
+from rigkit.settings import require, require_in
 
 
 @dataclass(frozen=True)

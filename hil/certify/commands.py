@@ -1,6 +1,6 @@
 """The synthesis subcommands: verify, synthesize, envelope, analyze (offline tools).
 
-They glue :mod:`controller.synthesis` to a well: a certificate without ``model`` takes
+They glue :mod:`hil.certify.synthesis` to a well: a certificate without ``model`` takes
 the synthesis model of the well (:mod:`hil.certify.design_model`).
 """
 
@@ -14,13 +14,13 @@ from typing import Any
 
 import numpy as np
 
-from controller.synthesis.analysis import LoopParameters, analyse
-from controller.synthesis.bounds import certificate_bounds
-from controller.synthesis.certificate import Certificate, CertificateError, parse_certificate
-from controller.synthesis.verify import verify_certificate
-from controller.well import Well
 from hil.certify.design_model import synthesis_model
 from hil.certify.envelope import check_envelope, closed_loop_equilibrium
+from hil.certify.synthesis.analysis import LoopParameters, analyse
+from hil.certify.synthesis.bounds import certificate_bounds
+from hil.certify.synthesis.certificate import Certificate, CertificateError, parse_certificate
+from hil.certify.synthesis.verify import verify_certificate
+from rigkit.well import Well
 
 MISMATCH = 0.05
 
@@ -57,7 +57,7 @@ def run_synthesize(
     fixed_gains: tuple[float, float] | None = None,
 ) -> dict[str, Any]:
     from controller.laws.paper import PAPER_K0, PAPER_K1
-    from controller.synthesis.solve import (
+    from hil.certify.synthesis.solve import (
         certify_gains,
         largest_sigma,
         strong_stability_sum,

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from controller.synthesis.certificate import LinearModel
-from controller.well import Well
+from hil.certify.synthesis.certificate import LinearModel
+from rigkit.well import Well
 
 
 def friction_deviation_bound(well: Well) -> float:

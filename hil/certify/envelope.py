@@ -21,12 +21,12 @@ from scipy.optimize import brentq
 
 from controller.laws import LawContext
 from controller.laws.paper import PaperLaw, PaperTuning
-from controller.synthesis.bounds import certificate_bounds
-from controller.synthesis.certificate import Certificate
-from controller.well import Well
-from hil.studies.simulate import Case, simulate
+from hil.certify.synthesis.bounds import certificate_bounds
+from hil.certify.synthesis.certificate import Certificate
+from hil.engines.simulate import Case, simulate
 from plant_emulator.friction import sliding_bit_torque
 from plant_emulator.stepper import DrillstringStepper
+from rigkit.well import Well
 
 
 def closed_loop_equilibrium(well: Well, omega0: float, k1: float) -> float:

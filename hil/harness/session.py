@@ -27,8 +27,8 @@ from typing import Any
 import numpy as np
 
 from controller.operator import OperatorAction
-from hil.harness.scenario import Scenario
-from hil.studies.metrics import METRIC_KEYS, run_metrics, sensing_summary
+from hil.evaluation.metrics import METRIC_KEYS, run_metrics, sensing_summary
+from hil.scenarios.scenario import Scenario
 
 READY_TIMEOUT_S = 60.0
 STOP_TIMEOUT_S = 10.0
@@ -411,8 +411,8 @@ def summarize_run(
             data["t"], data["bit_speed"], data["axial_y"], data["surface_torque"], requested
         )
         if script and requested is not None:
+            from hil.evaluation.segments import segments
             from hil.review.rrd import read_rrd
-            from hil.studies.segments import segments
 
             command_t, command = read_rrd(out / "controller.rrd").series["controller/command"]
             summary["segments"] = segments(

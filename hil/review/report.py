@@ -15,12 +15,12 @@ from typing import Any
 import numpy as np
 
 from controller.alarms import RAISED
-from controller.process.stats import LATENCY_HISTOGRAM, LOOP_HISTOGRAM, DurationHistogram
 from controller.runtime import SAMPLE_LATENCY_PATH
-from controller.wire import CommandSource
+from hil.evaluation.metrics import STICK_SPEED_RAD_S, summarize
 from hil.review.rrd import RrdContents, read_rrd
-from hil.studies.metrics import STICK_SPEED_RAD_S, summarize
 from hil.units import SI, Units
+from rigkit.process.stats import LATENCY_HISTOGRAM, LOOP_HISTOGRAM, DurationHistogram
+from rigkit.wire import CommandSource
 
 
 def rrd_files(target: Path) -> list[Path]:
@@ -96,7 +96,7 @@ def plot_dashboard(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from hil.studies.plots import event_room, mark_events, plain_axes, save_figure, shade_stuck
+    from hil.plots.runs import event_room, mark_events, plain_axes, save_figure, shade_stuck
 
     s = contents.series
     k_speed, k_torque = units.speed[1], units.torque[1]

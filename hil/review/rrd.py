@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from controller.telemetry import TIMELINE
+from rigkit.telemetry import TIMELINE
 
 
 @dataclass

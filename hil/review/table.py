@@ -12,8 +12,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from controller.telemetry import TIMELINE
 from hil.review.report import rrd_files
+from rigkit.telemetry import TIMELINE
 
 
 def run_table(targets: Sequence[str | Path] | str | Path, contents: Sequence[str] = ()) -> Any:

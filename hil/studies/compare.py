@@ -2,10 +2,10 @@
 
 Every controller runs on the same emulator from the same start: the bit engages at
 ``ENGAGEMENT_SPEED`` (10 rad/s) and the law is asked for each requested bit speed, for
-``DURATION_S`` (60 s); metrics are those of :mod:`hil.studies.metrics` over the last half.
+``DURATION_S`` (60 s); metrics are those of :mod:`hil.evaluation.metrics` over the last half.
 Laws on surface signals alone (``reads_bit_speed`` False: the baselines) sample them every
 ``SURFACE_PERIOD_S`` (10 ms); laws on the bit speed run at ``MWD_RATE_HZ`` (200 Hz).  The
-compiled engine (:mod:`hil.studies.fast_loop`) runs each case; a process pool runs them
+compiled engine (:mod:`hil.engines.fast_loop`) runs each case; a process pool runs them
 side by side.
 
 Robustness cases (:data:`CASES`) change the plant, never the law's tuning, which stays
@@ -29,11 +29,12 @@ from typing import Any
 
 from controller.config import SafetySettings
 from controller.laws import LAWS
-from controller.well import Well
-from hil.studies.metrics import TRACKING_KEYS, run_metrics
+from hil.engines.simulate import Case, simulate
+from hil.evaluation.metrics import TRACKING_KEYS, run_metrics
+from hil.evaluation.signals import Signals
 from hil.studies.names import CONTROLLERS, DURATION_S, ENGAGEMENT_SPEED, SETPOINTS
-from hil.studies.simulate import Case, Signals, simulate
 from plant_emulator.top_drive import TopDriveSettings
+from rigkit.well import Well
 
 SURFACE_PERIOD_S = 0.01
 MWD_RATE_HZ = 200.0

@@ -14,9 +14,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from hil.evaluation.signals import Signals
 from hil.studies.compare import ROW_KEYS, TRACE_SETPOINT
 from hil.studies.names import BASELINES
-from hil.studies.simulate import Signals
 
 ON_TARGET = 0.01  # |mean - request| / request for "holds the request"
 FAR_OFF = 0.05  # beyond this the table says how far off the mean is
@@ -163,7 +163,7 @@ def write_plots(
 ) -> list[Path]:
     """SSI and the mean's error against the request per controller (nominal case), and
     the bit-speed traces at 5 rad/s."""
-    from hil.studies.plots import plt, save_figure  # the Agg backend, set there
+    from hil.plots.runs import plt, save_figure  # the Agg backend, set there
 
     paths = []
     nominal = [r for r in rows if r["case"] == "nominal"]

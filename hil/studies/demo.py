@@ -18,14 +18,15 @@ from typing import Any
 
 import numpy as np
 
-from controller.well import DEFAULT_WELL_RESOURCE, Well
-from hil.harness.scenario import load_scenario, merge_sections
+from hil.engines.simulate import Case, simulate
+from hil.evaluation.metrics import summarize
+from hil.evaluation.signals import Signals
 from hil.harness.session import run_hil
+from hil.plots.runs import plot_trace
 from hil.review.rrd import read_rrd
+from hil.scenarios.scenario import load_scenario, merge_sections
 from hil.studies.figures import write_paper_figures
-from hil.studies.metrics import summarize
-from hil.studies.plots import plot_trace
-from hil.studies.simulate import Case, Signals, simulate
+from rigkit.well import DEFAULT_WELL_RESOURCE, Well
 
 DEMO_SCENARIO = "demo"
 FIGURE_DURATION_S = 40.0
@@ -38,7 +39,7 @@ def run_demo(well: Well, out: Path, well_path: Path | None = None) -> dict[str, 
         plant = merge_sections(scenario.plant, {"scenario": {"well": str(well_path.resolve())}})
         scenario = replace(scenario, plant=plant)
     summary = run_hil(scenario, "can", out)
-    default = resources.files("controller").joinpath(DEFAULT_WELL_RESOURCE)
+    default = resources.files("rigkit").joinpath(DEFAULT_WELL_RESOURCE)
     summary["well"] = {
         "path": str(default if well_path is None else well_path.resolve()),
         "tau": well.constants().tau,

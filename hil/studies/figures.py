@@ -6,10 +6,11 @@ import json
 from pathlib import Path
 from typing import Any
 
-from controller.well import Well
-from hil.studies.metrics import METRIC_KEYS, summarize
-from hil.studies.plots import plot_pair
-from hil.studies.simulate import Case, Signals, simulate
+from hil.engines.simulate import Case, simulate
+from hil.evaluation.metrics import METRIC_KEYS, summarize
+from hil.evaluation.signals import Signals
+from hil.plots.runs import plot_pair
+from rigkit.well import Well
 
 SETPOINTS = (10.0, 40.0)
 FIGURES = (

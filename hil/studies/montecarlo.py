@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from controller.well import Well
 from hil.studies.stick_slip_map import WELL_KEYS
+from rigkit.well import Well
 
 DEFAULT_UNCERTAINTY = {"mu_static": 0.2, "mu_coulomb": 0.2, "weight_on_bit_n": 0.2}
 MAX_SAMPLES = 1_000_000

@@ -1,10 +1,8 @@
-"""The names the CLI offers before any study runs (engines, cases, the compare grid), in a
+"""The names the CLI offers before any study runs (the compare grid and its cases), in a
 module light enough to import at every command's start."""
 
 from __future__ import annotations
 
-OPEN_LOOP = "none"
-ENGINES = ("compiled", "runtime")
 ENGAGEMENT_SPEED = 10.0  # rad/s: where compare's runs engage the bit
 DURATION_S = 60.0  # compare's run length
 BASELINES = ("stiff", "stiff_trim", "softtorque", "softspeed", "ztorque")
@@ -22,10 +20,3 @@ CASE_NAMES = (
     "dist_big",
     "inertia",
 )
-
-
-def controller_names() -> tuple[str, ...]:
-    """``none`` (Omega = Omega0) and every registered law."""
-    from controller.laws import LAWS
-
-    return (OPEN_LOOP, *sorted(LAWS))

@@ -4,7 +4,7 @@ any well parameter): a grid of offline runs, one metrics row a cell.
 Each cell engages the bit with the top drive at ``omega0`` and asks the controller for
 ``omega0`` at the bit (open loop ``none``: the top drive holds ``omega0``), on the well
 with the cell's weight on bit and parameters; the law stays tuned on the study's well, as
-it would be on a rig that does not know the change.  Metrics (:mod:`hil.studies.metrics`)
+it would be on a rig that does not know the change.  Metrics (:mod:`hil.evaluation.metrics`)
 over the last half of ``duration_s``.  Runs on the compiled engine (laws on the bit speed
 at 200 Hz, on surface signals every 10 ms, as in ``compare``).
 
@@ -22,11 +22,11 @@ from typing import Any
 
 import numpy as np
 
-from controller.well import Well
+from hil.engines.simulate import OPEN_LOOP, Case, controller_names, simulate
+from hil.evaluation.metrics import run_metrics
 from hil.studies.compare import control_rate_hz
-from hil.studies.metrics import run_metrics
-from hil.studies.simulate import OPEN_LOOP, Case, controller_names, simulate
 from hil.studies.study import finite_or_none
+from rigkit.well import Well
 
 AXIS_KEYS = ("omega0", "wob")
 RUN_KEYS = ("disturbance",)

@@ -21,8 +21,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from controller.version import product_version
-from controller.well import Well
+from rigkit.version import product_version
+from rigkit.well import Well
 
 BATCH_CELLS = 25  # cells a worker runs per task: a law compiles once per worker process
 SCHEDULER_TIMEOUT_S = 5.0

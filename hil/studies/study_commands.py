@@ -7,7 +7,6 @@ import json
 from pathlib import Path
 from typing import Any
 
-from controller.well import Well
 from hil.studies.montecarlo import MonteCarloSpec, summary
 from hil.studies.stick_slip_map import (
     MapSpec,
@@ -18,6 +17,7 @@ from hil.studies.stick_slip_map import (
 )
 from hil.studies.study import StudyStore, run_study
 from hil.units import Units
+from rigkit.well import Well
 
 MAP_DEFAULT_OMEGA0 = "2:20:40"  # rad/s (the stick-slip region of the paper's well and beyond)
 MAP_DEFAULT_WOB = (0.5, 1.5, 40)  # times the well's weight on bit
@@ -80,7 +80,7 @@ def run_map_command(
     workers: int | None,
     scheduler: str | None,
 ) -> dict[str, Any]:
-    from hil.studies.map_plots import plot_map
+    from hil.plots.maps import plot_map
 
     jobs = _checked_jobs(well, spec.as_dict(), spec.cells())
     identity = {**spec.as_dict(), "well": well_path}

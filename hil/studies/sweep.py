@@ -6,9 +6,9 @@ from collections.abc import Iterable
 from dataclasses import replace
 from typing import Any
 
-from controller.well import Well
-from hil.studies.metrics import summarize
-from hil.studies.simulate import Case, simulate
+from hil.engines.simulate import Case, simulate
+from hil.evaluation.metrics import summarize
+from rigkit.well import Well
 
 
 def sweep(well: Well, cases: Iterable[Case]) -> list[dict[str, Any]]:

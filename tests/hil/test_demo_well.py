@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_demo_runs_on_the_given_well_and_names_it(tmp_path):
-    text = (ROOT / "controller" / "default_well.toml").read_text()
+    text = (ROOT / "rigkit" / "default_well.toml").read_text()
     well = tmp_path / "long.toml"
     well.write_text(text.replace("length_m = 1172.0", "length_m = 1289.2"))  # 10 % longer
     out = tmp_path / "demo"

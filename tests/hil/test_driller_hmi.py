@@ -21,10 +21,10 @@ from asyncua.ua.uaerrors import BadUserAccessDenied
 
 from hil.harness.browser import headless_chromium
 from hil.harness.hmi import bench_hmi
-from hil.harness.scenario import load_scenario
 from hil.harness.session import HilSession, free_port
 from hil.review.report import review
 from hil.review.rrd import read_rrd
+from hil.scenarios.scenario import load_scenario
 
 PERIOD_S = 0.01  # realtime_demo: 100 Hz
 RATE_LIMIT = 60.0  # safety.command_rate_limit's default [rad/s^2]

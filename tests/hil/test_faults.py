@@ -13,9 +13,12 @@ import time
 import numpy as np
 import pytest
 
-from controller.transport.can import CanChannel, CanSettings
-from controller.transport.zenoh import ZenohSession, ZenohSettings
-from controller.wire import (
+from hil.harness.session import HilSession, run_hil
+from hil.review.report import review
+from hil.scenarios.scenario import scenario_from_mapping
+from rigkit.transport.can import CanChannel, CanSettings
+from rigkit.transport.zenoh import ZenohSession, ZenohSettings
+from rigkit.wire import (
     CAN_ID_BIT_SPEED,
     KEY_COMMAND,
     KEY_SURFACE,
@@ -23,9 +26,6 @@ from controller.wire import (
     CanFrame,
     encode_mwd_frames,
 )
-from hil.harness.scenario import scenario_from_mapping
-from hil.harness.session import HilSession, run_hil
-from hil.review.report import review
 
 
 def _scenario(mode="lockstep", duration=20.0, **sections):

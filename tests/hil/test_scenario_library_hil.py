@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import pytest
 
-from hil.harness.scenario import load_scenario
 from hil.harness.session import run_hil
+from hil.scenarios.scenario import load_scenario
 
 
 @pytest.mark.parametrize(

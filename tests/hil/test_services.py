@@ -10,14 +10,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controller.well import default_well
-from hil.harness.scenario import load_scenario, scenario_from_mapping
+from hil.engines.simulate import Case, simulate
+from hil.evaluation.metrics import METRIC_KEYS, TRACKING_KEYS
 from hil.harness.session import run_hil
 from hil.review.report import review
 from hil.review.rrd import read_rrd
 from hil.review.table import run_table
-from hil.studies.metrics import METRIC_KEYS, TRACKING_KEYS
-from hil.studies.simulate import Case, simulate
+from hil.scenarios.scenario import load_scenario, scenario_from_mapping
+from rigkit.well import default_well
 
 
 def test_lockstep_over_can_suppresses_stick_slip_and_writes_merged_traces(tmp_path):

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from hil.cli import main
-from hil.studies.metrics import METRIC_KEYS, TRACKING_KEYS
+from hil.evaluation.metrics import METRIC_KEYS, TRACKING_KEYS
 
 
 def _columns(csv_path):
@@ -159,8 +159,8 @@ def test_an_output_file_in_a_missing_folder_is_refused_before_the_run(tmp_path, 
 def test_review_into_a_closed_pipe_ends_quietly(tmp_path):
     import subprocess
 
-    from controller.telemetry import TraceSink
     from hil.harness.session import entry_point
+    from rigkit.telemetry import TraceSink
 
     sink = TraceSink(str(tmp_path / "events.rrd"), "pipe")
     for k in range(5000):  # far more text than a pipe holds

@@ -10,10 +10,10 @@ from importlib import resources
 
 import pytest
 
-from controller.well import default_well
 from hil.studies.compare import ROBUSTNESS_CASES, SETPOINTS, run_compare
 from hil.studies.compare_report import passed, verdict
 from hil.studies.names import BASELINES
+from rigkit.well import default_well
 
 WELL = default_well()
 # the head-to-head the issue measured (SSI; "stall"; a stick fraction; or rad/s slow)
@@ -180,7 +180,7 @@ def test_bad_names_are_one_line_and_exit_2(tmp_path, args, message):
 
 
 def test_a_well_where_a_tuning_rule_is_undefined_names_the_field(tmp_path):
-    source = resources.files("controller").joinpath("default_well.toml").read_text()
+    source = resources.files("rigkit").joinpath("default_well.toml").read_text()
     soft_top = tmp_path / "soft.toml"  # c_a = 200 N m s, below zeta = 299 N m s
     soft_top.write_text(source.replace("top_damping_n_m_s = 2000.0", "top_damping_n_m_s = 200.0"))
     done = _cli(

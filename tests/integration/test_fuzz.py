@@ -14,9 +14,9 @@ import pytest
 
 from controller.config import ControllerConfig, LoopSettings, MwdLinkSettings
 from controller.runtime import ControllerRuntime
-from controller.telemetry import TraceSink
-from controller.transport.channel import InMemoryChannel
-from controller.wire import CAN_ID_BIT_SPEED, CAN_ID_LOADS, BitMeasurement, CanFrame
+from rigkit.telemetry import TraceSink
+from rigkit.transport.channel import InMemoryChannel
+from rigkit.wire import CAN_ID_BIT_SPEED, CAN_ID_LOADS, BitMeasurement, CanFrame
 
 ITEMS = 100_000
 PER_TICK = 100

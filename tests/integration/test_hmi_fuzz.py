@@ -15,9 +15,9 @@ from controller.config import SafetySettings
 from controller.hmi.board import StatusBoard
 from controller.hmi.zenoh_operator import ZenohOperator
 from controller.operator import OperatorSettings
-from controller.transport.channel import InMemoryChannel
-from hil.harness.scenario import load_scenario
-from hil.harness.virtual_loop import run_virtual
+from hil.engines.virtual_loop import run_virtual
+from hil.scenarios.scenario import load_scenario
+from rigkit.transport.channel import InMemoryChannel
 
 SCALARS = st.one_of(
     st.none(),

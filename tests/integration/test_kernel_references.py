@@ -14,8 +14,8 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from controller.well import default_well
 from plant_emulator.stepper import DrillstringStepper
+from rigkit.well import default_well
 
 Z, TOB, Y, SURF_SPEED, SURF_TORQUE, OMEGA, ZDOT, STUCK = range(8)
 

@@ -17,13 +17,13 @@ from scipy.optimize import brentq
 from controller.config import ControllerConfig
 from controller.laws import LAWS, KernelLaw, LawContext, register
 from controller.laws.base import S_GUARD, S_U
-from controller.settings import SettingsError, load_settings
-from controller.well import default_well
 from hil.cli import main as cli_main
-from hil.harness.scenario import scenario_from_mapping
-from hil.harness.virtual_loop import run_virtual
-from hil.studies.simulate import Case, simulate
+from hil.engines.simulate import Case, simulate
+from hil.engines.virtual_loop import run_virtual
+from hil.scenarios.scenario import scenario_from_mapping
 from plant_emulator.friction import sliding_bit_torque
+from rigkit.settings import SettingsError, load_settings
+from rigkit.well import default_well
 
 
 @dataclass(frozen=True)

@@ -14,9 +14,9 @@ from hypothesis import strategies as st
 
 from controller.config import ControllerConfig, SafetySettings
 from controller.operator import OperatorAction
-from controller.settings import SettingsError, from_mapping
-from hil.harness.scenario import load_scenario, scenario_from_mapping
-from hil.harness.virtual_loop import run_virtual
+from hil.engines.virtual_loop import run_virtual
+from hil.scenarios.scenario import load_scenario, scenario_from_mapping
+from rigkit.settings import SettingsError, from_mapping
 
 RATE_LIMIT = SafetySettings().max_acceleration  # rad/s^2, the command limiter's
 

@@ -3,9 +3,9 @@ stream are caught before they stall the bit; a clean run raises nothing."""
 
 from __future__ import annotations
 
-from controller.wire import BitMeasurement, encode_mwd_frames
-from hil.harness.scenario import load_scenario, scenario_from_mapping
-from hil.harness.virtual_loop import run_virtual
+from hil.engines.virtual_loop import run_virtual
+from hil.scenarios.scenario import load_scenario, scenario_from_mapping
+from rigkit.wire import BitMeasurement, encode_mwd_frames
 
 ATTACK_FROM_NS = 20_000_000_000
 

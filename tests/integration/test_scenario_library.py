@@ -9,10 +9,10 @@ from pathlib import Path
 import pytest
 
 from hil.cli import main
-from hil.harness.library import builtin_scenarios, scenario_catalogue
-from hil.harness.scenario import load_scenario
-from hil.harness.virtual_loop import run_virtual
+from hil.engines.virtual_loop import run_virtual
 from hil.reference import reference
+from hil.scenarios.library import builtin_scenarios, scenario_catalogue
+from hil.scenarios.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -124,7 +124,7 @@ def test_a_builtin_scenario_does_what_it_says_offline(name):
 
 def test_a_relative_well_is_read_beside_the_scenario(tmp_path):
     (tmp_path / "wells").mkdir()
-    text = (REPO / "controller" / "default_well.toml").read_text()
+    text = (REPO / "rigkit" / "default_well.toml").read_text()
     (tmp_path / "wells" / "long.toml").write_text(text.replace("1172.0", "2344.0"))
     (tmp_path / "mine.toml").write_text(
         '[scenario]\nomega0 = 10.0\nwell = "wells/long.toml"\n[law]\nsetpoint = 8.0\n'

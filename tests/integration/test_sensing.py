@@ -15,14 +15,14 @@ import pytest
 
 from controller.config import ControllerConfig, LawSettings, LoopSettings
 from controller.runtime import ControllerRuntime
-from controller.settings import SettingsError, from_mapping
-from controller.telemetry import TraceSink
-from controller.transport.channel import InMemoryChannel
-from controller.well import default_well
-from controller.wire import BitMeasurement, CanFrame, encode_mwd_frames
-from hil.harness.scenario import scenario_from_mapping
-from hil.harness.virtual_loop import run_virtual
+from hil.engines.virtual_loop import run_virtual
+from hil.scenarios.scenario import scenario_from_mapping
 from plant_emulator.mwd import MwdSettings, MwdTool
+from rigkit.settings import SettingsError, from_mapping
+from rigkit.telemetry import TraceSink
+from rigkit.transport.channel import InMemoryChannel
+from rigkit.well import default_well
+from rigkit.wire import BitMeasurement, CanFrame, encode_mwd_frames
 
 C = default_well().constants()
 WIRED = {"sample_rate_hz": 200.0, "latency_s": 0.03, "jitter_s": 0.005}  # wired pipe, jittery

@@ -9,8 +9,8 @@ import pytest
 
 from controller.alarms import CONDITIONS
 from controller.operator import OperatorAction
-from hil.harness.scenario import load_scenario
-from hil.harness.virtual_loop import run_virtual
+from hil.engines.virtual_loop import run_virtual
+from hil.scenarios.scenario import load_scenario
 
 OUTAGE = (22.0, 28.0)  # s: the MWD link drops everything
 

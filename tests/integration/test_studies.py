@@ -8,13 +8,13 @@ import math
 
 import pytest
 
-from controller.well import default_well
 from hil.cli import main
 from hil.studies import study as study_module
 from hil.studies.montecarlo import MonteCarloSpec, wilson_interval
 from hil.studies.stick_slip_map import MapSpec, run_cell
 from hil.studies.study import StudyStore, run_study
 from hil.units import RPM_PER_RAD_S
+from rigkit.well import default_well
 
 NOMINAL_WOB = 97347.0  # N, the paper's table
 
@@ -223,7 +223,7 @@ def _light_well(tmp_path):
     from importlib.resources import files
 
     text = (
-        files("controller")
+        files("rigkit")
         .joinpath("default_well.toml")
         .read_text()
         .replace("weight_on_bit_n = 97347.0", "weight_on_bit_n = 9734.7")

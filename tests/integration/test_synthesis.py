@@ -9,21 +9,21 @@ import numpy as np
 import pytest
 
 from controller.laws.paper import PAPER_K0, PAPER_K1
-from controller.synthesis.bounds import certificate_bounds
-from controller.synthesis.certificate import LinearModel
-from controller.synthesis.solve import (
+from hil.certify.commands import run_analyze
+from hil.certify.design_model import synthesis_model
+from hil.certify.envelope import check_envelope
+from hil.certify.synthesis.bounds import certificate_bounds
+from hil.certify.synthesis.certificate import LinearModel
+from hil.certify.synthesis.solve import (
     SynthesisError,
     certify_gains,
     largest_sigma,
     strong_stability_sum,
     synthesize_gains,
 )
-from controller.synthesis.verify import verify_certificate
-from hil.certify.commands import run_analyze
-from hil.certify.design_model import synthesis_model
-from hil.certify.envelope import check_envelope
+from hil.certify.synthesis.verify import verify_certificate
 from hil.cli import main
-from hil.studies.simulate import Case, simulate
+from hil.engines.simulate import Case, simulate
 
 pytestmark = pytest.mark.solver
 

@@ -11,9 +11,9 @@ import pytest
 from rerun.chunk import RrdReader
 
 from controller.config import TraceSettings
-from controller.telemetry import TraceSink
 from hil.review.report import review
 from hil.review.rrd import read_rrd
+from rigkit.telemetry import TraceSink
 
 
 @pytest.mark.parametrize("write_footer", [False, True])

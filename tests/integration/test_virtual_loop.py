@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controller.wire import CAN_ID_BIT_SPEED, CanFrame
-from hil.harness.scenario import load_scenario, scenario_from_mapping
-from hil.harness.virtual_loop import run_virtual
-from hil.studies.simulate import Case, simulate
+from hil.engines.simulate import Case, simulate
+from hil.engines.virtual_loop import run_virtual
+from hil.scenarios.scenario import load_scenario, scenario_from_mapping
+from rigkit.wire import CAN_ID_BIT_SPEED, CanFrame
 
 
 @pytest.fixture(scope="module")
@@ -113,7 +113,7 @@ def test_garbage_on_the_bus_is_counted_not_fatal():
 def _longer_well(tmp_path, factor):
     from importlib import resources
 
-    text = resources.files("controller").joinpath("default_well.toml").read_text()
+    text = resources.files("rigkit").joinpath("default_well.toml").read_text()
     path = tmp_path / "well.toml"
     path.write_text(text.replace("length_m = 1172.0", f"length_m = {1172.0 * factor}"))
     return str(path)

@@ -65,7 +65,7 @@ def test_the_controller_refuses_at_load(tmp_path, key):
 def test_the_plant_refuses_at_load(tmp_path, key):
     section, name, value = PLANT[key]
     if value == "WELL":
-        well = Path(__file__).parents[2] / "controller" / "default_well.toml"
+        well = Path(__file__).parents[2] / "rigkit" / "default_well.toml"
         text = well.read_text().replace("length_m = 1172.0", "length_m = 1e7")  # 10 000 km
         value = str(tmp_path.parent / f"{tmp_path.name}-far.toml")
         Path(value).write_text(text)

@@ -9,11 +9,11 @@ import time
 
 import numpy as np
 
-from controller.transport.can import CanChannel, CanSettings
-from controller.wire import BitMeasurement, encode_mwd_frames
-from hil.harness.scenario import scenario_from_mapping
 from hil.harness.session import HilSession
 from hil.review.report import review
+from hil.scenarios.scenario import scenario_from_mapping
+from rigkit.transport.can import CanChannel, CanSettings
+from rigkit.wire import BitMeasurement, encode_mwd_frames
 
 
 def test_forged_downhole_data_is_detected_on_the_bus(tmp_path):

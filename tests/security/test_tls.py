@@ -11,12 +11,12 @@ from pathlib import Path
 
 import pytest
 
-from controller.settings import SettingsError
-from controller.transport.channel import TransportConfigError
-from controller.transport.zenoh import TlsSettings, ZenohSession, ZenohSettings
-from controller.wire import KEY_COMMAND, KEY_OPERATOR, KEY_STATUS, KEY_SURFACE, TopDriveCommand
-from hil.harness.scenario import scenario_from_mapping
 from hil.harness.session import HilSession
+from hil.scenarios.scenario import scenario_from_mapping
+from rigkit.settings import SettingsError
+from rigkit.transport.channel import TransportConfigError
+from rigkit.transport.zenoh import TlsSettings, ZenohSession, ZenohSettings
+from rigkit.wire import KEY_COMMAND, KEY_OPERATOR, KEY_STATUS, KEY_SURFACE, TopDriveCommand
 
 BENCH_CA = Path(__file__).resolve().parents[2] / "deploy" / "bench-ca.sh"
 

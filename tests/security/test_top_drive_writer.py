@@ -12,9 +12,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controller.transport.zenoh import ZenohSession, ZenohSettings
-from controller.wire import KEY_COMMAND, TopDriveCommand
-from hil.harness.scenario import scenario_from_mapping
 from hil.harness.session import (
     READY_TIMEOUT_S,
     HilSession,
@@ -24,6 +21,9 @@ from hil.harness.session import (
     start_service,
 )
 from hil.review.rrd import read_rrd
+from hil.scenarios.scenario import scenario_from_mapping
+from rigkit.transport.zenoh import ZenohSession, ZenohSettings
+from rigkit.wire import KEY_COMMAND, TopDriveCommand
 
 SAFE_SPEED = 20.0
 RAMP = 4.0  # rad/s^2

@@ -7,9 +7,9 @@ import json
 import subprocess
 import time
 
-from hil.harness.scenario import scenario_from_mapping
 from hil.harness.session import HilSession, dump_toml, entry_point
 from hil.review.rrd import read_rrd
+from hil.scenarios.scenario import scenario_from_mapping
 
 
 def test_sigkill_loses_at_most_a_second_of_trace(tmp_path):

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import zenoh
 
-from controller.transport.zenoh import TlsSettings, ZenohSession, ZenohSettings
-from controller.wire import KEY_COMMAND
+from rigkit.transport.zenoh import TlsSettings, ZenohSession, ZenohSettings
+from rigkit.wire import KEY_COMMAND
 
 
 def _session(endpoint: str, pki: Path, name: str) -> ZenohSession:

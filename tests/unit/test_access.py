@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from controller.settings import SettingsError
-from controller.transport.access import AccessSettings, access_control
+from rigkit.router.access import AccessSettings, access_control
+from rigkit.settings import SettingsError
 
 
 def _grants(policy):

@@ -9,9 +9,9 @@ import pytest
 
 from controller.config import LawSettings, SafetySettings
 from controller.laws import LAWS, LawInputs
-from controller.settings import SettingsError
-from controller.well import default_well, first_torsional_mode
 from plant_emulator.stepper import DrillstringStepper
+from rigkit.settings import SettingsError
+from rigkit.well import default_well, first_torsional_mode
 
 WELL = default_well()
 ZETA = math.sqrt(

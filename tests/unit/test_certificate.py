@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controller.synthesis.certificate import CertificateError, parse_certificate
-from controller.synthesis.phi import BLOCKS, block_sizes, phi_matrix
-from controller.synthesis.verify import verify_certificate
 from hil.certify.design_model import synthesis_model
+from hil.certify.synthesis.certificate import CertificateError, parse_certificate
+from hil.certify.synthesis.phi import BLOCKS, block_sizes, phi_matrix
+from hil.certify.synthesis.verify import verify_certificate
 from hil.cli import main
 
 PRINTED = Path(__file__).resolve().parents[2] / "deploy" / "certificates" / "paper_printed.json"
@@ -260,7 +260,7 @@ def test_the_whole_quadratic_form_with_q_and_the_s_procedure_terms(model):
 
 
 def _numpy_phi(cert, substitute_law=False, blocks=BLOCKS):
-    from controller.synthesis.phi import assemble, phi_terms
+    from hil.certify.synthesis.phi import assemble, phi_terms
 
     mult = dict(cert.multipliers)
     mult.update(beta=cert.beta, beta_f=cert.beta_f, beta_fd=cert.beta_fd)
@@ -275,7 +275,7 @@ def test_the_law_substituted_phi_is_the_full_one_on_the_law_s_inputs(model):
     """With u(t - tau) = K0 x'_d + K1 x_d put in, the second null term vanishes and the
     input block drops out: on any eta whose u is the law's, the reduced form (P5 = 0)
     equals the full one."""
-    from controller.synthesis.phi import REDUCED_BLOCKS
+    from hil.certify.synthesis.phi import REDUCED_BLOCKS
 
     rng = np.random.default_rng(5)
     cert = _random_certificate(model, rng, with_f=True, with_q=True)
@@ -293,7 +293,7 @@ def test_the_law_substituted_phi_is_the_full_one_on_the_law_s_inputs(model):
 
 
 def test_assemble_fills_the_blocks_no_term_touches_with_zeros():
-    from controller.synthesis.phi import assemble
+    from hil.certify.synthesis.phi import assemble
 
     sizes = {"a": 1, "b": 2}
     got = assemble(
@@ -309,8 +309,8 @@ def test_assemble_fills_the_blocks_no_term_touches_with_zeros():
 def test_the_perturbation_and_s_procedure_terms_are_diagonal_on_two_states():
     """A two-state model: the -beta/omega_bar and -beta_f/f_bar^2 terms are multiples of
     the identity (off the diagonal: zero, not a division by zero)."""
-    from controller.synthesis.certificate import LinearModel
-    from controller.synthesis.phi import _add_perturbation_terms
+    from hil.certify.synthesis.certificate import LinearModel
+    from hil.certify.synthesis.phi import _add_perturbation_terms
 
     two = LinearModel(
         A0=np.eye(2),

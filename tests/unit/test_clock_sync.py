@@ -7,7 +7,7 @@ import random
 import pytest
 
 from controller.clock_sync import ClockSyncSettings, ToolClock
-from controller.settings import SettingsError
+from rigkit.settings import SettingsError
 
 S = 1_000_000_000
 MS = 1_000_000

@@ -5,14 +5,14 @@ from __future__ import annotations
 
 import pytest
 
-from controller.settings import SettingsError, from_mapping
-from controller.telemetry import TraceSink
-from controller.transport.channel import InMemoryChannel
-from controller.well import default_well
-from controller.wire import LEASE_DEADMAN, LEASE_FREE, LEASE_HELD, TopDriveCommand, TopDriveLease
 from plant_emulator.command_gate import CommandGate, GatewaySettings
 from plant_emulator.config import PlantConfig
 from plant_emulator.emulator import PlantEmulator
+from rigkit.settings import SettingsError, from_mapping
+from rigkit.telemetry import TraceSink
+from rigkit.transport.channel import InMemoryChannel
+from rigkit.well import default_well
+from rigkit.wire import LEASE_DEADMAN, LEASE_FREE, LEASE_HELD, TopDriveCommand, TopDriveLease
 
 MS = 1_000_000
 A, B = (1, 100), (2, 200)  # (writer, epoch)

@@ -9,8 +9,8 @@ import typing
 import pytest
 
 from controller.config import ControllerConfig
-from controller.settings import SettingsError, from_mapping
 from plant_emulator.config import PlantConfig
+from rigkit.settings import SettingsError, from_mapping
 
 
 def _numeric_keys(cls, prefix=""):

@@ -11,8 +11,8 @@ import pytest
 from controller.config import LawSettings, SafetySettings
 from controller.core import ControllerCore
 from controller.laws.paper import PAPER_K0, PAPER_K1
-from controller.well import default_well, sliding_bit_torque
-from controller.wire import CommandSource
+from rigkit.well import default_well, sliding_bit_torque
+from rigkit.wire import CommandSource
 
 WELL = default_well()
 

@@ -16,8 +16,8 @@ from controller.config import LawSettings, SafetySettings
 from controller.core import ControllerCore
 from controller.laws import LAWS, KernelLaw
 from controller.operator import OperatorAction, OperatorSettings
-from controller.well import default_well, sliding_bit_torque
-from controller.wire import CommandSource
+from rigkit.well import default_well, sliding_bit_torque
+from rigkit.wire import CommandSource
 
 WELL = default_well()
 MS = 1_000_000

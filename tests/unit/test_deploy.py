@@ -11,10 +11,10 @@ from pathlib import Path
 import pytest
 
 from controller.config import ControllerConfig
-from controller.settings import SettingsError, load_settings
-from controller.transport.router import RouterConfig
 from hil.harness.session import dump_toml
 from plant_emulator.config import PlantConfig
+from rigkit.router.service import RouterConfig
+from rigkit.settings import SettingsError, load_settings
 
 ROOT = Path(__file__).resolve().parents[2]
 UNITS = sorted((ROOT / "deploy" / "systemd").glob("stickslip*"))
@@ -139,7 +139,7 @@ def _rig(cls, name, pki, identity, *extra):
 
 
 def test_rig_configs_are_mutual_tls_behind_the_router(bench_pki):
-    well = f"law.well={ROOT / 'controller' / 'default_well.toml'}"  # install.sh puts it there
+    well = f"law.well={ROOT / 'rigkit' / 'default_well.toml'}"  # install.sh puts it there
     rig = _rig(ControllerConfig, "controller-rig.toml", bench_pki, "controller", well)
     assert rig.law.tau == pytest.approx(0.3718598929810013, rel=1e-12)
     assert rig.zenoh.mode == "client" and rig.zenoh.tls.enabled

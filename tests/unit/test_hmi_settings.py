@@ -10,7 +10,7 @@ import pytest
 
 from controller.hmi.settings import HmiSettings
 from controller.hmi.users import Users, hash_password, verify_password
-from controller.settings import SettingsError
+from rigkit.settings import SettingsError
 
 
 @pytest.mark.parametrize(

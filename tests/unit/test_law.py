@@ -12,10 +12,10 @@ from controller.config import LawSettings, SafetySettings
 from controller.laws import LawContext, LawInputs
 from controller.laws.paper import PAPER_K0, PAPER_K1, PaperLaw, PaperTuning
 from controller.safety import CommandLimiter
-from controller.settings import SettingsError
-from hil.studies.fast_loop import backward_difference, centered_difference
-from hil.studies.simulate import Case, simulate
+from hil.engines.fast_loop import backward_difference, centered_difference
+from hil.engines.simulate import Case, simulate
 from plant_emulator.stepper import DrillstringStepper
+from rigkit.settings import SettingsError
 
 
 def _paper(setpoint=10.0, **tuning):

@@ -1,10 +1,11 @@
 """The import rules of the tree (docs/architecture.md), checked by parsing every module.
 
-* ``controller`` imports neither ``plant_emulator`` nor ``hil``;
-* only ``controller.synthesis`` imports cvxpy; nothing in ``controller`` imports numba (the
-  runtime never loads compiled study code);
-* ``plant_emulator`` imports no ``hil``, and of the controller only the shared pieces: the
-  wire protocol, the links, the process plumbing, settings, telemetry and the well;
+* floors, lowest first: ``rigkit`` (the shared floor), then ``controller`` and
+  ``plant_emulator`` side by side (peers: neither imports the other), then ``hil``; inside
+  ``hil`` its rooms are floors too (:data:`HIL_FLOORS`).  No module imports a floor above
+  its own, and no import (at the top of a module or inside a function) closes a circle;
+* only ``hil.certify.synthesis`` imports cvxpy; nothing in ``rigkit`` or ``controller``
+  imports numba (the runtime never loads compiled study code);
 * the model's right-hand side, the friction law, the control laws and the command limiter
   are pure: no I/O, no clock.
 """
@@ -15,58 +16,153 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-PLANT_MAY_IMPORT = {
-    "controller.wire",
-    "controller.transport",
-    "controller.process",
-    "controller.settings",
-    "controller.telemetry",
-    "controller.well",
-}
+PACKAGES = ("rigkit", "controller", "plant_emulator", "hil")
+FLOORS = {"rigkit": 0, "controller": 1, "plant_emulator": 1, "hil": 2}
+HIL_FLOORS = (
+    ("hil.units",),
+    ("hil.evaluation",),
+    ("hil.plots",),
+    ("hil.scenarios",),
+    ("hil.engines",),
+    ("hil.review",),
+    ("hil.harness",),
+    ("hil.studies",),
+    ("hil.certify", "hil.calibrate"),
+    ("hil.reference",),
+    ("hil.cli", "hil.__main__"),
+)
 
 
-def _modules(path: Path) -> set[str]:
-    tree = ast.parse(path.read_text())
+def _module_files() -> dict[str, Path]:
+    modules = {}
+    for package in PACKAGES:
+        for path in (ROOT / package).rglob("*.py"):
+            parts = list(path.relative_to(ROOT).with_suffix("").parts)
+            if parts[-1] == "__init__":
+                parts.pop()
+            modules[".".join(parts)] = path
+    return modules
+
+
+MODULES = _module_files()
+
+
+def _imported_names(path: Path) -> set[str]:
+    """Every module a file imports, at its top or inside a function, with ``from a import
+    b`` giving ``a.b`` too (b may be a module)."""
     names: set[str] = set()
-    for node in ast.walk(tree):
+    for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Import):
             names.update(alias.name for alias in node.names)
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
             names.add(node.module)
+            names.update(f"{node.module}.{alias.name}" for alias in node.names)
     return names
 
 
-def _imports(path: Path) -> set[str]:
-    return {name.split(".")[0] for name in _modules(path)}
+def _ours(name: str) -> str | None:
+    """The module of the tree ``name`` is, or lies in (None: not ours)."""
+    while name and name not in MODULES:
+        name = name.rpartition(".")[0]
+    return name or None
 
 
-def _package_files(name: str) -> list[Path]:
-    return sorted((ROOT / name).rglob("*.py"))
+def _graph() -> dict[str, set[str]]:
+    graph = {}
+    for module, path in MODULES.items():
+        targets = {_ours(name) for name in _imported_names(path)}
+        graph[module] = {t for t in targets if t is not None and t != module}
+    return graph
 
 
-def test_controller_imports_neither_plant_nor_harness():
-    for path in _package_files("controller"):
-        bad = _imports(path) & {"plant_emulator", "hil"}
-        assert not bad, f"{path.relative_to(ROOT)} imports {bad}"
+def _floor(module: str) -> tuple[int, int]:
+    top = module.split(".")[0]
+    inner = 0
+    if top == "hil" and module != "hil":
+        inner = next(
+            i
+            for i, room in enumerate(HIL_FLOORS)
+            if any(module == r or module.startswith(r + ".") for r in room)
+        )
+    return FLOORS[top], inner
 
 
-def test_only_synthesis_imports_cvxpy_and_nothing_in_the_controller_imports_numba():
-    for path in _package_files("controller"):
-        assert "numba" not in _imports(path), f"{path.relative_to(ROOT)} imports numba"
-        if "synthesis" in path.parts:
-            continue
-        assert "cvxpy" not in _imports(path), f"{path.relative_to(ROOT)} imports cvxpy"
+def _upward(graph: dict[str, set[str]]) -> list[str]:
+    return [
+        f"{a} imports {b}"
+        for a, targets in graph.items()
+        for b in targets
+        if _floor(b) > _floor(a)
+    ]
 
 
-def test_plant_emulator_imports_only_the_shared_controller_modules():
-    for path in _package_files("plant_emulator"):
-        assert "hil" not in _imports(path), f"{path.relative_to(ROOT)} imports hil"
-        for name in _modules(path):
-            if name.split(".")[0] != "controller":
-                continue
-            assert any(name == m or name.startswith(m + ".") for m in PLANT_MAY_IMPORT), (
-                f"{path.relative_to(ROOT)} imports {name}"
-            )
+def _circles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Strongly connected components of more than one module (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in graph.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                found.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return found
+
+
+def _third_party(path: Path) -> set[str]:
+    return {name.split(".")[0] for name in _imported_names(path)}
+
+
+def test_every_module_has_a_floor():
+    for module in MODULES:
+        _floor(module)
+
+
+def test_no_module_imports_a_floor_above_its_own():
+    assert _upward(_graph()) == []
+
+
+def test_the_controller_and_the_plant_never_import_each_other():
+    graph = _graph()
+    for a, targets in graph.items():
+        for b in targets:
+            pair = {a.split(".")[0], b.split(".")[0]}
+            assert pair != {"controller", "plant_emulator"}, f"{a} imports {b}"
+
+
+def test_no_import_closes_a_circle():
+    assert _circles(_graph()) == []
+
+
+def test_only_synthesis_imports_cvxpy_and_the_runtime_never_imports_numba():
+    for module, path in MODULES.items():
+        used = _third_party(path)
+        if module.split(".")[0] in ("rigkit", "controller"):
+            assert "numba" not in used, f"{module} imports numba"
+        if not module.startswith("hil.certify.synthesis"):
+            assert "cvxpy" not in used, f"{module} imports cvxpy"
 
 
 def test_model_laws_and_limiter_are_pure():
@@ -79,12 +175,20 @@ def test_model_laws_and_limiter_are_pure():
     ]
     assert len(pure) >= 6
     for path in pure:
-        assert not (_imports(path) & io), path.relative_to(ROOT)
+        assert not (_third_party(path) & io), path.relative_to(ROOT)
 
 
-def test_the_layering_rule_would_catch_a_violation(tmp_path):
-    """The checks above parse real imports: a module that breaks a rule is seen."""
-    bad = tmp_path / "bad.py"
-    bad.write_text("from controller.core import ControllerCore\nimport zenoh.ext\n")
-    assert _modules(bad) == {"controller.core", "zenoh.ext"}
-    assert not any("controller.core".startswith(m) for m in PLANT_MAY_IMPORT)
+def test_the_rules_would_catch_a_violation():
+    """The checks above see a real upward import, a circle and a peer import."""
+    graph = {
+        "rigkit.well": {"controller.core"},
+        "controller.core": {"rigkit.well", "plant_emulator.kernel"},
+        "plant_emulator.kernel": set(),
+        "hil.engines.simulate": {"hil.studies.compare"},
+        "hil.studies.compare": set(),
+    }
+    upward = _upward(graph)
+    assert "rigkit.well imports controller.core" in upward
+    assert "hil.engines.simulate imports hil.studies.compare" in upward
+    assert _circles(graph) == [["controller.core", "rigkit.well"]]
+    assert _ours("rigkit.well.Well") == "rigkit.well"

@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import threading
 
-from controller.process.lockstep import follow
-from controller.transport.channel import InMemoryChannel
-from controller.wire import ClockTick
+from rigkit.process.lockstep import follow
+from rigkit.transport.channel import InMemoryChannel
+from rigkit.wire import ClockTick
 
 PERIOD = 10_000_000
 

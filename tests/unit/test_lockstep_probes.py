@@ -10,14 +10,14 @@ from __future__ import annotations
 import threading
 import time
 
-from controller.settings import from_mapping
-from controller.telemetry import TraceSink
-from controller.transport.channel import InMemoryChannel
-from controller.transport.links import mwd_link
-from controller.well import default_well
-from controller.wire import ClockProbe, ClockReply, TopDriveCommand, WireError
 from plant_emulator.config import PlantConfig
 from plant_emulator.emulator import PlantEmulator
+from rigkit.settings import from_mapping
+from rigkit.telemetry import TraceSink
+from rigkit.transport.channel import InMemoryChannel
+from rigkit.transport.links import mwd_link
+from rigkit.well import default_well
+from rigkit.wire import ClockProbe, ClockReply, TopDriveCommand, WireError
 
 MS = 1_000_000
 LINK = mwd_link("zenoh")

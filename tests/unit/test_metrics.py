@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hil.studies.metrics import SETTLE_BAND, summarize, tracking
+from hil.evaluation.metrics import SETTLE_BAND, summarize, tracking
 
 
 def test_tracking_metrics_of_a_known_signal():
@@ -47,7 +47,7 @@ def test_the_window_takes_the_same_samples_on_any_time_base():
     rounding of each base puts on the window's edge."""
     import numpy as np
 
-    from hil.studies.metrics import summarize
+    from hil.evaluation.metrics import summarize
 
     k = np.arange(4509)
     rng = np.random.default_rng(0)
@@ -107,7 +107,7 @@ def test_an_explicit_window_takes_its_last_seconds():
 
 
 def test_run_metrics_is_summarize_and_tracking_over_the_same_window():
-    from hil.studies.metrics import run_metrics
+    from hil.evaluation.metrics import run_metrics
 
     t = np.round(np.arange(1001) * 0.01, 10)  # 10 s
     z = np.where(t < 1.0, 0.0, 5.0)
@@ -127,7 +127,7 @@ def test_run_metrics_is_summarize_and_tracking_over_the_same_window():
 
 
 def test_sensing_summary_reads_the_services_statistics():
-    from hil.studies.metrics import sensing_summary
+    from hil.evaluation.metrics import sensing_summary
 
     clock = {"replies": 3, "offset_estimate_s": 1.25, "method": "two_way"}
     got = sensing_summary({"sensing": "fused", "tool_clock": clock}, {"mwd_profile": "mud_pulse"})
@@ -146,7 +146,7 @@ def test_sensing_summary_reads_the_services_statistics():
 
 
 def test_the_window_edges():
-    from hil.studies.metrics import in_window, trailing_window
+    from hil.evaluation.metrics import in_window, trailing_window
 
     t = np.array([0.0, 1.0, 2.0, 4.0])
     assert trailing_window(t, None) == 2.0  # half of 4 s

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from controller.observer import SurfaceObserver
-from controller.well import default_well
 from plant_emulator.reference import simulate_distributed
 from plant_emulator.stepper import DrillstringStepper
+from rigkit.well import default_well
 
 WELL = default_well()
 C = WELL.constants()

@@ -26,8 +26,8 @@ from controller.laws.product import (
     proportional_gain,
     slip_speed,
 )
-from controller.settings import SettingsError
-from controller.well import Well, default_well, sliding_bit_torque
+from rigkit.settings import SettingsError
+from rigkit.well import Well, default_well, sliding_bit_torque
 
 DT = 0.005
 SETPOINT = 8.0

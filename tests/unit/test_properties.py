@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from controller.config import SafetySettings
 from controller.delay_line import EXTRAPOLATED, INTERPOLATED, MIN_FIT_SAMPLES, DelayLine
 from controller.safety import CommandLimiter, limit_command
-from controller.wire import (
+from rigkit.wire import (
     CAN_ID_BIT_SPEED,
     BitMeasurement,
     CanFrame,
@@ -37,7 +37,7 @@ i64 = st.integers(-(2**63), 2**63 - 1)
 u32 = st.integers(0, 2**32 - 1)
 u64 = st.integers(0, 2**64 - 1)
 DBC = cantools.database.load_string(
-    resources.files("controller").joinpath("mwd.dbc").read_text(), database_format="dbc"
+    resources.files("rigkit").joinpath("mwd.dbc").read_text(), database_format="dbc"
 )
 SPEED_SIGNAL = DBC.get_message_by_frame_id(CAN_ID_BIT_SPEED).get_signal_by_name("BitSpeed")
 TIMESTAMP_SIGNAL = DBC.get_message_by_frame_id(CAN_ID_BIT_SPEED).get_signal_by_name("TimestampUs")

@@ -26,7 +26,7 @@ from controller.safety import (
     SequenceCheck,
     StuckSignal,
 )
-from controller.wire import MWD_STATUS_OK, CommandSource
+from rigkit.wire import MWD_STATUS_OK, CommandSource
 
 S = 1_000_000_000  # ns
 MS = 1_000_000

@@ -7,10 +7,10 @@ from controller.clock_sync import ClockSyncSettings
 from controller.config import ControllerConfig, LoopSettings, MwdLinkSettings
 from controller.runtime import ControllerRuntime
 from controller.safety import RateLimit, SequenceCheck
-from controller.telemetry import TraceSink
-from controller.transport.channel import InMemoryChannel
-from controller.transport.links import mwd_link
-from controller.wire import BitMeasurement, encode_mwd_frames
+from rigkit.telemetry import TraceSink
+from rigkit.transport.channel import InMemoryChannel
+from rigkit.transport.links import mwd_link
+from rigkit.wire import BitMeasurement, encode_mwd_frames
 
 MS = 1_000_000
 

@@ -10,7 +10,7 @@ import pytest
 
 from controller.alarms import AlarmSettings
 from controller.status import StatusMonitor, StatusSettings, severity
-from hil.studies.metrics import summarize
+from hil.evaluation.metrics import summarize
 
 
 def test_severity_by_hand():

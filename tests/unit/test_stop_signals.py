@@ -10,7 +10,7 @@ import sys
 
 CHILD = r"""
 import os, signal, threading
-from controller.process.notify import install_stop_handlers
+from rigkit.process.notify import install_stop_handlers
 stop = threading.Event()
 install_stop_handlers(stop)
 assert callable(signal.getsignal(signal.SIGTERM)) and not stop.is_set()
@@ -33,7 +33,7 @@ def test_the_first_stop_signal_sets_stop_and_the_rest_are_ignored():
 
 WAITING_LOOP = r"""
 import os, signal, threading, time
-from controller.process.notify import install_stop_handlers
+from rigkit.process.notify import install_stop_handlers
 for trial in range(100):
     stop = threading.Event()
     install_stop_handlers(stop)
@@ -56,7 +56,7 @@ def test_a_stop_signal_met_inside_stop_wait_does_not_deadlock():
 def test_a_service_that_fails_still_ignores_late_stop_signals(tmp_path):
     child = r"""
 import os, signal, sys, threading
-from controller.process.entry import service_main
+from rigkit.process.entry import service_main
 from controller.config import ControllerConfig
 
 def run(config, stop):

@@ -8,14 +8,14 @@ import itertools
 import numpy as np
 import pytest
 
-from hil.studies import simulate as simulate_module
-from hil.studies import streamed as streamed_module
+from hil.engines import simulate as simulate_module
+from hil.engines import streamed as streamed_module
+from hil.engines.simulate import Case, simulate
+from hil.engines.streamed import streamed_run
+from hil.evaluation.metrics import run_metrics
+from hil.evaluation.running_metrics import RunningMetrics
 from hil.studies.compare import CASES
-from hil.studies.metrics import run_metrics
 from hil.studies.names import CASE_NAMES
-from hil.studies.running_metrics import RunningMetrics
-from hil.studies.simulate import Case, simulate
-from hil.studies.streamed import streamed_run
 from plant_emulator.top_drive import TopDriveSettings
 
 CASES_TO_RUN = [

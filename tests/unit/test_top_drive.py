@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controller.settings import SettingsError
-from controller.well import default_well
-from hil.studies.simulate import Case, simulate
+from hil.engines.simulate import Case, simulate
 from plant_emulator.friction import steady_bit_speed
 from plant_emulator.top_drive import TopDriveSettings
+from rigkit.settings import SettingsError
+from rigkit.well import default_well
 
 WELL = default_well()
 NORCE_DRIVE = TopDriveSettings(inertia_kg_m2=2900.0)

@@ -7,16 +7,16 @@ import uuid
 
 import pytest
 
-from controller.transport.can import CanChannel, CanSettings
-from controller.transport.channel import (
+from rigkit.transport.can import CanChannel, CanSettings
+from rigkit.transport.channel import (
     CountingChannel,
     InMemoryChannel,
     TransportConfigError,
     require_loopback_endpoint,
 )
-from controller.transport.faults import FaultInjector, FaultSettings
-from controller.transport.zenoh import ZenohSession, ZenohSettings
-from controller.wire import CanFrame
+from rigkit.transport.faults import FaultInjector, FaultSettings
+from rigkit.transport.zenoh import ZenohSession, ZenohSettings
+from rigkit.wire import CanFrame
 
 
 def test_in_memory_channel_is_fifo_and_refuses_sends_when_closed():

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from controller.well import WellError, load_well
 from hil.cli import main
+from rigkit.well import WellError, load_well
 
 
 def test_default_constants_match_the_paper(well):
@@ -33,7 +33,7 @@ def test_constants_cli_prints_json(capsys):
 
 
 def _default_text() -> str:
-    return resources.files("controller").joinpath("default_well.toml").read_text()
+    return resources.files("rigkit").joinpath("default_well.toml").read_text()
 
 
 def _write(tmp_path: Path, text: str) -> Path:
@@ -104,8 +104,8 @@ def test_the_open_loop_operating_point_by_hand():
     free (c_a Omega0 at or below W R mu_s) or a drive at rest or reversed: z* = 0."""
     import math
 
-    from controller.well import default_well
     from plant_emulator.friction import steady_bit_speed
+    from rigkit.well import default_well
 
     well = default_well()
     c_a = well.top_damping_n_m_s
@@ -137,7 +137,7 @@ def test_the_friction_of_another_well_by_hand():
     import dataclasses
     import math
 
-    from controller.well import default_well, sliding_bit_torque, sliding_friction_coefficient
+    from rigkit.well import default_well, sliding_bit_torque, sliding_friction_coefficient
 
     well = dataclasses.replace(default_well(), stribeck_velocity_rad_s=2.0, bit_radius_m=0.2)
     wr = well.weight_on_bit_n * 0.2

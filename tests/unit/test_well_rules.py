@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from scipy.linalg import eigh
 
-from controller.well import (
+from rigkit.well import (
     Well,
     WellError,
     default_well,
@@ -150,7 +150,7 @@ def _unvalidated(well: Well, **changes: float) -> Well:
 
 
 def test_every_refusal_of_a_file_names_the_file(tmp_path):
-    text = resources.files("controller").joinpath("default_well.toml").read_text()
+    text = resources.files("rigkit").joinpath("default_well.toml").read_text()
     for body, says in (
         (text + "\n[pump]\nrate = 1\n", "unknown section [pump]"),
         ("bit = 3\n" + text.replace("[bit]\n", "[bitx]\n"), "[bit] must be a table"),
@@ -165,7 +165,7 @@ def test_every_refusal_of_a_file_names_the_file(tmp_path):
 
 
 def test_the_default_well_names_itself_in_a_refusal(monkeypatch):
-    import controller.well as well_module
+    import rigkit.well as well_module
 
     original = well_module.well_from_mapping
     seen = []

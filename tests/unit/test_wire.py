@@ -7,8 +7,8 @@ import struct
 
 import pytest
 
-from controller import wire
-from controller.wire import (
+from rigkit import wire
+from rigkit.wire import (
     BitMeasurement,
     CanFrame,
     ClockTick,

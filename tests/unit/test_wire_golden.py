@@ -9,7 +9,7 @@ import struct
 
 import pytest
 
-from controller.wire import (
+from rigkit.wire import (
     CAN_ID_BIT_SPEED,
     CAN_ID_LOADS,
     BitMeasurement,
@@ -113,7 +113,7 @@ def test_command_sources_are_the_documented_numbers():
 
 
 def test_the_key_expressions_are_the_documented_ones():
-    from controller import wire
+    from rigkit import wire
 
     assert (wire.KEY_MWD, wire.KEY_SURFACE, wire.KEY_COMMAND) == (
         "stickslip/mwd/bit",
@@ -138,7 +138,7 @@ CLOCK_FRAME = bytes([0x40, 0x4B, 0x4C, 0x00, 0x2C, 0x00, 0x00, 0x00])
 
 @pytest.mark.parametrize(("controller", "frame_id"), [(True, 259), (False, 260)])
 def test_clock_frames_are_the_dbc_bytes_both_ways(controller, frame_id):
-    from controller.wire import DecodedClock, encode_clock_frame
+    from rigkit.wire import DecodedClock, encode_clock_frame
 
     frame = encode_clock_frame(5_000_000_999, 300, controller)  # sub-us dropped, not rounded
     assert (frame.arbitration_id, bytes(frame.data)) == (frame_id, CLOCK_FRAME)
@@ -155,7 +155,7 @@ def test_sample_times_drop_sub_microseconds_rather_than_round_them():
 
 
 def test_unwrapping_picks_the_nearest_of_three_wraps_in_whole_nanoseconds():
-    from controller.wire import unwrap_timestamp_us
+    from rigkit.wire import unwrap_timestamp_us
 
     wrap_us = 1 << 32
     reference = 5 * wrap_us * 1000 + 123_456_789  # not a whole microsecond

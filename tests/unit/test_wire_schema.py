@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from controller.wire import (
+from rigkit.wire import (
     BitMeasurement,
     ClockProbe,
     ClockReply,
@@ -17,7 +17,7 @@ from controller.wire import (
     TopDriveCommand,
     TopDriveLease,
 )
-from controller.wire_schema import published, wire_schema
+from rigkit.wire_schema import published, wire_schema
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "wire.md"
 
@@ -30,7 +30,7 @@ def _outside_decode():
     """The docs' client: its ``decode`` and the schema lookup, without the Zenoh part."""
     block = re.search(r"```python\n(.*?)```", DOC.read_text(), re.S).group(1)
     code = block.split("conf = zenoh.Config")[0].replace("import json, struct, zenoh", "")
-    code = code.replace('json.load(open("controller/wire_schema.json"))', "schema_file")
+    code = code.replace('json.load(open("rigkit/wire_schema.json"))', "schema_file")
     import struct
 
     space = {"struct": struct, "schema_file": published()}

@@ -1,0 +1,38 @@
+"""The commands of ``stickslip``, one module each, in the order ``--help`` lists them.
+
+Registering a command is one line here: the module's :class:`~hil.cli.registry.Command`
+in :data:`REGISTERED`.
+"""
+
+from __future__ import annotations
+
+from hil.cli.commands import (
+    certificates,
+    compare,
+    constants,
+    demo,
+    figures,
+    hil_runs,
+    review,
+    simulate,
+    studies,
+    sweep,
+)
+from hil.cli.registry import Command
+
+REGISTERED: tuple[Command, ...] = (
+    constants.COMMAND,
+    simulate.COMMAND,
+    sweep.COMMAND,
+    certificates.VERIFY,
+    certificates.SYNTHESIZE,
+    certificates.ENVELOPE,
+    certificates.ANALYZE,
+    hil_runs.COMMAND,
+    review.COMMAND,
+    demo.COMMAND,
+    compare.COMMAND,
+    studies.MAP,
+    studies.MONTECARLO,
+    figures.COMMAND,
+)

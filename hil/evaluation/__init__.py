@@ -1,0 +1,1 @@
+"""How a run is judged: its signals, the metrics of a window, running metrics and segments."""

@@ -1,0 +1,60 @@
+"""A scripted run cut at its operator actions: one segment per interval between actions,
+with the metrics of :mod:`hil.evaluation.metrics` over its last half (against the request in
+force) and ``max_command_step``, the largest change of the top-drive command between two
+control periods within it (the step at its opening action included)."""
+
+from __future__ import annotations
+
+import itertools
+from typing import Any
+
+import numpy as np
+
+from controller.operator import OperatorAction
+from hil.evaluation.metrics import run_metrics
+
+
+def segments(
+    t: np.ndarray,
+    bit_speed: np.ndarray,
+    axial_y: np.ndarray,
+    surface_torque: np.ndarray,
+    command_t: np.ndarray,
+    command: np.ndarray,
+    script: list[OperatorAction],
+    setpoint: float,
+) -> list[dict[str, Any]]:
+    """The segments of a run whose plant signals are (t, ...) and whose published commands
+    are (command_t, command), for the operator ``script`` from the initial ``setpoint``."""
+    end = float(t[-1])
+    edges = [0.0, *(a.at_s for a in script if 0.0 < a.at_s < end), end]
+    out = []
+    engaged = True
+    for k, (start, stop) in enumerate(itertools.pairwise(edges)):
+        for action in script:
+            if abs(action.at_s - start) < 1e-9 or (k == 0 and action.at_s <= 0.0):
+                if action.setpoint is not None:
+                    setpoint = action.setpoint
+                if action.engage is not None:
+                    engaged = action.engage
+        keep = (t >= start - 1e-9) & (t <= stop + 1e-9)
+        if np.count_nonzero(keep) < 2:
+            continue
+        row: dict[str, Any] = {
+            "start_s": start,
+            "end_s": stop,
+            "setpoint": setpoint,
+            "engaged": engaged,
+        }
+        row.update(
+            run_metrics(t[keep], bit_speed[keep], axial_y[keep], surface_torque[keep], setpoint)
+        )
+        inside = np.flatnonzero((command_t >= start - 1e-9) & (command_t <= stop + 1e-9))
+        if inside.size:
+            first = max(int(inside[0]) - 1, 0)  # the step into the segment counts too
+            steps = np.abs(np.diff(command[first : int(inside[-1]) + 1]))
+            row["max_command_step"] = float(steps.max()) if steps.size else 0.0
+        else:
+            row["max_command_step"] = None
+        out.append(row)
+    return out

@@ -1,0 +1,1 @@
+"""Plots of runs and of stick-slip maps (matplotlib, Agg)."""

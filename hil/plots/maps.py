@@ -1,0 +1,75 @@
+"""Heat maps of a stick-slip map: stick fraction, SSI and bit-speed error over its first two
+axes (the worst value over any further axis), in the user's units."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hil.units import SI, Units
+
+PANELS = (
+    ("stick_fraction", "stick fraction (share of the window stuck)", "magma_r", (0.0, 1.0)),
+    ("ssi", "stick-slip severity (max - min) / (2 mean)", "viridis", (0.0, None)),
+    ("bit_speed_error", "|bit-speed error| (fraction of the request)", "cividis", (0.0, None)),
+)
+AXIS_QUANTITY = {"omega0": "speed", "wob": "force", "weight_on_bit_n": "force"}
+
+
+def _axis_values(name: str, values: list[float], units: Units) -> tuple[np.ndarray, str]:
+    quantity = AXIS_QUANTITY.get(name)
+    if quantity is None:
+        return np.asarray(values), name
+    shown = np.array([units.show(quantity, v) for v in values])
+    return shown, f"{name} [{units.label(quantity)}]"
+
+
+def _grid(document: dict[str, Any], metric: str) -> np.ndarray:
+    """The metric over the first two axes; the worst (largest) over the others.  A stalled
+    bit has no SSI: it counts as the worst, 1."""
+    axes = list(document["axes"])
+    shape = tuple(len(document["axes"][a]) for a in axes[:2])
+    grid = np.full(shape if len(shape) == 2 else (shape[0], 1), np.nan)
+    index = [{v: i for i, v in enumerate(document["axes"][a])} for a in axes[:2]]
+    for cell in document["cells"]:
+        value = cell.get(metric)
+        value = 1.0 if value is None else abs(float(value))
+        i = index[0][cell[axes[0]]]
+        j = index[1][cell[axes[1]]] if len(axes) > 1 else 0
+        grid[i, j] = value if np.isnan(grid[i, j]) else max(grid[i, j], value)
+    return grid
+
+
+def plot_map(document: dict[str, Any], folder: Path, units: Units = SI) -> list[str]:
+    """One PNG per metric in ``folder``; returns their paths."""
+    import matplotlib.pyplot as plt
+
+    from hil.plots.runs import save_figure
+
+    axes = list(document["axes"])
+    x, x_label = _axis_values(axes[0], document["axes"][axes[0]], units)
+    if len(axes) > 1:
+        y, y_label = _axis_values(axes[1], document["axes"][axes[1]], units)
+    else:
+        y, y_label = np.array([0.0]), ""
+    rest = axes[2:]
+    written = []
+    for metric, title, cmap, (low, high) in PANELS:
+        grid = _grid(document, metric)
+        fig, ax = plt.subplots(figsize=(7.5, 5.5))
+        mesh = ax.pcolormesh(
+            x, y, grid.T, shading="nearest", cmap=cmap, vmin=low, vmax=high, rasterized=True
+        )
+        bar = fig.colorbar(mesh, ax=ax)
+        bar.set_label(metric)
+        ax.set_xlabel(x_label)
+        ax.set_ylabel(y_label)
+        ax.ticklabel_format(useOffset=False, style="plain", axis="both")
+        note = f"; worst over {', '.join(rest)}" if rest else ""
+        ax.set_title(f"{document['controller']}: {title}{note}", fontsize=10)
+        path = folder / f"map_{metric}.png"
+        save_figure(fig, path)
+        written.append(str(path))
+    return written

@@ -1,0 +1,1 @@
+"""Scenarios: one typed description of a run, and the built-in library."""

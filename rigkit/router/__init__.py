@@ -1,0 +1,1 @@
+"""``stickslip-router``: the rig's Zenoh router, and the roles it enforces."""

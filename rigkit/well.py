@@ -1,0 +1,305 @@
+"""Well description: the drillstring's physical parameters and the constants derived from them.
+
+A well is read from TOML (``tomllib``); the embedded default is the paper's parameter
+table (Saldivar et al., sec. 5).  Precedence: an explicit file replaces the default
+whole; there is no merging, so a file must give every key.  Values are validated at
+load time and an error names the offending field as ``section.key``.
+
+The derived constants are those of the neutral-type equation (3) and its shifted
+form (7)::
+
+    Psi = sqrt(I G J) / I_B,     Upsilon = (c_a - sqrt(I G J)) / (c_a + sqrt(I G J)),
+    Pi = 2 Psi c_a / (c_a + sqrt(I G J)),   tau = sqrt(I / (G J)) L,
+    a0 = -Psi - c_b / I_B,   a1 = Upsilon c_b / I_B - Upsilon Psi,   d = -Upsilon,   b = Pi.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import tomllib
+from dataclasses import asdict, dataclass, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+DEFAULT_WELL_RESOURCE = "default_well.toml"
+
+
+class WellError(ValueError):
+    """A well description is missing a field or holds an unphysical value."""
+
+
+@dataclass(frozen=True)
+class Well:
+    """Physical parameters of a vertical well (paper, sec. 2 and the table of sec. 5)."""
+
+    length_m: float
+    inertia_per_length_kg_m: float
+    polar_moment_m4: float
+    shear_modulus_pa: float
+    top_damping_n_m_s: float
+    bha_inertia_kg_m2: float
+    bit_radius_m: float
+    weight_on_bit_n: float
+    bit_viscous_damping_n_m_s: float
+    mu_static: float
+    mu_coulomb: float
+    stribeck_decay: float
+    stribeck_velocity_rad_s: float
+    axial_mass_kg: float
+    axial_damping_kg_s: float
+    axial_stiffness_kg_s2: float
+    bit_geometry_per_m: float
+    rate_of_penetration_m_s: float
+
+    def constants(self) -> DerivedConstants:
+        """Constants of equations (3) and (7) for this well."""
+        return DerivedConstants.from_well(self)
+
+    def with_changes(self, **changes: float) -> Well:
+        """A copy with some parameters replaced, validated like a loaded well."""
+        values = asdict(self)
+        values.update(changes)
+        well = Well(**values)
+        validate_well(well)
+        return well
+
+
+# (section, key in TOML) -> dataclass field
+_TOML_LAYOUT: dict[tuple[str, str], str] = {
+    ("string", "length_m"): "length_m",
+    ("string", "inertia_per_length_kg_m"): "inertia_per_length_kg_m",
+    ("string", "polar_moment_m4"): "polar_moment_m4",
+    ("string", "shear_modulus_pa"): "shear_modulus_pa",
+    ("string", "top_damping_n_m_s"): "top_damping_n_m_s",
+    ("bha", "inertia_kg_m2"): "bha_inertia_kg_m2",
+    ("bit", "radius_m"): "bit_radius_m",
+    ("bit", "weight_on_bit_n"): "weight_on_bit_n",
+    ("bit", "viscous_damping_n_m_s"): "bit_viscous_damping_n_m_s",
+    ("bit", "mu_static"): "mu_static",
+    ("bit", "mu_coulomb"): "mu_coulomb",
+    ("bit", "stribeck_decay"): "stribeck_decay",
+    ("bit", "stribeck_velocity_rad_s"): "stribeck_velocity_rad_s",
+    ("axial", "mass_kg"): "axial_mass_kg",
+    ("axial", "damping_kg_s"): "axial_damping_kg_s",
+    ("axial", "stiffness_kg_s2"): "axial_stiffness_kg_s2",
+    ("axial", "bit_geometry_per_m"): "bit_geometry_per_m",
+    ("axial", "rate_of_penetration_m_s"): "rate_of_penetration_m_s",
+}
+_TOML_NAME = {field: f"{section}.{key}" for (section, key), field in _TOML_LAYOUT.items()}
+
+# physical ranges, wide around any real well (the table's values sit well inside)
+_RANGES: dict[str, tuple[float, float]] = {
+    "length_m": (10.0, 15_000.0),  # the deepest wells are about 12 km
+    "inertia_per_length_kg_m": (1e-4, 10.0),
+    "polar_moment_m4": (1e-8, 1e-2),
+    "shear_modulus_pa": (1e9, 1e12),
+    "top_damping_n_m_s": (1e-3, 1e7),
+    "bha_inertia_kg_m2": (1e-2, 1e5),
+    "bit_radius_m": (0.01, 1.0),
+    "weight_on_bit_n": (1.0, 5e6),
+    "bit_viscous_damping_n_m_s": (0.0, 1e6),
+    "stribeck_velocity_rad_s": (1e-3, 100.0),
+    "axial_mass_kg": (1.0, 1e7),
+    "axial_damping_kg_s": (1e-3, 1e9),
+    "axial_stiffness_kg_s2": (1.0, 1e11),
+    "bit_geometry_per_m": (0.0, 1e5),
+    "rate_of_penetration_m_s": (0.0, 1.0),
+}
+TAU_RANGE_S = (1e-3, 60.0)  # the wave's travel time: the grid step and the history size
+
+_NON_NEGATIVE = {"bit_viscous_damping_n_m_s", "rate_of_penetration_m_s", "bit_geometry_per_m"}
+_OPEN_UNIT_INTERVAL = {"mu_static", "mu_coulomb", "stribeck_decay"}
+
+
+def validate_well(well: Well) -> None:
+    """Raise :class:`WellError` naming the first field that is not physical."""
+    for f in fields(well):
+        value = getattr(well, f.name)
+        name = _TOML_NAME[f.name]
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise WellError(f"{name}: expected a number, got {value!r}")
+        if not math.isfinite(value):
+            raise WellError(f"{name}: must be finite, got {value!r}")
+        if f.name in _OPEN_UNIT_INTERVAL:
+            if not 0.0 < value < 1.0:
+                raise WellError(f"{name}: must lie in (0, 1), got {value!r}")
+        elif f.name in _NON_NEGATIVE:
+            if value < 0.0:
+                raise WellError(f"{name}: must be >= 0, got {value!r}")
+        elif value <= 0.0:
+            raise WellError(f"{name}: must be > 0, got {value!r}")
+        if f.name in _RANGES:
+            lo, hi = _RANGES[f.name]
+            if not lo <= value <= hi:
+                raise WellError(f"{name}: must lie in [{lo:g}, {hi:g}], got {value!r}")
+    if well.mu_coulomb > well.mu_static:
+        raise WellError(
+            f"bit.mu_coulomb: Coulomb friction {well.mu_coulomb} exceeds static friction "
+            f"{well.mu_static} (eq. (5) needs mu_cb <= mu_sb)"
+        )
+    constants = DerivedConstants.from_well(well)
+    if not TAU_RANGE_S[0] <= constants.tau <= TAU_RANGE_S[1]:
+        raise WellError(
+            f"string.length_m: the torsional travel time tau = {constants.tau:.4g} s must lie "
+            f"in [{TAU_RANGE_S[0]:g}, {TAU_RANGE_S[1]:g}] s"
+        )
+    upsilon = constants.upsilon
+    if not abs(upsilon) < 1.0:
+        raise WellError(
+            f"string.top_damping_n_m_s: |Upsilon| = {abs(upsilon):.6g} >= 1, the difference "
+            "operator of (3) is not stable"
+        )
+
+
+def well_from_mapping(data: dict[str, Any], source: str = "<mapping>") -> Well:
+    """Build and validate a well from parsed TOML sections."""
+    known_sections = {section for section, _ in _TOML_LAYOUT}
+    for section, body in data.items():
+        if section not in known_sections:
+            raise WellError(f"{source}: unknown section [{section}]")
+        if not isinstance(body, dict):
+            raise WellError(f"{source}: [{section}] must be a table")
+        for key in body:
+            if (section, key) not in _TOML_LAYOUT:
+                raise WellError(f"{source}: unknown field {section}.{key}")
+    values: dict[str, Any] = {}
+    for (section, key), field_name in _TOML_LAYOUT.items():
+        try:
+            values[field_name] = data[section][key]
+        except KeyError:
+            raise WellError(f"{source}: missing field {section}.{key}") from None
+    well = Well(**values)
+    try:
+        validate_well(well)
+    except WellError as exc:
+        raise WellError(f"{source}: {exc}") from None
+    return well
+
+
+def load_well(path: str | Path | None = None) -> Well:
+    """Load a well from a TOML file, or the paper's default well when ``path`` is None."""
+    if path is None:
+        text = resources.files("rigkit").joinpath(DEFAULT_WELL_RESOURCE).read_text()
+        source = "default well"
+    else:
+        try:
+            text = Path(path).read_text()
+        except OSError as exc:
+            raise WellError(f"{path}: cannot read well file: {exc.strerror}") from None
+        source = str(path)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise WellError(f"{source}: not valid TOML: {exc}") from None
+    return well_from_mapping(data, source)
+
+
+def sliding_friction_coefficient(well: Well, z: np.ndarray | float) -> np.ndarray:
+    """mu_b(z) of (5)."""
+    speed = np.abs(np.asarray(z, dtype=float))
+    decay = np.exp(-well.stribeck_decay * speed / well.stribeck_velocity_rad_s)
+    return well.mu_coulomb + (well.mu_static - well.mu_coulomb) * decay
+
+
+def sliding_bit_torque(well: Well, z: np.ndarray | float) -> np.ndarray:
+    """T(z) of (4) for a sliding bit (sign(0) = 0)."""
+    z_arr = np.asarray(z, dtype=float)
+    dry = well.weight_on_bit_n * well.bit_radius_m * sliding_friction_coefficient(well, z_arr)
+    return well.bit_viscous_damping_n_m_s * z_arr + dry * np.sign(z_arr)
+
+
+@functools.cache
+def default_well() -> Well:
+    """The paper's parameter table."""
+    return load_well(None)
+
+
+def first_torsional_mode(well: Well) -> float:
+    """The first torsional mode [rad/s] of the string with the top held and the BHA free.
+
+    The string (delay tau, impedance zeta) with the lumped BHA inertia I_B at the bit has
+    its lowest natural frequency at the first root of tan(w tau) = Psi / w, Psi = zeta / I_B
+    (the top clamped: the velocity source of (6)).  On the paper's well it is 2.504 rad/s
+    (0.398 Hz), well below 1/(4 tau) because I_B is comparable to the string's I L.
+    """
+    c = well.constants()
+    lo, hi = 1e-9, 0.5 * math.pi / c.tau * (1.0 - 1e-12)
+    for _ in range(200):  # tan(w tau) - Psi / w rises from -inf to +inf on (0, pi / 2 tau)
+        mid = 0.5 * (lo + hi)
+        if math.tan(mid * c.tau) - c.psi / mid > 0.0:
+            hi = mid
+        else:
+            lo = mid
+    return 0.5 * (lo + hi)
+
+
+@dataclass(frozen=True)
+class DerivedConstants:
+    """Constants of the neutral-type model (3) and its shifted form (7).
+
+    ``impedance`` is sqrt(I G J), the torsional characteristic impedance of the string;
+    ``top_transmission`` is c_a / (c_a + sqrt(I G J)), the share of the top-drive speed
+    launched into the downgoing wave; ``static_torque`` and ``coulomb_torque`` are
+    W_ob R_b mu_sb and W_ob R_b mu_cb.
+    """
+
+    impedance: float
+    psi: float
+    upsilon: float
+    pi: float
+    tau: float
+    a0: float
+    a1: float
+    d: float
+    b: float
+    top_transmission: float
+    static_torque: float
+    coulomb_torque: float
+
+    @classmethod
+    def from_well(cls, well: Well) -> DerivedConstants:
+        gj = well.shear_modulus_pa * well.polar_moment_m4
+        impedance = math.sqrt(well.inertia_per_length_kg_m * gj)
+        c_a = well.top_damping_n_m_s
+        psi = impedance / well.bha_inertia_kg_m2
+        upsilon = (c_a - impedance) / (c_a + impedance)
+        pi = 2.0 * psi * c_a / (c_a + impedance)
+        tau = math.sqrt(well.inertia_per_length_kg_m / gj) * well.length_m
+        c_b_over_ib = well.bit_viscous_damping_n_m_s / well.bha_inertia_kg_m2
+        wr = well.weight_on_bit_n * well.bit_radius_m
+        return cls(
+            impedance=impedance,
+            psi=psi,
+            upsilon=upsilon,
+            pi=pi,
+            tau=tau,
+            a0=-psi - c_b_over_ib,
+            a1=upsilon * c_b_over_ib - upsilon * psi,
+            d=-upsilon,
+            b=pi,
+            top_transmission=c_a / (c_a + impedance),
+            static_torque=wr * well.mu_static,
+            coulomb_torque=wr * well.mu_coulomb,
+        )
+
+    UNITS: ClassVar[dict[str, str]] = {
+        "impedance": "N m s",
+        "psi": "1/s",
+        "upsilon": "-",
+        "pi": "1/s",
+        "tau": "s",
+        "a0": "1/s",
+        "a1": "1/s",
+        "d": "-",
+        "b": "1/s",
+        "top_transmission": "-",
+        "static_torque": "N m",
+        "coulomb_torque": "N m",
+    }
+
+    def as_dict(self) -> dict[str, float]:
+        return asdict(self)
