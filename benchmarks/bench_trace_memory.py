@@ -37,16 +37,13 @@ def rss_mib() -> float:
 
 def drive(variant: str, minutes: float, sample_minutes: float, rrd_path: str) -> None:
     """One variant in this process: prints a JSON list of (virtual minute, RSS MiB)."""
-    from controller.config import (
-        ControllerConfig,
-        LawSettings,
-        LoopSettings,
-        MwdLinkSettings,
-        TraceSettings,
-    )
+    from controller.config import ControllerConfig
+    from controller.laws.settings import LawSettings
     from controller.runtime import ControllerRuntime
-    from rigkit.telemetry import TraceSink
+    from controller.service_settings import LoopSettings
+    from rigkit.telemetry import TraceSettings, TraceSink
     from rigkit.transport.channel import InMemoryChannel
+    from rigkit.transport.links import MwdLinkSettings
     from rigkit.wire import BitMeasurement
 
     config = ControllerConfig(

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from rigkit.settings import require_in
+from rigkit.settings import Settings, setting
 
 RAISED = "alarm raised: "  # the event's prefix; the alarm's name follows
 
@@ -42,17 +42,21 @@ CONDITIONS: dict[str, tuple[int, str]] = {
 
 
 @dataclass(frozen=True)
-class AlarmSettings:
-    ssi_high: float = 0.5  # stick-slip severity that raises stick_slip
-    stick_fraction_high: float = 0.01  # stuck share of the window that raises stick_slip
-    on_delay_s: float = 1.0  # a condition must hold this long to raise its alarm
-    off_delay_s: float = 3.0  # and be gone this long to clear it
+class AlarmSettings(Settings):
+    SECTION = "alarms"
 
-    def __post_init__(self) -> None:
-        require_in("alarms.ssi_high", self.ssi_high, 0.0, 10.0, True)
-        require_in("alarms.stick_fraction_high", self.stick_fraction_high, 0.0, 1.0, True)
-        require_in("alarms.on_delay_s", self.on_delay_s, 0.0, 600.0)
-        require_in("alarms.off_delay_s", self.off_delay_s, 0.0, 600.0)
+    ssi_high: float = setting(
+        0.5, gt=0.0, le=10.0, help="stick-slip severity that raises stick_slip"
+    )
+    stick_fraction_high: float = setting(
+        0.01, gt=0.0, le=1.0, help="stuck share of the window that raises stick_slip"
+    )
+    on_delay_s: float = setting(
+        1.0, unit="s", ge=0.0, le=600.0, help="a condition must hold this long to raise its alarm"
+    )
+    off_delay_s: float = setting(
+        3.0, unit="s", ge=0.0, le=600.0, help="and be gone this long to clear it"
+    )
 
 
 @dataclass

@@ -35,7 +35,7 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
-from rigkit.settings import require, require_in
+from rigkit.settings import Settings, setting
 from rigkit.wire import ClockProbe
 
 METHODS = ("two_way", "one_way", "none")
@@ -50,29 +50,38 @@ MAX_ONE_WAY_NS = 1_800_000_000_000  # half an hour: the CAN stamps' unwrap range
 
 
 @dataclass(frozen=True)
-class ClockSyncSettings:
+class ClockSyncSettings(Settings):
     """The controller's ``[clock]`` table."""
 
-    method: str = "two_way"
-    probe_interval_s: float = 1.0
-    window: int = 120
-    rtt_slack_s: float = 0.003
-    tolerance_s: float = 0.002
-    step_s: float = 0.05
-    one_way_after_s: float = 3.0
-    link_latency_s: float = 0.02  # one_way: the link's assumed minimum latency
-    max_pending: int = 20_000
+    SECTION = "clock"
 
-    def __post_init__(self) -> None:
-        require(self.method in METHODS, f"clock.method: one of {METHODS}, got {self.method!r}")
-        require_in("clock.probe_interval_s", self.probe_interval_s, 0.01, 60.0)
-        require_in("clock.window", float(self.window), 3.0, 1000.0)
-        require_in("clock.rtt_slack_s", self.rtt_slack_s, 0.0, 10.0)
-        require_in("clock.tolerance_s", self.tolerance_s, 0.0, 1.0, lo_open=True)
-        require_in("clock.step_s", self.step_s, 0.0, 3600.0, lo_open=True)
-        require_in("clock.one_way_after_s", self.one_way_after_s, 0.0, 3600.0, lo_open=True)
-        require_in("clock.link_latency_s", self.link_latency_s, 0.0, 60.0)
-        require_in("clock.max_pending", float(self.max_pending), 1.0, 1e7)
+    method: str = setting(
+        "two_way",
+        choices=METHODS,
+        help="two_way (probes and replies), one_way (a link that cannot answer), none",
+    )
+    probe_interval_s: float = setting(
+        1.0, unit="s", ge=0.01, le=60.0, help="a probe this often once the clock is known"
+    )
+    window: int = setting(120, ge=3, le=1000, help="exchanges the offset and drift are fitted on")
+    rtt_slack_s: float = setting(
+        0.003, unit="s", ge=0.0, le=10.0, help="a reply this much slower than the quickest: queued"
+    )
+    tolerance_s: float = setting(
+        0.002, unit="s", gt=0.0, le=1.0, help="the fit's scatter below which it is reliable"
+    )
+    step_s: float = setting(
+        0.05, unit="s", gt=0.0, le=3600.0, help="a larger jump, confirmed, is a step"
+    )
+    one_way_after_s: float = setting(
+        3.0, unit="s", gt=0.0, le=3600.0, help="no reply this long: the one-way estimate"
+    )
+    link_latency_s: float = setting(
+        0.02, unit="s", ge=0.0, le=60.0, help="one_way: the link's assumed minimum latency"
+    )
+    max_pending: int = setting(
+        20_000, ge=1, le=10_000_000, help="samples held while the clock is not yet known"
+    )
 
 
 def _line(pts: list[Exchange]) -> tuple[float, float, int, list[float]]:

@@ -22,9 +22,9 @@ import math
 from collections import deque
 from dataclasses import dataclass, field, replace
 
-from controller.config import LawSettings, SafetySettings
 from controller.delay_line import INTERPOLATED, LATE, UNAVAILABLE, DelayedValue, DelayLine
 from controller.laws import LawInputs
+from controller.laws.settings import LawSettings
 from controller.observer import SurfaceObserver
 from controller.operator import OperatorAction, OperatorSettings, refusal
 from controller.safety import (
@@ -39,6 +39,7 @@ from controller.safety import (
     FallbackPolicy,
     JumpFlood,
     MeasurementGate,
+    SafetySettings,
     StuckSignal,
 )
 from rigkit.process.stats import LATENCY_HISTOGRAM, DurationHistogram
@@ -402,7 +403,7 @@ class ControllerCore:
             if action.law == self.settings.mode:
                 return [f"operator: law {action.law} already in use"]
             setpoint = self.setpoint
-            self.settings = dataclasses.replace(self.settings, mode=action.law, tuning=None)
+            self.settings = dataclasses.replace(self.settings, mode=action.law)
             self.law = self.settings.build(self.safety, self.well)
             self.law.retarget(setpoint)
             self.law.hold(self.limiter.command)

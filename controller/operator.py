@@ -21,29 +21,32 @@ import math
 import threading
 import time
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from controller.laws import LAWS
-from rigkit.settings import MAX_DURATION_S, MAX_SPEED_RAD_S, require, require_in
+from rigkit.settings import MAX_DURATION_S, MAX_SPEED_RAD_S, Settings, require, setting
 
 STATES = ("standby", "engaging", "active", "fallback", "fault")
 
 
 @dataclass(frozen=True)
-class OperatorAction:
+class OperatorAction(Settings):
     """One operator action at ``at_s`` [s from the run's start]: a new requested bit speed
     [rad/s], engage (True) or hand back (False), another law, or the acknowledgement of
     an alarm (its name, or ``all``)."""
 
-    at_s: float = 0.0
-    setpoint: float | None = None
-    engage: bool | None = None
-    law: str | None = None
-    acknowledge: str | None = None
+    SECTION = "operator"
 
-    def __post_init__(self) -> None:
-        require_in("operator.at_s", self.at_s, 0.0, MAX_DURATION_S)
+    at_s: float = setting(
+        0.0, unit="s", ge=0.0, le=MAX_DURATION_S, help="when, from the run's start"
+    )
+    setpoint: float | None = setting(None, unit="rad/s", help="a new requested bit speed")
+    engage: bool | None = setting(None, help="engage (true) or hand back (false)")
+    law: str | None = setting(None, help="switch to this law")
+    acknowledge: str | None = setting(None, help="acknowledge this alarm, or all")
+
+    def validate(self) -> None:
         given = [k for k in ACTION_KEYS if getattr(self, k) is not None]
         require(
             len(given) == 1,
@@ -79,21 +82,28 @@ _KIND_NAMES = {"setpoint": "number", "engage": "boolean", "law": "string", "ackn
 
 
 @dataclass(frozen=True)
-class OperatorSettings:
-    setpoint_rate_rad_s2: float = 0.5  # the requested bit speed moves at most this fast
-    min_setpoint_rad_s: float = 0.5
-    max_setpoint_rad_s: float = 100.0
-    laws: list[str] = field(default_factory=list)  # laws the operator may switch to
-    script: list[OperatorAction] = field(default_factory=list)  # [[operator]] of a scenario
+class OperatorSettings(Settings):
+    SECTION = "operator"
 
-    def __post_init__(self) -> None:
-        require_in("operator.setpoint_rate_rad_s2", self.setpoint_rate_rad_s2, 0.0, 100.0, True)
-        require_in("operator.min_setpoint_rad_s", self.min_setpoint_rad_s, 0.0, MAX_SPEED_RAD_S)
-        require_in(
-            "operator.max_setpoint_rad_s",
-            self.max_setpoint_rad_s,
-            self.min_setpoint_rad_s,
-            MAX_SPEED_RAD_S,
+    setpoint_rate_rad_s2: float = setting(
+        0.5, unit="rad/s^2", gt=0.0, le=100.0, help="the request moves at most this fast"
+    )
+    min_setpoint_rad_s: float = setting(
+        0.5, unit="rad/s", ge=0.0, le=MAX_SPEED_RAD_S, help="the lowest request a driller may make"
+    )
+    max_setpoint_rad_s: float = setting(
+        100.0, unit="rad/s", ge=0.0, le=MAX_SPEED_RAD_S, help="and the highest"
+    )
+    laws: list[str] = setting(help="laws the operator may switch to", factory=list)
+    script: list[OperatorAction] = setting(
+        help="timed actions ([[operator]] tables of a scenario)", factory=list
+    )
+
+    def validate(self) -> None:
+        require(
+            self.max_setpoint_rad_s >= self.min_setpoint_rad_s,
+            f"operator.max_setpoint_rad_s: must lie in [min_setpoint_rad_s = "
+            f"{self.min_setpoint_rad_s:g}, {MAX_SPEED_RAD_S:g}], got {self.max_setpoint_rad_s!r}",
         )
         for name in self.laws:
             require(name in LAWS, f"operator.laws: unknown law {name!r}; known: {sorted(LAWS)}")

@@ -23,17 +23,15 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import statistics
 from collections import deque
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 from controller.delay_line import EXTRAPOLATED, GAP, INTERPOLATED, DelayedValue
+from rigkit.settings import MAX_ACCELERATION, MAX_SPEED_RAD_S, Settings, require, setting
 from rigkit.wire import MWD_STATUS_OK, CommandSource
-
-if TYPE_CHECKING:  # the compiled study loop imports limit_command without the configs
-    from controller.config import SafetySettings
 
 SURFACE_SILENT = "surface_silent"  # a law that reads the surface signals has none fresh
 IMPLAUSIBLE = "implausible"  # the surface observer gives a bit speed outside the range
@@ -55,6 +53,95 @@ REJECT_REASONS = (
     "implausible_jump",  # a change of bit speed no bit can make in the time between
 )
 JUMP_MARGIN_RAD_S = 0.5  # noise and quantisation allowed on top of the acceleration bound
+MIN_DRIVE_RATING_RAD_S = 1.0  # no top drive is rated below 10 rpm
+
+
+@dataclass(frozen=True)
+class SafetySettings(Settings):
+    """The ``[safety]`` table: the command's range and acceleration, the measurement gate's
+    bounds and the fallback."""
+
+    SECTION = "safety"
+
+    min_speed: float = setting(
+        0.0, unit="rad/s", ge=0.0, le=MAX_SPEED_RAD_S, help="lowest command (<= the rating)"
+    )
+    max_speed: float = setting(
+        120.0, unit="rad/s", gt=0.0, le=MAX_SPEED_RAD_S, help="highest command (<= the rating)"
+    )
+    max_acceleration: float = setting(
+        60.0, unit="rad/s^2", gt=0.0, le=MAX_ACCELERATION, help="the command's rate limit"
+    )
+    fallback_speed: float = setting(
+        -1.0,
+        unit="rad/s",
+        ge=-1.0,
+        le=MAX_SPEED_RAD_S,
+        help="< 0: Omega0 (paper) or the integrator's speed (product)",
+    )
+    stale_timeout_s: float = setting(
+        0.5, unit="s", gt=0.0, le=3600.0, help="no accepted sample this long: fallback"
+    )
+    max_extrapolation_s: float = setting(
+        0.05, unit="s", ge=0.0, le=10.0, help="how far the delay line extrapolates a late sample"
+    )
+    bit_speed_min: float = setting(
+        -10.0, unit="rad/s", ge=-MAX_SPEED_RAD_S, le=MAX_SPEED_RAD_S, help="lowest plausible z"
+    )
+    bit_speed_max: float = setting(
+        250.0, unit="rad/s", ge=-MAX_SPEED_RAD_S, le=MAX_SPEED_RAD_S, help="highest plausible z"
+    )
+    future_tolerance_s: float = setting(
+        0.05, unit="s", ge=0.0, le=60.0, help="a sample taken later than now + this is refused"
+    )
+    drive_rating_rad_s: float = setting(
+        150.0,
+        unit="rad/s",
+        ge=MIN_DRIVE_RATING_RAD_S,
+        le=MAX_SPEED_RAD_S,
+        help="the top drive's rated speed: max_speed may not exceed it",
+    )
+    mwd_plausibility_rad_s: float = setting(
+        3.0,
+        unit="rad/s",
+        ge=0.0,
+        le=100.0,
+        help="MWD samples this far from the surface's steady bit are suspect; 0: no check",
+    )
+    mwd_max_rate_hz: float = setting(
+        1000.0, unit="Hz", ge=0.01, le=100_000.0, help="samples beyond this rate (1 s) refused"
+    )
+    # the paper's bit: friction and string torque over I_B, about 340 rad/s^2
+    mwd_max_bit_acceleration_rad_s2: float = setting(
+        1000.0,
+        unit="rad/s^2",
+        ge=0.0,
+        le=1e6,
+        help="a sample needing a faster bit acceleration is refused; 0: no check",
+    )
+
+    @classmethod
+    def unchecked(cls, **values: float) -> SafetySettings:
+        """Settings outside the ranges a config may give: the ideal velocity source of the
+        offline studies (no limit any command reaches).  Never built from a config."""
+        settings = object.__new__(cls)
+        for f in dataclasses.fields(cls):
+            object.__setattr__(settings, f.name, values.get(f.name, f.default))
+        return settings
+
+    def validate(self) -> None:
+        rating = self.drive_rating_rad_s
+        for key in ("min_speed", "max_speed", "fallback_speed"):
+            require(
+                getattr(self, key) <= rating,
+                f"safety.{key}: must not exceed drive_rating_rad_s = {rating:g} rad/s, "
+                f"got {getattr(self, key)!r}",
+            )
+        require(self.min_speed < self.max_speed, "safety.min_speed: must be below max_speed")
+        require(
+            self.bit_speed_min < self.bit_speed_max,
+            "safety.bit_speed_min: must be below bit_speed_max",
+        )
 
 
 class JumpFlood:

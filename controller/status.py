@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from controller.alarms import AlarmSettings, AlarmTable
-from rigkit.settings import require_in
+from rigkit.settings import Settings, setting
 from rigkit.wire import CommandSource
 
 SOURCES = {"mwd": "mwd", "surface": "observer", "fused": "fused"}
@@ -34,13 +34,15 @@ DRILLING_SHARE = 0.8
 
 
 @dataclass(frozen=True)
-class StatusSettings:
-    window_s: float = 10.0  # the stick-slip severity's sliding window
-    rate_hz: float = 10.0  # how often the status is made, published and traced
+class StatusSettings(Settings):
+    SECTION = "status"
 
-    def __post_init__(self) -> None:
-        require_in("status.window_s", self.window_s, 0.5, 600.0)
-        require_in("status.rate_hz", self.rate_hz, 0.1, 100.0)
+    window_s: float = setting(
+        10.0, unit="s", ge=0.5, le=600.0, help="the stick-slip severity's sliding window"
+    )
+    rate_hz: float = setting(
+        10.0, unit="Hz", ge=0.1, le=100.0, help="how often the status is made, published, traced"
+    )
 
 
 def severity(z: np.ndarray, stick_threshold: float) -> tuple[float | None, float | None]:

@@ -23,6 +23,9 @@ install -d -m 0755 "$CONF_DIR"
 for cfg in controller.toml plant.toml; do
     [ -e "$CONF_DIR/$cfg" ] || install -m 0644 "$PREFIX/deploy/config/$cfg" "$CONF_DIR/$cfg"
 done
+# the configs' JSON Schemas (an editor validates the TOML files against them), kept current
+install -d -m 0755 "$CONF_DIR/schema"
+install -m 0644 "$PREFIX"/deploy/config/schema/*.schema.json "$CONF_DIR/schema/"
 # a rig's router config; its certificates go to $CONF_DIR/pki (docs/security.md)
 [ -e "$CONF_DIR/router.toml" ] || install -m 0644 "$PREFIX/deploy/config/router-rig.toml" "$CONF_DIR/router.toml"
 install -d -m 0750 -g stickslip "$CONF_DIR/pki"

@@ -1,91 +1,37 @@
-"""The key reference (``docs/reference.md``), generated from the code so it cannot drift.
+"""The key reference (``docs/reference.md``) and the config files' JSON Schemas
+(``deploy/config/schema/``), generated from the declarations so they cannot drift.
 
-Every key of both services' configs and of every law's tuning, with its type, default,
-unit (from its name, the project's convention: ``_s`` seconds, ``_rad_s`` rad/s, ...),
-range (read off the range checks themselves, run on the defaults) and the comment beside
-its field; then the scenario sections and the built-in scenarios.  Regenerate with
-``python -m hil.reference > docs/reference.md``; a test holds the file equal to it.
+Every key of the services' configs, of a well file and of every law's tuning table, with
+its type, default, unit, range and meaning as its field declares them
+(:mod:`rigkit.settings.declare`); then the scenario sections and the built-in scenarios.
+Regenerate with ``python -m hil.reference`` (writes both); a test holds the files equal
+to what the code declares.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import inspect
-import re
+import argparse
+import json
 import sys
-import typing
+from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 from controller.config import ControllerConfig
 from controller.laws import LAWS
 from plant_emulator.config import PlantConfig
-from rigkit.settings import recorded_ranges
+from rigkit.router.service import RouterConfig
+from rigkit.settings.describe import KeyRow, config_schema, key_rows, walk
+from rigkit.well import Well
 
-UNIT_SUFFIXES = (
-    ("_rad_s2", "rad/s^2"),
-    ("_rad_s", "rad/s"),
-    ("_n_m_s", "N m s"),
-    ("_n_m", "N m"),
-    ("_kg_m2", "kg m^2"),
-    ("_ppm", "ppm"),
-    ("_hz", "Hz"),
-    ("_ms", "ms"),
-    ("_minutes", "min"),
-    ("_hours", "h"),
-    ("_bytes", "bytes"),
-    ("_ns", "ns"),
-    ("_s", "s"),
+REPO = Path(__file__).resolve().parents[1]
+REFERENCE = REPO / "docs" / "reference.md"
+SCHEMA_FOLDER = REPO / "deploy" / "config" / "schema"
+CONFIGS: tuple[tuple[str, str, type], ...] = (
+    ("controller", "Controller (`stickslip-controller --config FILE`)", ControllerConfig),
+    ("plant", "Plant emulator (`stickslip-plant --config FILE`)", PlantConfig),
+    ("router", "Router (`stickslip-router --config FILE`)", RouterConfig),
 )
-NAMED_UNITS = {
-    "omega0": "rad/s",
-    "setpoint": "rad/s",
-    "min_speed": "rad/s",
-    "max_speed": "rad/s",
-    "max_acceleration": "rad/s^2",
-    "fallback_speed": "rad/s",
-    "safe_speed": "rad/s",
-    "disturbance": "rad/s^2",
-    "tau": "s",
-    "impedance": "N m s",
-    "bit_speed_min": "rad/s",
-    "bit_speed_max": "rad/s",
-    "stick_threshold": "rad/s",
-}
-_COMMENT = re.compile(r"^\s+(\w+)\s*:[^=#]*(?:=[^#]*)?#\s*(.+)$")
-
-
-def unit_of(key: str) -> str:
-    if key in NAMED_UNITS:
-        return NAMED_UNITS[key]
-    for suffix, unit in UNIT_SUFFIXES:
-        if key.endswith(suffix):
-            return unit
-    return ""
-
-
-def _comments(cls: type) -> dict[str, str]:
-    """The comment beside each field in the class's source."""
-    out: dict[str, str] = {}
-    for klass in reversed(cls.__mro__):
-        if not dataclasses.is_dataclass(klass):
-            continue
-        try:
-            source = inspect.getsource(klass)
-        except (OSError, TypeError):
-            continue
-        for line in source.splitlines():
-            match = _COMMENT.match(line)
-            if match:
-                out[match.group(1)] = match.group(2).strip()
-    return out
-
-
-def _default(f: dataclasses.Field[Any]) -> Any:
-    if f.default is not dataclasses.MISSING:
-        return f.default
-    if f.default_factory is not dataclasses.MISSING:
-        return f.default_factory()
-    return None
 
 
 def _shown(value: Any) -> str:
@@ -93,96 +39,86 @@ def _shown(value: Any) -> str:
         return f'`"{value}"`'
     if isinstance(value, bool):
         return f"`{str(value).lower()}`"
+    if value is None:
+        return ""
     return f"`{value!r}`"
 
 
-def _rows(cls: type, prefix: str, ranges: dict[str, str]) -> list[tuple[str, ...]]:
-    hints = typing.get_type_hints(cls)
-    comments = _comments(cls)
-    open_field = getattr(cls, "OPEN_FIELD", None)
-    rows: list[tuple[str, ...]] = []
-    for f in dataclasses.fields(cls):
-        if f.name == open_field or f.name.startswith("_"):
+def _table(rows: Sequence[KeyRow]) -> list[str]:
+    head = ["| key | type | default | unit | range | meaning |", "|---|---|---|---|---|---|"]
+    cells = ((f"`{r.key}`", r.type, _shown(r.default), r.unit, r.range, r.help) for r in rows)
+    return head + ["| " + " | ".join(c.replace("|", "\\|") for c in row) + " |" for row in cells]
+
+
+def _doc(cls: type) -> str:
+    doc = " ".join((cls.__doc__ or "").strip().split("\n\n")[0].split())
+    return "" if doc.startswith(cls.__name__ + "(") else doc
+
+
+def _config_lines(title: str, config: type) -> list[str]:
+    lines = [f"## {title}", ""]
+    for key, cls in walk(config):
+        rows = key_rows(cls, key)
+        if not rows:
             continue
-        kind = hints[f.name]
-        if dataclasses.is_dataclass(kind):
-            continue
-        key = f"{prefix}.{f.name}"
-        type_name = getattr(kind, "__name__", str(kind)).replace("typing.", "")
+        lines += [f"### [{key}]", ""]
+        if _doc(cls):
+            lines += [_doc(cls), ""]
+        lines += [*_table(rows), ""]
+    return lines
+
+
+def _well_rows() -> list[KeyRow]:
+    from dataclasses import fields
+
+    from rigkit.settings.declare import spec_of
+    from rigkit.well import TOML_KEY
+
+    rows = []
+    for f in fields(Well):
+        spec = spec_of(f)
+        assert spec is not None
+        section, key = f.metadata[TOML_KEY]
         rows.append(
-            (
-                f"`{key}`",
-                type_name,
-                _shown(_default(f)),
-                unit_of(f.name),
-                ranges.get(key, ""),
-                comments.get(f.name, ""),
-            )
+            KeyRow(f"{section}.{key}", "float", None, spec.unit, spec.range_text(), spec.help)
         )
     return rows
-
-
-def _sections(config: type) -> list[tuple[str, type]]:
-    hints = typing.get_type_hints(config)
-    return [
-        (f.name, hints[f.name])
-        for f in dataclasses.fields(config)
-        if dataclasses.is_dataclass(hints[f.name])
-    ]
-
-
-def _table(rows: list[tuple[str, ...]]) -> list[str]:
-    head = ["| key | type | default | unit | range | meaning |", "|---|---|---|---|---|---|"]
-    return head + [
-        "| " + " | ".join(cell.replace("|", "\\|") for cell in row) + " |" for row in rows
-    ]
-
-
-def _config_lines(title: str, config: type, ranges: dict[str, str]) -> list[str]:
-    lines = [f"## {title}", ""]
-    for name, cls in _sections(config):
-        lines += [f"### [{name}]", ""]
-        doc = " ".join((cls.__doc__ or "").strip().split("\n\n")[0].split())
-        if doc and not doc.startswith(cls.__name__ + "("):
-            lines += [doc, ""]
-        lines += [*_table(_rows(cls, name, ranges)), ""]
-    return lines
 
 
 def reference() -> str:
     from hil.scenarios.library import scenario_catalogue
     from hil.scenarios.scenario import CONTROLLER_SECTIONS, PLANT_SECTIONS
 
-    with recorded_ranges() as ranges:
-        ControllerConfig()
-        PlantConfig()
-        for law in LAWS.values():
-            law.Tuning()
     lines = [
         "# Key reference",
         "",
-        "Generated from the code by `python -m hil.reference` (a test holds this file equal",
-        "to it). Every value is SI unless its unit says otherwise. A key outside its range, or",
-        "an unknown key, is a config error naming the key (exit 2). Ranges that depend on",
-        "other keys are checked too, and stated in the error.",
+        "Generated from the declarations by `python -m hil.reference` (a test holds this file",
+        "equal to them). Every value is SI unless its unit says otherwise. A key outside its",
+        "range, or an unknown key, is a config error naming the key (exit 2). Rules that tie",
+        "two keys together are checked too, and stated in the error. Each config file has a",
+        "JSON Schema in `deploy/config/schema/`, installed beside the configs (an editor that",
+        "validates TOML reads it from a first line `#:schema ./schema/controller.schema.json`).",
         "",
-        "Contents: the controller config, the plant config, each law's tuning (in `[law]`),",
-        "the scenario sections and the built-in scenarios.",
-        "",
-        *_config_lines(
-            "Controller (`stickslip-controller --config FILE`)", ControllerConfig, ranges
-        ),
-        *_config_lines("Plant emulator (`stickslip-plant --config FILE`)", PlantConfig, ranges),
-        "## Law tuning (`[law]`, the keys of `law.mode`)",
+        "Contents: the controller, plant and router configs, each law's tuning table",
+        "(`[law.NAME]`), a well file, the scenario sections and the built-in scenarios.",
         "",
     ]
+    for _, title, config in CONFIGS:
+        lines += _config_lines(title, config)
+    lines += ["## Law tuning (`[law.NAME]`, the table of each law)", ""]
     for name in sorted(LAWS):
         law = LAWS[name]
-        rows = _rows(law.Tuning, "law", ranges)
+        rows = key_rows(law.Tuning, f"law.{name}")
         summary = (law.__doc__ or "").strip().split("\n")[0]
         lines += [f"### `{name}`", "", summary, ""]
         lines += [*_table(rows), ""] if rows else ["No keys of its own.", ""]
     lines += [
+        "## A well (`--well FILE`, `[scenario] well`, `[law] well`)",
+        "",
+        "Every key is required (copy `rigkit/default_well.toml`, the paper's table).",
+        "",
+        *_table(_well_rows()),
+        "",
         "## Scenarios",
         "",
         f"A scenario TOML holds plant sections ({', '.join(f'`[{s}]`' for s in PLANT_SECTIONS)}),",
@@ -198,5 +134,59 @@ def reference() -> str:
     return "\n".join(lines) + "\n"
 
 
+def well_schema() -> dict[str, Any]:
+    from dataclasses import fields
+
+    from rigkit.settings.declare import spec_of
+    from rigkit.settings.describe import SCHEMA_DIALECT, value_schema
+    from rigkit.well import TOML_KEY
+
+    sections: dict[str, dict[str, Any]] = {}
+    for f in fields(Well):
+        section, key = f.metadata[TOML_KEY]
+        table = sections.setdefault(
+            section,
+            {"type": "object", "properties": {}, "required": [], "additionalProperties": False},
+        )
+        table["properties"][key] = value_schema(float, spec_of(f))
+        table["required"].append(key)
+    return {
+        "$schema": SCHEMA_DIALECT,
+        "title": "A well (stickslip)",
+        "type": "object",
+        "properties": sections,
+        "required": list(sections),
+        "additionalProperties": False,
+    }
+
+
+def schemas() -> dict[str, dict[str, Any]]:
+    """Each published schema by file name."""
+    out = {
+        f"{name}.schema.json": config_schema(config, f"{title.split(' (')[0]} config (stickslip)")
+        for name, title, config in CONFIGS
+    }
+    out["well.schema.json"] = well_schema()
+    return out
+
+
+def schema_text(schema: dict[str, Any]) -> str:
+    return json.dumps(schema, indent=2, sort_keys=False) + "\n"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m hil.reference", description=__doc__)
+    parser.add_argument("--stdout", action="store_true", help="print the reference only")
+    args = parser.parse_args(argv)
+    if args.stdout:
+        sys.stdout.write(reference())
+        return 0
+    REFERENCE.write_text(reference())
+    SCHEMA_FOLDER.mkdir(parents=True, exist_ok=True)
+    for name, schema in schemas().items():
+        (SCHEMA_FOLDER / name).write_text(schema_text(schema))
+    return 0
+
+
 if __name__ == "__main__":
-    sys.stdout.write(reference())
+    sys.exit(main())

@@ -5,22 +5,25 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from rigkit.settings import MAX_ACCELERATION, MAX_SPEED_RAD_S, require, require_in
+from rigkit.settings import MAX_ACCELERATION, MAX_SPEED_RAD_S, Settings, require, setting
 
 
 @dataclass(frozen=True)
-class ActuatorSettings:
-    min_speed: float = 0.0
-    max_speed: float = 150.0
-    max_acceleration: float = 80.0  # rad/s^2
+class ActuatorSettings(Settings):
+    SECTION = "actuator"
 
-    def __post_init__(self) -> None:
-        require_in("actuator.min_speed", self.min_speed, 0.0, MAX_SPEED_RAD_S)
-        require_in("actuator.max_speed", self.max_speed, 0.0, MAX_SPEED_RAD_S, lo_open=True)
+    min_speed: float = setting(
+        0.0, unit="rad/s", ge=0.0, le=MAX_SPEED_RAD_S, help="the drive's lowest speed"
+    )
+    max_speed: float = setting(
+        150.0, unit="rad/s", gt=0.0, le=MAX_SPEED_RAD_S, help="the drive's highest speed"
+    )
+    max_acceleration: float = setting(
+        80.0, unit="rad/s^2", gt=0.0, le=MAX_ACCELERATION, help="the drive's acceleration limit"
+    )
+
+    def validate(self) -> None:
         require(self.min_speed < self.max_speed, "actuator.min_speed: must be below max_speed")
-        require_in(
-            "actuator.max_acceleration", self.max_acceleration, 0.0, MAX_ACCELERATION, lo_open=True
-        )
 
 
 class TopDrive:

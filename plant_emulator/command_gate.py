@@ -20,34 +20,41 @@ by default) and stays there until the holder, or the next writer, commands again
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
-from rigkit.settings import require, require_in
+from rigkit.settings import Settings, Spec, setting
 from rigkit.wire import LEASE_DEADMAN, LEASE_FREE, LEASE_HELD, TopDriveCommand, TopDriveLease
 
 REFUSALS = ("not_allowed", "lease_held", "replayed", "out_of_range")
 
 
 @dataclass(frozen=True)
-class GatewaySettings:
+class GatewaySettings(Settings):
     """The plant's ``[gateway]`` table."""
 
-    lease_s: float = 1.0
-    deadman_s: float = 2.0  # rides through a service restart (about 1.5 s here)
-    safe_speed: float = -1.0  # < 0: the scenario's omega0 (the drive's own setpoint)
-    safe_ramp_rad_s2: float = 2.0
-    allowed_writers: list[int] = field(default_factory=list)  # empty: any writer id
+    SECTION = "gateway"
 
-    def __post_init__(self) -> None:
-        require_in("gateway.lease_s", self.lease_s, 0.0, 60.0, lo_open=True)
-        require_in("gateway.deadman_s", self.deadman_s, 0.0, 60.0, lo_open=True)
-        require_in("gateway.safe_speed", self.safe_speed, -1.0, 300.0)
-        require_in("gateway.safe_ramp_rad_s2", self.safe_ramp_rad_s2, 0.0, 100.0, lo_open=True)
-        for w in self.allowed_writers:
-            require(
-                isinstance(w, int) and 0 <= w < 1 << 32,
-                f"gateway.allowed_writers: ids in [0, 2^32), got {w!r}",
-            )
+    lease_s: float = setting(
+        1.0, unit="s", gt=0.0, le=60.0, help="a writer silent this long loses the drive"
+    )
+    deadman_s: float = setting(
+        2.0,
+        unit="s",
+        gt=0.0,
+        le=60.0,
+        help="no command this long: the drive ramps to the safe speed (rides a restart)",
+    )
+    safe_speed: float = setting(
+        -1.0, unit="rad/s", ge=-1.0, le=300.0, help="< 0: the scenario's omega0"
+    )
+    safe_ramp_rad_s2: float = setting(
+        2.0, unit="rad/s^2", gt=0.0, le=100.0, help="the deadman's ramp to the safe speed"
+    )
+    allowed_writers: list[int] = setting(
+        help="writer ids that may hold the drive; empty: any",
+        items=Spec(ge=0, le=2**32 - 1),
+        factory=list,
+    )
 
 
 class CommandGate:

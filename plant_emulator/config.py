@@ -10,13 +10,13 @@ from plant_emulator.command_gate import GatewaySettings
 from plant_emulator.mwd import MwdSettings
 from plant_emulator.top_drive import TopDriveSettings
 from rigkit.settings import (
+    MAX_CPU,
     MAX_DURATION_S,
+    MAX_SEED,
     MAX_SPEED_RAD_S,
-    SEED_RANGE,
-    require,
-    require_cpus,
-    require_in,
-    require_int_in,
+    Settings,
+    Spec,
+    setting,
 )
 from rigkit.telemetry import TraceSettings
 from rigkit.transport.can import CanSettings
@@ -25,53 +25,66 @@ from rigkit.transport.zenoh import ZenohSettings
 
 
 @dataclass(frozen=True)
-class RunSettings:
+class RunSettings(Settings):
     """The ``[scenario]`` table: the run the plant plays (its name is the scenario files')."""
 
-    omega0: float = 40.0  # top-drive speed when the bit engages, rad/s
-    duration_s: float = 60.0  # lockstep: the run's length; realtime: < 0 runs until stopped
-    disturbance: float = 0.0  # bound W on |omega| of (3)
-    seed: int = 0
-    well: str = ""  # well TOML; empty: the paper's table
+    SECTION = "scenario"
 
-    def __post_init__(self) -> None:
-        require_in("scenario.omega0", self.omega0, 0.0, MAX_SPEED_RAD_S)
-        require_in("scenario.duration_s", self.duration_s, -1.0, MAX_DURATION_S)
-        require_in("scenario.disturbance", self.disturbance, 0.0, 1000.0)
-        require_int_in("scenario.seed", self.seed, *SEED_RANGE)
+    omega0: float = setting(
+        40.0, unit="rad/s", ge=0.0, le=MAX_SPEED_RAD_S, help="top-drive speed when the bit engages"
+    )
+    duration_s: float = setting(
+        60.0,
+        unit="s",
+        ge=-1.0,
+        le=MAX_DURATION_S,
+        help="lockstep: the run's length; realtime: < 0 runs until stopped",
+    )
+    disturbance: float = setting(
+        0.0, unit="rad/s^2", ge=0.0, le=1000.0, help="bound W on |omega| of (3)"
+    )
+    seed: int = setting(0, ge=0, le=MAX_SEED, help="seed of the disturbance")
+    well: str = setting("", help="the plant's well TOML; empty: the paper's table")
 
 
 @dataclass(frozen=True)
-class SurfaceSensorSettings:
+class SurfaceSensorSettings(Settings):
     """The ``[surface]`` table: the rig's surface sensors as they err (a speed offset, a
     torque gain), what the controller's surface observer has to live with."""
 
-    speed_bias_rad_s: float = 0.0
-    torque_gain: float = 1.0
+    SECTION = "surface"
 
-    def __post_init__(self) -> None:
-        require_in("surface.speed_bias_rad_s", self.speed_bias_rad_s, -5.0, 5.0)
-        require_in("surface.torque_gain", self.torque_gain, 0.5, 2.0)
+    speed_bias_rad_s: float = setting(
+        0.0, unit="rad/s", ge=-5.0, le=5.0, help="offset of the string-top speed sensor"
+    )
+    torque_gain: float = setting(1.0, ge=0.5, le=2.0, help="gain of the surface torque sensor")
 
 
 @dataclass(frozen=True)
-class PlantLoopSettings:
-    mode: str = "realtime"
-    control_rate_hz: float = 200.0  # lockstep: one tick per control period
-    surface_rate_hz: float = 100.0
-    max_step_s: float = 1e-3
-    command_timeout_s: float = 2.0
-    tick_retry_s: float = 0.2
-    cpu_affinity: list[int] = field(default_factory=list)
+class PlantLoopSettings(Settings):
+    SECTION = "loop"
 
-    def __post_init__(self) -> None:
-        require(self.mode in ("realtime", "lockstep"), "loop.mode: 'realtime' or 'lockstep'")
-        require(1 <= self.control_rate_hz <= 5000, "loop.control_rate_hz: must lie in [1, 5000]")
-        require_in("loop.surface_rate_hz", self.surface_rate_hz, 0.1, 1000.0)
-        require_in("loop.max_step_s", self.max_step_s, 1e-5, 0.01)
-        require_in("loop.command_timeout_s", self.command_timeout_s, 0.0, 60.0, lo_open=True)
-        require_in("loop.tick_retry_s", self.tick_retry_s, 0.0, 60.0, lo_open=True)
-        require_cpus("loop.cpu_affinity", self.cpu_affinity)
+    mode: str = setting(
+        "realtime",
+        choices=("realtime", "lockstep"),
+        help="realtime: the wall clock; lockstep: one tick per control period",
+    )
+    control_rate_hz: float = setting(
+        200.0, unit="Hz", ge=1.0, le=5000.0, help="lockstep: one tick per control period"
+    )
+    surface_rate_hz: float = setting(
+        100.0, unit="Hz", ge=0.1, le=1000.0, help="surface speed and torque samples"
+    )
+    max_step_s: float = setting(1e-3, unit="s", ge=1e-5, le=0.01, help="largest plant step")
+    command_timeout_s: float = setting(
+        2.0, unit="s", gt=0.0, le=60.0, help="lockstep: how long a tick waits for its command"
+    )
+    tick_retry_s: float = setting(
+        0.2, unit="s", gt=0.0, le=60.0, help="lockstep: the tick is sent again this often"
+    )
+    cpu_affinity: list[int] = setting(
+        help="e.g. [1]: a core of its own", items=Spec(ge=0, le=MAX_CPU), factory=list
+    )
 
 
 def _plant_zenoh() -> ZenohSettings:
@@ -89,9 +102,9 @@ class PlantTraceSettings(TraceSettings):
         "trace_path",
         "mwd_log_path",
     )
-    rrd_path: str = "plant.rrd"
-    trace_path: str = ""  # .npz of the true signals, for the harness's metrics
-    mwd_log_path: str = ""  # memory-mode MWD: the tool's log, CSV, written at the end
+    rrd_path: str = setting("plant.rrd", help="the Rerun file (relative: the state folder)")
+    trace_path: str = setting("", help=".npz of the true signals, for the harness's metrics")
+    mwd_log_path: str = setting("", help="memory-mode MWD: the tool's log, CSV, at the end")
 
     def output_paths(self) -> dict[str, str]:
         return {
@@ -102,7 +115,7 @@ class PlantTraceSettings(TraceSettings):
 
 
 @dataclass(frozen=True)
-class PlantConfig:
+class PlantConfig(Settings):
     scenario: RunSettings = field(default_factory=RunSettings)
     actuator: ActuatorSettings = field(default_factory=ActuatorSettings)
     top_drive: TopDriveSettings = field(default_factory=TopDriveSettings)

@@ -27,7 +27,7 @@ import random
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-from rigkit.settings import MAX_DURATION_S, SEED_RANGE, require, require_in, require_int_in
+from rigkit.settings import MAX_DURATION_S, MAX_SEED, Settings, require, setting
 from rigkit.transport.links import LINKS
 from rigkit.wire import BitMeasurement, ClockReply
 
@@ -53,53 +53,67 @@ MAX_LATENCY_S = 120.0
 
 
 @dataclass(frozen=True)
-class MwdSettings:
+class MwdSettings(Settings):
+    SECTION = "mwd"
     PRESETS: ClassVar[dict[str, dict[str, Any]]] = PROFILES
 
-    profile: str = "wired_pipe"
-    transport: str = "can"
-    sample_rate_hz: float = 200.0
-    latency_s: float = 0.02
-    jitter_s: float = 0.0
-    noise_rad_s: float = 0.0
-    dropout: float = 0.0
-    burst_probability: float = 0.0
-    burst_length: int = 0
-    loads_every: int = 10  # the torque/WOB frame goes with every n-th sample
-    seed: int = 0
-    clock_offset_s: float = 0.0
-    clock_drift_ppm: float = 0.0
-    clock_step_s: float = 0.0
-    clock_step_at_s: float = -1.0  # < 0: no step
-    downlink_latency_s: float = -1.0  # < 0: latency_s
-    answers_probes: bool = True
-    period_spread_s: float = 0.0  # each sample interval uniform in period +- this
-    in_order: bool = False  # a serial channel (mud pulse) delivers in the order sent
-    quantum_rad_s: float = BIT_SPEED_RESOLUTION
-    realtime: bool = True  # False: nothing is sent (memory, none)
-    keeps_log: bool = False  # memory mode: every sample logged for the end of the run
+    profile: str = setting(
+        "wired_pipe",
+        choices=tuple(PROFILES),
+        help="the tool and its telemetry; every key below may override the profile's",
+    )
+    transport: str = setting("can", choices=lambda: tuple(LINKS), help="the MWD link by name")
+    sample_rate_hz: float = setting(
+        200.0, unit="Hz", ge=1e-3, le=5000.0, help="bit-speed samples (1e-3: mud pulse)"
+    )
+    latency_s: float = setting(
+        0.02, unit="s", ge=0.0, le=MAX_LATENCY_S, help="from the sample to its delivery"
+    )
+    jitter_s: float = setting(
+        0.0, unit="s", ge=0.0, le=MAX_LATENCY_S, help="uniform +- on the latency (reorders)"
+    )
+    noise_rad_s: float = setting(0.0, unit="rad/s", ge=0.0, le=100.0, help="Gaussian, 1 sigma")
+    dropout: float = setting(0.0, ge=0.0, lt=1.0, help="probability that a sample is lost")
+    burst_probability: float = setting(
+        0.0, ge=0.0, lt=1.0, help="probability per sample that a burst of losses starts"
+    )
+    burst_length: int = setting(0, ge=0, le=1_000_000, help="samples lost in a burst")
+    loads_every: int = setting(
+        10, ge=1, le=1_000_000, help="the torque/WOB frame goes with every n-th sample"
+    )
+    seed: int = setting(0, ge=0, le=MAX_SEED, help="seed of noise, jitter and losses")
+    clock_offset_s: float = setting(
+        0.0, unit="s", ge=-3600.0, le=3600.0, help="the tool's clock ahead of the plant's"
+    )
+    clock_drift_ppm: float = setting(
+        0.0, unit="ppm", ge=-1000.0, le=1000.0, help="the tool's clock runs fast by this"
+    )
+    clock_step_s: float = setting(
+        0.0, unit="s", ge=-3600.0, le=3600.0, help="a step of the tool's clock (a fault)"
+    )
+    clock_step_at_s: float = setting(
+        -1.0, unit="s", ge=-1.0, le=MAX_DURATION_S, help="when it steps; < 0: no step"
+    )
+    downlink_latency_s: float = setting(
+        -1.0, unit="s", ge=-1.0, le=MAX_LATENCY_S, help="a probe's way down; < 0: latency_s"
+    )
+    answers_probes: bool = setting(True, help="the tool answers the controller's clock probes")
+    period_spread_s: float = setting(
+        0.0, unit="s", ge=0.0, help="each sample interval uniform in the period +- this"
+    )
+    in_order: bool = setting(False, help="a serial channel (mud pulse) delivers in the order sent")
+    quantum_rad_s: float = setting(
+        BIT_SPEED_RESOLUTION, unit="rad/s", ge=BIT_SPEED_RESOLUTION, le=10.0, help="quantisation"
+    )
+    realtime: bool = setting(True, help="False: nothing is sent (memory, none)")
+    keeps_log: bool = setting(False, help="memory mode: every sample logged for the end of the run")
 
-    def __post_init__(self) -> None:
+    def validate(self) -> None:
         require(
-            self.transport in LINKS, f"mwd.transport: one of {tuple(LINKS)}, got {self.transport!r}"
+            self.period_spread_s <= 0.99 / self.sample_rate_hz,
+            f"mwd.period_spread_s: must lie in [0, 0.99 / sample_rate_hz = "
+            f"{0.99 / self.sample_rate_hz:g}] s, got {self.period_spread_s!r}",
         )
-        require_in("mwd.sample_rate_hz", self.sample_rate_hz, 1e-3, 5000.0)  # 1e-3: mud pulse
-        require(self.profile in PROFILES, f"mwd.profile: one of {tuple(PROFILES)}")
-        require_in("mwd.latency_s", self.latency_s, 0.0, MAX_LATENCY_S)
-        require_in("mwd.jitter_s", self.jitter_s, 0.0, MAX_LATENCY_S)
-        require_in("mwd.period_spread_s", self.period_spread_s, 0.0, 0.99 / self.sample_rate_hz)
-        require_in("mwd.quantum_rad_s", self.quantum_rad_s, BIT_SPEED_RESOLUTION, 10.0)
-        require_in("mwd.noise_rad_s", self.noise_rad_s, 0.0, 100.0)
-        require(0 <= self.dropout < 1, "mwd.dropout: must lie in [0, 1)")
-        require(0 <= self.burst_probability < 1, "mwd.burst_probability: must lie in [0, 1)")
-        require_int_in("mwd.burst_length", self.burst_length, 0, 1_000_000)
-        require_int_in("mwd.loads_every", self.loads_every, 1, 1_000_000)
-        require_int_in("mwd.seed", self.seed, *SEED_RANGE)
-        require_in("mwd.clock_step_at_s", self.clock_step_at_s, -1.0, MAX_DURATION_S)
-        require_in("mwd.downlink_latency_s", self.downlink_latency_s, -1.0, MAX_LATENCY_S)
-        require_in("mwd.clock_offset_s", self.clock_offset_s, -3600.0, 3600.0)
-        require_in("mwd.clock_drift_ppm", self.clock_drift_ppm, -1000.0, 1000.0)
-        require_in("mwd.clock_step_s", self.clock_step_s, -3600.0, 3600.0)
 
     @property
     def downlink_s(self) -> float:

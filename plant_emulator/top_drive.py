@@ -25,7 +25,7 @@ from numba import njit
 
 from plant_emulator import kernel
 from plant_emulator.actuator import ActuatorSettings, TopDrive
-from rigkit.settings import require_in
+from rigkit.settings import Settings, require, setting
 
 D_J, D_KP, D_KI, D_TMAX = range(4)
 N_DRIVE = 4
@@ -34,18 +34,27 @@ N_DRIVE_STATE = 2
 
 
 @dataclass(frozen=True)
-class TopDriveSettings:
-    inertia_kg_m2: float = 0.0  # 0: the paper's velocity source
-    torque_limit_n_m: float = 80_000.0
-    bandwidth_rad_s: float = 10.0  # speed loop
-    integral_corner_rad_s: float = 2.0
+class TopDriveSettings(Settings):
+    SECTION = "top_drive"
 
-    def __post_init__(self) -> None:
-        require_in("top_drive.inertia_kg_m2", self.inertia_kg_m2, 0.0, 1e5)
-        require_in("top_drive.torque_limit_n_m", self.torque_limit_n_m, 0.0, 1e7, lo_open=True)
-        require_in("top_drive.bandwidth_rad_s", self.bandwidth_rad_s, 0.0, 200.0, lo_open=True)
-        require_in(
-            "top_drive.integral_corner_rad_s", self.integral_corner_rad_s, 0.0, self.bandwidth_rad_s
+    inertia_kg_m2: float = setting(
+        0.0, unit="kg m^2", ge=0.0, le=1e5, help="the motor's inertia; 0: the velocity source (6)"
+    )
+    torque_limit_n_m: float = setting(
+        80_000.0, unit="N m", gt=0.0, le=1e7, help="the motor's torque limit"
+    )
+    bandwidth_rad_s: float = setting(
+        10.0, unit="rad/s", gt=0.0, le=200.0, help="the drive's own speed loop"
+    )
+    integral_corner_rad_s: float = setting(
+        2.0, unit="rad/s", ge=0.0, le=200.0, help="its PI corner (at most the bandwidth)"
+    )
+
+    def validate(self) -> None:
+        require(
+            self.integral_corner_rad_s <= self.bandwidth_rad_s,
+            "top_drive.integral_corner_rad_s: must lie in [0, bandwidth_rad_s = "
+            f"{self.bandwidth_rad_s:g}], got {self.integral_corner_rad_s!r}",
         )
 
     @property

@@ -32,7 +32,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from rigkit.settings import require, require_in, require_int_in, unwritable
+from rigkit.settings import Settings, require, setting, unwritable
 from rigkit.trace_layout import BLUEPRINT, ENTITIES, series_label
 
 log = logging.getLogger(__name__)
@@ -52,20 +52,38 @@ def in_state_directory(path: str) -> str:
 
 
 @dataclass(frozen=True)
-class TraceSettings:
-    rrd_path: str = "controller.rrd"
-    recording_id: str = "stickslip"
-    stats_path: str = ""
-    flush_rows: int = 2000
+class TraceSettings(Settings):
+    SECTION = "trace"
+
+    rrd_path: str = setting(
+        "controller.rrd", help="the Rerun file (relative: in the service's state folder)"
+    )
+    recording_id: str = setting("stickslip", help="processes that share it merge in the viewer")
+    stats_path: str = setting("", help="JSON of the exit statistics; empty: none")
+    flush_rows: int = setting(
+        2000, ge=1, le=MAX_FLUSH_ROWS, help="rows held in memory between two writes"
+    )
     # a footer indexes every chunk and the sink holds that index in memory until the file
     # closes (about 6 MiB an hour at 1 kHz): bounded by rotate_minutes on a long-lived service
-    write_footer: bool = True
-    rotate_minutes: float = 0.0  # > 0: a new file this often ({start} names each one)
-    keep_files: int = 0  # > 0: the newest files of rrd_path's pattern kept, older deleted
-    keep_starts: int = 5  # the files of the last this many starts are never deleted
-    keep_min_age_hours: float = 24.0  # nor any file younger than this
-    flush_interval_s: float = 0.5  # rows reach the file at least this often
-    epoch_ns: int = -1  # < 0: the process start; the harness sets one for every process
+    write_footer: bool = setting(True, help="index the file at its end (rrd verify needs it)")
+    rotate_minutes: float = setting(
+        0.0, unit="min", ge=0.0, le=525_600.0, help="> 0: a new file this often ({start})"
+    )
+    keep_files: int = setting(
+        0, ge=0, le=100_000, help="> 0: the newest files of rrd_path's pattern kept"
+    )
+    keep_starts: int = setting(
+        5, ge=0, le=10_000, help="the files of the last this many starts are never deleted"
+    )
+    keep_min_age_hours: float = setting(
+        24.0, unit="h", ge=0.0, le=87_600.0, help="nor any file younger than this"
+    )
+    flush_interval_s: float = setting(
+        0.5, unit="s", ge=0.01, le=60.0, help="rows reach the file at least this often"
+    )
+    epoch_ns: int = setting(
+        -1, unit="ns", ge=-1, le=10**18, help="trace time zero; < 0: the process start"
+    )
 
     def output_paths(self) -> dict[str, str]:
         """The files the service writes, by key: their folders must exist and be writable."""
@@ -76,21 +94,13 @@ class TraceSettings:
 
     PATH_FIELDS: ClassVar[tuple[str, ...]] = ("rrd_path", "stats_path")
 
-    def __post_init__(self) -> None:
+    def validate(self) -> None:
         for name in self.PATH_FIELDS:  # a relative path lives in the service's state folder
             object.__setattr__(self, name, in_state_directory(getattr(self, name)))
-        require_int_in("trace.flush_rows", self.flush_rows, 1, MAX_FLUSH_ROWS)
-        require_int_in("trace.keep_files", self.keep_files, 0, 100_000)
-        require_in("trace.rotate_minutes", self.rotate_minutes, 0.0, 525_600.0)  # a year
-        require_int_in("trace.epoch_ns", self.epoch_ns, -1, 10**18)  # 31 years of uptime
-        require_int_in("trace.keep_starts", self.keep_starts, 0, 10_000)
-        require_in("trace.keep_min_age_hours", self.keep_min_age_hours, 0.0, 87_600.0)
-        require_in("trace.flush_interval_s", self.flush_interval_s, 0.01, 60.0)
         require(
             self.rotate_minutes == 0.0 or self.rotate_minutes >= 1.0,
             f"trace.rotate_minutes: 0 (never) or >= 1, got {self.rotate_minutes!r}",
         )
-        require(self.keep_files >= 0, "trace.keep_files: must be >= 0 (0 keeps every file)")
         if self.rotate_minutes or self.keep_files:
             require(
                 "{start}" in self.rrd_path,

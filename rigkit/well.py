@@ -18,12 +18,15 @@ from __future__ import annotations
 import functools
 import math
 import tomllib
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, field, fields
 from importlib import resources
 from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
+
+from rigkit.settings.declare import SPEC, Spec
+from rigkit.settings.errors import SettingsError
 
 DEFAULT_WELL_RESOURCE = "default_well.toml"
 
@@ -32,28 +35,72 @@ class WellError(ValueError):
     """A well description is missing a field or holds an unphysical value."""
 
 
+TOML_KEY = "toml"  # field metadata: (section, key) of the field in a well file
+
+
+def _declared(
+    section: str,
+    key: str,
+    unit: str,
+    help: str,
+    *,
+    ge: float | None = None,
+    gt: float | None = None,
+    le: float | None = None,
+    lt: float | None = None,
+) -> Any:
+    """A well field: where it stands in the file, its unit, range and meaning."""
+    spec = Spec(help, unit, ge=ge, gt=gt, le=le, lt=lt)
+    return field(metadata={SPEC: spec, TOML_KEY: (section, key)})
+
+
 @dataclass(frozen=True)
 class Well:
-    """Physical parameters of a vertical well (paper, sec. 2 and the table of sec. 5)."""
+    """Physical parameters of a vertical well (paper, sec. 2 and the table of sec. 5).
 
-    length_m: float
-    inertia_per_length_kg_m: float
-    polar_moment_m4: float
-    shear_modulus_pa: float
-    top_damping_n_m_s: float
-    bha_inertia_kg_m2: float
-    bit_radius_m: float
-    weight_on_bit_n: float
-    bit_viscous_damping_n_m_s: float
-    mu_static: float
-    mu_coulomb: float
-    stribeck_decay: float
-    stribeck_velocity_rad_s: float
-    axial_mass_kg: float
-    axial_damping_kg_s: float
-    axial_stiffness_kg_s2: float
-    bit_geometry_per_m: float
-    rate_of_penetration_m_s: float
+    Each field declares its place in a well file, its unit and its range (wide around any
+    real well; the table's values sit well inside)."""
+
+    length_m: float = _declared(
+        "string", "length_m", "m", "L (the deepest wells are about 12 km)", ge=10.0, le=15_000.0
+    )
+    inertia_per_length_kg_m: float = _declared(
+        "string", "inertia_per_length_kg_m", "kg m", "I, polar inertia per length", ge=1e-4, le=10.0
+    )
+    polar_moment_m4: float = _declared(
+        "string", "polar_moment_m4", "m^4", "J, polar moment of the pipe", ge=1e-8, le=1e-2
+    )
+    shear_modulus_pa: float = _declared(
+        "string", "shear_modulus_pa", "Pa", "G, of the pipe's steel", ge=1e9, le=1e12
+    )
+    top_damping_n_m_s: float = _declared(
+        "string", "top_damping_n_m_s", "N m s", "c_a, local torsion at the top", ge=1e-3, le=1e7
+    )
+    bha_inertia_kg_m2: float = _declared(
+        "bha", "inertia_kg_m2", "kg m^2", "I_B, the lumped bottom-hole assembly", ge=1e-2, le=1e5
+    )
+    bit_radius_m: float = _declared("bit", "radius_m", "m", "R_b", ge=0.01, le=1.0)
+    weight_on_bit_n: float = _declared("bit", "weight_on_bit_n", "N", "W_ob", ge=1.0, le=5e6)
+    bit_viscous_damping_n_m_s: float = _declared(
+        "bit", "viscous_damping_n_m_s", "N m s", "c_b", ge=0.0, le=1e6
+    )
+    mu_static: float = _declared("bit", "mu_static", "", "mu_sb", gt=0.0, lt=1.0)
+    mu_coulomb: float = _declared("bit", "mu_coulomb", "", "mu_cb (at most mu_sb)", gt=0.0, lt=1.0)
+    stribeck_decay: float = _declared("bit", "stribeck_decay", "", "gamma_b", gt=0.0, lt=1.0)
+    stribeck_velocity_rad_s: float = _declared(
+        "bit", "stribeck_velocity_rad_s", "rad/s", "v_f", ge=1e-3, le=100.0
+    )
+    axial_mass_kg: float = _declared("axial", "mass_kg", "kg", "m_0", ge=1.0, le=1e7)
+    axial_damping_kg_s: float = _declared("axial", "damping_kg_s", "kg/s", "c_0", ge=1e-3, le=1e9)
+    axial_stiffness_kg_s2: float = _declared(
+        "axial", "stiffness_kg_s2", "kg/s^2", "k_0", ge=1.0, le=1e11
+    )
+    bit_geometry_per_m: float = _declared(
+        "axial", "bit_geometry_per_m", "1/m", "mu_1", ge=0.0, le=1e5
+    )
+    rate_of_penetration_m_s: float = _declared(
+        "axial", "rate_of_penetration_m_s", "m/s", "ROP", ge=0.0, le=1.0
+    )
 
     def constants(self) -> DerivedConstants:
         """Constants of equations (3) and (7) for this well."""
@@ -68,51 +115,10 @@ class Well:
         return well
 
 
-# (section, key in TOML) -> dataclass field
-_TOML_LAYOUT: dict[tuple[str, str], str] = {
-    ("string", "length_m"): "length_m",
-    ("string", "inertia_per_length_kg_m"): "inertia_per_length_kg_m",
-    ("string", "polar_moment_m4"): "polar_moment_m4",
-    ("string", "shear_modulus_pa"): "shear_modulus_pa",
-    ("string", "top_damping_n_m_s"): "top_damping_n_m_s",
-    ("bha", "inertia_kg_m2"): "bha_inertia_kg_m2",
-    ("bit", "radius_m"): "bit_radius_m",
-    ("bit", "weight_on_bit_n"): "weight_on_bit_n",
-    ("bit", "viscous_damping_n_m_s"): "bit_viscous_damping_n_m_s",
-    ("bit", "mu_static"): "mu_static",
-    ("bit", "mu_coulomb"): "mu_coulomb",
-    ("bit", "stribeck_decay"): "stribeck_decay",
-    ("bit", "stribeck_velocity_rad_s"): "stribeck_velocity_rad_s",
-    ("axial", "mass_kg"): "axial_mass_kg",
-    ("axial", "damping_kg_s"): "axial_damping_kg_s",
-    ("axial", "stiffness_kg_s2"): "axial_stiffness_kg_s2",
-    ("axial", "bit_geometry_per_m"): "bit_geometry_per_m",
-    ("axial", "rate_of_penetration_m_s"): "rate_of_penetration_m_s",
-}
+# (section, key in TOML) -> dataclass field, read off the declarations
+_TOML_LAYOUT: dict[tuple[str, str], str] = {f.metadata[TOML_KEY]: f.name for f in fields(Well)}
 _TOML_NAME = {field: f"{section}.{key}" for (section, key), field in _TOML_LAYOUT.items()}
-
-# physical ranges, wide around any real well (the table's values sit well inside)
-_RANGES: dict[str, tuple[float, float]] = {
-    "length_m": (10.0, 15_000.0),  # the deepest wells are about 12 km
-    "inertia_per_length_kg_m": (1e-4, 10.0),
-    "polar_moment_m4": (1e-8, 1e-2),
-    "shear_modulus_pa": (1e9, 1e12),
-    "top_damping_n_m_s": (1e-3, 1e7),
-    "bha_inertia_kg_m2": (1e-2, 1e5),
-    "bit_radius_m": (0.01, 1.0),
-    "weight_on_bit_n": (1.0, 5e6),
-    "bit_viscous_damping_n_m_s": (0.0, 1e6),
-    "stribeck_velocity_rad_s": (1e-3, 100.0),
-    "axial_mass_kg": (1.0, 1e7),
-    "axial_damping_kg_s": (1e-3, 1e9),
-    "axial_stiffness_kg_s2": (1.0, 1e11),
-    "bit_geometry_per_m": (0.0, 1e5),
-    "rate_of_penetration_m_s": (0.0, 1.0),
-}
 TAU_RANGE_S = (1e-3, 60.0)  # the wave's travel time: the grid step and the history size
-
-_NON_NEGATIVE = {"bit_viscous_damping_n_m_s", "rate_of_penetration_m_s", "bit_geometry_per_m"}
-_OPEN_UNIT_INTERVAL = {"mu_static", "mu_coulomb", "stribeck_decay"}
 
 
 def validate_well(well: Well) -> None:
@@ -124,18 +130,10 @@ def validate_well(well: Well) -> None:
             raise WellError(f"{name}: expected a number, got {value!r}")
         if not math.isfinite(value):
             raise WellError(f"{name}: must be finite, got {value!r}")
-        if f.name in _OPEN_UNIT_INTERVAL:
-            if not 0.0 < value < 1.0:
-                raise WellError(f"{name}: must lie in (0, 1), got {value!r}")
-        elif f.name in _NON_NEGATIVE:
-            if value < 0.0:
-                raise WellError(f"{name}: must be >= 0, got {value!r}")
-        elif value <= 0.0:
-            raise WellError(f"{name}: must be > 0, got {value!r}")
-        if f.name in _RANGES:
-            lo, hi = _RANGES[f.name]
-            if not lo <= value <= hi:
-                raise WellError(f"{name}: must lie in [{lo:g}, {hi:g}], got {value!r}")
+        try:
+            f.metadata[SPEC].check(name, value)
+        except SettingsError as exc:
+            raise WellError(str(exc)) from None
     if well.mu_coulomb > well.mu_static:
         raise WellError(
             f"bit.mu_coulomb: Coulomb friction {well.mu_coulomb} exceeds static friction "

@@ -20,10 +20,10 @@ from __future__ import annotations
 
 import ipaddress
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from urllib.parse import urlparse
 
-from rigkit.settings import SettingsError, require, require_in
+from rigkit.settings import Settings, SettingsError, require, setting
 
 UNITS = {"rad/s": 1.0, "rpm": 60.0 / (2.0 * math.pi)}  # factor from rad/s to the unit
 SECURITY = ("none", "sign_encrypt")
@@ -49,28 +49,33 @@ def _loopback(host: str) -> bool:
 
 
 @dataclass(frozen=True)
-class HmiSettings:
-    opcua: bool = False  # serve OPC UA
-    web: bool = False  # serve the web HMI
-    opcua_endpoint: str = "opc.tcp://127.0.0.1:4840/stickslip/"  # where OPC UA listens
-    opcua_security: str = "none"  # none (loopback bench) or sign_encrypt (Basic256Sha256)
-    opcua_certificate: str = ""  # the server's application certificate (PEM or DER)
-    opcua_private_key: str = ""  # its private key
-    opcua_trusted_clients: list[str] = field(default_factory=list)  # folders of trusted certs
-    web_host: str = "127.0.0.1"  # where the web HMI listens
-    web_port: int = 8580
-    web_certificate: str = ""  # HTTPS certificate (a tablet on the rig network)
-    web_private_key: str = ""  # its private key
-    users_file: str = ""  # who may write (controller.hmi.users); empty: nobody
-    units: str = "rad/s"  # what the driller reads and writes speeds in: rad/s or rpm
-    allow_remote: bool = False  # listen beyond loopback (a rig's control network)
+class HmiSettings(Settings):
+    SECTION = "hmi"
 
-    def __post_init__(self) -> None:
-        require(self.units in UNITS, f"hmi.units: one of {list(UNITS)}, got {self.units!r}")
-        require(
-            self.opcua_security in SECURITY,
-            f"hmi.opcua_security: one of {list(SECURITY)}, got {self.opcua_security!r}",
-        )
+    opcua: bool = setting(False, help="serve OPC UA")
+    web: bool = setting(False, help="serve the web HMI")
+    opcua_endpoint: str = setting(
+        "opc.tcp://127.0.0.1:4840/stickslip/", help="where OPC UA listens (opc.tcp://HOST:PORT/)"
+    )
+    opcua_security: str = setting(
+        "none", choices=SECURITY, help="none (loopback bench) or sign_encrypt (Basic256Sha256)"
+    )
+    opcua_certificate: str = setting("", help="the server's application certificate (PEM/DER)")
+    opcua_private_key: str = setting("", help="its private key")
+    opcua_trusted_clients: list[str] = setting(
+        help="folders of the client certificates the server trusts", factory=list
+    )
+    web_host: str = setting("127.0.0.1", help="where the web HMI listens")
+    web_port: int = setting(8580, ge=1, le=65535, help="its port")
+    web_certificate: str = setting("", help="HTTPS certificate (a tablet on the rig network)")
+    web_private_key: str = setting("", help="its private key")
+    users_file: str = setting("", help="who may write (controller.hmi.users); empty: nobody")
+    units: str = setting(
+        "rad/s", choices=tuple(UNITS), help="what the driller reads and writes speeds in"
+    )
+    allow_remote: bool = setting(False, help="listen beyond loopback (a rig's control network)")
+
+    def validate(self) -> None:
         url = urlparse(self.opcua_endpoint)
         require(
             url.scheme == "opc.tcp" and url.hostname is not None,
@@ -81,7 +86,6 @@ class HmiSettings:
         except ValueError as exc:
             raise SettingsError(f"hmi.opcua_endpoint: {exc}") from None
         require(port is not None, f"hmi.opcua_endpoint: give a port, got {self.opcua_endpoint!r}")
-        require_in("hmi.web_port", self.web_port, 1, 65535)
         for name, host in (("opcua_endpoint", url.hostname or ""), ("web_host", self.web_host)):
             require(not _wildcard(host), f"hmi.{name}: not the wildcard address {host!r}")
             require(

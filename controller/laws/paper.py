@@ -12,12 +12,11 @@ below Omega0 (no integral action; README, "What matches the paper").
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 from controller.laws.base import S_GUARD, S_U, KernelLaw, LawContext, Vec, register
-from rigkit.settings import require
+from rigkit.settings import Settings, setting
 
 PAPER_K0 = -0.1264
 PAPER_K1 = 0.3984
@@ -26,16 +25,13 @@ P_K0, P_K1, P_SETPOINT = 0, 1, 2
 
 
 @dataclass(frozen=True)
-class PaperTuning:
+class PaperTuning(Settings):
     """Gains of (20)/(26): ``k0`` on z'(t - tau), ``k1`` on z(t - tau) - Omega0."""
 
-    k0: float = PAPER_K0
-    k1: float = PAPER_K1
+    SECTION = "law.paper"
 
-    def __post_init__(self) -> None:
-        for name in ("k0", "k1"):
-            value = getattr(self, name)
-            require(math.isfinite(value), f"law.{name}: must be finite, got {value!r}")
+    k0: float = setting(PAPER_K0, unit="s", help="K0 of (26), on z'(t - tau)")
+    k1: float = setting(PAPER_K1, help="K1 of (26), on z(t - tau) - Omega0")
 
 
 @register

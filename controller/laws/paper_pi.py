@@ -18,31 +18,27 @@ on the default well it holds requests from 4.5 rad/s up.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 from controller.laws.base import S_GUARD, S_U, KernelLaw, LawContext, Vec, register
 from controller.laws.paper import PAPER_K0, PAPER_K1
-from rigkit.settings import require
+from rigkit.settings import Settings, setting
 
 P_K0, P_K1, P_SETPOINT, P_KI, P_GUARD, P_STICK, P_MIN, P_MAX = range(8)
 S_I = 2
 
 
 @dataclass(frozen=True)
-class PaperPiTuning:
-    k0: float = PAPER_K0
-    k1: float = PAPER_K1
-    integral_gain: float = 0.3  # K_i [1/s]
-    stall_guard_speed: float = 6.7  # rad/s, above W_ob R_b mu_sb / c_a
+class PaperPiTuning(Settings):
+    SECTION = "law.paper_pi"
 
-    def __post_init__(self) -> None:
-        for name in ("k0", "k1"):
-            value = getattr(self, name)
-            require(math.isfinite(value), f"law.{name}: must be finite, got {value!r}")
-        require(self.integral_gain >= 0, "law.integral_gain: must be >= 0")
-        require(self.stall_guard_speed >= 0, "law.stall_guard_speed: must be >= 0")
+    k0: float = setting(PAPER_K0, unit="s", help="K0 of (26), on z'(t - tau)")
+    k1: float = setting(PAPER_K1, help="K1 of (26), on z(t - tau) - Omega0")
+    integral_gain: float = setting(0.3, unit="1/s", ge=0.0, help="K_i of the added integral")
+    stall_guard_speed: float = setting(
+        6.7, unit="rad/s", ge=0.0, help="the guard's hold on a stuck bit, above W R mu_s / c_a"
+    )
 
 
 @register

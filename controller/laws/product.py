@@ -40,7 +40,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from controller.laws.base import S_GUARD, S_U, KernelLaw, LawContext, Vec, register
-from rigkit.settings import SettingsError, require_in
+from rigkit.settings import Settings, SettingsError, setting
 from rigkit.well import Well, sliding_bit_torque
 
 (
@@ -140,36 +140,37 @@ def proportional_gain(context: LawContext, bandwidth: float) -> float:
 
 
 @dataclass(frozen=True)
-class ProductTuning:
-    bandwidth: float = 0.8  # rad/s, w_b of the bit-speed loop's K_p and K_i (delay 2 tau)
-    integral_ratio: float = 0.25  # PI zero as a share of the bandwidth
-    kd: float = 0.0  # s, derivative time on z'(t - tau)
-    preload: float = 0.9  # share of the nominal break-away wave set at once on a stuck bit
-    ramp_rate: float = 1.0  # rad/s per s on psi while the bit is stuck
-    handover_s: float = 0.5
-    integral_band: float = 0.1  # integrate within this share of z_ref
-    absorb_bandwidth_hz: float = 10.0  # low-pass corner of the measured up-going wave
-    friction_time_s: float = 2.0  # time constant of the friction estimate while sliding
-    torque_margin: float = 0.02  # surface torque cap above the measured break-away torque
+class ProductTuning(Settings):
+    SECTION = "law.product"
 
-    def __post_init__(self) -> None:
-        for name, lo, hi, lo_open in _TUNING_RANGES:
-            require_in(f"law.{name}", getattr(self, name), lo, hi, lo_open)
-
-
-# key, lower and upper bound, lower bound excluded
-_TUNING_RANGES = (
-    ("bandwidth", 0.0, 10.0, True),
-    ("integral_ratio", 0.0, 1.0, False),
-    ("kd", 0.0, 1.0, False),
-    ("preload", 0.0, 1.0, False),
-    ("ramp_rate", 0.0, 100.0, True),
-    ("handover_s", 0.0, 60.0, True),
-    ("integral_band", 0.0, 1.0, True),
-    ("absorb_bandwidth_hz", 0.0, 100.0, True),
-    ("friction_time_s", 0.0, 600.0, True),
-    ("torque_margin", 0.0, 1.0, False),
-)
+    bandwidth: float = setting(
+        0.8, unit="rad/s", gt=0.0, le=10.0, help="w_b of the bit-speed loop's K_p and K_i"
+    )
+    integral_ratio: float = setting(
+        0.25, ge=0.0, le=1.0, help="the PI zero as a share of the bandwidth"
+    )
+    kd: float = setting(0.0, unit="s", ge=0.0, le=1.0, help="derivative time on z'(t - tau)")
+    preload: float = setting(
+        0.9, ge=0.0, le=1.0, help="share of the break-away wave set at once on a stuck bit"
+    )
+    ramp_rate: float = setting(
+        1.0, unit="rad/s^2", gt=0.0, le=100.0, help="the wave's ramp while the bit is stuck"
+    )
+    handover_s: float = setting(
+        0.5, unit="s", gt=0.0, le=60.0, help="engagement: the wave in force fades out this fast"
+    )
+    integral_band: float = setting(
+        0.1, gt=0.0, le=1.0, help="integrate within this share of the request"
+    )
+    absorb_bandwidth_hz: float = setting(
+        10.0, unit="Hz", gt=0.0, le=100.0, help="low-pass corner of the measured up-going wave"
+    )
+    friction_time_s: float = setting(
+        2.0, unit="s", gt=0.0, le=600.0, help="the friction estimate's time while sliding"
+    )
+    torque_margin: float = setting(
+        0.02, ge=0.0, le=1.0, help="surface torque cap above the measured break-away torque"
+    )
 
 
 @register
@@ -191,7 +192,7 @@ class ProductLaw(KernelLaw):
         loop_delay = 2.0 * context.delay
         if tuning.bandwidth * loop_delay > MAX_PHASE_DELAY:
             raise SettingsError(
-                f"law.bandwidth: {tuning.bandwidth:g} rad/s is above the stable bound "
+                f"law.product.bandwidth: {tuning.bandwidth:g} rad/s is above the stable bound "
                 f"{MAX_PHASE_DELAY:g} / (2 tau) = {MAX_PHASE_DELAY / loop_delay:.3g} rad/s "
                 "for this well"
             )

@@ -20,7 +20,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from controller.laws.base import S_GUARD, S_U, KernelLaw, LawContext, Vec, register
-from rigkit.settings import require_in
+from rigkit.settings import Settings, setting
 from rigkit.well import first_torsional_mode
 
 P_SETPOINT, P_P, P_KI, P_CA, P_MIN, P_MAX = range(6)
@@ -30,13 +30,11 @@ MAX_I_FACTOR = 5.0
 
 
 @dataclass(frozen=True)
-class SoftSpeedTuning:
-    p_factor: float = 1.5  # P in units of zeta
-    i_factor: float = 0.2  # Ki in units of zeta w1
+class SoftSpeedTuning(Settings):
+    SECTION = "law.softspeed"
 
-    def __post_init__(self) -> None:
-        require_in("law.p_factor", self.p_factor, 0.0, MAX_P_FACTOR, lo_open=True)
-        require_in("law.i_factor", self.i_factor, 0.0, MAX_I_FACTOR)
+    p_factor: float = setting(1.5, gt=0.0, le=MAX_P_FACTOR, help="P in units of zeta")
+    i_factor: float = setting(0.2, ge=0.0, le=MAX_I_FACTOR, help="K_i in units of zeta w1")
 
 
 @register

@@ -18,22 +18,23 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from controller.laws.base import LawContext, register
-from controller.laws.trim import MAX_FILTER_TIME_S, HighPassTrimLaw, check_trim_rate
-from rigkit.settings import SettingsError, require_in
+from controller.laws.trim import MAX_FILTER_TIME_S, HighPassTrimLaw, trim_rate_setting
+from rigkit.settings import Settings, SettingsError, setting
 
 MAX_K_FACTOR = 2.0  # twice the absorbing gain: the top reflects with r = Upsilon / (1 + 2 Upsilon)
 
 
 @dataclass(frozen=True)
-class SoftTorqueTuning:
-    k_factor: float = 0.5  # k in units of 1 / zeta - 1 / c_a
-    lp_time_s: float = 10.0
-    trim_rate: float = 0.3  # 1/s
+class SoftTorqueTuning(Settings):
+    SECTION = "law.softtorque"
 
-    def __post_init__(self) -> None:
-        require_in("law.k_factor", self.k_factor, 0.0, MAX_K_FACTOR, lo_open=True)
-        require_in("law.lp_time_s", self.lp_time_s, 0.0, MAX_FILTER_TIME_S, lo_open=True)
-        check_trim_rate(self.trim_rate)
+    k_factor: float = setting(
+        0.5, gt=0.0, le=MAX_K_FACTOR, help="k in units of 1 / zeta - 1 / c_a (1: absorbing)"
+    )
+    lp_time_s: float = setting(
+        10.0, unit="s", gt=0.0, le=MAX_FILTER_TIME_S, help="the torque's low-pass"
+    )
+    trim_rate: float = trim_rate_setting()
 
 
 @register

@@ -16,14 +16,17 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from controller.laws.base import S_GUARD, S_U, KernelLaw, LawContext, Vec, register
-from controller.laws.trim import S_I, SurfaceTrimLaw, check_trim_rate
+from controller.laws.trim import S_I, SurfaceTrimLaw, trim_rate_setting
+from rigkit.settings import Settings
 
 P_SETPOINT, P_TRIM, P_MIN, P_MAX = range(4)
 
 
 @dataclass(frozen=True)
-class StiffTuning:
+class StiffTuning(Settings):
     """The stiff source has no tuning: it runs at the request."""
+
+    SECTION = "law.stiff"
 
 
 @register
@@ -47,11 +50,10 @@ class StiffLaw(KernelLaw):
 
 
 @dataclass(frozen=True)
-class StiffTrimTuning:
-    trim_rate: float = 0.3  # 1/s, on the string-top speed error
+class StiffTrimTuning(Settings):
+    SECTION = "law.stiff_trim"
 
-    def __post_init__(self) -> None:
-        check_trim_rate(self.trim_rate)
+    trim_rate: float = trim_rate_setting()
 
 
 @register

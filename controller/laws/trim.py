@@ -14,7 +14,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from controller.laws.base import S_GUARD, S_U, KernelLaw, LawContext, Vec
-from rigkit.settings import require_in
+from rigkit.settings import setting
 
 S_I, S_LP = 2, 3
 P_SETPOINT, P_TRIM, P_G, P_ZETA, P_TIME, P_MIN, P_MAX, P_WAVE = range(8)
@@ -22,8 +22,12 @@ MAX_TRIM_RATE = 5.0  # 1/s: a trim faster than the first torsional mode is no tr
 MAX_FILTER_TIME_S = 3600.0
 
 
-def check_trim_rate(value: float) -> None:
-    require_in("law.trim_rate", value, 0.0, MAX_TRIM_RATE)
+def trim_rate_setting() -> float:
+    """The declared ``trim_rate`` of a law that trims the request on surface signals."""
+    field: float = setting(
+        0.3, unit="1/s", ge=0.0, le=MAX_TRIM_RATE, help="rate of the slow trim to the request"
+    )
+    return field
 
 
 class SurfaceTrimLaw(KernelLaw):

@@ -19,20 +19,19 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from controller.laws.base import LawContext, register
-from controller.laws.trim import MAX_FILTER_TIME_S, HighPassTrimLaw, check_trim_rate
-from rigkit.settings import require, require_in
+from controller.laws.trim import MAX_FILTER_TIME_S, HighPassTrimLaw, trim_rate_setting
+from rigkit.settings import Settings, setting
 
 
 @dataclass(frozen=True)
-class ZTorqueTuning:
-    gain: float = 0.7
-    hp_time_s: float = 15.0
-    trim_rate: float = 0.3  # 1/s
+class ZTorqueTuning(Settings):
+    SECTION = "law.ztorque"
 
-    def __post_init__(self) -> None:
-        require(0.0 < self.gain < 2.0, f"law.gain: must lie in (0, 2), got {self.gain!r}")
-        require_in("law.hp_time_s", self.hp_time_s, 0.0, MAX_FILTER_TIME_S, lo_open=True)
-        check_trim_rate(self.trim_rate)
+    gain: float = setting(0.7, gt=0.0, lt=2.0, help="share of the up-going wave absorbed")
+    hp_time_s: float = setting(
+        15.0, unit="s", gt=0.0, le=MAX_FILTER_TIME_S, help="the wave's high-pass"
+    )
+    trim_rate: float = trim_rate_setting()
 
 
 @register

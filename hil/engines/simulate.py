@@ -31,14 +31,15 @@ from plant_emulator.top_drive import TopDriveSettings, initial_state
 from rigkit.well import Well
 
 if TYPE_CHECKING:  # the controller's configs load its whole runtime: imported when used
-    from controller.config import LawSettings, SafetySettings
+    from controller.laws.settings import LawSettings
+    from controller.safety import SafetySettings
 
 RUNTIME_RATE_HZ = 200.0
 
 
 def ideal_actuator() -> SafetySettings:
     """No command limiter: limits no command reaches (the paper's ideal velocity source)."""
-    from controller.config import SafetySettings
+    from controller.safety import SafetySettings
 
     return SafetySettings.unchecked(
         min_speed=-1e300, max_speed=1e300, max_acceleration=1e300, drive_rating_rad_s=1e300
@@ -47,7 +48,7 @@ def ideal_actuator() -> SafetySettings:
 
 def product_safety() -> SafetySettings:
     """The controller's ``[safety]`` defaults: the product's command limits."""
-    from controller.config import SafetySettings
+    from controller.safety import SafetySettings
 
     return SafetySettings()
 
@@ -122,13 +123,13 @@ class Case:
 
     def law_settings(self, tau: float) -> LawSettings:
         """The ``[law]`` table this case runs, as the controller service would read it."""
-        from controller.config import LawSettings
+        from controller.laws.settings import LawSettings
 
         return LawSettings(
             mode=self.controller,
             setpoint=self.requested,
             tau=self.controller_tau or tau,
-            tuning=dict(self.tuning),
+            tunings={self.controller: dict(self.tuning)} if self.tuning else {},
         )
 
 
@@ -263,7 +264,8 @@ class LawRun:
 
 
 def _simulate_runtime(well: Well, case: Case) -> Signals:
-    from controller.config import ControllerConfig, LoopSettings
+    from controller.config import ControllerConfig
+    from controller.service_settings import LoopSettings
     from hil.engines.virtual_loop import run_in_process
     from plant_emulator.config import PlantConfig, PlantLoopSettings, RunSettings
 

@@ -27,8 +27,8 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, replace
 from typing import Any
 
-from controller.config import SafetySettings
 from controller.laws import LAWS
+from controller.safety import SafetySettings
 from hil.engines.simulate import Case, simulate
 from hil.evaluation.metrics import TRACKING_KEYS, run_metrics
 from hil.evaluation.signals import Signals

@@ -20,10 +20,10 @@ static endpoints (what :mod:`rigkit.transport.zenoh` enforces).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
-from rigkit.settings import require
+from rigkit.settings import Settings, require, setting
 from rigkit.wire import (
     KEY_CLOCK,
     KEY_COMMAND,
@@ -43,16 +43,24 @@ EVERYTHING = f"{KEY_PREFIX}/**"
 
 
 @dataclass(frozen=True)
-class AccessSettings:
+class AccessSettings(Settings):
     """The router's ``[access]`` table: certificate common names per role."""
 
-    enabled: bool = True
-    controllers: list[str] = field(default_factory=lambda: ["controller"])
-    plants: list[str] = field(default_factory=lambda: ["plant"])
-    operators: list[str] = field(default_factory=lambda: ["hmi"])
-    readers: list[str] = field(default_factory=lambda: ["review"])
+    SECTION = "access"
 
-    def __post_init__(self) -> None:
+    enabled: bool = setting(True, help="enforce the roles (needs [zenoh.tls])")
+    controllers: list[str] = setting(
+        help="common names that may command the top drive", factory=lambda: ["controller"]
+    )
+    plants: list[str] = setting(
+        help="common names that may publish the plant's keys", factory=lambda: ["plant"]
+    )
+    operators: list[str] = setting(
+        help="common names that may send operator actions", factory=lambda: ["hmi"]
+    )
+    readers: list[str] = setting(help="common names that may only read", factory=lambda: ["review"])
+
+    def validate(self) -> None:
         roles = {
             "controllers": self.controllers,
             "plants": self.plants,

@@ -16,7 +16,7 @@ from typing import Any
 from rigkit.process.entry import service_main
 from rigkit.process.notify import Notifier
 from rigkit.router.access import AccessSettings, access_control
-from rigkit.settings import require
+from rigkit.settings import Settings, require
 from rigkit.transport.zenoh import ZenohSession, ZenohSettings
 
 
@@ -25,11 +25,11 @@ def _router_zenoh() -> ZenohSettings:
 
 
 @dataclass(frozen=True)
-class RouterConfig:
+class RouterConfig(Settings):
     zenoh: ZenohSettings = field(default_factory=_router_zenoh)
     access: AccessSettings = field(default_factory=AccessSettings)
 
-    def __post_init__(self) -> None:
+    def validate(self) -> None:
         require(self.zenoh.mode == "router", "zenoh.mode: the router runs in mode 'router'")
         require(
             not self.access.enabled or self.zenoh.tls.enabled,

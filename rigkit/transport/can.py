@@ -10,7 +10,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from rigkit.settings import require, require_in
+from rigkit.settings import Settings, require, setting
 from rigkit.transport.channel import (
     ContextChannel,
     TransportConfigError,
@@ -22,14 +22,22 @@ log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
-class CanSettings:
+class CanSettings(Settings):
     """``interface`` is a python-can interface name; ``channel`` its channel."""
 
-    interface: str = "remote"
-    channel: str = "ws://127.0.0.1:54701/"
-    reconnect_interval_s: float = 0.5
+    SECTION = "can"
 
-    def __post_init__(self) -> None:
+    interface: str = setting(
+        "remote", help="python-can interface: remote (python-can-remote), socketcan, virtual"
+    )
+    channel: str = setting(
+        "ws://127.0.0.1:54701/", help="its channel: ws://127.0.0.1:PORT/ (remote), can0 ..."
+    )
+    reconnect_interval_s: float = setting(
+        0.5, unit="s", ge=0.01, le=3600.0, help="a lost bus is reopened this often"
+    )
+
+    def validate(self) -> None:
         import can.interfaces
 
         _check_can_settings(self)
@@ -38,7 +46,6 @@ class CanSettings:
             self.interface in valid,
             f"can.interface: one of {', '.join(valid)}; got {self.interface!r}",
         )
-        require_in("can.reconnect_interval_s", self.reconnect_interval_s, 0.01, 3600.0)
 
 
 def _check_can_settings(settings: CanSettings) -> None:

@@ -5,27 +5,22 @@ from __future__ import annotations
 import random
 from dataclasses import dataclass
 
-from rigkit.settings import SEED_RANGE, require_int_in
-from rigkit.transport.channel import Channel, ContextChannel, T, TransportConfigError
+from rigkit.settings import MAX_SEED, Settings, setting
+from rigkit.transport.channel import Channel, ContextChannel, T
 from rigkit.wire import CanFrame
 
 
 @dataclass(frozen=True)
-class FaultSettings:
+class FaultSettings(Settings):
     """Link faults, each a probability per item (seeded, reproducible)."""
 
-    drop: float = 0.0
-    duplicate: float = 0.0
-    reorder: float = 0.0
-    corrupt: float = 0.0
-    seed: int = 0
+    SECTION = "faults"
 
-    def __post_init__(self) -> None:
-        for name in ("drop", "duplicate", "reorder", "corrupt"):
-            p = getattr(self, name)
-            if not 0.0 <= p <= 1.0:
-                raise TransportConfigError(f"faults.{name}: a probability in [0, 1], got {p}")
-        require_int_in("faults.seed", self.seed, *SEED_RANGE)
+    drop: float = setting(0.0, ge=0.0, le=1.0, help="probability that an item is lost")
+    duplicate: float = setting(0.0, ge=0.0, le=1.0, help="probability that it is sent twice")
+    reorder: float = setting(0.0, ge=0.0, le=1.0, help="probability that it is held back one")
+    corrupt: float = setting(0.0, ge=0.0, le=1.0, help="probability that bytes are flipped")
+    seed: int = setting(0, ge=0, le=MAX_SEED, help="seed of the draws")
 
     def any(self) -> bool:
         return any(p > 0.0 for p in (self.drop, self.duplicate, self.reorder, self.corrupt))

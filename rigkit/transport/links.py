@@ -25,6 +25,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
+from rigkit.settings import Settings, setting
 from rigkit.transport.can import CanChannel, CanSettings
 from rigkit.transport.channel import Channel
 from rigkit.transport.zenoh import ZenohSession
@@ -68,6 +69,15 @@ class LinkEnds:
 
     can: CanSettings
     zenoh: ZenohSession | None
+
+
+@dataclass(frozen=True)
+class MwdLinkSettings(Settings):
+    """The controller's ``[mwd]`` table: ``transport``, the MWD link by name."""
+
+    SECTION = "mwd"
+
+    transport: str = setting("can", choices=lambda: tuple(LINKS), help="the MWD link by name")
 
 
 @dataclass(frozen=True)

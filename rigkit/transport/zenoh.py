@@ -15,28 +15,30 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from rigkit.settings import require
+from rigkit.settings import Settings, require, setting
 from rigkit.transport.channel import ContextChannel, TransportConfigError
 
 log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
-class TlsSettings:
+class TlsSettings(Settings):
     """``[zenoh.tls]``: the service's certificate, key and the CA it trusts (PEM paths).
     With them the session speaks TLS with mutual authentication: it shows its own
     certificate (its common name is its identity in the router's access control) and
     accepts only peers whose certificate the CA signed."""
 
-    root_ca: str = ""
-    certificate: str = ""
-    private_key: str = ""
+    SECTION = "zenoh.tls"
+
+    root_ca: str = setting("", help="PEM file of the CA whose signature a peer must show")
+    certificate: str = setting("", help="PEM file of this service's certificate")
+    private_key: str = setting("", help="PEM file of its private key")
 
     @property
     def enabled(self) -> bool:
         return bool(self.root_ca)
 
-    def __post_init__(self) -> None:
+    def validate(self) -> None:
         given = [bool(self.root_ca), bool(self.certificate), bool(self.private_key)]
         require(
             all(given) or not any(given),
@@ -51,7 +53,7 @@ class TlsSettings:
 
 
 @dataclass(frozen=True)
-class ZenohSettings:
+class ZenohSettings(Settings):
     """Explicit endpoints, no scouting.  On loopback plain TCP is allowed (one host, the
     defaults and the tests).  Any other address needs ``allow_remote`` and a ``tls/``
     endpoint with ``[zenoh.tls]`` set: beyond one host every link is mutually
@@ -59,14 +61,21 @@ class ZenohSettings:
     (one host), ``client`` (behind the rig's router) or ``router`` (the rig's router, which
     alone enforces ``access``, see :mod:`rigkit.router.access`)."""
 
-    listen: list[str] = field(default_factory=list)
-    connect: list[str] = field(default_factory=lambda: ["tcp/127.0.0.1:7447"])
-    mode: str = "peer"
-    allow_remote: bool = False
+    SECTION = "zenoh"
+
+    listen: list[str] = setting(
+        help="endpoints this session listens on (tcp/127.0.0.1:PORT)", factory=list
+    )
+    connect: list[str] = setting(
+        help="endpoints this session connects to", factory=lambda: ["tcp/127.0.0.1:7447"]
+    )
+    mode: str = setting("peer", choices=("peer", "client", "router"), help="peer, client or router")
+    allow_remote: bool = setting(
+        False, help="endpoints beyond loopback (then tls/ endpoints with [zenoh.tls] only)"
+    )
     tls: TlsSettings = field(default_factory=TlsSettings)
 
-    def __post_init__(self) -> None:
-        require(self.mode in MODES, f"zenoh.mode: one of {', '.join(MODES)}, got {self.mode!r}")
+    def validate(self) -> None:
         for key in ("listen", "connect"):
             for endpoint in getattr(self, key):
                 check_endpoint(f"zenoh.{key}", endpoint, self.allow_remote, self.tls.enabled)

@@ -12,10 +12,12 @@ import struct
 import numpy as np
 import pytest
 
-from controller.config import ControllerConfig, LoopSettings, MwdLinkSettings
+from controller.config import ControllerConfig
 from controller.runtime import ControllerRuntime
+from controller.service_settings import LoopSettings
 from rigkit.telemetry import TraceSink
 from rigkit.transport.channel import InMemoryChannel
+from rigkit.transport.links import MwdLinkSettings
 from rigkit.wire import CAN_ID_BIT_SPEED, CAN_ID_LOADS, BitMeasurement, CanFrame
 
 ITEMS = 100_000

@@ -11,10 +11,10 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from controller.config import SafetySettings
 from controller.hmi.board import StatusBoard
 from controller.hmi.zenoh_operator import ZenohOperator
 from controller.operator import OperatorSettings
+from controller.safety import SafetySettings
 from hil.engines.virtual_loop import run_virtual
 from hil.scenarios.scenario import load_scenario
 from rigkit.transport.channel import InMemoryChannel

@@ -97,7 +97,7 @@ def test_actions_need_an_operator_session(bench):
     [
         ({"setpoint": 500.0}, "application/json", 400, "outside [0.5, 100]"),
         ({"setpoint": -1.0}, "application/json", 400, "outside"),
-        (b'{"setpoint": NaN}', "application/json", 400, "outside"),
+        (b'{"setpoint": NaN}', "application/json", 400, "finite"),
         ({"setpoint": "fast"}, "application/json", 400, "a number"),
         ({"setpoint": True}, "application/json", 400, "a number"),
         ({"engage": "yes"}, "application/json", 400, "a boolean"),

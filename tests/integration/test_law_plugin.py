@@ -70,11 +70,15 @@ def _equilibrium(setpoint: float, kp: float) -> float:
 
 
 def test_the_service_config_selects_it_and_checks_its_tuning(proportional):
-    cfg = load_settings(ControllerConfig, None, ["law.mode=test_proportional", "law.kp=0.05"])
+    cfg = load_settings(
+        ControllerConfig, None, ["law.mode=test_proportional", "law.test_proportional.kp=0.05"]
+    )
     assert isinstance(cfg.law.tuning, ProportionalTuning)
     assert cfg.law.tuning.kp == 0.05
-    with pytest.raises(SettingsError, match=r"law\.ki .*valid: kp"):
-        load_settings(ControllerConfig, None, ["law.mode=test_proportional", "law.ki=1"])
+    with pytest.raises(SettingsError, match=r"law\.test_proportional\.ki .*valid: kp"):
+        load_settings(
+            ControllerConfig, None, ["law.mode=test_proportional", "law.test_proportional.ki=1"]
+        )
 
 
 def test_simulate_runs_it_to_the_independent_equilibrium(proportional):
@@ -123,7 +127,11 @@ def test_the_cli_and_the_virtual_hil_loop_run_it(proportional, tmp_path):
     scenario = scenario_from_mapping(
         {
             "scenario": {"omega0": 40.0, "duration_s": 60.0},
-            "law": {"mode": "test_proportional", "setpoint": 30.0, "kp": 0.05},
+            "law": {
+                "mode": "test_proportional",
+                "setpoint": 30.0,
+                "test_proportional": {"kp": 0.05},
+            },
         },
         "plugin",
     )

@@ -12,8 +12,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from controller.config import ControllerConfig, SafetySettings
+from controller.config import ControllerConfig
 from controller.operator import OperatorAction
+from controller.safety import SafetySettings
 from hil.engines.virtual_loop import run_virtual
 from hil.scenarios.scenario import load_scenario, scenario_from_mapping
 from rigkit.settings import SettingsError, from_mapping

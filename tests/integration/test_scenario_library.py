@@ -10,7 +10,6 @@ import pytest
 
 from hil.cli import main
 from hil.engines.virtual_loop import run_virtual
-from hil.reference import reference
 from hil.scenarios.library import builtin_scenarios, scenario_catalogue
 from hil.scenarios.scenario import load_scenario
 
@@ -133,11 +132,3 @@ def test_a_relative_well_is_read_beside_the_scenario(tmp_path):
     config = scenario.controller_config({})
     # tau = L sqrt(I / (G J)) of the doubled string
     assert config.law.tau == pytest.approx(2344.0 * (0.095 / (79.3e9 * 1.19e-5)) ** 0.5)
-
-
-def test_the_key_reference_is_the_one_the_code_generates():
-    assert (REPO / "docs" / "reference.md").read_text() == reference()
-    text = reference()
-    for key in ("`law.sensing`", "`mwd.profile`", "`gateway.deadman_s`", "`safety.max_speed`"):
-        assert key in text
-    assert "| `safety.max_speed` | float | `120.0` | rad/s | (0, 150] |" in text

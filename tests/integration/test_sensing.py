@@ -13,8 +13,10 @@ import can
 import numpy as np
 import pytest
 
-from controller.config import ControllerConfig, LawSettings, LoopSettings
+from controller.config import ControllerConfig
+from controller.laws.settings import LawSettings
 from controller.runtime import ControllerRuntime
+from controller.service_settings import LoopSettings
 from hil.engines.virtual_loop import run_virtual
 from hil.scenarios.scenario import scenario_from_mapping
 from plant_emulator.mwd import MwdSettings, MwdTool

@@ -10,10 +10,9 @@ import numpy as np
 import pytest
 from rerun.chunk import RrdReader
 
-from controller.config import TraceSettings
 from hil.review.report import review
 from hil.review.rrd import read_rrd
-from rigkit.telemetry import TraceSink
+from rigkit.telemetry import TraceSettings, TraceSink
 
 
 @pytest.mark.parametrize("write_footer", [False, True])

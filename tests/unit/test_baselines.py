@@ -7,8 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from controller.config import LawSettings, SafetySettings
 from controller.laws import LAWS, LawInputs
+from controller.laws.settings import LawSettings
+from controller.safety import SafetySettings
 from plant_emulator.stepper import DrillstringStepper
 from rigkit.settings import SettingsError
 from rigkit.well import default_well, first_torsional_mode
@@ -24,7 +25,8 @@ DT = 0.01
 
 
 def _law(mode, setpoint=5.0, well=WELL, **tuning):
-    return LawSettings(mode=mode, setpoint=setpoint, tuning=tuning).build(SafetySettings(), well)
+    settings = LawSettings(mode=mode, setpoint=setpoint, tunings={mode: tuning})
+    return settings.build(SafetySettings(), well)
 
 
 def test_the_first_torsional_mode_solves_the_characteristic_equation():
@@ -101,13 +103,14 @@ def test_a_tuning_rule_undefined_for_the_well_names_the_field():
     ],
 )
 def test_a_tuning_outside_its_range_names_the_bound(mode, key, value, bound):
-    with pytest.raises(SettingsError, match=rf"law\.{key}: must lie in {bound}"):
+    with pytest.raises(SettingsError, match=rf"law\.{mode}\.{key}: must lie in {bound}"):
         _law(mode, **{key: value})
 
 
 def test_the_product_bandwidth_is_bounded_by_the_delay():
     tau = WELL.constants().tau
-    with pytest.raises(SettingsError, match=r"law\.bandwidth: .*stable bound .*0\.9 / \(2 tau\)"):
+    bound = r"law\.product\.bandwidth: .*stable bound .*0\.9 / \(2 tau\)"
+    with pytest.raises(SettingsError, match=bound):
         _law("product", bandwidth=1.0 / tau)
 
 

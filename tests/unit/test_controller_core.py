@@ -8,9 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from controller.config import LawSettings, SafetySettings
 from controller.core import ControllerCore
 from controller.laws.paper import PAPER_K0, PAPER_K1
+from controller.laws.settings import LawSettings
+from controller.safety import SafetySettings
 from rigkit.well import default_well, sliding_bit_torque
 from rigkit.wire import CommandSource
 
@@ -181,7 +182,7 @@ def test_a_spoofed_surface_sample_cannot_jump_the_command_in_startup_or_fallback
 
 @pytest.mark.filterwarnings("ignore:overflow encountered")
 def test_a_law_that_gives_a_non_finite_command_latches_the_fallback():
-    law = LawSettings(mode="paper", setpoint=10.0, tuning={"k0": 1e307, "k1": 1e307})
+    law = LawSettings(mode="paper", setpoint=10.0, tunings={"paper": {"k0": 1e307, "k1": 1e307}})
     core = ControllerCore(law, SafetySettings.unchecked(max_acceleration=1e6), PERIOD)
     results = _run(core, 0, 2000, z=lambda t: 200.0)  # K1 (z - 10) overflows to inf
     assert all(math.isfinite(r.command) for r in results)

@@ -12,10 +12,11 @@ from dataclasses import dataclass
 
 import pytest
 
-from controller.config import LawSettings, SafetySettings
 from controller.core import ControllerCore
 from controller.laws import LAWS, KernelLaw
+from controller.laws.settings import LawSettings
 from controller.operator import OperatorAction, OperatorSettings
+from controller.safety import SafetySettings
 from rigkit.well import default_well, sliding_bit_torque
 from rigkit.wire import CommandSource
 

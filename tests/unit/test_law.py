@@ -8,10 +8,10 @@ from collections import deque
 import numpy as np
 import pytest
 
-from controller.config import LawSettings, SafetySettings
 from controller.laws import LawContext, LawInputs
 from controller.laws.paper import PAPER_K0, PAPER_K1, PaperLaw, PaperTuning
-from controller.safety import CommandLimiter
+from controller.laws.settings import LawSettings
+from controller.safety import CommandLimiter, SafetySettings
 from hil.engines.fast_loop import backward_difference, centered_difference
 from hil.engines.simulate import Case, simulate
 from plant_emulator.stepper import DrillstringStepper
@@ -32,7 +32,7 @@ def test_paper_gains_and_formula():
     with pytest.raises(SettingsError, match="k1"):
         PaperTuning(0.0, float("nan"))
     with pytest.raises(SettingsError, match="k1"):
-        LawSettings(mode="paper", tuning={"k1": float("inf")})
+        LawSettings(mode="paper", tunings={"paper": {"k1": float("inf")}})
 
 
 def test_centered_derivative_is_time_aligned_and_backward_is_not():

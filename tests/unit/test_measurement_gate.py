@@ -6,8 +6,7 @@ from __future__ import annotations
 
 import pytest
 
-from controller.config import SafetySettings
-from controller.safety import MeasurementGate
+from controller.safety import MeasurementGate, SafetySettings
 
 MS = 1_000_000
 

@@ -118,7 +118,7 @@ def test_the_bandwidth_bound_is_the_phase_the_loop_delay_may_cost():
     tau = _terms(WELL)["tau"]
     limit = 0.9 / (2 * tau)
     _law(bandwidth=0.99 * limit)
-    with pytest.raises(SettingsError, match=r"law\.bandwidth"):
+    with pytest.raises(SettingsError, match=r"law\.product\.bandwidth"):
         _law(bandwidth=1.01 * limit)
 
 
@@ -139,7 +139,7 @@ def test_the_bandwidth_bound_is_the_phase_the_loop_delay_may_cost():
 )
 def test_tuning_ranges_accept_their_bounds_and_refuse_past_them(name, good, bad):
     ProductTuning(**{name: good})
-    with pytest.raises(SettingsError, match=rf"law\.{name}"):
+    with pytest.raises(SettingsError, match=rf"law\.product\.{name}"):
         ProductTuning(**{name: bad})
 
 

@@ -15,9 +15,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from controller.config import SafetySettings
 from controller.delay_line import EXTRAPOLATED, INTERPOLATED, MIN_FIT_SAMPLES, DelayLine
-from controller.safety import CommandLimiter, limit_command
+from controller.safety import CommandLimiter, SafetySettings, limit_command
 from rigkit.wire import (
     CAN_ID_BIT_SPEED,
     BitMeasurement,

@@ -8,7 +8,6 @@ import math
 
 import pytest
 
-from controller.config import SafetySettings
 from controller.delay_line import EXTRAPOLATED, GAP, INTERPOLATED, LATE, UNAVAILABLE, DelayedValue
 from controller.safety import (
     IMPLAUSIBLE,
@@ -23,6 +22,7 @@ from controller.safety import (
     JumpFlood,
     MeasurementGate,
     RateLimit,
+    SafetySettings,
     SequenceCheck,
     StuckSignal,
 )

@@ -11,9 +11,10 @@ import itertools
 import numpy as np
 import pytest
 
-from controller.config import LawSettings, SafetySettings
 from controller.core import ControllerCore
 from controller.laws.paper import PAPER_K0, PAPER_K1
+from controller.laws.settings import LawSettings
+from controller.safety import SafetySettings
 from rigkit.well import default_well, sliding_bit_torque
 from rigkit.wire import CommandSource
 
@@ -27,7 +28,7 @@ def _core(mode="paper", setpoint=10.0, tuning=None, lead=-1.0, window=0.1, **saf
     law = LawSettings(
         mode=mode,
         setpoint=setpoint,
-        tuning=tuning,
+        tunings={mode: tuning} if tuning else {},
         actuation_lead_s=lead,
         derivative_window_s=window,
     )

@@ -4,12 +4,13 @@ gaps and reordering counted; worked out by hand."""
 from __future__ import annotations
 
 from controller.clock_sync import ClockSyncSettings
-from controller.config import ControllerConfig, LoopSettings, MwdLinkSettings
+from controller.config import ControllerConfig
 from controller.runtime import ControllerRuntime
 from controller.safety import RateLimit, SequenceCheck
+from controller.service_settings import LoopSettings
 from rigkit.telemetry import TraceSink
 from rigkit.transport.channel import InMemoryChannel
-from rigkit.transport.links import mwd_link
+from rigkit.transport.links import MwdLinkSettings, mwd_link
 from rigkit.wire import BitMeasurement, encode_mwd_frames
 
 MS = 1_000_000

@@ -69,7 +69,7 @@ def test_every_law_that_holds_10_rad_s_holds_it_on_the_drive_with_inertia():
     [("inertia_kg_m2", -1.0), ("torque_limit_n_m", 0.0), ("bandwidth_rad_s", float("nan"))],
 )
 def test_bad_drive_settings_name_the_key(key, value):
-    with pytest.raises(SettingsError, match=rf"top_drive\.{key}: must lie in"):
+    with pytest.raises(SettingsError, match=rf"top_drive\.{key}: must (lie in|be finite)"):
         TopDriveSettings(**{key: value})
 
 

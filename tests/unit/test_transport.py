@@ -7,6 +7,7 @@ import uuid
 
 import pytest
 
+from rigkit.settings import SettingsError
 from rigkit.transport.can import CanChannel, CanSettings
 from rigkit.transport.channel import (
     CountingChannel,
@@ -49,7 +50,7 @@ def test_fault_injector_is_seeded_and_counts_what_it_does():
     assert sent == len(a)
     assert 500 < counts["dropped"] < 700
     assert counts["duplicated"] > 100 and counts["reordered"] > 100 and counts["corrupted"] > 100
-    with pytest.raises(TransportConfigError, match=r"faults\.drop"):
+    with pytest.raises(SettingsError, match=r"faults\.drop"):
         FaultSettings(drop=1.5)
 
 

@@ -65,7 +65,7 @@ def arguments(p: argparse.ArgumentParser) -> None:
 
 def case_from_flags(args: argparse.Namespace, omega0: float) -> Case:
     """The run the law flags describe, engaging at ``omega0`` (in the ``--units``)."""
-    from controller.config import SafetySettings
+    from controller.safety import SafetySettings
     from hil.engines.simulate import Case
 
     units = UNITS[getattr(args, "units", "si")]

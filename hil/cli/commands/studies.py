@@ -19,7 +19,7 @@ def study_tuning(args: argparse.Namespace) -> dict[str, Any]:
     if tuning and args.controller == OPEN_LOOP:
         raise ValueError("--tune: the open loop 'none' has no tuning")
     if tuning:
-        from controller.config import SafetySettings
+        from controller.safety import SafetySettings
         from hil.engines.simulate import Case
 
         Case(omega0=10.0, controller=args.controller, tuning=tuning).law_settings(1.0).build(

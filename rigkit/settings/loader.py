@@ -1,38 +1,27 @@
-"""Frozen-dataclass settings from TOML, validated at start-up with errors naming the key.
+"""Declared settings from TOML, validated at start-up with errors naming the key.
 
 Precedence, written once: built-in defaults < the TOML file < command-line overrides
 (``section.key=value``).  Unknown sections or keys are errors that list the valid keys (a
-typo must not pass silently), except in a dataclass that names an ``OPEN_FIELD``: the keys
-it does not know go there as a mapping, for it to check (a law's own tuning).  Values are
-type-checked against the dataclass annotations; each dataclass
-validates its ranges in ``__post_init__`` and raises :class:`SettingsError`.
+typo must not pass silently), except the sub-tables of a class that names a ``TABLES``
+field: its tables it does not know as fields go there as a mapping, for it to check (the
+laws' own tuning tables, ``[law.NAME]``).  Values are type-checked against the dataclass
+annotations here; ranges, choices and cross-field rules are checked by the classes
+themselves at construction (:mod:`.declare`).
 """
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import math
 import os
 import tomllib
 import typing
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, TypeVar
 
+from rigkit.settings.errors import SettingsError
+
 S = TypeVar("S")
-
-# bounds beyond which no setting of a drilling rig is physical
-MAX_SPEED_RAD_S = 300.0  # about 2900 rpm: above any top drive and any bit
-MAX_DURATION_S = 1e7  # about 116 days of running
-MAX_TAU_S = 60.0  # the torsional wave's travel time along some 200 km of pipe
-MAX_CPU = 1023
-MAX_ACCELERATION = 10_000.0  # rad/s^2: 300 rad/s in 30 ms
-SEED_RANGE = (0, 2**32 - 1)
-
-
-class SettingsError(ValueError):
-    """Bad configuration; the message names the key."""
 
 
 def _coerce(value: Any, annotation: Any, name: str) -> Any:
@@ -55,19 +44,27 @@ def _coerce(value: Any, annotation: Any, name: str) -> Any:
             raise SettingsError(f"{name}: expected a string, got {value!r}")
         return value
     origin = typing.get_origin(annotation)
+    if annotation is Any:
+        return value
     if origin is list:
         (item,) = typing.get_args(annotation)
         if not isinstance(value, list):
             raise SettingsError(f"{name}: expected a list, got {value!r}")
+        if dataclasses.is_dataclass(item):
+            return [_coerce(v, item, name) for v in value]
         return [_coerce(v, item, f"{name}[{i}]") for i, v in enumerate(value)]
     if origin in (typing.Union, __import__("types").UnionType):
         args = [a for a in typing.get_args(annotation) if a is not type(None)]
         if value is None:
             return None
         return _coerce(value, args[0], name)
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise SettingsError(f"{name}: expected a table, got {value!r}")
+        return dict(value)
     if dataclasses.is_dataclass(annotation):
         if not isinstance(value, dict):
-            raise SettingsError(f"{name}: expected a table")
+            raise SettingsError(f"{name}: expected a table, got {value!r}")
         return from_mapping(annotation, value, name)  # type: ignore[arg-type]
     raise SettingsError(f"{name}: unsupported setting type {annotation!r}")
 
@@ -80,21 +77,22 @@ def from_mapping(cls: type[S], data: dict[str, Any], prefix: str = "") -> S:
     if presets is not None:  # a named preset gives defaults, the table's own keys win
         key = getattr(cls, "PRESET_FIELD", "profile")
         name = data.get(key, getattr(cls, key))
-        if name not in presets:
+        if not isinstance(name, str) or name not in presets:
             where = f"{prefix}.{key}" if prefix else key
             raise SettingsError(f"{where}: one of {tuple(presets)}, got {name!r}")
         data = {**presets[name], **data}
-    open_field = getattr(cls, "OPEN_FIELD", None)
+    tables_field = getattr(cls, "TABLES", None)
     rest = {k: v for k, v in data.items() if k not in known}
-    if rest and open_field is None:
-        key = next(iter(rest))
-        raise SettingsError(
-            f"unknown setting {prefix + '.' if prefix else ''}{key} "
-            f"(valid: {', '.join(sorted(known))})"
-        )
-    kwargs: dict[str, Any] = {open_field: rest} if open_field else {}
+    for key, value in rest.items():
+        if tables_field is None or not isinstance(value, dict):
+            where = f"{prefix}.{key}" if prefix else key
+            hint = getattr(cls, "unknown_key_hint", lambda k: None)(key)
+            raise SettingsError(
+                hint or f"unknown setting {where} (valid: {', '.join(sorted(known))})"
+            )
+    kwargs: dict[str, Any] = {tables_field: rest} if tables_field else {}
     for f in dataclasses.fields(cls):  # type: ignore[arg-type]
-        if f.name == open_field:
+        if f.name == tables_field:
             continue
         if f.name in data:
             name = f"{prefix}.{f.name}" if prefix else f.name
@@ -156,42 +154,6 @@ def unwritable(path: Path) -> str | None:
 
 
 def require(condition: bool, message: str) -> None:
+    """A cross-field rule: ``message`` names the key it refuses."""
     if not condition:
         raise SettingsError(message)
-
-
-# the ranges checked while it is a dict: the key reference reads them off the checks
-_checked_ranges: dict[str, str] | None = None
-
-
-@contextlib.contextmanager
-def recorded_ranges() -> Iterator[dict[str, str]]:
-    """Within the block, every range check records its key's range (``[lo, hi]``)."""
-    global _checked_ranges
-    _checked_ranges = {}
-    try:
-        yield _checked_ranges
-    finally:
-        _checked_ranges = None
-
-
-def require_in(name: str, value: float, lo: float, hi: float, lo_open: bool = False) -> None:
-    """``value`` finite and in [lo, hi] ((lo, hi] with ``lo_open``), else an error naming
-    ``name`` and the bound."""
-    inside = math.isfinite(value) and (lo < value if lo_open else lo <= value) and value <= hi
-    left = "(" if lo_open else "["
-    if _checked_ranges is not None:
-        _checked_ranges[name] = f"{left}{lo:g}, {hi:g}]"
-    require(inside, f"{name}: must lie in {left}{lo:g}, {hi:g}], got {value!r}")
-
-
-def require_int_in(name: str, value: int, lo: int, hi: int) -> None:
-    """``value`` an integer in [lo, hi], else an error naming ``name``."""
-    if _checked_ranges is not None:
-        _checked_ranges[name] = f"[{lo}, {hi}]"
-    require(lo <= value <= hi, f"{name}: must lie in [{lo}, {hi}], got {value!r}")
-
-
-def require_cpus(name: str, cpus: list[int]) -> None:
-    for cpu in cpus:
-        require_int_in(f"{name}[]", cpu, 0, MAX_CPU)
