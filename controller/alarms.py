@@ -8,6 +8,10 @@ An alarm's state is one of ISA-18.2's four: ``normal`` (inactive, acknowledged),
 acknowledged) and ``returned`` (inactive, not yet acknowledged: it stays on the list until
 acknowledged).  Severities follow OPC UA's 1-1000 scale.
 
+An alarm is one declaration: :func:`alarm` on the function that says when its condition
+holds, read from :class:`AlarmInputs` (what the status knows each period); adding one
+is that function, nothing else.
+
 ``[alarms]`` in the controller config: ``ssi_high`` and ``stick_fraction_high`` (the
 stick-slip severity and the stuck share over the status window that raise
 ``stick_slip``), ``on_delay_s``, ``off_delay_s``.
@@ -15,11 +19,11 @@ stick-slip severity and the stuck share over the status window that raise
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from rigkit.events import Event, EventKind
 from rigkit.settings import Settings, setting
-
-RAISED = "alarm raised: "  # the event's prefix; the alarm's name follows
 
 NORMAL, UNACKNOWLEDGED, ACKNOWLEDGED, RETURNED = (
     "normal",
@@ -27,18 +31,6 @@ NORMAL, UNACKNOWLEDGED, ACKNOWLEDGED, RETURNED = (
     "acknowledged",
     "returned",
 )
-
-# condition: (severity 1-1000, what the driller reads)
-CONDITIONS: dict[str, tuple[int, str]] = {
-    "fault": (900, "controller fault, latched until restart: the drive at the fallback speed"),
-    "bit_stalled": (800, "the bit has not turned for a whole status window while engaged"),
-    "feedback_lost": (800, "bit-speed feedback lost: the drive at the fallback speed"),
-    "stick_slip": (700, "stick-slip: severity or stuck share above the alarm limit"),
-    "other_writer": (600, "another writer holds the top drive: our commands are refused"),
-    "mwd_link": (500, "MWD link silent: no bit-speed sample within the stale timeout"),
-    "surface_link": (500, "surface signals silent: no top-drive speed or torque"),
-    "tool_clock": (300, "the downhole tool's clock is not yet known: samples wait"),
-}
 
 
 @dataclass(frozen=True)
@@ -57,6 +49,101 @@ class AlarmSettings(Settings):
     off_delay_s: float = setting(
         3.0, unit="s", ge=0.0, le=600.0, help="and be gone this long to clear it"
     )
+
+
+@dataclass(frozen=True)
+class AlarmInputs:
+    """What the alarm conditions read, made each status period (:mod:`controller.status`)."""
+
+    settings: AlarmSettings
+    state: str  # the controller's state (controller.operator.STATES)
+    standby: bool  # another writer holds the top drive
+    drilling: bool  # the bit has reached the request since the engagement
+    window_full: bool  # at least half the status window holds estimates
+    ssi: float | None
+    stick_fraction: float | None
+    stuck_s: float  # how long the bit has been stuck without a break, engaged
+    window_s: float  # the status window
+    mwd_stale: bool  # the bit speed is read from the MWD and none came within the timeout
+    surface_silent: bool  # the surface signals are needed and none came within the timeout
+    waiting_for_clock: bool  # MWD samples wait for the tool's clock
+
+
+@dataclass(frozen=True)
+class AlarmDeclaration:
+    """One alarm: its name, OPC UA severity (1-1000), what the driller reads, and the
+    condition that raises it."""
+
+    name: str
+    severity: int
+    message: str
+    condition: Callable[[AlarmInputs], bool]
+
+
+ALARMS: dict[str, AlarmDeclaration] = {}
+
+
+def alarm(name: str, severity: int, message: str) -> Callable[[Condition], Condition]:
+    """Declare an alarm: its condition is the function decorated."""
+
+    def declare(condition: Condition) -> Condition:
+        ALARMS[name] = AlarmDeclaration(name, severity, message, condition)
+        return condition
+
+    return declare
+
+
+Condition = Callable[[AlarmInputs], bool]
+
+
+@alarm("fault", 900, "controller fault, latched until restart: the drive at the fallback speed")
+def _fault(x: AlarmInputs) -> bool:
+    return x.state == "fault"
+
+
+@alarm("bit_stalled", 800, "the bit has not turned for a whole status window while engaged")
+def _bit_stalled(x: AlarmInputs) -> bool:
+    return x.stuck_s >= x.window_s
+
+
+@alarm("feedback_lost", 800, "bit-speed feedback lost: the drive at the fallback speed")
+def _feedback_lost(x: AlarmInputs) -> bool:
+    return x.state == "fallback"
+
+
+@alarm("stick_slip", 700, "stick-slip: severity or stuck share above the alarm limit")
+def _stick_slip(x: AlarmInputs) -> bool:
+    if not (x.state == "active" and x.drilling and x.window_full):
+        return False
+    high = x.settings
+    return (x.ssi is not None and x.ssi >= high.ssi_high) or (
+        x.stick_fraction is not None and x.stick_fraction >= high.stick_fraction_high
+    )
+
+
+@alarm("other_writer", 600, "another writer holds the top drive: our commands are refused")
+def _other_writer(x: AlarmInputs) -> bool:
+    return x.standby
+
+
+@alarm("mwd_link", 500, "MWD link silent: no bit-speed sample within the stale timeout")
+def _mwd_link(x: AlarmInputs) -> bool:
+    return x.mwd_stale
+
+
+@alarm("surface_link", 500, "surface signals silent: no top-drive speed or torque")
+def _surface_link(x: AlarmInputs) -> bool:
+    return x.surface_silent
+
+
+@alarm("tool_clock", 300, "the downhole tool's clock is not yet known: samples wait")
+def _tool_clock(x: AlarmInputs) -> bool:
+    return x.waiting_for_clock
+
+
+def holding(inputs: AlarmInputs) -> set[str]:
+    """The declared alarms whose condition holds."""
+    return {name for name, declared in ALARMS.items() if declared.condition(inputs)}
 
 
 @dataclass
@@ -103,15 +190,13 @@ class AlarmTable:
 
     def __init__(self, settings: AlarmSettings):
         self.settings = settings
-        self.alarms = {
-            name: Alarm(name, severity, message) for name, (severity, message) in CONDITIONS.items()
-        }
+        self.alarms = {name: Alarm(name, d.severity, d.message) for name, d in ALARMS.items()}
 
     def update(self, t_s: float, holding: set[str]) -> list[str]:
         unknown = holding - self.alarms.keys()
         if unknown:
             raise KeyError(f"unknown alarm conditions {sorted(unknown)}")
-        events = []
+        events: list[str] = []
         for alarm in self.alarms.values():
             wanted = alarm.name in holding
             if wanted == alarm.active:
@@ -128,26 +213,44 @@ class AlarmTable:
                 alarm.raised_s, alarm.cleared_s = t_s, None
                 alarm.acknowledged_s = alarm.acknowledged_by = None
                 alarm.raised_count += 1
-                events.append(f"{RAISED}{alarm.name} (severity {alarm.severity}): {alarm.message}")
+                events.append(
+                    Event(
+                        f"alarm raised: {alarm.name} (severity {alarm.severity}): {alarm.message}",
+                        EventKind.ALARM_RAISED,
+                        alarm.name,
+                    )
+                )
             else:
                 alarm.cleared_s = t_s
                 alarm.state = NORMAL if alarm.state == ACKNOWLEDGED else RETURNED
-                events.append(f"alarm cleared: {alarm.name}")
+                events.append(
+                    Event(f"alarm cleared: {alarm.name}", EventKind.ALARM_CLEARED, alarm.name)
+                )
         return events
 
     def acknowledge(self, t_s: float, name: str, by: str) -> list[str]:
         """Acknowledge one alarm by name, or every shown one with ``all``."""
         if name != "all" and name not in self.alarms:
-            return [f"operator: refused acknowledge {name!r}: no such alarm"]
+            return [
+                Event(f"operator: refused acknowledge {name!r}: no such alarm", EventKind.REFUSED)
+            ]
         chosen = self.alarms.values() if name == "all" else [self.alarms[name]]
-        events = []
+        events: list[str] = []
         for alarm in chosen:
             if alarm.state not in (UNACKNOWLEDGED, RETURNED):
                 continue
             alarm.state = ACKNOWLEDGED if alarm.state == UNACKNOWLEDGED else NORMAL
             alarm.acknowledged_s, alarm.acknowledged_by = t_s, by
-            events.append(f"alarm acknowledged: {alarm.name} by {by}")
-        return events or [f"operator: acknowledge {name}: nothing to acknowledge"]
+            events.append(
+                Event(
+                    f"alarm acknowledged: {alarm.name} by {by}",
+                    EventKind.ALARM_ACKNOWLEDGED,
+                    alarm.name,
+                )
+            )
+        return events or [
+            Event(f"operator: acknowledge {name}: nothing to acknowledge", EventKind.OPERATOR)
+        ]
 
     def shown(self) -> list[dict[str, object]]:
         """The driller's list: highest severity first, then the newest."""

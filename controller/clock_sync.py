@@ -35,6 +35,7 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
+from rigkit.events import Event, EventKind
 from rigkit.settings import Settings, setting
 from rigkit.wire import ClockProbe
 
@@ -184,7 +185,9 @@ class ToolClock:
                     self._suspect = x
                     return events
                 self.steps += 1
-                events.append(f"tool clock stepped by {jump * 1e-6:+.1f} ms")
+                events.append(
+                    Event(f"tool clock stepped by {jump * 1e-6:+.1f} ms", EventKind.CLOCK)
+                )
                 self._points.clear()
                 self._points.append(self._suspect)
                 self.reliable = False
@@ -195,12 +198,18 @@ class ToolClock:
         if self.reliable and not was:
             offset = self.offset_at(x.mid_ns) or 0.0
             events.append(
-                f"tool clock: offset {offset * 1e-6:+.1f} ms, drift {self.drift_ppm:+.1f} ppm "
-                f"({len(self._points)} probes, scatter {self.scatter_ns * 1e-6:.2f} ms)"
+                Event(
+                    f"tool clock: offset {offset * 1e-6:+.1f} ms, drift {self.drift_ppm:+.1f} "
+                    f"ppm ({len(self._points)} probes, scatter {self.scatter_ns * 1e-6:.2f} ms)",
+                    EventKind.CLOCK,
+                )
             )
         elif was and not self.reliable:
             events.append(
-                f"tool clock estimate unreliable: scatter {self.scatter_ns * 1e-6:.1f} ms"
+                Event(
+                    f"tool clock estimate unreliable: scatter {self.scatter_ns * 1e-6:.1f} ms",
+                    EventKind.CLOCK,
+                )
             )
         return events
 

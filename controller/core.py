@@ -42,6 +42,7 @@ from controller.safety import (
     SafetySettings,
     StuckSignal,
 )
+from rigkit.events import Event, EventKind
 from rigkit.process.stats import LATENCY_HISTOGRAM, DurationHistogram
 from rigkit.well import Well
 from rigkit.wire import MWD_STATUS_OK, TOP_DRIVE_RANGE, CommandSource
@@ -375,7 +376,12 @@ class ControllerCore:
                 source, u = decision.source, 0.0
         if decision.fell_back:
             self.fallback_target = self._fallback_speed()
-            events.append(f"fallback to {self.fallback_target:g} rad/s: {decision.fell_back}")
+            events.append(
+                Event(
+                    f"fallback to {self.fallback_target:g} rad/s: {decision.fell_back}",
+                    EventKind.FALLBACK,
+                )
+            )
         if source == CommandSource.FALLBACK:
             target = self.fallback_target
         elif source == CommandSource.DISENGAGED:
@@ -395,28 +401,33 @@ class ControllerCore:
         """An operator action, taken or refused; the events that say which."""
         why = refusal(action, self.operator, self.settings.mode)
         if why is not None:
-            return [f"operator: refused {action.describe()}: {why}"]
+            return [Event(f"operator: refused {action.describe()}: {why}", EventKind.REFUSED)]
         if action.setpoint is not None:
             self.setpoint_target = action.setpoint
-            return [f"operator: setpoint {action.setpoint:g} rad/s"]
+            return [Event(f"operator: setpoint {action.setpoint:g} rad/s", EventKind.OPERATOR)]
         if action.law is not None:
             if action.law == self.settings.mode:
-                return [f"operator: law {action.law} already in use"]
+                return [Event(f"operator: law {action.law} already in use", EventKind.OPERATOR)]
             setpoint = self.setpoint
             self.settings = dataclasses.replace(self.settings, mode=action.law)
             self.law = self.settings.build(self.safety, self.well)
             self.law.retarget(setpoint)
             self.law.hold(self.limiter.command)
             self.policy.engaged = False  # the new law engages bumplessly from the drive's speed
-            return [f"operator: law {action.law}"]
+            return [Event(f"operator: law {action.law}", EventKind.OPERATOR)]
         if action.engage and self.disengaged:
             self.disengaged = False
-            return ["operator: engage"]
+            return [Event("operator: engage", EventKind.OPERATOR)]
         if action.engage is False and not self.disengaged:
             self.disengaged = True
             self.disengaged_target = self._fallback_speed()
-            return [f"operator: hand back, the drive to {self.disengaged_target:g} rad/s"]
-        return [f"operator: {action.describe()}: already so"]
+            return [
+                Event(
+                    f"operator: hand back, the drive to {self.disengaged_target:g} rad/s",
+                    EventKind.OPERATOR,
+                )
+            ]
+        return [Event(f"operator: {action.describe()}: already so", EventKind.OPERATOR)]
 
     def _ramp_setpoint(self, dt: float) -> None:
         """The request moves toward the operator's at ``operator.setpoint_rate_rad_s2``."""
@@ -444,7 +455,7 @@ class ControllerCore:
         else:
             state, why = "active", "feedback"
         if state != self.state:
-            events.append(f"state: {self.state} -> {state} ({why})")
+            events.append(Event(f"state: {self.state} -> {state} ({why})", EventKind.STATE))
             self.state, self.state_reason = state, why
 
     def _report_slow_start(self, value: DelayedValue, dt: float, events: list[str]) -> None:
@@ -463,7 +474,11 @@ class ControllerCore:
         else:
             why = f"no usable z(t - tau) ({value.reason or value.kind})"
         events.append(
-            f"feedback not engaged after {STARTUP_REPORT_S:g} s: {why}; the drive holds its speed"
+            Event(
+                f"feedback not engaged after {STARTUP_REPORT_S:g} s: {why}; "
+                "the drive holds its speed",
+                EventKind.FALLBACK,
+            )
         )
 
     @property
@@ -509,9 +524,9 @@ class ControllerCore:
     def _track_stick(self, z: float, events: list[str]) -> None:
         stuck = z <= self.settings.stick_threshold
         if stuck and not self.stuck:
-            events.append("stick detected")
+            events.append(Event("stick detected", EventKind.STICK))
         elif self.stuck and not stuck:
-            events.append("bit slipping again")
+            events.append(Event("bit slipping again", EventKind.STICK))
         self.stuck = stuck
 
     def counters(self) -> dict[str, object]:

@@ -14,13 +14,13 @@ from collections import deque
 from collections.abc import Callable, Iterator
 from typing import Any, TypeVar
 
-from controller.alarms import RAISED
 from controller.clock_sync import ToolClock
 from controller.config import ControllerConfig
 from controller.core import ControllerCore, TickResult
 from controller.operator import STATES, OperatorInbox, OperatorScript
 from controller.safety import RateLimit, SequenceCheck
-from controller.status import StatusMonitor
+from controller.status import OperatorCounts, StatusMonitor
+from rigkit.events import Event, EventKind, kind_of
 from rigkit.process.stats import LOOP_HISTOGRAM, DurationHistogram
 from rigkit.process.timebase import Timebase
 from rigkit.telemetry import TraceSink
@@ -58,6 +58,12 @@ STATUS_PATHS = (
     "controller/state",
     "controller/alarms_active",
 )
+
+
+def _said_through(event: str, origin: str) -> str:
+    """An operator's event naming the interface and user it came through."""
+    text = event.replace("operator:", f"operator ({origin}):", 1)
+    return event.reworded(text) if isinstance(event, Event) else text
 
 
 class ControllerRuntime:
@@ -173,11 +179,16 @@ class ControllerRuntime:
             standby = lease.state == LEASE_HELD and holder != (self.writer, self.epoch)
             if standby and not self.core.standby:
                 self._events.append(
-                    f"standby: the top drive is held by writer {lease.writer} "
-                    f"epoch {lease.epoch}; our commands are refused"
+                    Event(
+                        f"standby: the top drive is held by writer {lease.writer} "
+                        f"epoch {lease.epoch}; our commands are refused",
+                        EventKind.WRITER,
+                    )
                 )
             elif self.core.standby and not standby:
-                self._events.append("the top drive's lease is free: commanding again")
+                self._events.append(
+                    Event("the top drive's lease is free: commanding again", EventKind.WRITER)
+                )
             self.core.standby = standby
 
     def _drain_surface(self, now_ns: int) -> None:
@@ -296,9 +307,8 @@ class ControllerRuntime:
         if self.monitor.due(self.ticks - 1):
             result.events.extend(self._report_status(t_rel, now_ns, result))
         for text in result.events:
-            warn = ("fallback", "stall", "stick", "refused", "standby", RAISED)
-            level = "WARN" if text.startswith(warn) else "INFO"
-            self.trace.event(t_rel, text, level, path="controller/events")
+            kind = kind_of(text)
+            self.trace.event(t_rel, text, kind.level, path=f"controller/events/{kind}")
             log.info("%s", text)
         self.last_result = result
         return result
@@ -320,8 +330,8 @@ class ControllerRuntime:
         else:
             events = self.core.apply(action)
         if origin != "script":
-            events = [e.replace("operator:", f"operator ({origin}):", 1) for e in events]
-        refused = any("refused" in e for e in events)
+            events = [_said_through(e, origin) for e in events]
+        refused = any(kind_of(e) == EventKind.REFUSED for e in events)
         self.operator_refused += refused
         self.operator_taken += not refused
         self.last_operator_event = events[-1] if events else ""
@@ -331,31 +341,28 @@ class ControllerRuntime:
         """The driller's status this status period: traced, handed to the listeners."""
         clock = self.clock.summary(now_ns)
         t_s = (now_ns - self.timebase.origin_ns) * 1e-9
-        status, events = self.monitor.report(
-            t_s, now_ns, self.core, result, clock, self.waiting_for_clock
-        )
-        status["operator"] = {
+        operator = OperatorCounts(
             **self._operator_counts(),
-            "last_event": self.last_operator_event,
-            "delay_ms_max": self.operator_delay.maximum * 1e3
-            if self.operator_delay.count
-            else None,
-        }
-        status["ticks"] = self.ticks
-        status["period_s"] = self.period_s
+            last_event=self.last_operator_event,
+            delay_ms_max=self.operator_delay.maximum * 1e3 if self.operator_delay.count else None,
+        )
+        status, events = self.monitor.report(
+            t_s, now_ns, self.core, result, clock, self.waiting_for_clock, operator, self.ticks
+        )
         nan = math.nan
         self.status_series.append(
             t_rel,
             (
-                nan if status["ssi"] is None else status["ssi"],
-                nan if status["stick_fraction"] is None else status["stick_fraction"],
+                nan if status.ssi is None else status.ssi,
+                nan if status.stick_fraction is None else status.stick_fraction,
                 float(STATES.index(self.core.state)),
-                float(status["alarms_active"]),
+                float(status.alarms_active),
             ),
         )
+        published = status.as_dict()
         for listener in self.status_listeners:
             try:
-                listener(status)
+                listener(published)
             except Exception:  # an HMI's failure must not stop the loop
                 log.exception("a status listener failed")
         return events
@@ -374,7 +381,9 @@ class ControllerRuntime:
         counts["implausible_surface"] = self.core.implausible_surface
         for reason, count in counts.items():
             if count >= self._next_report.get(reason, 1):
-                self._events.append(f"refused inputs: {count} {reason}")
+                self._events.append(
+                    Event(f"refused inputs: {count} {reason}", EventKind.REFUSED_INPUTS, reason)
+                )
                 self._next_report[reason] = 10 ** len(str(count))
 
     def resend_last(self, seq: int) -> None:

@@ -30,6 +30,7 @@ from collections import deque
 from dataclasses import dataclass, field
 
 from controller.delay_line import EXTRAPOLATED, GAP, INTERPOLATED, DelayedValue
+from rigkit.events import Event, EventKind
 from rigkit.settings import MAX_ACCELERATION, MAX_SPEED_RAD_S, Settings, require, setting
 from rigkit.wire import MWD_STATUS_OK, CommandSource
 
@@ -407,9 +408,8 @@ class FallbackPolicy:
             )
             decision = Decision(source, engage=engage)
             if engage:
-                decision.events.append(
-                    "feedback recovered" if self.fell_back else "feedback engaged"
-                )
+                text = "feedback recovered" if self.fell_back else "feedback engaged"
+                decision.events.append(Event(text, EventKind.STATE))
             self.engaged = True
             return decision
         if self.engaged and not stale and value.reason == GAP:

@@ -18,6 +18,7 @@ is made, published on the operator interfaces and traced).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -25,7 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from controller.alarms import AlarmSettings, AlarmTable
+from controller.alarms import AlarmInputs, AlarmSettings, AlarmTable, holding
+from controller.core import ControllerCore, TickResult
 from rigkit.settings import Settings, setting
 from rigkit.wire import CommandSource
 
@@ -43,6 +45,57 @@ class StatusSettings(Settings):
     rate_hz: float = setting(
         10.0, unit="Hz", ge=0.1, le=100.0, help="how often the status is made, published, traced"
     )
+
+
+@dataclass(frozen=True)
+class OperatorCounts:
+    """The operator actions of the run so far, on every interface."""
+
+    taken: int = setting(help="actions taken")
+    refused: int = setting(help="actions refused, with their reason in the events")
+    dropped: int = setting(help="actions dropped by a full inbox (a flood)")
+    last_event: str = setting(help="what the last action did")
+    delay_ms_max: float | None = setting(unit="ms", help="the longest from submission to the loop")
+
+
+@dataclass(frozen=True)
+class Status:
+    """The driller's status, made every status period: traced, published as JSON on the
+    operator interfaces (OPC UA, the Zenoh status key, the web HMI) with these keys."""
+
+    t_s: float = setting(unit="s", help="time since the run's start")
+    state: str = setting(help="standby, engaging, active, fallback or fault")
+    state_reason: str = setting(help="why the state last changed")
+    engaged: bool = setting(help="feedback asked for (false: handed back)")
+    law: str = setting(help="the law in use")
+    laws: list[str] = setting(help="the laws the driller may switch to")
+    setpoint_request: float = setting(unit="rad/s", help="the driller's request")
+    setpoint_applied: float = setting(unit="rad/s", help="the request the law follows (ramped)")
+    setpoint_range: list[float] = setting(unit="rad/s", help="the requests a driller may make")
+    setpoint_rate_rad_s2: float = setting(unit="rad/s^2", help="how fast the applied request moves")
+    bit_speed: float | None = setting(unit="rad/s", help="the bit-speed estimate z(t - tau)")
+    bit_speed_source: str = setting(help="mwd, observer, fused or none")
+    top_drive_speed: float | None = setting(unit="rad/s", help="the top drive's measured speed")
+    top_drive_command: float = setting(unit="rad/s", help="the command published")
+    command_source: str = setting(help="feedback, hold, fallback, startup, ...")
+    ssi: float | None = setting(help="stick-slip severity over the window")
+    stick_fraction: float | None = setting(help="stuck share of the window")
+    window_s: float = setting(unit="s", help="the window the severity covers so far")
+    mwd_age_s: float | None = setting(unit="s", help="age of the newest accepted MWD sample")
+    surface_age_s: float | None = setting(unit="s", help="age of the newest surface sample")
+    stale_timeout_s: float = setting(unit="s", help="older than this is stale")
+    clock_offset_s: float | None = setting(unit="s", help="the tool's clock ahead of ours")
+    clock_reliable: bool | None = setting(help="the offset estimate is trusted")
+    alarms: list[dict[str, Any]] = setting(help="the alarms shown, highest severity first")
+    alarms_active: int = setting(help="alarms active")
+    alarms_unacknowledged: int = setting(help="alarms not yet acknowledged")
+    operator: OperatorCounts = setting(help="the operator's actions so far")
+    ticks: int = setting(help="control periods run")
+    period_s: float = setting(unit="s", help="the control period")
+
+    def as_dict(self) -> dict[str, Any]:
+        """The published form (JSON-ready)."""
+        return dataclasses.asdict(self)
 
 
 def severity(z: np.ndarray, stick_threshold: float) -> tuple[float | None, float | None]:
@@ -98,36 +151,39 @@ class StatusMonitor:
     def due(self, tick: int) -> bool:
         return tick % self.every == 0
 
-    def conditions(self, core: Any, now_ns: int, waiting_for_clock: bool) -> set[str]:
-        """The alarm conditions that hold now."""
-        holding = set()
-        if core.state == "fault":
-            holding.add("fault")
-        elif core.state == "fallback":
-            holding.add("feedback_lost")
-        if core.standby:
-            holding.add("other_writer")
-        enough = len(self.window) * core.period_s >= 0.5 * self.settings.window_s
-        if core.state == "active" and self.drilling and enough:
-            high = self.alarms.settings
-            if (self.ssi is not None and self.ssi >= high.ssi_high) or (
-                self.stick_fraction is not None and self.stick_fraction >= high.stick_fraction_high
-            ):
-                holding.add("stick_slip")
-        if self.stuck_s >= self.settings.window_s:
-            holding.add("bit_stalled")
+    def alarm_inputs(self, core: ControllerCore, now_ns: int, waiting: bool) -> AlarmInputs:
+        """What the alarm conditions read now."""
         reads_mwd = core.law.reads_bit_speed and core.settings.sensing != "surface"
-        if reads_mwd and core.gate.stale(now_ns):
-            holding.add("mwd_link")
-        if core.needs_surface and core.surface_silent(now_ns):
-            holding.add("surface_link")
-        if waiting_for_clock:
-            holding.add("tool_clock")
-        return holding
+        return AlarmInputs(
+            settings=self.alarms.settings,
+            state=core.state,
+            standby=core.standby,
+            drilling=self.drilling,
+            window_full=len(self.window) * core.period_s >= 0.5 * self.settings.window_s,
+            ssi=self.ssi,
+            stick_fraction=self.stick_fraction,
+            stuck_s=self.stuck_s,
+            window_s=self.settings.window_s,
+            mwd_stale=reads_mwd and core.gate.stale(now_ns),
+            surface_silent=core.needs_surface and core.surface_silent(now_ns),
+            waiting_for_clock=waiting,
+        )
+
+    def conditions(self, core: ControllerCore, now_ns: int, waiting_for_clock: bool) -> set[str]:
+        """The alarms whose condition holds now."""
+        return holding(self.alarm_inputs(core, now_ns, waiting_for_clock))
 
     def report(
-        self, t_s: float, now_ns: int, core: Any, result: Any, clock: dict[str, Any], waiting: int
-    ) -> tuple[dict[str, Any], list[str]]:
+        self,
+        t_s: float,
+        now_ns: int,
+        core: ControllerCore,
+        result: TickResult,
+        clock: dict[str, Any],
+        waiting: int,
+        operator: OperatorCounts,
+        ticks: int,
+    ) -> tuple[Status, list[str]]:
         """The status now, and the alarm events it brings."""
         self.ssi, self.stick_fraction = severity(
             np.fromiter(self.window, float, len(self.window)), self.stick_threshold
@@ -135,32 +191,35 @@ class StatusMonitor:
         events = self.alarms.update(t_s, self.conditions(core, now_ns, waiting > 0))
         z = result.z_delayed
         known = math.isfinite(z)
-        status = {
-            "t_s": t_s,
-            "state": core.state,
-            "state_reason": core.state_reason,
-            "engaged": not core.disengaged,
-            "law": core.settings.mode,
-            "laws": sorted({core.settings.mode, *core.operator.laws}),
-            "setpoint_request": core.setpoint_target,
-            "setpoint_applied": core.setpoint,
-            "setpoint_range": [core.operator.min_setpoint_rad_s, core.operator.max_setpoint_rad_s],
-            "setpoint_rate_rad_s2": core.operator.setpoint_rate_rad_s2,
-            "bit_speed": z if known else None,
-            "bit_speed_source": SOURCES[core.settings.sensing] if known else "none",
-            "top_drive_speed": core.top_drive_speed,
-            "top_drive_command": result.command,
-            "command_source": CommandSource.NAMES[result.source],
-            "ssi": self.ssi,
-            "stick_fraction": self.stick_fraction,
-            "window_s": len(self.window) * core.period_s,
-            "mwd_age_s": _age_s(now_ns, core.gate.last_accept_ns),
-            "surface_age_s": _age_s(now_ns, core.last_surface_ns),
-            "stale_timeout_s": core.safety.stale_timeout_s,
-            "clock_offset_s": clock.get("offset_estimate_s"),
-            "clock_reliable": clock.get("reliable"),
-            "alarms": self.alarms.shown(),
-            "alarms_active": self.alarms.active_count,
-            "alarms_unacknowledged": self.alarms.unacknowledged_count,
-        }
+        status = Status(
+            t_s=t_s,
+            state=core.state,
+            state_reason=core.state_reason,
+            engaged=not core.disengaged,
+            law=core.settings.mode,
+            laws=sorted({core.settings.mode, *core.operator.laws}),
+            setpoint_request=core.setpoint_target,
+            setpoint_applied=core.setpoint,
+            setpoint_range=[core.operator.min_setpoint_rad_s, core.operator.max_setpoint_rad_s],
+            setpoint_rate_rad_s2=core.operator.setpoint_rate_rad_s2,
+            bit_speed=z if known else None,
+            bit_speed_source=SOURCES[core.settings.sensing] if known else "none",
+            top_drive_speed=core.top_drive_speed,
+            top_drive_command=result.command,
+            command_source=CommandSource.NAMES[result.source],
+            ssi=self.ssi,
+            stick_fraction=self.stick_fraction,
+            window_s=len(self.window) * core.period_s,
+            mwd_age_s=_age_s(now_ns, core.gate.last_accept_ns),
+            surface_age_s=_age_s(now_ns, core.last_surface_ns),
+            stale_timeout_s=core.safety.stale_timeout_s,
+            clock_offset_s=clock.get("offset_estimate_s"),
+            clock_reliable=clock.get("reliable"),
+            alarms=self.alarms.shown(),
+            alarms_active=self.alarms.active_count,
+            alarms_unacknowledged=self.alarms.unacknowledged_count,
+            operator=operator,
+            ticks=ticks,
+            period_s=core.period_s,
+        )
         return status, events

@@ -17,8 +17,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from controller.alarms import ALARMS
 from controller.config import ControllerConfig
 from controller.laws import LAWS
+from controller.status import OperatorCounts, Status
 from plant_emulator.config import PlantConfig
 from rigkit.router.service import RouterConfig
 from rigkit.settings.describe import KeyRow, config_schema, key_rows, walk
@@ -57,7 +59,7 @@ def _doc(cls: type) -> str:
 
 def _config_lines(title: str, config: type) -> list[str]:
     lines = [f"## {title}", ""]
-    for key, cls in walk(config):
+    for key, cls in walk(config, tables=False):
         rows = key_rows(cls, key)
         if not rows:
             continue
@@ -100,7 +102,8 @@ def reference() -> str:
         "validates TOML reads it from a first line `#:schema ./schema/controller.schema.json`).",
         "",
         "Contents: the controller, plant and router configs, each law's tuning table",
-        "(`[law.NAME]`), a well file, the scenario sections and the built-in scenarios.",
+        "(`[law.NAME]`), the driller's status and alarms, a well file, the scenario sections",
+        "and the built-in scenarios.",
         "",
     ]
     for _, title, config in CONFIGS:
@@ -113,6 +116,18 @@ def reference() -> str:
         lines += [f"### `{name}`", "", summary, ""]
         lines += [*_table(rows), ""] if rows else ["No keys of its own.", ""]
     lines += [
+        "## The driller's status (`stickslip/operator/status`, OPC UA, the web HMI)",
+        "",
+        _doc(Status),
+        "",
+        *_table(key_rows(Status, "") + key_rows(OperatorCounts, "operator")),
+        "",
+        "## The alarms",
+        "",
+        "| alarm | severity | what the driller reads |",
+        "|---|---|---|",
+        *(f"| `{a.name}` | {a.severity} | {a.message} |" for a in ALARMS.values()),
+        "",
         "## A well (`--well FILE`, `[scenario] well`, `[law] well`)",
         "",
         "Every key is required (copy `rigkit/default_well.toml`, the paper's table).",

@@ -31,6 +31,7 @@ from typing import Any, ClassVar, NamedTuple, TypeVar
 
 import numpy as np
 
+from rigkit.events import Event, EventKind
 from rigkit.well import Well, default_well
 
 S_U = 0
@@ -122,7 +123,9 @@ class KernelLaw:
         was_guarded = self.state[S_GUARD] > 0.5
         target = self.update(self.params, self.state, *x)
         guarded = bool(self.state[S_GUARD] > 0.5)
-        events = (self.guard_event(),) if guarded and not was_guarded else ()
+        events = (
+            (Event(self.guard_event(), EventKind.GUARD),) if guarded and not was_guarded else ()
+        )
         return LawStep(float(target), float(self.state[S_U]), guarded, events)
 
     def guard_event(self) -> str:

@@ -14,11 +14,11 @@ from typing import Any
 
 import numpy as np
 
-from controller.alarms import RAISED
 from controller.runtime import SAMPLE_LATENCY_PATH
 from hil.evaluation.metrics import STICK_SPEED_RAD_S, summarize
 from hil.review.rrd import RrdContents, read_rrd
 from hil.units import SI, Units
+from rigkit.events import EventKind
 from rigkit.process.stats import LATENCY_HISTOGRAM, LOOP_HISTOGRAM, DurationHistogram
 from rigkit.wire import CommandSource
 
@@ -77,7 +77,11 @@ def review(*targets: Path) -> tuple[dict[str, Any], RrdContents]:
         {"t_s": t * 1e-9, "source": path, "level": level, "text": text}
         for t, path, level, text in contents.events
     ]
-    raised = [e["text"].split()[2] for e in report["events"] if e["text"].startswith(RAISED)]
+    raised = [
+        e["text"].split()[2]
+        for e in report["events"]
+        if e["source"].rsplit("/", 1)[-1] == EventKind.ALARM_RAISED
+    ]
     report["alarms_raised"] = {name: raised.count(name) for name in sorted(set(raised))}
     return report, contents
 

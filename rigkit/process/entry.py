@@ -9,6 +9,7 @@ on its way out still ends in status 0.
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import sys
 import threading
@@ -18,6 +19,7 @@ from typing import Any, TypeVar
 
 from rigkit.process.notify import ignore_stop_signals, install_stop_handlers
 from rigkit.settings import SettingsError, load_settings
+from rigkit.settings.describe import config_schema, key_rows, walk
 from rigkit.telemetry import TraceFileError
 from rigkit.transport.channel import TransportConfigError
 from rigkit.version import product_version
@@ -25,6 +27,21 @@ from rigkit.version import product_version
 C = TypeVar("C")
 LOG_LEVELS = ("DEBUG", "INFO", "WARNING", "ERROR", "CRITICAL")
 CONFIG_ERRORS: tuple[type[Exception], ...] = (SettingsError, TransportConfigError, TraceFileError)
+
+
+def describe_config(config_type: type, prog: str, schema: bool = False) -> str:
+    """The config's keys, a line each (``--keys``), or its JSON Schema (``--schema``)."""
+    if schema:
+        return json.dumps(config_schema(config_type, f"{prog} config"), indent=2)
+    lines = []
+    for section, cls in walk(config_type):
+        for row in key_rows(cls, section):
+            unit = f" [{row.unit}]" if row.unit else ""
+            bound = f" {row.range}" if row.range else ""
+            lines.append(
+                f"{row.key} ({row.type}{unit}{bound}; default {row.default!r}): {row.help}"
+            )
+    return "\n".join(lines)
 
 
 def service_main(
@@ -48,7 +65,18 @@ def service_main(
     parser.add_argument(
         "--log-level", default="INFO", type=str.upper, choices=LOG_LEVELS, help="default: INFO"
     )
+    parser.add_argument(
+        "--keys",
+        action="store_true",
+        help="print every config key with its type, default, unit, range and meaning, and exit",
+    )
+    parser.add_argument(
+        "--schema", action="store_true", help="print the config file's JSON Schema and exit"
+    )
     args = parser.parse_args(argv)
+    if args.keys or args.schema:
+        print(describe_config(config_type, prog, schema=args.schema))
+        return 0
     logging.basicConfig(
         level=args.log_level.upper(),
         stream=sys.stderr,

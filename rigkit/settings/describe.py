@@ -88,12 +88,17 @@ def key_rows(cls: type, prefix: str) -> list[KeyRow]:
     return rows
 
 
-def walk(config: type, prefix: str = "") -> Iterator[tuple[str, type]]:
-    """Every table of ``config``, nested ones too (``zenoh.tls``), as (key, class)."""
+def walk(config: type, prefix: str = "", tables: bool = True) -> Iterator[tuple[str, type]]:
+    """Every table of ``config``, nested ones too (``zenoh.tls``), as (key, class); with
+    ``tables``, the sub-tables by registry too (``law.product``)."""
     for name, cls in sections(config):
         key = f"{prefix}.{name}" if prefix else name
         yield key, cls
-        yield from walk(cls, key)
+        yield from walk(cls, key, tables)
+        registry = getattr(cls, "table_classes", None)
+        if tables and registry is not None:
+            for sub_name, sub_cls in registry().items():
+                yield f"{key}.{sub_name}", sub_cls
 
 
 def _number_schema(spec: Spec | None, kind: str) -> dict[str, Any]:

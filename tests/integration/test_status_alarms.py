@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import pytest
 
-from controller.alarms import CONDITIONS
+from controller.alarms import ALARMS
 from controller.operator import OperatorAction
 from hil.engines.virtual_loop import run_virtual
 from hil.scenarios.scenario import load_scenario
@@ -77,7 +77,7 @@ def test_a_live_action_is_taken_on_the_next_period():
     said = [(t, e) for t, e in run.events if e.startswith(("operator", "alarm"))]
     refusal = "setpoint 1000.0 outside [0.5, 100] rad/s"
     assert [e for _, e in said] == [
-        "alarm raised: stick_slip (severity 700): " + CONDITIONS["stick_slip"][1],
+        "alarm raised: stick_slip (severity 700): " + ALARMS["stick_slip"].message,
         "operator (opcua): setpoint 6 rad/s",
         f"operator (opcua): refused setpoint 1000 rad/s: {refusal}",
         "alarm acknowledged: stick_slip by web:driller",

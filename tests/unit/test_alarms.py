@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from controller.alarms import CONDITIONS, AlarmSettings, AlarmTable
+from controller.alarms import ALARMS, AlarmSettings, AlarmTable
 
 
 def _table(on=1.0, off=3.0):
@@ -34,7 +34,7 @@ def test_raised_after_the_on_delay_cleared_after_the_off_delay_then_acknowledged
     events = _run(table, lambda t: {"feedback_lost"} if 2.0 <= t < 6.0 else set(), 0.0, 12.0)
     # held from 2.0: raised at 3.0; gone from 6.0: cleared at 9.0
     assert events == [
-        (3.0, "alarm raised: feedback_lost (severity 800): " + CONDITIONS["feedback_lost"][1]),
+        (3.0, "alarm raised: feedback_lost (severity 800): " + ALARMS["feedback_lost"].message),
         (9.0, "alarm cleared: feedback_lost"),
     ]
     alarm = table.alarms["feedback_lost"]
