@@ -31,7 +31,7 @@ from rigkit.process.fixed_rate import LoopTiming, run_fixed_rate
 from rigkit.process.lockstep import FollowerStats, follow
 from rigkit.process.resources import ServiceResources, write_stats
 from rigkit.process.timebase import Timebase
-from rigkit.transport.links import LinkEnds, mwd_link
+from rigkit.transport.links import mwd_link
 from rigkit.wire import (
     KEY_CLOCK,
     KEY_COMMAND,
@@ -60,7 +60,7 @@ def run(config: ControllerConfig, stop: threading.Event) -> dict[str, Any]:
         surface = res.channel(KEY_SURFACE, publish=False, subscribe=True)
         lease = res.channel(KEY_LEASE, publish=False, subscribe=True)
         link = mwd_link(config.mwd.transport)
-        ends = LinkEnds(config.can, res.zenoh)
+        ends = config.link_ends(res.zenoh)
         mwd = res.track(link.open(ends, False))
         probes = link.open_downlink(ends, mwd, False)
         if probes is not mwd:

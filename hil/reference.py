@@ -59,9 +59,9 @@ def _doc(cls: type) -> str:
 
 def _config_lines(title: str, config: type) -> list[str]:
     lines = [f"## {title}", ""]
-    for key, cls in walk(config, tables=False):
+    for key, cls in walk(config):
         rows = key_rows(cls, key)
-        if not rows:
+        if not rows or key.startswith("law."):  # the laws' tables have a part of their own
             continue
         lines += [f"### [{key}]", ""]
         if _doc(cls):

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from plant_emulator.actuator import ActuatorSettings
 from plant_emulator.command_gate import GatewaySettings
@@ -19,8 +20,8 @@ from rigkit.settings import (
     setting,
 )
 from rigkit.telemetry import TraceSettings
-from rigkit.transport.can import CanSettings
 from rigkit.transport.faults import FaultSettings
+from rigkit.transport.links import LinkTables
 from rigkit.transport.zenoh import ZenohSettings
 
 
@@ -115,7 +116,7 @@ class PlantTraceSettings(TraceSettings):
 
 
 @dataclass(frozen=True)
-class PlantConfig(Settings):
+class PlantConfig(LinkTables, Settings):
     scenario: RunSettings = field(default_factory=RunSettings)
     actuator: ActuatorSettings = field(default_factory=ActuatorSettings)
     top_drive: TopDriveSettings = field(default_factory=TopDriveSettings)
@@ -123,7 +124,10 @@ class PlantConfig(Settings):
     surface: SurfaceSensorSettings = field(default_factory=SurfaceSensorSettings)
     mwd: MwdSettings = field(default_factory=MwdSettings)
     faults: FaultSettings = field(default_factory=FaultSettings)
-    can: CanSettings = field(default_factory=CanSettings)
     loop: PlantLoopSettings = field(default_factory=PlantLoopSettings)
     zenoh: ZenohSettings = field(default_factory=_plant_zenoh)
     trace: PlantTraceSettings = field(default_factory=PlantTraceSettings)
+    links: dict[str, Any] = field(default_factory=dict)  # [can], ...: rigkit.transport.links
+
+    def validate(self) -> None:
+        self.check_link_tables([f.name for f in dataclasses.fields(self) if f.name != "links"])

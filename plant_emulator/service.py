@@ -33,7 +33,7 @@ from rigkit.process.resources import ServiceResources, write_stats
 from rigkit.process.timebase import Timebase
 from rigkit.transport.channel import Channel, CountingChannel
 from rigkit.transport.faults import FaultInjector
-from rigkit.transport.links import LinkEnds, mwd_link
+from rigkit.transport.links import mwd_link
 from rigkit.well import WellError, load_well
 from rigkit.wire import KEY_CLOCK, KEY_COMMAND, KEY_LEASE, KEY_SURFACE
 
@@ -50,7 +50,7 @@ def run(config: PlantConfig, stop: threading.Event) -> dict[str, Any]:
         commands = res.channel(KEY_COMMAND, publish=False, subscribe=True)
         lease = res.channel(KEY_LEASE, publish=True, subscribe=False)
         link = mwd_link(config.mwd.transport)
-        ends = LinkEnds(config.can, res.zenoh)
+        ends = config.link_ends(res.zenoh)
         uplink = link.open(ends, True)
         wire: CountingChannel[Any] = CountingChannel(uplink)
         mwd = res.track(FaultInjector(wire, config.faults) if config.faults.any() else wire)

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 from controller.laws.base import S_GUARD, S_U, KernelLaw, LawContext, Vec, register
 from controller.laws.paper import PAPER_K0, PAPER_K1
-from rigkit.settings import Settings, setting
+from rigkit.settings import MAX_SPEED_RAD_S, Settings, setting
 
 P_K0, P_K1, P_SETPOINT, P_KI, P_GUARD, P_STICK, P_MIN, P_MAX = range(8)
 S_I = 2
@@ -35,9 +35,15 @@ class PaperPiTuning(Settings):
 
     k0: float = setting(PAPER_K0, unit="s", help="K0 of (26), on z'(t - tau)")
     k1: float = setting(PAPER_K1, help="K1 of (26), on z(t - tau) - Omega0")
-    integral_gain: float = setting(0.3, unit="1/s", ge=0.0, help="K_i of the added integral")
+    integral_gain: float = setting(
+        0.3, unit="1/s", ge=0.0, le=100.0, help="K_i of the added integral"
+    )
     stall_guard_speed: float = setting(
-        6.7, unit="rad/s", ge=0.0, help="the guard's hold on a stuck bit, above W R mu_s / c_a"
+        6.7,
+        unit="rad/s",
+        ge=0.0,
+        le=MAX_SPEED_RAD_S,
+        help="the guard's hold on a stuck bit, above W R mu_s / c_a",
     )
 
 

@@ -21,9 +21,9 @@ from rigkit.settings import (
     MAX_TAU_S,
     Settings,
     SettingsError,
-    from_mapping,
     require,
     setting,
+    tables_from,
 )
 from rigkit.well import Well, WellError, default_well, load_well
 
@@ -106,16 +106,8 @@ class LawSettings(Settings):
         return None
 
     def validate(self) -> None:
-        tunings = {}
-        for name, raw in self.tunings.items():
-            law = LAWS.get(name)
-            require(law is not None, f"law.{name}: not a key of [law] nor a registered law")
-            assert law is not None
-            if not isinstance(raw, law.Tuning):
-                if not isinstance(raw, dict):
-                    raise SettingsError(f"law.{name}: expected a table, got {raw!r}")
-                raw = from_mapping(law.Tuning, raw, f"law.{name}")
-            tunings[name] = raw
+        fields = [f.name for f in dataclasses.fields(self) if f.name != self.TABLES]
+        tunings = tables_from(self.tunings, self.table_classes(), "law.", fields)
         object.__setattr__(self, "tunings", tunings)
         if self.tau == 0.0:
             object.__setattr__(self, "tau", self.load_well().constants().tau)

@@ -16,6 +16,7 @@ from rigkit.settings.loader import (
     load_settings,
     parse_override,
     require,
+    tables_from,
     unwritable,
 )
 
@@ -35,5 +36,6 @@ __all__ = [
     "require",
     "setting",
     "spec_of",
+    "tables_from",
     "unwritable",
 ]

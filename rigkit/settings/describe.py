@@ -95,10 +95,12 @@ def walk(config: type, prefix: str = "", tables: bool = True) -> Iterator[tuple[
         key = f"{prefix}.{name}" if prefix else name
         yield key, cls
         yield from walk(cls, key, tables)
-        registry = getattr(cls, "table_classes", None)
-        if tables and registry is not None:
-            for sub_name, sub_cls in registry().items():
-                yield f"{key}.{sub_name}", sub_cls
+    registry = getattr(config, "table_classes", None)
+    if tables and registry is not None:
+        for name, cls in registry().items():
+            key = f"{prefix}.{name}" if prefix else name
+            yield key, cls
+            yield from walk(cls, key, tables)
 
 
 def _number_schema(spec: Spec | None, kind: str) -> dict[str, Any]:

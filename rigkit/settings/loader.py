@@ -105,6 +105,25 @@ def from_mapping(cls: type[S], data: dict[str, Any], prefix: str = "") -> S:
         raise SettingsError(f"{prefix or cls.__name__}: {exc}") from None
 
 
+def tables_from(
+    raw: dict[str, Any], classes: dict[str, type], prefix: str, valid: list[str]
+) -> dict[str, Any]:
+    """Sub-tables named by a registry (``[law.product]``, ``[can]``): each checked against
+    its class, one not in ``classes`` refused naming the valid keys of the table."""
+    out = {}
+    for name, value in raw.items():
+        cls = classes.get(name)
+        if cls is None:
+            known = ", ".join(sorted({*valid, *classes}))
+            raise SettingsError(f"unknown setting {prefix}{name} (valid: {known})")
+        if not isinstance(value, cls):
+            if not isinstance(value, dict):
+                raise SettingsError(f"{prefix}{name}: expected a table, got {value!r}")
+            value = from_mapping(cls, value, f"{prefix}{name}")
+        out[name] = value
+    return out
+
+
 def parse_override(text: str) -> tuple[list[str], Any]:
     """``a.b=value`` with a TOML value (strings may be bare)."""
     if "=" not in text:

@@ -114,5 +114,5 @@ def test_a_tuning_key_in_the_law_table_names_the_table_it_belongs_in():
     )
     assert config.law.tuning.k0 == -0.1
     assert config.law.tuning_of("product").bandwidth == 0.5
-    with pytest.raises(SettingsError, match=r"law\.fastest: not a key of \[law\]"):
+    with pytest.raises(SettingsError, match=r"unknown setting law\.fastest \(valid: .*product"):
         from_mapping(ControllerConfig, {"law": {"fastest": {"x": 1}}})

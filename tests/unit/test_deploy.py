@@ -93,7 +93,7 @@ def test_example_configs_load_and_stay_on_loopback():
         *plant.zenoh.connect,
     ]
     assert endpoints and all("127.0.0.1" in e for e in endpoints)
-    assert "127.0.0.1" in controller.can.channel
+    assert "127.0.0.1" in controller.link_settings("can").channel
     hmi = controller.hmi
     assert hmi.opcua and hmi.web and hmi.opcua_endpoint.startswith("opc.tcp://127.0.0.1:")
     assert hmi.web_host == "127.0.0.1" and not hmi.allow_remote and hmi.users_file == ""
@@ -144,7 +144,7 @@ def test_rig_configs_are_mutual_tls_behind_the_router(bench_pki):
     assert rig.law.tau == pytest.approx(0.3718598929810013, rel=1e-12)
     assert rig.zenoh.mode == "client" and rig.zenoh.tls.enabled
     assert rig.zenoh.connect == ["tls/10.77.0.1:7447"]
-    assert rig.can.interface == "socketcan"
+    assert rig.link_settings("can").interface == "socketcan"
     plant = _rig(PlantConfig, "plant-rig.toml", bench_pki, "plant")
     assert plant.zenoh.connect == rig.zenoh.connect and plant.gateway.allowed_writers == [1]
     assert rig.command.writer_id == 1
