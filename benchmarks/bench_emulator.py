@@ -13,8 +13,9 @@ import time
 
 import numpy as np
 
-from hil.engines.simulate import Case, simulate
-from hil.studies.sweep import case_grid, sweep
+from hil.engines.simulate import EngineOptions, simulate
+from hil.scenarios.scenario import engagement
+from hil.studies.sweep import engagement_grid, sweep
 from plant_emulator.reference import simulate_distributed
 from rigkit.well import default_well
 
@@ -33,13 +34,14 @@ def _best_of(fn, repeats: int) -> float:
 
 def main() -> None:
     well = default_well()
-    simulate(well, Case(omega0=10.0, duration=1.0))  # compile / load the cache
-    simulate(well, Case(omega0=10.0, duration=1.0, controller="paper"))
+    every = EngineOptions(every_step=True)
+    simulate(engagement(10.0, duration_s=1.0, well=well))  # compile / load the cache
+    simulate(engagement(10.0, "paper", duration_s=1.0, well=well), every)
     results = {}
     for controller in ("none", "paper"):
         best, median = _best_of(
             lambda c=controller: simulate(
-                well, Case(omega0=10.0, duration=SIM_SECONDS, controller=c)
+                engagement(10.0, c, duration_s=SIM_SECONDS, well=well), every
             ),
             REPEATS,
         )
@@ -51,11 +53,11 @@ def main() -> None:
     fast = results["emulator_none_60s_wall_s"]["median"] / SIM_SECONDS
     start = time.perf_counter()
     rows = sweep(
-        well,
-        case_grid(
-            Case(omega0=1.0, duration=SIM_SECONDS, controller="paper"),
+        engagement_grid(
+            engagement(1.0, "paper", duration_s=SIM_SECONDS, well=well),
             np.linspace(5.0, 60.0, 100),
         ),
+        every,
     )
     sweep_wall = time.perf_counter() - start
     report = {

@@ -213,6 +213,7 @@ class ControllerCore:
         self.stuck = False
         self.startup_s = 0.0  # time spent waiting to engage feedback, before any fallback
         self.startup_reported = False
+        self.startup_report = ""  # what the slow start's one event said
         self.standby = False  # another writer holds the top drive: hold where it is
         self.implausible_surface = 0
         self.source_counts = dict.fromkeys(CommandSource.NAMES.values(), 0)
@@ -473,13 +474,10 @@ class ControllerCore:
             why = f"samples arrive, none as recent as t - tau (latency above {tau_ms:.0f} ms?)"
         else:
             why = f"no usable z(t - tau) ({value.reason or value.kind})"
-        events.append(
-            Event(
-                f"feedback not engaged after {STARTUP_REPORT_S:g} s: {why}; "
-                "the drive holds its speed",
-                EventKind.FALLBACK,
-            )
+        self.startup_report = (
+            f"feedback not engaged after {STARTUP_REPORT_S:g} s: {why}; the drive holds its speed"
         )
+        events.append(Event(self.startup_report, EventKind.FALLBACK))
 
     @property
     def needs_surface(self) -> bool:
@@ -543,4 +541,5 @@ class ControllerCore:
             "mwd_stuck": self.stuck_mwd.stuck,
             "implausible_surface": self.implausible_surface,
             "mwd_plausibility": None if self.plausibility is None else self.plausibility.counts(),
+            "startup_report": self.startup_report,
         }

@@ -20,8 +20,11 @@ from typing import Any
 from controller.alarms import ALARMS
 from controller.config import ControllerConfig
 from controller.laws import LAWS
+from controller.operator import OperatorAction
 from controller.status import OperatorCounts, Status
+from hil.scenarios.expectation import Expectation
 from plant_emulator.config import PlantConfig
+from plant_emulator.formation import FormationChange
 from rigkit.router.service import RouterConfig
 from rigkit.settings.describe import KeyRow, config_schema, key_rows, walk
 from rigkit.well import Well
@@ -138,9 +141,25 @@ def reference() -> str:
         "",
         f"A scenario TOML holds plant sections ({', '.join(f'`[{s}]`' for s in PLANT_SECTIONS)}),",
         f"controller sections ({', '.join(f'`[{s}]`' for s in CONTROLLER_SECTIONS)}) with the",
-        "keys above, and `[loop]` with `rate_hz` and `mode` (`lockstep` or `realtime`). Run one",
-        "with `stickslip hil run --scenario NAME_OR_FILE` or offline with",
-        "`stickslip simulate --scenario NAME_OR_FILE`.",
+        "keys above, `[loop]` with `rate_hz`, `mode` (`lockstep` or `realtime`) and the plant's",
+        "`max_step_s`, `[[operator]]` actions, `[[formation]]` changes and `[expect]`: what the",
+        "run must show. Run one with `stickslip hil run --scenario NAME_OR_FILE` or offline with",
+        "`stickslip simulate --scenario NAME_OR_FILE`; `deploy/config/schema/scenario.schema.json`",
+        "is its schema.",
+        "",
+        "### [[operator]] (a driller's action)",
+        "",
+        *_table(key_rows(OperatorAction, "operator")),
+        "",
+        "### [[formation]] (a change of the rock under the bit; the controller is not told)",
+        "",
+        *_table(key_rows(FormationChange, "formation")),
+        "",
+        "### [expect]",
+        "",
+        _doc(Expectation),
+        "",
+        *_table(key_rows(Expectation, "expect")),
         "",
         "| scenario | what it shows |",
         "|---|---|",
@@ -175,6 +194,12 @@ def well_schema() -> dict[str, Any]:
     }
 
 
+def scenario_schema() -> dict[str, Any]:
+    from hil.scenarios.scenario import scenario_schema as build
+
+    return build()
+
+
 def schemas() -> dict[str, dict[str, Any]]:
     """Each published schema by file name."""
     out = {
@@ -182,6 +207,7 @@ def schemas() -> dict[str, dict[str, Any]]:
         for name, title, config in CONFIGS
     }
     out["well.schema.json"] = well_schema()
+    out["scenario.schema.json"] = scenario_schema()
     return out
 
 

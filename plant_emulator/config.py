@@ -8,6 +8,7 @@ from typing import Any, ClassVar
 
 from plant_emulator.actuator import ActuatorSettings
 from plant_emulator.command_gate import GatewaySettings
+from plant_emulator.formation import FormationChange
 from plant_emulator.mwd import MwdSettings
 from plant_emulator.top_drive import TopDriveSettings
 from rigkit.settings import (
@@ -127,6 +128,9 @@ class PlantConfig(LinkTables, Settings):
     loop: PlantLoopSettings = field(default_factory=PlantLoopSettings)
     zenoh: ZenohSettings = field(default_factory=_plant_zenoh)
     trace: PlantTraceSettings = field(default_factory=PlantTraceSettings)
+    formation: list[FormationChange] = setting(
+        help="changes of the rock under the bit ([[formation]] tables of a scenario)", factory=list
+    )
     links: dict[str, Any] = field(default_factory=dict)  # [can], ...: rigkit.transport.links
 
     def validate(self) -> None:

@@ -37,7 +37,8 @@ ENTITIES: dict[str, tuple[str, str]] = {
     ),
     "controller/alarms_active": ("alarms active (controller.alarms)", "-"),
     "controller/events": (
-        "controller events (fallback, stick, clock, refusals, operator, alarms)",
+        "controller events, one entity per kind under it (controller/events/alarm_raised, "
+        "refused, operator, state, fallback, stick, clock, ...: rigkit.events.EventKind)",
         "text",
     ),
     "plant/events": ("plant events (lease, deadman, faults)", "text"),

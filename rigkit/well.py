@@ -196,6 +196,19 @@ def load_well(path: str | Path | None = None) -> Well:
     return well_from_mapping(data, source)
 
 
+def well_toml(well: Well, title: str = "A well") -> str:
+    """The well as a TOML file :func:`load_well` reads back to the same well."""
+    lines = [f"# {title} (SI units; each key named with its unit)"]
+    section = ""
+    for f in fields(well):
+        table, key = f.metadata[TOML_KEY]
+        if table != section:
+            lines += ["", f"[{table}]"]
+            section = table
+        lines.append(f"{key} = {getattr(well, f.name)!r}")
+    return "\n".join(lines) + "\n"
+
+
 def sliding_friction_coefficient(well: Well, z: np.ndarray | float) -> np.ndarray:
     """mu_b(z) of (5)."""
     speed = np.abs(np.asarray(z, dtype=float))

@@ -116,8 +116,6 @@ class LawSettings(Settings):
             f"law.derivative_window_s: must lie in [1e-4, tau = {self.tau:.4g}) s, "
             f"got {self.derivative_window_s!r}",
         )
-        if self.sensing != "mwd":
-            self._check_observer()
 
     @property
     def tuning(self) -> Any:
@@ -127,9 +125,12 @@ class LawSettings(Settings):
     def tuning_of(self, name: str) -> Any:
         return self.tunings.get(name) or LAWS[name].Tuning()
 
-    def _check_observer(self) -> None:
-        """The observer's zeta and tau within ``OBSERVER_FACTOR`` of the well's."""
-        c = self.load_well().constants()
+    def check_observer(self, well: Well) -> None:
+        """The observer's zeta and tau within ``OBSERVER_FACTOR`` of those of ``well``, the
+        well the law is told (an observer on surface signals only)."""
+        if self.sensing == "mwd":
+            return
+        c = well.constants()
         for key, value, nominal in (
             ("impedance", self.impedance or c.impedance, c.impedance),
             ("tau", self.tau, c.tau),
@@ -155,6 +156,7 @@ class LawSettings(Settings):
         """What the law knows: ``well`` (default: the ``well`` key's file) and ``tau``."""
         if well is None:
             well = self.load_well()
+        self.check_observer(well)
         return LawContext(
             self.setpoint,
             self.stick_threshold,

@@ -23,7 +23,8 @@ from controller.laws import LawContext
 from controller.laws.paper import PaperLaw, PaperTuning
 from hil.certify.synthesis.bounds import certificate_bounds
 from hil.certify.synthesis.certificate import Certificate
-from hil.engines.simulate import Case, simulate
+from hil.engines.simulate import EngineOptions, simulate
+from hil.scenarios.scenario import engagement
 from plant_emulator.friction import sliding_bit_torque
 from plant_emulator.stepper import DrillstringStepper
 from rigkit.well import Well
@@ -104,17 +105,16 @@ def check_envelope(
         lag_phi, lag_dphi = history(t_hist - tau)
         omega_hist = paper_commands(k0, k1, omega0, z_bar + lag_phi, lag_dphi)
         stepper.set_history(z_bar + phi, dphi, omega_hist)
-        scenario = Case(
-            omega0=omega0,
-            duration=duration,
-            controller="paper",
+        scenario = engagement(
+            omega0,
+            "paper",
+            duration_s=duration,
             tuning={"k0": k0, "k1": k1},
-            safety=None,
-            derivative="exact",
-            disturbance=math.sqrt(cert.omega_bound),
-            seed=seed + trial,
+            well=well,
+            tables={"scenario": {"disturbance": math.sqrt(cert.omega_bound), "seed": seed + trial}},
         )
-        trace = simulate(well, scenario, stepper)
+        exact = EngineOptions(derivative="exact", every_step=True, ideal_actuator=True)
+        trace = simulate(scenario, exact, stepper)
         window = t_hist >= -2 * tau
         phi_norm = float(max(np.max(np.abs(phi[window])), np.max(np.abs(dphi[window]))))
         x2 = (trace.bit_speed - z_bar) ** 2

@@ -9,23 +9,26 @@ from typing import Any
 
 import numpy as np
 
-from hil.engines.simulate import Case, simulate_blocks
+from hil.engines.simulate import EngineOptions, simulate_blocks
 from hil.evaluation.running_metrics import RunningMetrics
 from hil.evaluation.signals import Signals, signals_from_rows
+from hil.scenarios.scenario import Scenario
 from plant_emulator import kernel
-from rigkit.well import Well
 
 MAX_KEPT_ROWS = 500_000  # about 32 MB of signals: every step of 8 minutes, or 1 in 8 of an hour
 
 
 def streamed_run(
-    well: Well, case: Case, window_s: float | None, keep_signals: bool
+    scenario: Scenario,
+    window_s: float | None,
+    keep_signals: bool,
+    options: EngineOptions | None = None,
 ) -> tuple[dict[str, Any], Signals | None, int]:
     """The run's metrics (as :func:`~hil.evaluation.metrics.run_metrics` gives them on every
     step), its signals at a stride when ``keep_signals``, and that stride (1: every step)."""
-    step, blocks = simulate_blocks(well, case)
-    n_rows = math.ceil(case.duration / step) + 1
-    metrics = RunningMetrics(0.0, (n_rows - 1) * step, case.requested, window_s)
+    step, blocks = simulate_blocks(scenario, options)
+    n_rows = math.ceil(scenario.duration_s / step) + 1
+    metrics = RunningMetrics(0.0, (n_rows - 1) * step, scenario.setpoint, window_s)
     stride = max(1, math.ceil(n_rows / MAX_KEPT_ROWS)) if keep_signals else 1
     kept: list[np.ndarray] = []
     offset = 0

@@ -17,13 +17,13 @@ from controller.config import ControllerConfig
 from controller.runtime import ControllerRuntime
 from hil.evaluation.metrics import run_metrics, sensing_summary
 from hil.evaluation.segments import segments
-from hil.scenarios.scenario import CONTROLLER_SECTIONS, PLANT_SECTIONS, Scenario, merge_sections
+from hil.scenarios.scenario import Scenario
 from plant_emulator.config import PlantConfig
 from plant_emulator.emulator import PlantEmulator
 from rigkit.telemetry import TraceSink
 from rigkit.transport.channel import CountingChannel, InMemoryChannel
 from rigkit.transport.faults import FaultInjector
-from rigkit.well import Well, load_well
+from rigkit.well import Well
 
 
 @dataclass
@@ -39,26 +39,31 @@ class VirtualRun:
 
 def run_virtual(
     scenario: Scenario,
-    transport: str = "can",
-    overrides: dict[str, dict[str, Any]] | None = None,
+    transport: str | None = None,
+    overrides: dict[str, Any] | None = None,
     tamper: Any = None,
     operator: Any = None,
 ) -> VirtualRun:
-    """Run ``scenario``; ``tamper(t_ns, mwd_channel)`` may inject raw items each tick, and
-    ``operator(t_ns, inbox)`` submit live actions (as the HMIs do) before each step."""
-    overrides = overrides or {}
-    unknown = set(overrides) - set(PLANT_SECTIONS) - set(CONTROLLER_SECTIONS)
-    if unknown:
-        raise ValueError(f"overrides: unknown section [{sorted(unknown)[0]}]")
-    link = {"mwd": {"transport": transport}}
-
-    def sections(names: tuple[str, ...]) -> dict[str, dict[str, Any]]:
-        return {k: v for k, v in overrides.items() if k in names}
-
-    plant_cfg = scenario.plant_config(merge_sections(sections(PLANT_SECTIONS), link))
-    ctl_cfg = scenario.controller_config({**sections(CONTROLLER_SECTIONS), **link})
-    well = load_well(plant_cfg.scenario.well or None)
-    return run_in_process(plant_cfg, ctl_cfg, well, tamper, operator=operator)
+    """Run ``scenario`` (over ``transport``, default its own ``[mwd] transport``, with
+    ``overrides`` laid over its tables); ``tamper(t_ns, mwd_channel)`` may inject raw items
+    each tick, and ``operator(t_ns, inbox)`` submit live actions (as the HMIs do) before
+    each step.  The summary has the shape ``hil run`` writes."""
+    changes = dict(overrides or {})
+    if transport is not None and transport != scenario.transport:
+        changes["mwd"] = {**changes.get("mwd", {}), "transport": transport}
+    if changes:
+        scenario = scenario.with_tables(changes)
+    run = run_in_process(
+        scenario.plant,
+        scenario.controller,
+        scenario.well,
+        tamper,
+        law_well=scenario.law_well,
+        operator=operator,
+    )
+    run.summary.update(scenario.described_wells())
+    run.summary.update(scenario=scenario.name, transport=scenario.transport)
+    return run
 
 
 def run_in_process(
@@ -132,7 +137,9 @@ def run_in_process(
         records["surface_torque"],
         ctl_cfg.law.setpoint,
     )
-    summary.update(sensing_summary(runtime.stats(), plant.stats()))
+    controller_stats, plant_stats = runtime.stats(), plant.stats()
+    summary.update(sensing_summary(controller_stats, plant_stats))
+    summary.update(controller=controller_stats, plant=plant_stats)
     ticks_array = np.array(ticks)
     if ctl_cfg.operator.script:
         summary["segments"] = segments(

@@ -11,6 +11,7 @@ All endpoints are on 127.0.0.1 with free ports picked at start.
 from __future__ import annotations
 
 import contextlib
+import copy
 import json
 import os
 import select
@@ -29,6 +30,7 @@ import numpy as np
 from controller.operator import OperatorAction
 from hil.evaluation.metrics import METRIC_KEYS, run_metrics, sensing_summary
 from hil.scenarios.scenario import Scenario
+from rigkit.well import default_well, load_well, well_toml
 
 READY_TIMEOUT_S = 60.0
 STOP_TIMEOUT_S = 10.0
@@ -180,11 +182,12 @@ def service_configs(
     d = layout.run_dir
     endpoint = f"tcp/127.0.0.1:{layout.zenoh_port}"
     can_channel = f"ws://127.0.0.1:{layout.can_port}/"
-    plant: dict[str, dict[str, Any]] = {k: dict(v) for k, v in scenario.plant.items()}
+    plant: dict[str, Any] = copy.deepcopy(dict(scenario.plant_tables))
+    ctl: dict[str, Any] = copy.deepcopy(dict(scenario.controller_tables))
+    _well_files(scenario, d, plant, ctl)
     if duration is not None:
         plant.setdefault("scenario", {})["duration_s"] = duration
     plant.setdefault("mwd", {})["transport"] = transport
-    plant["loop"] = {"mode": scenario.mode, "control_rate_hz": scenario.rate_hz}
     plant["can"] = {"interface": "remote", "channel": can_channel}
     plant["zenoh"] = {"listen": [endpoint], "connect": []}
     plant["trace"] = {
@@ -195,11 +198,8 @@ def service_configs(
         "stats_path": str(d / "plant_stats.json"),
         "epoch_ns": layout.epoch_ns,
     }
-    ctl: dict[str, dict[str, Any]] = {k: dict(v) for k, v in scenario.controller.items()}
-    ctl["loop"] = {"mode": scenario.mode, "rate_hz": scenario.rate_hz}
     ctl["mwd"] = {"transport": transport}
     ctl["can"] = {"interface": "remote", "channel": can_channel}
-    ctl.setdefault("law", {}).setdefault("well", scenario.well)
     # the controller listens too, so that tools (and tests) can reach both peers directly
     ctl["zenoh"] = {
         "listen": [f"tcp/127.0.0.1:{layout.controller_zenoh_port}"],
@@ -212,6 +212,23 @@ def service_configs(
         "epoch_ns": layout.epoch_ns,
     }
     return plant, ctl
+
+
+def _well_files(
+    scenario: Scenario, run_dir: Path, plant: dict[str, Any], ctl: dict[str, Any]
+) -> None:
+    """A well the scenario holds in memory only (a study's cell) goes to a file in the run
+    folder, for the service that needs it; a well read from a file keeps its path."""
+    wanted = (
+        (plant.setdefault("scenario", {}), scenario.well, "plant_well.toml"),
+        (ctl.setdefault("law", {}), scenario.law_well, "law_well.toml"),
+    )
+    for table, well, name in wanted:
+        given = table.get("well", "")
+        if (load_well(given) if given else default_well()) != well:
+            path = run_dir / name
+            path.write_text(well_toml(well))
+            table["well"] = str(path)
 
 
 def secure_configs(layout: RunLayout, plant: dict[str, Any], ctl: dict[str, Any]) -> dict[str, Any]:
@@ -253,12 +270,10 @@ class HilSession:
         overrides: dict[str, dict[str, dict[str, Any]]] | None = None,
         secure: bool = False,
     ):
-        if mode is not None:
-            scenario = Scenario(
-                scenario.name, scenario.plant, scenario.controller, scenario.rate_hz, mode
-            )
-        scenario.plant_config({})
-        scenario.controller_config({})
+        if scenario.open_loop:
+            raise HarnessError(f"{scenario.name}: an open-loop scenario runs offline only")
+        if mode is not None and mode != scenario.mode:
+            scenario = scenario.with_tables({"loop": {"mode": mode}})
         self.scenario = scenario
         self.transport = transport
         self.out = out
@@ -361,8 +376,9 @@ class HilSession:
             if code != 0:
                 raise HarnessError(f"{name} exited with {code}; see {self.out / (name + '.log')}")
         self.close()
-        config = self.scenario.controller_config({})
+        config = self.scenario.controller
         summary = summarize_run(self.out, config.law.setpoint, config.operator.script)
+        summary.update(self.scenario.described_wells())
         summary.update(
             scenario=self.scenario.name,
             mode=self.scenario.mode,
@@ -449,6 +465,7 @@ def summarize_run(
             "operator",
             "alarms",
             "state",
+            "startup_report",
         )
     }
     summary["plant"] = plant

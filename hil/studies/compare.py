@@ -24,16 +24,15 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 from controller.laws import LAWS
-from controller.safety import SafetySettings
-from hil.engines.simulate import Case, simulate
+from hil.engines.simulate import EngineOptions, simulate
 from hil.evaluation.metrics import TRACKING_KEYS, run_metrics
 from hil.evaluation.signals import Signals
+from hil.scenarios.scenario import Scenario, engagement
 from hil.studies.names import CONTROLLERS, DURATION_S, ENGAGEMENT_SPEED, SETPOINTS
-from plant_emulator.top_drive import TopDriveSettings
 from rigkit.well import Well
 
 SURFACE_PERIOD_S = 0.01
@@ -55,33 +54,38 @@ ROW_KEYS = (
 )
 
 
-def _scaled(field_name: str, factor: float) -> Callable[[Well, Case], tuple[Well, Case]]:
-    def change(well: Well, case: Case) -> tuple[Well, Case]:
-        return well.with_changes(**{field_name: getattr(well, field_name) * factor}), case
+Change = Callable[[Well], tuple[Well, dict[str, Any]]]
+
+
+def _scaled(field_name: str, factor: float) -> Change:
+    """The plant's well with one field scaled; the law keeps the nominal well."""
+
+    def change(well: Well) -> tuple[Well, dict[str, Any]]:
+        return well.with_changes(**{field_name: getattr(well, field_name) * factor}), {}
 
     return change
 
 
-def _tau_estimate(factor: float) -> Callable[[Well, Case], tuple[Well, Case]]:
-    def change(well: Well, case: Case) -> tuple[Well, Case]:
-        return well, replace(case, controller_tau=factor * well.constants().tau)
+def _tau_estimate(factor: float) -> Change:
+    def change(well: Well) -> tuple[Well, dict[str, Any]]:
+        return well, {"law": {"tau": factor * well.constants().tau}}
 
     return change
 
 
-def _disturbed(bound: float) -> Callable[[Well, Case], tuple[Well, Case]]:
-    def change(well: Well, case: Case) -> tuple[Well, Case]:
-        return well, replace(case, disturbance=bound)
+def _disturbed(bound: float) -> Change:
+    def change(well: Well) -> tuple[Well, dict[str, Any]]:
+        return well, {"scenario": {"disturbance": bound}}
 
     return change
 
 
-def _inertia(well: Well, case: Case) -> tuple[Well, Case]:
-    return well, replace(case, top_drive=TopDriveSettings(inertia_kg_m2=2900.0))
+def _inertia(well: Well) -> tuple[Well, dict[str, Any]]:
+    return well, {"top_drive": {"inertia_kg_m2": 2900.0}}
 
 
-CASES: dict[str, Callable[[Well, Case], tuple[Well, Case]]] = {
-    "nominal": lambda well, case: (well, case),
+CASES: dict[str, Change] = {
+    "nominal": lambda well: (well, {}),
     "wob0.7": _scaled("weight_on_bit_n", 0.7),
     "wob1.3": _scaled("weight_on_bit_n", 1.3),
     "len0.9": _scaled("length_m", 0.9),
@@ -121,23 +125,24 @@ def control_rate_hz(law: str) -> float:
     return MWD_RATE_HZ if LAWS[law].reads_bit_speed else 1.0 / SURFACE_PERIOD_S
 
 
-def job_case(well: Well, job: Job) -> tuple[Well, Case]:
-    """The plant's well and the run for one job (the law tuned on ``well``)."""
-    base = Case(
-        omega0=ENGAGEMENT_SPEED,
-        duration=DURATION_S,
-        controller=job.controller,
+def job_scenario(well: Well, job: Job) -> Scenario:
+    """One job's run: the case's plant, the law told the nominal ``well``."""
+    plant_well, tables = CASES[job.case](well)
+    return engagement(
+        ENGAGEMENT_SPEED,
+        job.controller,
         setpoint=job.setpoint,
-        rate_hz=control_rate_hz(job.controller),
+        duration_s=DURATION_S,
+        well=plant_well,
         law_well=well,
-        engine=job.engine,
+        rate_hz=control_rate_hz(job.controller),
+        tables=tables,
+        name=f"{job.controller}@{job.setpoint:g}/{job.case}",
     )
-    return CASES[job.case](well, base)
 
 
 def run_job(well: Well, job: Job) -> tuple[dict[str, Any], Signals | None]:
-    plant_well, case = job_case(well, job)
-    trace = simulate(plant_well, case)
+    trace = simulate(job_scenario(well, job), EngineOptions(engine=job.engine))
     return row_of(job, trace), trace if job.keep_trace else None
 
 
@@ -173,8 +178,7 @@ def run_compare(
         if not (math.isfinite(z) and z > 0.0):
             raise ValueError(f"--setpoints: a requested bit speed must be > 0, got {z!r}")
     for name in controllers:  # a tuning rule undefined for this well fails before any run
-        case = job_case(well, Job(name, setpoints[0], "nominal"))[1]
-        case.law_settings(well.constants().tau).build(SafetySettings(), well)
+        job_scenario(well, Job(name, setpoints[0], "nominal"))
     jobs = [
         Job(c, z, k, keep_trace=(k == "nominal" and z == TRACE_SETPOINT), engine=engine)
         for c in controllers

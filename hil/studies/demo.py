@@ -11,20 +11,19 @@ loop, the figures) runs on that one well.  The run directory gets both ``.rrd`` 
 from __future__ import annotations
 
 import json
-from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from hil.engines.simulate import Case, simulate
+from hil.engines.simulate import simulate
 from hil.evaluation.metrics import summarize
 from hil.evaluation.signals import Signals
 from hil.harness.session import run_hil
 from hil.plots.runs import plot_trace
 from hil.review.rrd import read_rrd
-from hil.scenarios.scenario import load_scenario, merge_sections
+from hil.scenarios.scenario import load_scenario
 from hil.studies.figures import write_paper_figures
 from rigkit.well import DEFAULT_WELL_RESOURCE, Well
 
@@ -36,17 +35,16 @@ def run_demo(well: Well, out: Path, well_path: Path | None = None) -> dict[str, 
     """The demo on ``well`` (read from ``well_path``; None: the paper's table)."""
     scenario = load_scenario(DEMO_SCENARIO)
     if well_path is not None:  # the services run in the run folder: an absolute path
-        plant = merge_sections(scenario.plant, {"scenario": {"well": str(well_path.resolve())}})
-        scenario = replace(scenario, plant=plant)
+        path = str(well_path.resolve())  # the rig's own string: the law is told it too
+        scenario = scenario.with_tables({"scenario": {"well": path}, "law": {"well": path}})
     summary = run_hil(scenario, "can", out)
     default = resources.files("rigkit").joinpath(DEFAULT_WELL_RESOURCE)
     summary["well"] = {
         "path": str(default if well_path is None else well_path.resolve()),
         "tau": well.constants().tau,
     }
-    omega0 = float(scenario.plant["scenario"]["omega0"])
-    duration = float(scenario.plant["scenario"]["duration_s"])
-    open_loop = simulate(well, Case(omega0=omega0, duration=duration))
+    omega0 = scenario.omega0
+    open_loop = simulate(scenario.with_tables({"law": {"mode": "none"}}))
     summary["open_loop_reference"] = {
         "omega0": omega0,
         **summarize(open_loop.t, open_loop.bit_speed, open_loop.axial_y),
@@ -62,7 +60,7 @@ def run_demo(well: Well, out: Path, well_path: Path | None = None) -> dict[str, 
         surface_torque=data["surface_torque"],
         stuck=data["bit_speed"] == 0.0,
     )
-    setpoint = float(scenario.controller["law"]["setpoint"])
+    setpoint = scenario.setpoint
     events = read_rrd(out / "controller.rrd").events
     plot_trace(
         closed,

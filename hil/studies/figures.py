@@ -6,10 +6,11 @@ import json
 from pathlib import Path
 from typing import Any
 
-from hil.engines.simulate import Case, simulate
+from hil.engines.simulate import EngineOptions, simulate
 from hil.evaluation.metrics import METRIC_KEYS, summarize
 from hil.evaluation.signals import Signals
 from hil.plots.runs import plot_pair
+from hil.scenarios.scenario import engagement
 from rigkit.well import Well
 
 SETPOINTS = (10.0, 40.0)
@@ -25,9 +26,10 @@ FIGURES = (
 
 def write_paper_figures(well: Well, out: Path, duration: float) -> dict[str, Any]:
     """Write the six PNGs, ``metrics.json`` and ``metrics.md`` into ``out``; return the table."""
+    paper = EngineOptions(every_step=True, ideal_actuator=True)  # the paper's own loop
     traces: dict[tuple[str, float], Signals] = {
         (controller, omega0): simulate(
-            well, Case(omega0=omega0, duration=duration, controller=controller, safety=None)
+            engagement(omega0, controller, duration_s=duration, well=well), paper
         )
         for controller in ("none", "paper")
         for omega0 in SETPOINTS

@@ -22,9 +22,11 @@ from typing import Any
 
 import numpy as np
 
-from hil.engines.simulate import OPEN_LOOP, Case, controller_names, simulate
+from hil.engines.names import OPEN_LOOP, controller_names
+from hil.engines.simulate import simulate
 from hil.evaluation.metrics import run_metrics
-from hil.studies.compare import control_rate_hz
+from hil.scenarios.scenario import Scenario, engagement
+from hil.studies.compare import MWD_RATE_HZ, control_rate_hz
 from hil.studies.study import finite_or_none
 from rigkit.well import Well
 
@@ -132,36 +134,39 @@ class MapSpec:
         }
 
 
-def cell_case(well: Well, spec: dict[str, Any], cell: dict[str, float]) -> tuple[Well, Case]:
-    """The plant's well and the run of one cell (the law tuned on ``well``)."""
+def cell_scenario(well: Well, spec: dict[str, Any], cell: dict[str, float]) -> Scenario:
+    """The run of one cell: the cell's plant, the law told the nominal ``well``."""
     changes = {k: v for k, v in cell.items() if k in WELL_KEYS}
     if "wob" in cell:
         changes["weight_on_bit_n"] = cell["wob"]
-    omega0 = cell.get("omega0", spec.get("omega0", 10.0))
     controller = spec["controller"]
-    rate_hz = None if controller == OPEN_LOOP else control_rate_hz(controller)
-    case = Case(
-        omega0=omega0,
-        duration=spec["duration_s"],
-        controller=controller,
+    return engagement(
+        cell.get("omega0", spec.get("omega0", 10.0)),
+        controller,
         setpoint=spec.get("setpoint"),
-        tuning=dict(spec.get("tuning") or {}),
-        disturbance=cell.get("disturbance", spec.get("disturbance", 0.0)),
-        seed=int(cell.get("seed", spec.get("seed", 0))),
-        rate_hz=rate_hz,
+        duration_s=spec["duration_s"],
+        tuning=spec.get("tuning") or {},
+        well=well.with_changes(**changes),
         law_well=well,
+        rate_hz=MWD_RATE_HZ if controller == OPEN_LOOP else control_rate_hz(controller),
+        tables={
+            "scenario": {
+                "disturbance": cell.get("disturbance", spec.get("disturbance", 0.0)),
+                "seed": int(cell.get("seed", spec.get("seed", 0))),
+            }
+        },
+        name="cell",
     )
-    return well.with_changes(**changes), case
 
 
 def run_cell(well: Well, job: dict[str, Any]) -> dict[str, Any]:
     """One cell's metrics (the study runner's cell function; ``job`` = spec + cell)."""
-    spec, cell = job["spec"], job["cell"]
-    plant_well, case = cell_case(well, spec, cell)
-    trace = simulate(plant_well, case)
+    scenario = cell_scenario(well, job["spec"], job["cell"])
+    trace = simulate(scenario)
     metrics = run_metrics(
-        trace.t, trace.bit_speed, trace.axial_y, trace.surface_torque, case.requested
+        trace.t, trace.bit_speed, trace.axial_y, trace.surface_torque, scenario.setpoint
     )
+    cell = job["cell"]
     row: dict[str, Any] = dict(cell)
     for key in CELL_METRICS:
         row[key] = finite_or_none(metrics.get(key))

@@ -10,7 +10,7 @@ from typing import Any
 from hil.studies.montecarlo import MonteCarloSpec, summary
 from hil.studies.stick_slip_map import (
     MapSpec,
-    cell_case,
+    cell_scenario,
     map_document,
     parse_range,
     run_cell,
@@ -60,7 +60,7 @@ def _checked_jobs(well: Well, spec: dict[str, Any], cells: list[dict[str, float]
     jobs = []
     for cell in cells:
         try:
-            cell_case(well, spec, cell)
+            cell_scenario(well, spec, cell)
         except ValueError as exc:
             raise ValueError(f"cell {_describe(cell)}: {exc}") from None
         jobs.append({"spec": spec, "cell": cell})

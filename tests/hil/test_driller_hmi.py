@@ -162,7 +162,7 @@ def test_the_run_keeps_every_action_in_its_trace_and_no_command_jumps(rig):
     assert stats["operator"]["taken"] == 8 and stats["operator"]["refused"] == 0
     assert stats["operator"]["delay_ms"]["max"] <= 2 * PERIOD_S * 1e3
     trace = read_rrd(session.out / "controller.rrd")
-    texts = [text for _, path, _, text in trace.events if path == "controller/events"]
+    texts = [text for _, path, _, text in trace.events if path.startswith("controller/events/")]
     assert "operator (opcua): setpoint 7 rad/s" in texts
     assert any(t.startswith("operator (web:driller): hand back") for t in texts)
     assert "operator (web:driller): engage" in texts

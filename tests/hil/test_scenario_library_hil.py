@@ -11,26 +11,22 @@ from hil.scenarios.scenario import load_scenario
 
 
 @pytest.mark.parametrize(
-    ("name", "setpoint"),
+    "name",
     [
-        ("robust_wob1_3", 5.0),
-        ("top_drive_inertia", 5.0),
-        ("surface_only", 5.0),
-        ("clock_offset_1s", 8.0),
-        ("corrupt_frames", 8.0),
-        ("baseline_softspeed", 5.0),
+        "robust_wob1_3",  # a well file beside the scenario
+        "top_drive_inertia",  # a top drive with inertia
+        "surface_only",  # no MWD tool: the observer on surface signals
+        "clock_offset_1s",  # the tool's clock
+        "corrupt_frames",  # link faults on the bus
+        "baseline_softspeed",  # a baseline law
     ],
 )
-def test_a_builtin_scenario_runs_through_the_services(tmp_path, name, setpoint):
-    summary = run_hil(load_scenario(name), "can", tmp_path)
-    assert summary["stick_slip"] is False
-    assert summary["bit_speed_mean"] == pytest.approx(setpoint, rel=0.03)
-    if name == "clock_offset_1s":
-        assert summary["mwd_clock_offset_estimate_s"] == pytest.approx(1.0, abs=0.005)
+def test_a_builtin_scenario_runs_through_the_services(tmp_path, name):
+    scenario = load_scenario(name)
+    summary = run_hil(scenario, "can", tmp_path)
+    assert scenario.expect.failures(summary) == []
     if name == "surface_only":
         assert summary["sensing"] == "surface" and summary["mwd_profile"] == "none"
-    if name == "corrupt_frames":
-        assert summary["controller"]["rejected"]["implausible_jump"] > 0
 
 
 def test_the_realtime_demo_runs_on_the_wall_clock(tmp_path):
@@ -50,7 +46,5 @@ def test_a_scripted_driller_through_the_services(tmp_path):
     assert [s["setpoint"] for s in segments] == [10.0, 5.0, 5.0, 5.0, 12.0]
     for segment in segments:
         assert segment["max_command_step"] <= 60.0 * 0.01 + 1e-9  # the limiter's, a period
-        if segment["engaged"]:
-            assert segment["stick_slip"] is False
-            assert segment["bit_speed_mean"] == pytest.approx(segment["setpoint"], rel=0.01)
+    assert load_scenario("driller_script").expect.failures(summary) == []
     assert summary["controller"]["sources"]["disengaged"] > 2900

@@ -10,14 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hil.engines.simulate import Case, simulate
+from hil.engines.simulate import EngineOptions, simulate
 from hil.evaluation.metrics import METRIC_KEYS, TRACKING_KEYS
 from hil.harness.session import run_hil
 from hil.review.report import review
 from hil.review.rrd import read_rrd
 from hil.review.table import run_table
-from hil.scenarios.scenario import load_scenario, scenario_from_mapping
-from rigkit.well import default_well
+from hil.scenarios.scenario import engagement, load_scenario, scenario_from_mapping
 
 
 def test_lockstep_over_can_suppresses_stick_slip_and_writes_merged_traces(tmp_path):
@@ -28,7 +27,7 @@ def test_lockstep_over_can_suppresses_stick_slip_and_writes_merged_traces(tmp_pa
     assert summary["bit_speed_mean"] == pytest.approx(8.0, rel=0.02)
     assert summary["bit_speed_error"] == pytest.approx(summary["bit_speed_mean"] / 8.0 - 1.0)
     # the same engagement without control stick-slips and bounces
-    open_loop = simulate(default_well(), Case(omega0=10.0, duration=30.0))
+    open_loop = simulate(engagement(10.0, duration_s=30.0))
     tail = open_loop.t > 15.0
     assert open_loop.stuck[tail].mean() > 0.3
     # the break-away kick is still decaying (damping time 4.6 s), bit bounce is not
@@ -91,7 +90,8 @@ def test_lockstep_over_zenoh_equals_the_in_process_simulation(tmp_path):
     run_hil(scenario, "zenoh", tmp_path)
     data = np.load(tmp_path / "plant_trace.npz")
     ref = simulate(
-        default_well(), Case(omega0=40.0, duration=20.0, controller="paper", safety=None)
+        engagement(40.0, "paper", duration_s=20.0),
+        EngineOptions(every_step=True, ideal_actuator=True),
     )
     z_ref = np.interp(data["t"], ref.t, ref.bit_speed)
     rms = float(np.sqrt(np.mean((data["bit_speed"] - z_ref) ** 2)))
@@ -124,8 +124,8 @@ def test_two_lockstep_demo_runs_are_bit_identical_and_match_simulate(tmp_path):
     assert runs[0]["controller"]["sync_timeouts"] == 0
     assert [r["plant"]["probe_timeouts"] for r in runs] == [0, 0]
     offline = simulate(
-        default_well(),
-        Case(omega0=10.0, setpoint=8.0, duration=60.0, controller="product", engine="runtime"),
+        engagement(10.0, "product", setpoint=8.0, duration_s=60.0),
+        EngineOptions(engine="runtime"),
     )
     z = planted[0]["bit_speed"]
     z_offline = np.interp(planted[0]["t"], offline.t, offline.bit_speed)

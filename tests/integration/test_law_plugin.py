@@ -18,9 +18,9 @@ from controller.config import ControllerConfig
 from controller.laws import LAWS, KernelLaw, LawContext, register
 from controller.laws.base import S_GUARD, S_U
 from hil.cli import main as cli_main
-from hil.engines.simulate import Case, simulate
+from hil.engines.simulate import EngineOptions, simulate
 from hil.engines.virtual_loop import run_virtual
-from hil.scenarios.scenario import scenario_from_mapping
+from hil.scenarios.scenario import engagement, scenario_from_mapping
 from plant_emulator.friction import sliding_bit_torque
 from rigkit.settings import SettingsError, load_settings
 from rigkit.well import default_well
@@ -83,16 +83,11 @@ def test_the_service_config_selects_it_and_checks_its_tuning(proportional):
 
 def test_simulate_runs_it_to_the_independent_equilibrium(proportional):
     z_bar = _equilibrium(30.0, 0.05)
+    case = engagement(
+        40.0, "test_proportional", setpoint=30.0, duration_s=60.0, tuning={"kp": 0.05}
+    )
     for engine in ("compiled", "runtime"):
-        case = Case(
-            omega0=40.0,
-            setpoint=30.0,
-            duration=60.0,
-            controller="test_proportional",
-            tuning={"kp": 0.05},
-            engine=engine,
-        )
-        signals = simulate(default_well(), case)
+        signals = simulate(case, EngineOptions(engine=engine, every_step=engine == "compiled"))
         assert signals.bit_speed[-1] == pytest.approx(z_bar, abs=2e-3), engine
         # not the setpoint: a proportional law on a viscous coupling leaves an offset
         assert abs(signals.bit_speed[-1] - 30.0) > 0.5

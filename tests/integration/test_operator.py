@@ -87,8 +87,17 @@ def _data(actions, duration=20.0):
 def _run(actions, duration=20.0, laws=()):
     scenario = scenario_from_mapping(_data(actions, duration), "operator")
     if laws:
-        scenario.controller["operator"]["laws"] = list(laws)
+        scenario = _with_laws(scenario, laws)
     return run_virtual(scenario, "can")
+
+
+def _with_laws(scenario, laws):
+    """The scenario with the laws the operator may switch to: ``[operator] laws`` is a
+    controller table the scenario's ``[[operator]]`` actions leave free."""
+    from dataclasses import replace
+
+    operator = replace(scenario.controller.operator, laws=list(laws))
+    return replace(scenario, controller=replace(scenario.controller, operator=operator))
 
 
 def test_bad_actions_are_refused_with_a_reason_and_move_nothing():

@@ -184,8 +184,10 @@ def test_profiles_by_name_with_keys_overridden():
     ],
 )
 def test_bad_sensing_settings_are_one_line(law, message):
+    """Refused at load, or where the law meets the well it is told (the service's start)."""
     with pytest.raises(SettingsError, match=message.replace(".", r"\.")):
-        from_mapping(ControllerConfig, {"law": {"mode": "product", **law}})
+        config = from_mapping(ControllerConfig, {"law": {"mode": "product", **law}})
+        config.law.build(config.safety)
 
 
 def test_simulate_scenario_is_the_offline_twin_with_the_contract_keys(tmp_path):

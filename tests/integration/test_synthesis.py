@@ -23,7 +23,8 @@ from hil.certify.synthesis.solve import (
 )
 from hil.certify.synthesis.verify import verify_certificate
 from hil.cli import main
-from hil.engines.simulate import Case, simulate
+from hil.engines.simulate import EngineOptions, simulate
+from hil.scenarios.scenario import engagement
 
 pytestmark = pytest.mark.solver
 
@@ -119,18 +120,15 @@ def test_analysis_and_simulation_agree_on_delay_mismatch(well, paper_certificate
     assert report["matched"]["difference_operator"]["strongly_stable"] is False
 
     def swing(k0, controller_tau):
-        trace = simulate(
-            well,
-            Case(
-                omega0=40.0,
-                duration=25.0,
-                controller="paper",
-                tuning={"k0": k0, "k1": PAPER_K1},
-                disturbance=0.1,
-                controller_tau=controller_tau,
-                safety=None,
-            ),
+        scenario = engagement(
+            40.0,
+            "paper",
+            duration_s=25.0,
+            tuning={"k0": k0, "k1": PAPER_K1},
+            well=well,
+            tables={"scenario": {"disturbance": 0.1}, "law": {"tau": controller_tau or 0.0}},
         )
+        trace = simulate(scenario, EngineOptions(every_step=True, ideal_actuator=True))
         return float(np.ptp(trace.top_drive_speed[trace.t > 20.0]))
 
     # the string is 5 % longer than the controller's tau: the paper's gains diverge

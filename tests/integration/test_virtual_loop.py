@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hil.engines.simulate import Case, simulate
+from hil.engines.simulate import EngineOptions, simulate
 from hil.engines.virtual_loop import run_virtual
-from hil.scenarios.scenario import load_scenario, scenario_from_mapping
+from hil.scenarios.scenario import engagement, load_scenario, scenario_from_mapping
 from rigkit.wire import CAN_ID_BIT_SPEED, CanFrame
 
 
@@ -33,7 +33,7 @@ def test_product_controller_removes_stick_slip_and_tracks_the_request(demo):
     assert run.summary["stick_slip"] is False
     assert run.summary["bit_speed_mean"] == pytest.approx(8.0, rel=0.01)
     assert run.summary["bit_speed_max"] - run.summary["bit_speed_min"] < 0.2
-    open_loop = simulate(run.plant.well, Case(omega0=10.0, duration=60.0))
+    open_loop = simulate(engagement(10.0, duration_s=60.0, well=run.plant.well))
     assert open_loop.stuck[len(open_loop.t) // 2 :].mean() > 0.3
     assert run.controller.malformed == 0
 
@@ -61,7 +61,8 @@ def test_virtual_loop_matches_in_process_simulation():
     )
     run = run_virtual(sc, "can")
     ref = simulate(
-        run.plant.well, Case(omega0=40.0, duration=20.0, controller="paper", safety=None)
+        engagement(40.0, "paper", duration_s=20.0, well=run.plant.well),
+        EngineOptions(every_step=True, ideal_actuator=True),
     )
     z_ref = np.interp(run.records["t"], ref.t, ref.bit_speed)
     rms = np.sqrt(np.mean((run.records["bit_speed"] - z_ref) ** 2))
@@ -124,9 +125,9 @@ PAPER_TAU = 0.3718598929810013
 
 def test_the_law_takes_tau_from_the_scenarios_well_unless_set(tmp_path):
     well = _longer_well(tmp_path, 1.05)
-    derived = _scenario(scenario={"well": well}).controller_config({})
+    derived = _scenario(scenario={"well": well}).controller
     assert derived.law.tau == pytest.approx(1.05 * PAPER_TAU, rel=1e-9)
-    pinned = _scenario(scenario={"well": well}, law={"tau": PAPER_TAU}).controller_config({})
+    pinned = _scenario(scenario={"well": well}, law={"tau": PAPER_TAU}).controller
     assert pinned.law.tau == PAPER_TAU
 
 

@@ -22,9 +22,9 @@ def _bounded_keys(root):
             spec = spec_of(f)
             if spec is None:
                 continue
-            if hints[f.name] in (int, float) and spec.bounded:
-                yield f"{section}.{f.name}", hints[f.name]
-            elif hints[f.name] == list[int] and spec.items is not None:
+            if (hints[f.name] in (int, float) and spec.bounded) or (
+                hints[f.name] == list[int] and spec.items is not None
+            ):
                 yield f"{section}.{f.name}", hints[f.name]
 
 

@@ -49,9 +49,14 @@ def test_every_key_is_declared_with_its_meaning_and_every_number_with_its_range(
             spec = spec_of(f)
             if spec is None or not spec.help:
                 undeclared.append(f"{key}.{f.name}")
-            elif hints[f.name] in (int, float) and not spec.bounded and cls.__name__ not in (
-                "PaperTuning",
-                "PaperPiTuning",
+            elif (
+                hints[f.name] in (int, float)
+                and not spec.bounded
+                and cls.__name__
+                not in (
+                    "PaperTuning",
+                    "PaperPiTuning",
+                )
             ):
                 unbounded.append(f"{key}.{f.name}")
     assert undeclared == []
@@ -116,3 +121,15 @@ def test_a_tuning_key_in_the_law_table_names_the_table_it_belongs_in():
     assert config.law.tuning_of("product").bandwidth == 0.5
     with pytest.raises(SettingsError, match=r"unknown setting law\.fastest \(valid: .*product"):
         from_mapping(ControllerConfig, {"law": {"fastest": {"x": 1}}})
+
+
+def test_every_builtin_scenario_validates_against_the_scenario_schema():
+    from hil.scenarios.library import builtin_folder
+
+    schema = json.loads((SCHEMA_FOLDER / "scenario.schema.json").read_text())
+    files = sorted(builtin_folder().glob("*.toml"))
+    assert len(files) > 20
+    for path in files:
+        jsonschema.validate(tomllib.loads(path.read_text()), schema)
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate({"expect": {"stick_slips": True}}, schema)

@@ -13,7 +13,8 @@ from controller.laws.paper import PAPER_K0, PAPER_K1, PaperLaw, PaperTuning
 from controller.laws.settings import LawSettings
 from controller.safety import CommandLimiter, SafetySettings
 from hil.engines.fast_loop import backward_difference, centered_difference
-from hil.engines.simulate import Case, simulate
+from hil.engines.simulate import EngineOptions, simulate
+from hil.scenarios.scenario import engagement, with_safety
 from plant_emulator.stepper import DrillstringStepper
 from rigkit.settings import SettingsError
 
@@ -92,19 +93,28 @@ def test_compiled_loop_is_the_controller_law_sample_for_sample(well, law, omega0
         if law == "paper"
         else SafetySettings()
     )
-    case = Case(omega0=omega0, setpoint=setpoint, duration=duration, controller=law, safety=safety)
-    fast = simulate(well, case)
+    scenario = engagement(omega0, law, setpoint=setpoint, duration_s=duration, well=well)
+    fast = simulate(with_safety(scenario, safety), EngineOptions(every_step=True))
     slow = _stepwise_closed_loop(well, law, omega0, setpoint, duration, safety)
     assert np.max(np.abs(fast.bit_speed[1:] - slow)) < 1e-9
     if law == "paper":  # the limiter set wide: (26) as printed, as with no limiter at all
-        ideal = simulate(well, Case(omega0=omega0, duration=duration, controller=law, safety=None))
+        ideal = simulate(
+            engagement(omega0, law, duration_s=duration, well=well),
+            EngineOptions(every_step=True, ideal_actuator=True),
+        )
         assert np.max(np.abs(ideal.bit_speed - fast.bit_speed)) < 1e-9
 
 
 def test_centered_derivative_closed_loop_matches_the_exact_derivative(well):
-    kw = dict(omega0=40.0, duration=30.0, controller="paper", disturbance=0.5, seed=2, safety=None)
-    exact = simulate(well, Case(derivative="exact", **kw))
-    centered = simulate(well, Case(derivative="centered", **kw))
+    run = engagement(
+        40.0,
+        "paper",
+        duration_s=30.0,
+        well=well,
+        tables={"scenario": {"disturbance": 0.5, "seed": 2}},
+    )
+    exact = simulate(run, EngineOptions(derivative="exact", every_step=True, ideal_actuator=True))
+    centered = simulate(run, EngineOptions(every_step=True, ideal_actuator=True))
     gap = np.abs(exact.bit_speed - centered.bit_speed)
     assert np.max(gap) < 2e-3 * np.ptp(exact.bit_speed)  # the engagement kink
     assert np.max(gap[exact.t > 5.0]) < 1e-3
@@ -112,9 +122,13 @@ def test_centered_derivative_closed_loop_matches_the_exact_derivative(well):
 
 def test_a_derivative_one_sample_late_breaks_the_neutral_cancellation(well):
     """d - b K0 ~ 0 only if z' is taken at t - tau; one sample late the loop diverges."""
-    kw = dict(omega0=40.0, duration=20.0, controller="paper", disturbance=0.1, safety=None)
-    late = simulate(well, Case(derivative="exact_late", **kw))
-    aligned = simulate(well, Case(derivative="centered", **kw))
+    run = engagement(
+        40.0, "paper", duration_s=20.0, well=well, tables={"scenario": {"disturbance": 0.1}}
+    )
+    late = simulate(
+        run, EngineOptions(derivative="exact_late", every_step=True, ideal_actuator=True)
+    )
+    aligned = simulate(run, EngineOptions(every_step=True, ideal_actuator=True))
     tail = late.t > 15.0
     assert np.ptp(late.top_drive_speed[tail]) > 100.0
     assert np.ptp(aligned.top_drive_speed[tail]) < 1.0

@@ -89,10 +89,7 @@ def _floor(module: str) -> tuple[int, int]:
 
 def _upward(graph: dict[str, set[str]]) -> list[str]:
     return [
-        f"{a} imports {b}"
-        for a, targets in graph.items()
-        for b in targets
-        if _floor(b) > _floor(a)
+        f"{a} imports {b}" for a, targets in graph.items() for b in targets if _floor(b) > _floor(a)
     ]
 
 

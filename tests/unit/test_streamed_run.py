@@ -10,33 +10,33 @@ import pytest
 
 from hil.engines import simulate as simulate_module
 from hil.engines import streamed as streamed_module
-from hil.engines.simulate import Case, simulate
+from hil.engines.simulate import EngineOptions, simulate
 from hil.engines.streamed import streamed_run
 from hil.evaluation.metrics import run_metrics
 from hil.evaluation.running_metrics import RunningMetrics
+from hil.scenarios.scenario import engagement
 from hil.studies.compare import CASES
 from hil.studies.names import CASE_NAMES
-from plant_emulator.top_drive import TopDriveSettings
 
 CASES_TO_RUN = [
-    Case(omega0=10.0, duration=12.0, disturbance=0.9),
-    Case(omega0=10.0, duration=12.0, controller="product", setpoint=5.0, rate_hz=200.0),
-    Case(
-        omega0=10.0,
-        duration=12.0,
-        controller="softspeed",
+    engagement(10.0, duration_s=12.0, tables={"scenario": {"disturbance": 0.9}}),
+    engagement(10.0, "product", setpoint=5.0, duration_s=12.0, rate_hz=200.0),
+    engagement(
+        10.0,
+        "softspeed",
         setpoint=5.0,
+        duration_s=12.0,
         rate_hz=100.0,
-        top_drive=TopDriveSettings(inertia_kg_m2=2900.0),
+        tables={"top_drive": {"inertia_kg_m2": 2900.0}},
     ),
 ]
 
 
 @pytest.mark.parametrize("case", CASES_TO_RUN, ids=["open", "product", "softspeed_inertia"])
 def test_small_blocks_give_the_run_of_one_block(well, monkeypatch, case):
-    whole = simulate(well, case)
+    whole = simulate(case)
     monkeypatch.setattr(simulate_module, "CHUNK_STEPS", 997)  # blocks that end anywhere
-    pieces = simulate(well, case)
+    pieces = simulate(case)
     for name in ("bit_speed", "top_drive_speed", "surface_torque", "axial_y"):
         np.testing.assert_array_equal(getattr(pieces, name), getattr(whole, name))
 
@@ -49,7 +49,9 @@ def _blocks(n, sizes):
 @pytest.mark.parametrize("requested", [8.0, 5.0, 10.0, None])
 @pytest.mark.parametrize("window", [None, 3.0])
 def test_running_metrics_are_the_whole_runs(well, requested, window):
-    trace = simulate(well, Case(omega0=10.0, duration=12.0, controller="product", setpoint=8.0))
+    trace = simulate(
+        engagement(10.0, "product", setpoint=8.0, duration_s=12.0), EngineOptions(every_step=True)
+    )
     t, z, y, s = trace.t, trace.bit_speed, trace.axial_y, trace.surface_torque
     expected = run_metrics(t, z, y, s, requested, window)
     rng = np.random.default_rng(1)
@@ -86,16 +88,16 @@ def test_settling_that_ends_outside_the_band_or_at_a_block_edge():
 
 def test_a_long_run_keeps_signals_at_a_stride(well, monkeypatch):
     monkeypatch.setattr(streamed_module, "MAX_KEPT_ROWS", 1000)
-    case = Case(omega0=10.0, duration=6.0)
-    metrics, signals, stride = streamed_run(well, case, None, True)
-    full = simulate(well, case)
+    case = engagement(10.0, duration_s=6.0)
+    metrics, signals, stride = streamed_run(case, None, True)
+    full = simulate(case)
     assert stride == int(np.ceil(full.t.size / 1000))
     assert signals is not None and signals.t.size <= 1000
     np.testing.assert_array_equal(signals.bit_speed, full.bit_speed[::stride])
     np.testing.assert_allclose(signals.t, full.t[::stride], rtol=0, atol=1e-12)
     expected = run_metrics(full.t, full.bit_speed, full.axial_y, full.surface_torque, 10.0)
     assert metrics["stick_fraction"] == pytest.approx(expected["stick_fraction"], rel=1e-12)
-    _, none, one = streamed_run(well, case, None, False)
+    _, none, one = streamed_run(case, None, False)
     assert none is None and one == 1
 
 

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
-from hil.engines.simulate import Case, simulate
+from hil.engines.simulate import EngineOptions, simulate
+from hil.scenarios.scenario import engagement
 from plant_emulator.friction import steady_bit_speed
 from plant_emulator.top_drive import TopDriveSettings
 from rigkit.settings import SettingsError
@@ -15,15 +18,15 @@ WELL = default_well()
 NORCE_DRIVE = TopDriveSettings(inertia_kg_m2=2900.0)
 
 
+def _drive(top_drive):
+    return {} if top_drive is None else {"top_drive": dataclasses.asdict(top_drive)}
+
+
 def _run(top_drive, controller="stiff", setpoint=30.0, duration=40.0):
-    case = Case(
-        omega0=setpoint,
-        duration=duration,
-        controller=controller,
-        setpoint=setpoint,
-        top_drive=top_drive,
+    case = engagement(
+        setpoint, controller, duration_s=duration, well=WELL, tables=_drive(top_drive)
     )
-    return simulate(WELL, case)
+    return simulate(case, EngineOptions(every_step=True))
 
 
 def test_a_speed_loop_far_stiffer_than_the_coupling_is_the_velocity_source():
@@ -76,9 +79,11 @@ def test_bad_drive_settings_name_the_key(key, value):
 def test_the_emulator_runs_the_same_drive_as_the_study_loop():
     """The plant service's top drive (``[top_drive]``, behind the controller's runtime and
     the MWD link) and the compiled study loop's give the same run."""
-    kw = dict(omega0=10.0, duration=40.0, controller="product", setpoint=8.0)
-    emulated = simulate(WELL, Case(**kw, top_drive=NORCE_DRIVE, engine="runtime"))
-    compiled = simulate(WELL, Case(**kw, top_drive=NORCE_DRIVE, engine="compiled"))
+    case = engagement(
+        10.0, "product", setpoint=8.0, duration_s=40.0, well=WELL, tables=_drive(NORCE_DRIVE)
+    )
+    emulated = simulate(case, EngineOptions(engine="runtime"))
+    compiled = simulate(case, EngineOptions(every_step=True))
     for a in range(10, 40, 5):  # 5 s means, past the break-away
         window = (emulated.t > a) & (emulated.t < a + 5)
         window_c = (compiled.t > a) & (compiled.t < a + 5)

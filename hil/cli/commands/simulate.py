@@ -19,11 +19,14 @@ from hil.cli.output import write_csv, write_json
 from hil.cli.registry import Command
 from hil.engines.names import OPEN_LOOP
 from hil.units import UNITS
-from rigkit.well import Well
+from rigkit.well import Well, load_well
 
 if TYPE_CHECKING:  # the engines load numba and scipy: imported when the command runs
-    from hil.engines.simulate import Case
+    from hil.engines.simulate import EngineOptions
     from hil.evaluation.signals import Signals
+    from hil.scenarios.scenario import Scenario
+
+DEFAULT_RATE_HZ = 200.0
 
 
 def arguments(p: argparse.ArgumentParser) -> None:
@@ -61,36 +64,52 @@ def arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plot", type=output_file, default=None, help="PNG of the run")
     add_units(p)
     add_well(p)
+    p.add_argument(
+        "--law-well",
+        type=Path,
+        default=None,
+        help="the well the law is told (its estimate; default: --well, the rig's own)",
+    )
 
 
-def case_from_flags(args: argparse.Namespace, omega0: float) -> Case:
-    """The run the law flags describe, engaging at ``omega0`` (in the ``--units``)."""
-    from controller.safety import SafetySettings
-    from hil.engines.simulate import Case
+def scenario_from_flags(
+    args: argparse.Namespace, omega0: float, well: Well
+) -> tuple[Scenario, EngineOptions]:
+    """The run the law flags describe, engaging at ``omega0`` (in the ``--units``), and
+    how the engine runs it."""
+    from hil.engines.simulate import EngineOptions
+    from hil.scenarios.scenario import engagement
 
     units = UNITS[getattr(args, "units", "si")]
-    case = Case(
-        omega0=units.si("speed", omega0),
-        duration=args.duration,
-        controller=args.controller,
+    law_well = load_well(args.law_well) if getattr(args, "law_well", None) else well
+    scenario = engagement(
+        units.si("speed", omega0),
+        args.controller,
         setpoint=None if args.setpoint is None else units.si("speed", args.setpoint),
+        duration_s=args.duration,
         tuning=tuning_flags(args),
-        derivative=getattr(args, "derivative", "centered"),
-        disturbance=args.disturbance,
-        seed=getattr(args, "seed", 0),
-        max_step=getattr(args, "max_step", 1e-3),
-        safety=None if args.ideal_actuator else SafetySettings(),
-        engine=args.engine,
-        rate_hz=args.rate_hz,
+        well=well,
+        law_well=law_well,
+        rate_hz=args.rate_hz or DEFAULT_RATE_HZ,
+        tables={
+            "scenario": {"disturbance": args.disturbance, "seed": getattr(args, "seed", 0)},
+            "loop": {"max_step_s": getattr(args, "max_step", 1e-3)},
+            **({"law": {"well": str(args.law_well)}} if getattr(args, "law_well", None) else {}),
+        },
+        name="simulate",
     )
-    if case.controller != OPEN_LOOP:
-        case.law_settings(1.0)  # the tuning is checked now, with the law's own message
-    return case
+    options = EngineOptions(
+        engine=args.engine,
+        derivative=getattr(args, "derivative", "centered"),
+        every_step=args.engine == "compiled" and args.rate_hz is None,
+        ideal_actuator=args.ideal_actuator,
+    )
+    return scenario, options
 
 
 def run_simulate(
-    well: Well,
-    scenario: Case,
+    scenario: Scenario,
+    options: EngineOptions,
     window: float | None,
     csv_path: Path | None,
     summary_path: Path | None,
@@ -99,29 +118,31 @@ def run_simulate(
 ) -> dict[str, Any]:
     keep = csv_path is not None or plot_path is not None
     stride = 1
-    if scenario.engine == "runtime" and scenario.controller != OPEN_LOOP:
+    controller = OPEN_LOOP if scenario.open_loop else scenario.controller.law.mode
+    if options.engine == "runtime" and not scenario.open_loop:
         from hil.engines.simulate import simulate
         from hil.evaluation.metrics import run_metrics
 
-        trace: Signals | None = simulate(well, scenario)
+        trace: Signals | None = simulate(scenario, options)
         assert trace is not None
         summary = run_metrics(
             trace.t,
             trace.bit_speed,
             trace.axial_y,
             trace.surface_torque,
-            scenario.requested,
+            scenario.setpoint,
             window,
         )
     else:  # streamed: memory does not grow with the simulated time
         from hil.engines.streamed import streamed_run
 
-        summary, trace, stride = streamed_run(well, scenario, window, keep)
+        summary, trace, stride = streamed_run(scenario, window, keep, options)
     summary["omega0"] = scenario.omega0
-    summary["controller"] = scenario.controller
-    summary["setpoint"] = scenario.requested
-    if scenario.controller != OPEN_LOOP:
-        summary["engine"] = scenario.engine
+    summary["controller"] = controller
+    summary["setpoint"] = scenario.setpoint
+    if not scenario.open_loop:
+        summary["engine"] = options.engine
+        summary.update(scenario.described_wells())
     if stride > 1:
         summary["signals_every_steps"] = stride  # the CSV and plot keep one step in this many
     if csv_path is not None and trace is not None:
@@ -134,8 +155,8 @@ def run_simulate(
         plot_trace(
             trace,
             plot_path,
-            f"Omega0 = {omega0:g} {units.label('speed')}, controller {scenario.controller}",
-            setpoint=scenario.requested,
+            f"Omega0 = {omega0:g} {units.label('speed')}, controller {controller}",
+            setpoint=scenario.setpoint,
             units=units,
         )
     write_json(summary, summary_path)
@@ -147,11 +168,8 @@ def _simulate_scenario(args: argparse.Namespace) -> None:
     from hil.scenarios.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
-    transport = scenario.plant.get("mwd", {}).get("transport", "can")
-    run = run_virtual(scenario, transport)
-    summary = {**run.summary, "scenario": scenario.name, "transport": transport}
-    summary["controller"] = run.controller.stats()
-    summary["plant"] = run.plant.stats()
+    run = run_virtual(scenario)
+    summary = run.summary
     if args.csv is not None:
         from hil.evaluation.signals import signals_from_records
 
@@ -165,8 +183,8 @@ def run(args: argparse.Namespace, well: Well) -> None:
         return
     if args.omega0 is None:
         raise ValueError("simulate: --omega0 or --scenario is required")
-    case = case_from_flags(args, args.omega0)
-    run_simulate(well, case, args.window, args.csv, args.summary, args.plot, args.units)
+    scenario, options = scenario_from_flags(args, args.omega0, well)
+    run_simulate(scenario, options, args.window, args.csv, args.summary, args.plot, args.units)
 
 
 COMMAND = Command("simulate", "in-process run in virtual time", arguments, run)

@@ -19,12 +19,9 @@ def study_tuning(args: argparse.Namespace) -> dict[str, Any]:
     if tuning and args.controller == OPEN_LOOP:
         raise ValueError("--tune: the open loop 'none' has no tuning")
     if tuning:
-        from controller.safety import SafetySettings
-        from hil.engines.simulate import Case
+        from hil.scenarios.scenario import engagement
 
-        Case(omega0=10.0, controller=args.controller, tuning=tuning).law_settings(1.0).build(
-            SafetySettings(), load_well(getattr(args, "well", None))
-        )
+        engagement(10.0, args.controller, tuning=tuning, well=load_well(args.well))
     return tuning
 
 

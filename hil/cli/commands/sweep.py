@@ -7,7 +7,7 @@ import argparse
 import numpy as np
 
 from hil.cli.args import add_law, add_well, finite_float, output_file
-from hil.cli.commands.simulate import case_from_flags
+from hil.cli.commands.simulate import scenario_from_flags
 from hil.cli.output import write_json
 from hil.cli.registry import Command
 from rigkit.well import Well
@@ -33,11 +33,11 @@ def arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace, well: Well) -> None:
     if args.count < 1:
         raise ValueError(f"--count must be >= 1, got {args.count}")
-    base = case_from_flags(args, args.omega0_from)
-    from hil.studies.sweep import case_grid, sweep
+    base, options = scenario_from_flags(args, args.omega0_from, well)
+    from hil.studies.sweep import engagement_grid, sweep
 
     values = np.linspace(args.omega0_from, args.omega0_to, args.count)
-    write_json(sweep(well, case_grid(base, values)), args.out)
+    write_json(sweep(engagement_grid(base, values), options), args.out)
 
 
 COMMAND = Command("sweep", "batch of in-process runs over a range of setpoints", arguments, run)
