@@ -107,6 +107,17 @@ def slip_speed(context: LawContext) -> float:
 
 
 MAX_PHASE_DELAY = 0.9  # rad: the loop delay 2 tau may cost at most this much phase at crossover
+DEFAULT_PHASE_DELAY = 0.6  # rad: the default bandwidth is where 2 tau costs this much phase
+GAIN_PHASE = 1.0  # rad: |L(j w_b)| = w_b 2 tau / GAIN_PHASE (0.6 at the default bandwidth)
+FRICTION_ROUND_TRIPS = 3.0  # the friction estimate's default time: this many round trips 2 tau
+
+
+def loop_bandwidth(tuning: ProductTuning, context: LawContext) -> float:
+    """w_b [rad/s]: the tuning's ``bandwidth``, or from the well's delay when it is 0,
+    w_b = DEFAULT_PHASE_DELAY / (2 tau) (0.81 rad/s on the paper's well, 0.16 at 6 km)."""
+    if tuning.bandwidth > 0.0:
+        return tuning.bandwidth
+    return DEFAULT_PHASE_DELAY / (2.0 * context.delay)
 
 
 def bit_pole(well: Well, z: float) -> float:
@@ -121,22 +132,21 @@ def bit_pole(well: Well, z: float) -> float:
     return (c.impedance + slope) / well.bha_inertia_kg_m2
 
 
-GAIN_REFERENCE = 1.0  # rad/s: K_p is the crossover gain detuned by bandwidth / this
-
-
 def proportional_gain(context: LawContext, bandwidth: float) -> float:
-    """K_p = (w_b / w_ref) |j w_b + p| I_B / (2 zeta), w_b the ``bandwidth``, w_ref 1 rad/s.
+    """K_p = (w_b 2 tau / GAIN_PHASE) |j w_b + p| I_B / (2 zeta), w_b the ``bandwidth``.
 
     The loop is K_p (2 zeta / I_B) / (s + p) e^{-2 tau s}, p the bit's pole at z_ref
     (:func:`bit_pole`), so the gain is scheduled on the friction's slope at the request.
-    |j w_b + p| I_B / (2 zeta) alone would put the crossover at w_b; below 1 rad/s the gain
-    is detuned in proportion (|L(j w_b)| = w_b / w_ref), which the delay 2 tau asks for: at
-    0.8 rad/s and z_ref >= 6 rad/s the P loop stays below 1 and the integral does the rest
-    (the undetuned gain settles 6 to 10 rad/s requests 1.3 to 1.4 times slower)."""
+    |j w_b + p| I_B / (2 zeta) alone would put the crossover at w_b; the gain is detuned by
+    the phase the round trip costs there (|L(j w_b)| = w_b 2 tau / GAIN_PHASE, 0.6 at the
+    default bandwidth on any well), which the delay asks for: the P loop stays below 1 at
+    crossover and the integral does the rest (a flat 0.8 rings on strings of 4 km and more,
+    0.4 settles a 3 rad/s request on the paper's well 1.7 times slower)."""
     well = context.well
     pole = bit_pole(well, context.setpoint)
     plant_gain = 2.0 * well.constants().impedance / well.bha_inertia_kg_m2
-    return (bandwidth / GAIN_REFERENCE) * math.hypot(bandwidth, pole) / plant_gain
+    detuning = bandwidth * 2.0 * context.delay / GAIN_PHASE
+    return detuning * math.hypot(bandwidth, pole) / plant_gain
 
 
 @dataclass(frozen=True)
@@ -144,7 +154,11 @@ class ProductTuning(Settings):
     SECTION = "law.product"
 
     bandwidth: float = setting(
-        0.8, unit="rad/s", gt=0.0, le=10.0, help="w_b of the bit-speed loop's K_p and K_i"
+        0.0,
+        unit="rad/s",
+        ge=0.0,
+        le=10.0,
+        help="w_b of the bit-speed loop's K_p and K_i; 0: 0.6 / (2 tau), from the well",
     )
     integral_ratio: float = setting(
         0.25, ge=0.0, le=1.0, help="the PI zero as a share of the bandwidth"
@@ -166,7 +180,11 @@ class ProductTuning(Settings):
         10.0, unit="Hz", gt=0.0, le=100.0, help="low-pass corner of the measured up-going wave"
     )
     friction_time_s: float = setting(
-        2.0, unit="s", gt=0.0, le=600.0, help="the friction estimate's time while sliding"
+        0.0,
+        unit="s",
+        ge=0.0,
+        le=600.0,
+        help="the friction estimate's time while sliding; 0: three round trips 6 tau",
     )
     torque_margin: float = setting(
         0.02, ge=0.0, le=1.0, help="surface torque cap above the measured break-away torque"
@@ -190,13 +208,14 @@ class ProductLaw(KernelLaw):
         well = context.well
         zeta = terms.impedance
         loop_delay = 2.0 * context.delay
-        if tuning.bandwidth * loop_delay > MAX_PHASE_DELAY:
+        bandwidth = loop_bandwidth(tuning, context)
+        if bandwidth * loop_delay > MAX_PHASE_DELAY:
             raise SettingsError(
-                f"law.product.bandwidth: {tuning.bandwidth:g} rad/s is above the stable bound "
+                f"law.product.bandwidth: {bandwidth:g} rad/s is above the stable bound "
                 f"{MAX_PHASE_DELAY:g} / (2 tau) = {MAX_PHASE_DELAY / loop_delay:.3g} rad/s "
                 "for this well"
             )
-        kp = proportional_gain(context, tuning.bandwidth)
+        kp = proportional_gain(context, bandwidth)
         return (
             context.setpoint,
             zeta,
@@ -208,7 +227,7 @@ class ProductLaw(KernelLaw):
             tuning.ramp_rate,
             kp,
             kp * tuning.kd,
-            kp * tuning.integral_ratio * tuning.bandwidth,
+            kp * tuning.integral_ratio * bandwidth,
             context.delay,
             context.stick_threshold,
             context.min_speed,
@@ -221,7 +240,7 @@ class ProductLaw(KernelLaw):
             terms.coulomb_torque,
             terms.static_torque - terms.coulomb_torque,
             well.stribeck_decay / well.stribeck_velocity_rad_s,
-            tuning.friction_time_s,
+            tuning.friction_time_s or FRICTION_ROUND_TRIPS * loop_delay,
             2.0 * (1.0 + tuning.torque_margin),
             slip_speed(context),
             0.0 if context.sensing == "mwd" else SLIP_HOLD_S,

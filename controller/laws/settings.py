@@ -61,7 +61,11 @@ class LawSettings(Settings):
     # 100 ms: the centred fit is also the derivative filter that keeps the paper's gains
     # stable when the string's delay differs from tau (docs/controller.md)
     derivative_window_s: float = setting(
-        0.1, unit="s", ge=1e-4, help="the centred fit for z'(t - tau); below tau"
+        0.0,
+        unit="s",
+        ge=0.0,
+        le=10.0,
+        help="the centred fit for z'(t - tau), below tau; 0: min(0.1 s, tau / 2)",
     )
     actuation_lead_s: float = setting(
         -1.0, unit="s", ge=-1.0, le=1.0, help="< 0: half a control period (the actuator's hold)"
@@ -111,8 +115,10 @@ class LawSettings(Settings):
         object.__setattr__(self, "tunings", tunings)
         if self.tau == 0.0:
             object.__setattr__(self, "tau", self.load_well().constants().tau)
+        if self.derivative_window_s == 0.0:
+            object.__setattr__(self, "derivative_window_s", min(0.1, 0.5 * self.tau))
         require(
-            self.derivative_window_s < self.tau,
+            1e-4 <= self.derivative_window_s < self.tau,
             f"law.derivative_window_s: must lie in [1e-4, tau = {self.tau:.4g}) s, "
             f"got {self.derivative_window_s!r}",
         )

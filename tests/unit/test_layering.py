@@ -1,7 +1,8 @@
 """The import rules of the tree (docs/architecture.md), checked by parsing every module.
 
 * floors, lowest first: ``rigkit`` (the shared floor), then ``controller`` and
-  ``plant_emulator`` side by side (peers: neither imports the other), then ``hil``; inside
+  ``plant_emulator`` side by side (peers: neither imports the other), then ``hil``, then
+  ``stickslip`` (the flat API that only names what lies below); inside
   ``hil`` its rooms are floors too (:data:`HIL_FLOORS`).  No module imports a floor above
   its own, and no import (at the top of a module or inside a function) closes a circle;
 * only ``hil.certify.synthesis`` imports cvxpy; nothing in ``rigkit`` or ``controller``
@@ -16,8 +17,8 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-PACKAGES = ("rigkit", "controller", "plant_emulator", "hil")
-FLOORS = {"rigkit": 0, "controller": 1, "plant_emulator": 1, "hil": 2}
+PACKAGES = ("rigkit", "controller", "plant_emulator", "hil", "stickslip")
+FLOORS = {"rigkit": 0, "controller": 1, "plant_emulator": 1, "hil": 2, "stickslip": 3}
 HIL_FLOORS = (
     ("hil.units",),
     ("hil.evaluation",),
@@ -189,3 +190,20 @@ def test_the_rules_would_catch_a_violation():
     assert "hil.engines.simulate imports hil.studies.compare" in upward
     assert _circles(graph) == [["controller.core", "rigkit.well"]]
     assert _ours("rigkit.well.Well") == "rigkit.well"
+
+
+def test_the_flat_api_names_every_entry_and_imports_nothing_until_asked():
+    import subprocess
+    import sys
+
+    probe = (
+        "import sys, stickslip; heavy = [m for m in ('numba', 'hil.engines.simulate') "
+        "if m in sys.modules]; print(heavy); stickslip.simulate; print('numba' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["[]", "True"]
+    import stickslip
+
+    assert sorted(stickslip.__all__) == sorted(stickslip._WHERE)
+    for name in stickslip.__all__:
+        assert getattr(stickslip, name) is not None

@@ -20,6 +20,9 @@ import pytest
 from controller.laws import LawContext, LawInputs
 from controller.laws.base import LAWS, KernelLaw, law_class, register
 from controller.laws.product import (
+    P_KI,
+    P_KP,
+    P_LAMBDA_T,
     ProductLaw,
     ProductTuning,
     bit_pole,
@@ -110,7 +113,8 @@ def test_proportional_gain_is_the_crossover_gain_detuned_by_the_bandwidth(well, 
     slope = (_torque(well, SETPOINT + 1e-5) - _torque(well, SETPOINT - 1e-5)) / 2e-5
     pole = (zeta + slope) / inertia
     loop = kp * (2 * zeta / inertia) / (1j * bandwidth + pole)
-    assert abs(loop) == pytest.approx(bandwidth / 1.0, rel=1e-6)  # w_b / (1 rad/s)
+    tau = _terms(well)["tau"]
+    assert abs(loop) == pytest.approx(bandwidth * 2 * tau, rel=1e-6)  # the round trip's phase
     assert abs(cmath.phase(loop)) < math.pi / 2  # a positive gain on the error
 
 
@@ -125,7 +129,7 @@ def test_the_bandwidth_bound_is_the_phase_the_loop_delay_may_cost():
 @pytest.mark.parametrize(
     ("name", "good", "bad"),
     [
-        ("bandwidth", 10.0, 0.0),
+        ("bandwidth", 10.0, -0.01),
         ("integral_ratio", 0.0, 1.01),
         ("kd", 1.0, -0.01),
         ("preload", 0.0, 1.01),
@@ -133,7 +137,7 @@ def test_the_bandwidth_bound_is_the_phase_the_loop_delay_may_cost():
         ("handover_s", 60.0, 0.0),
         ("integral_band", 1.0, 0.0),
         ("absorb_bandwidth_hz", 100.0, 0.0),
-        ("friction_time_s", 600.0, 0.0),
+        ("friction_time_s", 600.0, -0.01),
         ("torque_margin", 0.0, 1.01),
     ],
 )
@@ -336,13 +340,18 @@ def test_on_the_mwd_any_speed_above_the_threshold_is_a_slip():
 # --- integral action and its guards -------------------------------------------------------
 
 
+def _bandwidth(well: Well = WELL) -> float:
+    """The default bandwidth: where the round trip 2 tau costs 0.6 rad of phase."""
+    return 0.6 / (2.0 * _terms(well)["tau"])
+
+
 def _kp(setpoint: float = SETPOINT) -> float:
-    """K_p at the default bandwidth (0.8 rad/s), checked on its own above."""
-    return proportional_gain(LawContext(setpoint, STICK, 0.0, 120.0, WELL), 0.8)
+    """K_p at the default bandwidth, checked on its own above."""
+    return proportional_gain(LawContext(setpoint, STICK, 0.0, 120.0, WELL), _bandwidth())
 
 
 def _ki(setpoint: float = SETPOINT) -> float:
-    return _kp(setpoint) * 0.25 * 0.8  # integral_ratio times the bandwidth
+    return _kp(setpoint) * 0.25 * _bandwidth()  # integral_ratio times the bandwidth
 
 
 def _slope(targets, t0, t1):
@@ -581,3 +590,20 @@ def test_an_unknown_law_lists_the_registered_ones_comma_separated():
         law_class("nope")
     listed = str(refused.value).split("registered: ")[1].split(", ")
     assert listed == sorted(LAWS)
+
+
+@pytest.mark.parametrize("length_m", [300.0, 1172.0, 6000.0])
+def test_the_default_tuning_follows_the_well(length_m):
+    """bandwidth 0: 0.6 / (2 tau); friction_time_s 0: three round trips; both in the
+    well's own delay, so that a string of any length gets its own gains."""
+    well = WELL.with_changes(length_m=length_m)
+    tau = _terms(well)["tau"]
+    law = _law(well=well)
+    context = LawContext(SETPOINT, STICK, 0.0, 120.0, well)
+    assert law.params[P_KP] == pytest.approx(proportional_gain(context, 0.6 / (2 * tau)))
+    assert law.params[P_KI] == pytest.approx(law.params[P_KP] * 0.25 * 0.6 / (2 * tau))
+    assert law.params[P_LAMBDA_T] == pytest.approx(6.0 * tau)
+    assert _law(well=well, friction_time_s=1.5).params[P_LAMBDA_T] == 1.5
+    assert _law(well=well, bandwidth=0.1).params[P_KP] == pytest.approx(
+        proportional_gain(context, 0.1)
+    )
