@@ -7,7 +7,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT ?= runs/demo
 
-.PHONY: demo test lint bench bench-cli bench-compare bench-services bench-soak bench-trace-memory bench-safety bench-hmi mutation figures clean
+.PHONY: demo test test-fast lint bench bench-cli bench-compare bench-services bench-soak bench-trace-memory bench-safety bench-hmi mutation figures clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -21,9 +21,17 @@ demo: $(STAMP)
 figures: $(STAMP)
 	$(BIN)/stickslip figures --out runs/figures
 
+# the fast tier: unit, in-process integration and property tests, on both cores
+FAST = not (process or browser or root or slow)
+
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -n auto --dist worksteal -m "$(FAST)"
+
+# everything (what CI runs): the process tests one after another on one worker (the
+# services group), the rest beside them on the other
 test: $(STAMP) lint
 	bash deploy/system-packages.sh
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n auto --dist loadgroup
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -5,6 +5,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+from numba import njit
+
 from rigkit.settings import MAX_ACCELERATION, MAX_SPEED_RAD_S, Settings, require, setting
 
 
@@ -24,6 +27,16 @@ class ActuatorSettings(Settings):
 
     def validate(self) -> None:
         require(self.min_speed < self.max_speed, "actuator.min_speed: must be below max_speed")
+
+
+@njit(cache=True)
+def ramp_steps(speed: float, target: float, step: float, out: np.ndarray) -> float:
+    """The velocity source's speed at the end of each of ``len(out)`` steps, moving toward
+    ``target`` by at most ``step`` a step (the same arithmetic as :meth:`TopDrive.advance`)."""
+    for i in range(out.shape[0]):
+        speed += min(max(target - speed, -step), step)
+        out[i] = speed
+    return speed
 
 
 class TopDrive:

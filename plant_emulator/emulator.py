@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from plant_emulator import kernel
 from plant_emulator.command_gate import CommandGate
 from plant_emulator.config import PlantConfig
 from plant_emulator.disturbance import bounded_disturbance
@@ -49,6 +50,16 @@ TRACE_PATHS = (
 )
 RECORD_COLUMNS = TRACE_COLUMNS
 DISTURBANCE_CHUNK_S = 60.0
+BLOCK_STEPS = 4096  # plant steps one compiled call advances between two looks at the gate
+# the kernel's output columns in the order of TRACE_COLUMNS[1:]
+_SIGNAL_COLUMNS = [
+    kernel.O_Z,
+    kernel.O_OMEGA,
+    kernel.O_TOB,
+    kernel.O_Y,
+    kernel.O_SURF_SPEED,
+    kernel.O_SURF_TORQUE,
+]
 
 
 class PlantEmulator:
@@ -95,8 +106,9 @@ class PlantEmulator:
         self.probe_timeouts = 0
         self._chunk = -1
         self._disturbance = np.zeros(0)
-        self._records: list[np.ndarray] = []
-        self._rows: list[tuple[float, ...]] = []
+        self._records: list[np.ndarray] = []  # rows (t, signals...) in time order
+        self._formation = list(config.formation)  # changes still to come, in time order
+        self.formation_changes = 0
         first = self.stepper.sample()
         self._record(first)
         self._trace(0, first)
@@ -119,12 +131,8 @@ class PlantEmulator:
         return float(self._disturbance[i])
 
     def _record(self, sample: PlantSample) -> None:
-        if not self.keep_records:
-            return
-        self._rows.append((sample.t, *_signals(sample)))
-        if len(self._rows) >= 10_000:
-            self._records.append(np.array(self._rows))
-            self._rows.clear()
+        if self.keep_records:  # one step (the start, the deadman): blocks come in _block
+            self._records.append(np.array([[sample.t, *_signals(sample)]]))
 
     def _trace(self, step_ns: int, sample: PlantSample) -> None:
         self.series.append(
@@ -133,25 +141,113 @@ class PlantEmulator:
         )
 
     def records(self) -> dict[str, np.ndarray]:
-        blocks = [*self._records, np.array(self._rows).reshape(-1, len(RECORD_COLUMNS))]
-        table = np.vstack(blocks)
+        table = np.vstack(self._records) if self._records else np.zeros((0, len(RECORD_COLUMNS)))
         return {name: table[:, j] for j, name in enumerate(RECORD_COLUMNS)}
 
+    def _step_ns(self, k: int) -> int:
+        return round(k * self.step_s * 1e9)
+
+    def _last_step_by(self, t_ns: int) -> int:
+        """The last plant step at or before ``t_ns`` (1 ns of slack for rounding)."""
+        k = int((t_ns + 1) / (self.step_s * 1e9))
+        while (k + 1) * self.step_s * 1e9 <= t_ns + 1:
+            k += 1
+        while k > 0 and k * self.step_s * 1e9 > t_ns + 1:
+            k -= 1
+        return k
+
     def advance_to(self, t_ns: int) -> None:
-        """Step the drillstring up to ``t_ns`` and send every MWD sample due by then."""
+        """Step the drillstring up to ``t_ns`` and send every MWD sample due by then.
+
+        The steps go in blocks, each one compiled call with the drive's target held: the
+        same run as step by step (the gate's deadman, a formation change and the
+        disturbance's chunks end a block where they fall)."""
         self._take_probes()
-        while (self.stepper.step_index + 1) * self.step_s * 1e9 <= t_ns + 1:
-            self._deadman(round((self.stepper.step_index + 1) * self.step_s * 1e9))
-            omega = self.top_drive.advance(self.step_s, self.stepper.upgoing_next())
-            sample = self.stepper.step(omega, self._disturbance_at(self.stepper.step_index + 1))
-            step_ns = self.t_ns
-            self.mwd.observe(
-                step_ns, sample.bit_speed, sample.torque_on_bit, self.well.weight_on_bit_n
-            )
-            self._record(sample)
-            self._trace(step_ns, sample)
-            self._deliver(step_ns)
+        last = self._last_step_by(t_ns)
+        while self.stepper.step_index < last:
+            k = self.stepper.step_index
+            self._change_formation(k + 1)
+            n = min(last - k, BLOCK_STEPS, self._steps_to_change(k), self._steps_to_chunk(k))
+            n = min(n, self._steps_to_deadman(k))
+            if n <= 0 or self.gate.deadman_active:
+                self._one_step()
+            else:
+                self._block(k, n)
         self._deliver(t_ns)
+
+    def _one_step(self) -> None:
+        self._deadman(self._step_ns(self.stepper.step_index + 1))
+        omega = self.top_drive.advance(self.step_s, self.stepper.upgoing_next())
+        sample = self.stepper.step(omega, self._disturbance_at(self.stepper.step_index + 1))
+        step_ns = self.t_ns
+        self.mwd.observe(step_ns, sample.bit_speed, sample.torque_on_bit, self.well.weight_on_bit_n)
+        self._record(sample)
+        self._trace(step_ns, sample)
+
+    def _block(self, k: int, n: int) -> None:
+        """Steps k+1 ... k+n in one compiled call, then their samples, records and trace."""
+        disturbance = self._disturbance_block(k + 1, n)
+        rows = np.empty((n, kernel.N_OUT))
+        self.stepper.drive_block(self.top_drive, disturbance, rows)
+        steps = np.arange(k + 1, k + n + 1)
+        t_ns = np.rint(steps * self.step_s * 1e9).astype(np.int64)
+        self.mwd.observe_block(
+            t_ns, rows[:, kernel.O_Z], rows[:, kernel.O_TOB], self.well.weight_on_bit_n
+        )
+        signals = rows[:, _SIGNAL_COLUMNS]
+        if self.keep_records:
+            self._records.append(np.column_stack([steps * self.step_s, signals]))
+        values = np.column_stack([signals, np.full(n, self.top_drive.target)])
+        shift = self.timebase.origin_ns - self.timebase.trace_epoch_ns
+        self.series.append_block(t_ns + shift, values)
+
+    def _steps_to_deadman(self, k: int) -> int:
+        """Steps after ``k`` before the one at which the deadman would start (a block ends
+        before it, so that step goes through :meth:`_deadman`)."""
+        last = self.gate.last_admit_ns
+        if last is None:
+            return BLOCK_STEPS
+        deadline = last + self.config.gateway.deadman_s * 1e9
+        first = int(deadline / (self.step_s * 1e9))  # about the first step beyond it
+        while first > k and self._step_ns(first) - last > self.config.gateway.deadman_s * 1e9:
+            first -= 1
+        return max(0, first - k)
+
+    def _steps_to_chunk(self, k: int) -> int:
+        if self.config.scenario.disturbance == 0.0:
+            return BLOCK_STEPS
+        per_chunk = int(DISTURBANCE_CHUNK_S / self.step_s)
+        return per_chunk - (k + 1) % per_chunk or per_chunk
+
+    def _disturbance_block(self, first: int, n: int) -> np.ndarray:
+        if self.config.scenario.disturbance == 0.0:
+            return np.zeros(n)
+        return np.array([self._disturbance_at(first + i) for i in range(n)])
+
+    def _changes_at(self, k: int) -> bool:
+        return bool(self._formation) and self._formation[0].at_s * 1e9 <= self._step_ns(k) + 1
+
+    def _steps_to_change(self, k: int) -> int:
+        """Steps after ``k`` up to the one before the step the next change comes at."""
+        if not self._formation:
+            return BLOCK_STEPS
+        first = max(k + 1, int(self._formation[0].at_s / self.step_s) - 1)
+        while not self._changes_at(first):
+            first += 1
+        return first - 1 - k
+
+    def _change_formation(self, k: int) -> None:
+        """The changes due by step ``k``: the rock under the bit from then on."""
+        while self._changes_at(k):
+            change = self._formation.pop(0)
+            self.well = change.apply(self.well)
+            self.stepper.change_bit(self.well)
+            self.formation_changes += 1
+            self._event(
+                self._step_ns(k),
+                "formation: "
+                + ", ".join(f"{key} {value:g}" for key, value in change.changes().items()),
+            )
 
     def _deadman(self, step_ns: int) -> None:
         for text in self.gate.deadman(step_ns):
@@ -266,4 +362,5 @@ class PlantEmulator:
             "mwd_probes_answered": self.mwd.probes_answered,
             "mwd_lost": self.mwd.lost,
             "gateway": self.gate.stats(),
+            "formation_changes": self.formation_changes,
         }

@@ -27,6 +27,8 @@ import random
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
+import numpy as np
+
 from rigkit.settings import MAX_DURATION_S, MAX_SEED, Settings, require, setting
 from rigkit.transport.links import LINKS
 from rigkit.wire import BitMeasurement, ClockReply
@@ -173,6 +175,22 @@ class MwdTool:
         z = round(z / s.quantum_rad_s) * s.quantum_rad_s
         m = BitMeasurement(self.tool_ns(t_ns), self.seq, z, torque_on_bit, weight_on_bit)
         self._send_up(t_ns, m, rng)
+
+    def observe_block(
+        self, t_ns: np.ndarray, bit_speed: np.ndarray, torque_on_bit: np.ndarray, weight: float
+    ) -> None:
+        """:meth:`observe` on each of a block of plant steps (times ascending), calling it
+        only at the steps it samples, which is the same as calling it on every one."""
+        s = self.settings
+        if not (s.realtime or s.keeps_log):
+            return
+        i, n = 0, t_ns.shape[0]
+        while i < n:
+            i += int(np.searchsorted(t_ns[i:], self._next_sample_ns, side="left"))
+            if i >= n:
+                return
+            self.observe(int(t_ns[i]), float(bit_speed[i]), float(torque_on_bit[i]), weight)
+            i += 1
 
     def _send_up(self, t_ns: int, item: BitMeasurement | ClockReply, rng: random.Random) -> None:
         s = self.settings

@@ -13,8 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from plant_emulator import kernel
+from plant_emulator.actuator import TopDrive, ramp_steps
 from plant_emulator.friction import sliding_bit_torque
-from plant_emulator.top_drive import upgoing_next
+from plant_emulator.top_drive import DS_OMEGA, InertialTopDrive, drive_steps, upgoing_next
 from rigkit.well import Well
 
 DEFAULT_MAX_STEP_S = 1e-3
@@ -221,6 +222,37 @@ class DrillstringStepper:
         kernel.run_open_loop(self.params, self.history, self.scalars, omega, disturbance, out)
         if out.shape[0]:
             self.note_row(out[-1])
+
+    def drive_block(self, drive: TopDrive, disturbance: np.ndarray, rows: np.ndarray) -> None:
+        """``len(disturbance)`` steps behind ``drive``, its target held: the same run as that
+        many ``drive.advance`` and :meth:`step` calls, in one compiled call."""
+        if isinstance(drive, InertialTopDrive):
+            drive_steps(
+                self.params,
+                self.history,
+                self.scalars,
+                drive.drive,
+                drive.drive_state,
+                drive.target,
+                disturbance,
+                rows,
+            )
+            if rows.shape[0]:
+                self.note_row(rows[-1])
+            drive.speed = float(drive.drive_state[DS_OMEGA])
+            return
+        omega = np.empty(disturbance.shape[0])
+        step = drive.settings.max_acceleration * self.grid.step
+        drive.speed = ramp_steps(drive.speed, drive.target, step, omega)
+        self.run_into(omega, disturbance, rows)
+
+    def change_bit(self, well: Well) -> None:
+        """The bit in another rock from the next step on: the friction (4)-(5) and the
+        weight on bit of ``well`` (a formation change; the string is the same)."""
+        fresh = pack_parameters(well, self.grid)
+        for slot in (kernel.P_CB, kernel.P_WR, kernel.P_MUS, kernel.P_MUC, kernel.P_GV):
+            self.params[slot] = fresh[slot]
+        self.well = well
 
     def note_row(self, row: np.ndarray) -> None:
         """The outputs of the last step, advanced by a loop outside :meth:`run`."""

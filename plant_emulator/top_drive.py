@@ -95,6 +95,27 @@ def drive_step(
     return omega
 
 
+@njit(cache=True)
+def drive_steps(
+    p: np.ndarray,
+    hist: np.ndarray,
+    scal: np.ndarray,
+    d: np.ndarray,
+    ds: np.ndarray,
+    reference: float,
+    disturbance: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """``len(disturbance)`` steps of the string under the drive's speed loop, its reference
+    held (each step as :func:`drive_step` then :func:`kernel.advance`)."""
+    row = np.empty(kernel.N_OUT)
+    for i in range(disturbance.shape[0]):
+        omega = drive_step(d, ds, reference, upgoing_next(p, hist, scal), p)
+        kernel.advance(p, hist, scal, omega, disturbance[i], row)
+        for j in range(kernel.N_OUT):
+            out[i, j] = row[j]
+
+
 def initial_state(omega0: float) -> np.ndarray:
     """Turning steadily at ``omega0`` off bottom: no torque, so the integrator is 0."""
     state = np.zeros(N_DRIVE_STATE)

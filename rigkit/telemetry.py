@@ -134,6 +134,21 @@ class SeriesBuffer:
         if self.rows == self.capacity or now - self._first_ns >= self.interval_ns:
             self.flush()
 
+    def append_block(self, t_ns: np.ndarray, values: np.ndarray) -> None:
+        """Rows at once (``values`` one row per instant): as many :meth:`append` calls."""
+        start = 0
+        while start < t_ns.shape[0]:
+            take = min(self.capacity - self.rows, t_ns.shape[0] - start)
+            self.t[self.rows : self.rows + take] = t_ns[start : start + take]
+            self.values[self.rows : self.rows + take] = values[start : start + take]
+            if self.rows == 0:
+                self._first_ns = time.monotonic_ns()
+            self.rows += take
+            start += take
+            now = time.monotonic_ns()
+            if self.rows == self.capacity or now - self._first_ns >= self.interval_ns:
+                self.flush()
+
     def flush(self) -> None:
         if self.rows == 0:
             return

@@ -261,27 +261,26 @@ def _clipped(message: Any, signal: str, value: float) -> float:
     return float(min(max(value, s.minimum), s.maximum))
 
 
-def encode_mwd_frames(m: BitMeasurement, status: int = MWD_STATUS_OK) -> list[CanFrame]:
-    """The two DBC frames of one measurement; values are clipped into their signals' ranges
-    as the DBC states them."""
+def encode_mwd_frames(
+    m: BitMeasurement, status: int = MWD_STATUS_OK, with_loads: bool = True
+) -> list[CanFrame]:
+    """The DBC frames of one measurement (the loads frame only ``with_loads``); values are
+    clipped into their signals' ranges as the DBC states them, so cantools need not check
+    them again."""
     db = mwd_database()
     seq = m.seq % SEQUENCE_MODULO_CAN
     ts_us = (m.t_ns // 1000) % TIMESTAMP_MODULO_US
     speed = db.get_message_by_frame_id(CAN_ID_BIT_SPEED)
-    loads = db.get_message_by_frame_id(CAN_ID_LOADS)
     z = _clipped(speed, "BitSpeed", m.bit_speed)
-    tob = _clipped(loads, "TorqueOnBit", m.torque_on_bit)
-    wob = _clipped(loads, "WeightOnBit", m.weight_on_bit)
-    return [
-        CanFrame(
-            CAN_ID_BIT_SPEED,
-            speed.encode({"TimestampUs": ts_us, "BitSpeed": z, "Sequence": seq, "Status": status}),
-        ),
-        CanFrame(
-            CAN_ID_LOADS,
-            loads.encode({"TorqueOnBit": tob, "WeightOnBit": wob, "Sequence": seq, "Reserved": 0}),
-        ),
-    ]
+    signals = {"TimestampUs": ts_us, "BitSpeed": z, "Sequence": seq, "Status": status}
+    frames = [CanFrame(CAN_ID_BIT_SPEED, speed.encode(signals, strict=False))]
+    if with_loads:
+        loads = db.get_message_by_frame_id(CAN_ID_LOADS)
+        tob = _clipped(loads, "TorqueOnBit", m.torque_on_bit)
+        wob = _clipped(loads, "WeightOnBit", m.weight_on_bit)
+        values = {"TorqueOnBit": tob, "WeightOnBit": wob, "Sequence": seq, "Reserved": 0}
+        frames.append(CanFrame(CAN_ID_LOADS, loads.encode(values, strict=False)))
+    return frames
 
 
 @dataclass(frozen=True)

@@ -1,5 +1,7 @@
-"""Shared fixtures; the tests that start real processes (``hil/``, ``security/``) get
-their marker by folder and run without Rerun analytics or a systemd notify socket."""
+"""Shared fixtures.  Tests are marked by what they use (``tests/unit/test_marks.py`` holds
+that true); those that start processes run without Rerun analytics or a systemd notify
+socket, and, under pytest-xdist, one after another on one worker (the ``services``
+group): two service pairs at once on two cores would measure the machine."""
 
 from __future__ import annotations
 
@@ -12,7 +14,7 @@ import pytest
 
 from rigkit.well import Well, default_well
 
-PROCESS_FOLDERS = {"hil": pytest.mark.hil, "security": pytest.mark.security}
+SERVICES_GROUP = pytest.mark.xdist_group(name="services")
 
 
 @pytest.fixture(scope="session")
@@ -20,16 +22,16 @@ def well() -> Well:
     return default_well()
 
 
+@pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(items):
     for item in items:
-        for folder, mark in PROCESS_FOLDERS.items():
-            if os.sep + folder + os.sep in str(item.fspath):
-                item.add_marker(mark)
+        if item.get_closest_marker("process") or item.get_closest_marker("realtime"):
+            item.add_marker(SERVICES_GROUP)
 
 
 @pytest.fixture(autouse=True)
 def _quiet_services(request, monkeypatch):
-    if any(request.node.get_closest_marker(name) for name in PROCESS_FOLDERS):
+    if request.node.get_closest_marker("process"):
         monkeypatch.setenv("RERUN_ANALYTICS", "0")
         monkeypatch.delenv("NOTIFY_SOCKET", raising=False)
     yield

@@ -10,6 +10,10 @@ import sys
 import threading
 import time
 
+import pytest
+
+pytestmark = [pytest.mark.process]
+
 # Ctrl-C's default action in the CLI, whatever this suite inherited: a shell that starts a
 # job in the background (``cmd &`` without job control) ignores SIGINT for it, an ignored
 # signal stays ignored across exec, and Python then installs no KeyboardInterrupt handler

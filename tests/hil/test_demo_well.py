@@ -12,6 +12,8 @@ import pytest
 
 from hil.harness.session import entry_point
 
+pytestmark = [pytest.mark.process]
+
 ROOT = Path(__file__).resolve().parents[2]
 
 

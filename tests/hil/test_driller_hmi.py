@@ -26,6 +26,8 @@ from hil.review.report import review
 from hil.review.rrd import read_rrd
 from hil.scenarios.scenario import load_scenario
 
+pytestmark = [pytest.mark.network, pytest.mark.process]
+
 PERIOD_S = 0.01  # realtime_demo: 100 Hz
 RATE_LIMIT = 60.0  # safety.command_rate_limit's default [rad/s^2]
 O6_CLIENT = Path(__file__).with_name("o6_client.py")
@@ -116,6 +118,7 @@ def _wait_text(driver, element_id, wanted, timeout):
     raise AssertionError(f"#{element_id} shows {_text(driver, element_id)!r}, not {wanted!r}")
 
 
+@pytest.mark.browser
 def test_the_web_hmi_shows_a_new_setpoint_within_half_a_second_and_commands_the_drive(rig):
     session, hmi = rig
     with headless_chromium() as driver:

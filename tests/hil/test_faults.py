@@ -45,6 +45,7 @@ def _events(out):
     return [e["text"] for e in report["events"]]
 
 
+@pytest.mark.process
 def test_latency_jitter_dropouts_and_bursts(tmp_path):
     s = run_hil(
         _scenario(
@@ -65,6 +66,7 @@ def test_latency_jitter_dropouts_and_bursts(tmp_path):
     assert s["latency_ms"]["p50"] == pytest.approx(300.0, abs=25.0)
 
 
+@pytest.mark.process
 def test_latency_beyond_tau_falls_back_and_reports_it(tmp_path):
     s = run_hil(_scenario(mwd={"latency_s": 0.5}), "can", tmp_path)
     sources = s["controller"]["sources"]
@@ -73,6 +75,7 @@ def test_latency_beyond_tau_falls_back_and_reports_it(tmp_path):
     assert s["controller"]["ticks"] == s["plant"]["ticks"]
 
 
+@pytest.mark.process
 def test_reordered_and_duplicated_frames(tmp_path):
     s = run_hil(
         _scenario(
@@ -92,6 +95,8 @@ def test_reordered_and_duplicated_frames(tmp_path):
     assert s["bit_speed_mean"] == pytest.approx(8.0, rel=0.03)
 
 
+@pytest.mark.network
+@pytest.mark.process
 def test_malformed_frames_and_payloads_are_counted(tmp_path):
     with HilSession(_scenario("realtime", 10.0), "can", tmp_path) as run:
         can = CanChannel(CanSettings("remote", f"ws://127.0.0.1:{run.layout.can_port}/"))
@@ -132,6 +137,7 @@ def test_malformed_frames_and_payloads_are_counted(tmp_path):
     assert s["stick_slip"] is False
 
 
+@pytest.mark.process
 def test_can_server_dies_and_comes_back(tmp_path):
     with HilSession(_scenario("realtime", 14.0), "can", tmp_path) as run:
         time.sleep(5.0)
@@ -148,6 +154,7 @@ def test_can_server_dies_and_comes_back(tmp_path):
     assert s["controller"]["accepted"] > 0
 
 
+@pytest.mark.process
 def test_plant_killed_and_restarted_over_zenoh(tmp_path):
     with HilSession(_scenario("realtime", 14.0), "zenoh", tmp_path) as run:
         time.sleep(5.0)
@@ -161,6 +168,7 @@ def test_plant_killed_and_restarted_over_zenoh(tmp_path):
     assert s["stick_slip"] is False
 
 
+@pytest.mark.process
 def test_controller_restart_does_not_kick_the_top_drive(tmp_path):
     # killed once the integral action has settled (about 10 s in): a kick is then not
     # hidden in, or confused with, the loop's own approach; stopped well before the
@@ -179,6 +187,7 @@ def test_controller_restart_does_not_kick_the_top_drive(tmp_path):
     assert np.all(z[t > killed_at - 1.0] > 6.0)
 
 
+@pytest.mark.process
 def test_sigterm_mid_run_leaves_complete_traces(tmp_path):
     with HilSession(_scenario("realtime", 60.0), "zenoh", tmp_path) as run:
         time.sleep(4.0)
@@ -202,6 +211,7 @@ def test_sigterm_mid_run_leaves_complete_traces(tmp_path):
         assert report[key] == pytest.approx(s[key], rel=1e-12), key
 
 
+@pytest.mark.process
 def test_a_stop_request_while_the_service_exits_by_itself_is_still_a_clean_exit(tmp_path):
     # the lockstep plant ends by itself; SIGTERMs keep arriving while it shuts down
     with HilSession(_scenario("lockstep", 2.0), "zenoh", tmp_path) as run:

@@ -9,6 +9,8 @@ import pytest
 from hil.harness.session import run_hil
 from hil.scenarios.scenario import load_scenario
 
+pytestmark = [pytest.mark.process]
+
 
 @pytest.mark.parametrize(
     "name",

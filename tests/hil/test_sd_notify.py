@@ -76,6 +76,8 @@ def _start_controller(
     return proc, sock
 
 
+@pytest.mark.network
+@pytest.mark.process
 def test_ready_watchdog_cadence_and_stopping(tmp_path):
     proc, sock = _start_controller(tmp_path)
     try:
@@ -96,6 +98,8 @@ def test_ready_watchdog_cadence_and_stopping(tmp_path):
         sock.close()
 
 
+@pytest.mark.network
+@pytest.mark.process
 def test_a_stalled_loop_stops_the_watchdog(tmp_path):
     proc, sock = _start_controller(tmp_path, "--set", "loop.fault_stall_after_s=2.0")
     try:
@@ -112,6 +116,7 @@ def test_a_stalled_loop_stops_the_watchdog(tmp_path):
         sock.close()
 
 
+@pytest.mark.process
 @pytest.mark.parametrize(
     ("service", "setting", "named"),
     [

@@ -18,6 +18,8 @@ from hil.review.rrd import read_rrd
 from hil.review.table import run_table
 from hil.scenarios.scenario import engagement, load_scenario, scenario_from_mapping
 
+pytestmark = [pytest.mark.process]
+
 
 def test_lockstep_over_can_suppresses_stick_slip_and_writes_merged_traces(tmp_path):
     summary = run_hil(load_scenario("demo"), "can", tmp_path, duration=30.0)

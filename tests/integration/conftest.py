@@ -1,4 +1,5 @@
-"""Fixtures: an HMI thread on loopback around a status board the test posts to by hand."""
+"""Fixtures: one offline run of each library scenario, shared by every test that reads it;
+an HMI thread on loopback around a status board the test posts to by hand."""
 
 from __future__ import annotations
 
@@ -15,9 +16,25 @@ from controller.hmi.settings import HmiSettings
 from controller.hmi.thread import HmiThread
 from controller.hmi.users import hash_password
 from controller.operator import OperatorInbox, OperatorSettings
+from hil.engines.virtual_loop import VirtualRun, run_virtual
 from hil.harness.session import free_port
+from hil.scenarios.scenario import load_scenario
 
 PASSWORDS = {"driller": "drill-on", "visitor": "look-only"}
+_LIBRARY_RUNS: dict[str, VirtualRun] = {}
+
+
+@pytest.fixture(scope="session")
+def library_run() -> Any:
+    """``library_run(name)``: the library scenario's offline run (its own transport), made
+    once per test process and read by every test that asks for it (read only)."""
+
+    def run(name: str) -> VirtualRun:
+        if name not in _LIBRARY_RUNS:
+            _LIBRARY_RUNS[name] = run_virtual(load_scenario(name))
+        return _LIBRARY_RUNS[name]
+
+    return run
 
 
 def users_file(folder: Path) -> Path:

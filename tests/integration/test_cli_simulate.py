@@ -156,6 +156,7 @@ def test_an_output_file_in_a_missing_folder_is_refused_before_the_run(tmp_path, 
     assert not target.parent.exists()
 
 
+@pytest.mark.process
 def test_review_into_a_closed_pipe_ends_quietly(tmp_path):
     import subprocess
 

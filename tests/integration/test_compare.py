@@ -39,6 +39,7 @@ def robustness():
     return {(r["case"], r["setpoint"]): r for r in rows}
 
 
+@pytest.mark.slow
 def test_the_baselines_reproduce_the_field_measurements(nominal):
     table, _ = nominal
     for law, cells in MEASURED.items():
@@ -58,6 +59,7 @@ def test_the_baselines_reproduce_the_field_measurements(nominal):
                 assert row["ssi"] == pytest.approx(expected, abs=SSI_NOISE), where
 
 
+@pytest.mark.slow
 def test_product_holds_every_request_from_3_rad_s(nominal):
     table, _ = nominal
     for setpoint in SETPOINTS:
@@ -66,6 +68,7 @@ def test_product_holds_every_request_from_3_rad_s(nominal):
         assert abs(row["bit_speed_mean"] / setpoint - 1.0) <= 0.01, setpoint
 
 
+@pytest.mark.slow
 def test_product_beats_the_best_stick_free_baseline_at_every_setpoint(nominal):
     table, _ = nominal
     for setpoint in SETPOINTS:
@@ -79,6 +82,7 @@ def test_product_beats_the_best_stick_free_baseline_at_every_setpoint(nominal):
         assert ours["peak_surface_torque"] <= 1.02 * peak, setpoint
 
 
+@pytest.mark.slow
 def test_product_is_stick_free_in_every_robustness_case(robustness):
     for case in ROBUSTNESS_CASES:
         for setpoint in (5.0, 10.0):
@@ -88,6 +92,7 @@ def test_product_is_stick_free_in_every_robustness_case(robustness):
         assert row["stick_free"] and abs(row["bit_speed_error"]) <= 0.01, setpoint
 
 
+@pytest.mark.slow
 def test_the_traces_at_5_rad_s_come_back_for_the_plot(nominal):
     _, traces = nominal
     assert set(traces) == {*BASELINES, "paper", "product"}
@@ -131,6 +136,7 @@ def _cli(*args, cwd=None):
     )
 
 
+@pytest.mark.process
 def test_the_cli_writes_json_markdown_and_plots_with_progress(tmp_path):
     out = tmp_path / "cmp"
     done = _cli(
@@ -164,6 +170,7 @@ def test_the_cli_writes_json_markdown_and_plots_with_progress(tmp_path):
     assert json.loads(done.stdout)["product_wins"] is True
 
 
+@pytest.mark.process
 @pytest.mark.parametrize(
     ("args", "message"),
     [
@@ -179,6 +186,7 @@ def test_bad_names_are_one_line_and_exit_2(tmp_path, args, message):
     assert message in done.stderr and len(done.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.process
 def test_a_well_where_a_tuning_rule_is_undefined_names_the_field(tmp_path):
     source = resources.files("rigkit").joinpath("default_well.toml").read_text()
     soft_top = tmp_path / "soft.toml"  # c_a = 200 N m s, below zeta = 299 N m s

@@ -14,6 +14,8 @@ import pytest
 
 from hil.cli import main
 
+pytestmark = [pytest.mark.network, pytest.mark.process]
+
 DASK = str(Path(sys.executable).with_name("dask"))
 LOOPBACK_ONLY = ["--host", "127.0.0.1", "--no-dashboard", "--dashboard-address", "127.0.0.1:0"]
 

@@ -9,9 +9,12 @@ import io
 import re
 from pathlib import Path
 
+import pytest
+
 DOCS = Path(__file__).resolve().parents[2] / "docs"
 
 
+@pytest.mark.slow
 def test_the_api_example_runs_and_holds_the_request():
     code = (DOCS / "api.md").read_text().split("```python\n", 1)[1].split("```", 1)[0]
     out = io.StringIO()

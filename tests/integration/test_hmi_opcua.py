@@ -14,6 +14,8 @@ from conftest import PASSWORDS, hmi_bench, status
 
 from controller.operator import OperatorAction
 
+pytestmark = [pytest.mark.network]
+
 NS = "urn:stickslip:controller"
 
 

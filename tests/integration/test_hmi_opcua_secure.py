@@ -21,6 +21,8 @@ from cryptography.x509.oid import ExtendedKeyUsageOID
 from controller.hmi.opcua_server import APPLICATION_URI
 from controller.operator import OperatorAction
 
+pytestmark = [pytest.mark.network, pytest.mark.process]
+
 CLIENT_URI = "urn:stickslip:test:hmi"
 BENCH_CA = Path(__file__).resolve().parents[2] / "deploy" / "bench-ca.sh"
 

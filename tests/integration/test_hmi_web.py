@@ -56,6 +56,7 @@ class Browser:
         return self.post("/api/login", {"user": user, "password": PASSWORDS[user]})[0]
 
 
+@pytest.mark.network
 def test_the_page_and_the_status_are_served_to_anyone(bench):
     browser = Browser(bench.web_url)
     with browser.opener.open(bench.web_url + "/", timeout=5) as response:
@@ -66,6 +67,7 @@ def test_the_page_and_the_status_are_served_to_anyone(bench):
     assert shown["units"] == "rad/s" and shown["user"] is None
 
 
+@pytest.mark.network
 def test_actions_need_an_operator_session(bench):
     browser = Browser(bench.web_url)
     assert browser.post("/api/action", {"setpoint": 6.0})[0] == 401
@@ -92,6 +94,7 @@ def test_actions_need_an_operator_session(bench):
     ]
 
 
+@pytest.mark.network
 @pytest.mark.parametrize(
     ("body", "content_type", "code", "reason"),
     [
@@ -119,6 +122,7 @@ def test_malformed_and_refused_actions_say_why_and_queue_nothing(
     assert bench.inbox.drain() == []
 
 
+@pytest.mark.network
 def test_speeds_in_rpm_both_ways(tmp_path):
     with hmi_bench(tmp_path, units="rpm", opcua=False) as bench:
         browser = Browser(bench.web_url)
@@ -132,6 +136,7 @@ def test_speeds_in_rpm_both_ways(tmp_path):
         assert submitted.action.setpoint == pytest.approx(math.pi)
 
 
+@pytest.mark.network
 def test_the_stream_sends_each_new_status_and_unknowns_as_null(bench, make_status):
     bench.board.post(make_status(bit_speed=None, ssi=math.nan, t_s=20.0))
     with urllib.request.urlopen(bench.web_url + "/api/stream", timeout=5) as stream:

@@ -35,6 +35,7 @@ def _run(well, omega0, commands, disturbance=None):
     return stepper, t, rows
 
 
+@pytest.mark.slow
 def test_the_axial_model_matches_solve_ivp_driven_by_the_kernel_torque():
     """(9): m0 y'' + c0 (y' + ROP) + k0 y = f, f = -mu1 (T(t) - T(t - 2 tau)), from its
     rest y = -c0 ROP / k0, with the kernel's torque on bit at its grid points (T = 0

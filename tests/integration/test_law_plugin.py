@@ -81,6 +81,7 @@ def test_the_service_config_selects_it_and_checks_its_tuning(proportional):
         )
 
 
+@pytest.mark.slow
 def test_simulate_runs_it_to_the_independent_equilibrium(proportional):
     z_bar = _equilibrium(30.0, 0.05)
     case = engagement(
@@ -93,6 +94,7 @@ def test_simulate_runs_it_to_the_independent_equilibrium(proportional):
         assert abs(signals.bit_speed[-1] - 30.0) > 0.5
 
 
+@pytest.mark.slow
 def test_the_cli_and_the_virtual_hil_loop_run_it(proportional, tmp_path):
     summary = tmp_path / "s.json"
     code = cli_main(

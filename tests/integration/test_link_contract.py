@@ -125,7 +125,7 @@ def test_every_registered_link_is_under_the_contract():
 
 
 @pytest.fixture(params=sorted(LINKS))
-def pair(request: pytest.FixtureRequest) -> Iterator[Pair]:
+def link_pair(request: pytest.FixtureRequest) -> Iterator[Pair]:
     with PAIRS[request.param]() as p:
         yield p
 
@@ -144,7 +144,8 @@ def _readings(pair: Pair, sent: list[BitMeasurement]) -> list[BitReading]:
     return [r for r in out if isinstance(r, BitReading)]
 
 
-def test_samples_arrive_in_order_with_their_instants_and_values(pair):
+def test_samples_arrive_in_order_with_their_instants_and_values(link_pair):
+    pair = link_pair
     sent = _samples(40)
     for m in sent:
         for item in pair.link.encode(m, False):
@@ -157,7 +158,8 @@ def test_samples_arrive_in_order_with_their_instants_and_values(pair):
         assert reading.bit_speed == pytest.approx(m.bit_speed, abs=0.005)
 
 
-def test_the_counter_wraps_at_the_link_s_width(pair):
+def test_the_counter_wraps_at_the_link_s_width(link_pair):
+    pair = link_pair
     modulo = pair.link.sequence_modulo
     sent = _samples(4, start_seq=modulo - 2)
     for m in sent:
@@ -166,7 +168,8 @@ def test_the_counter_wraps_at_the_link_s_width(pair):
     assert [r.seq for r in _readings(pair, sent)] == [modulo - 2, modulo - 1, 0, 1]
 
 
-def test_lost_items_leave_gaps_the_sequence_shows_and_the_rest_in_order(pair):
+def test_lost_items_leave_gaps_the_sequence_shows_and_the_rest_in_order(link_pair):
+    pair = link_pair
     lossy = FaultInjector(pair.tool, FaultSettings(drop=0.3, seed=7))
     sent = _samples(100)
     for m in sent:
@@ -180,7 +183,8 @@ def test_lost_items_leave_gaps_the_sequence_shows_and_the_rest_in_order(pair):
     assert len(set(seqs)) == len(seqs)
 
 
-def test_a_malformed_item_is_a_wire_error_and_the_stream_goes_on(pair):
+def test_a_malformed_item_is_a_wire_error_and_the_stream_goes_on(link_pair):
+    pair = link_pair
     pair.tool.send(pair.junk)
     sent = _samples(3)
     for m in sent:
@@ -193,7 +197,8 @@ def test_a_malformed_item_is_a_wire_error_and_the_stream_goes_on(pair):
     assert [pair.link.decode(i, T0_NS).seq for i in items[1:]] == [1, 2, 3]
 
 
-def test_the_clock_exchange_goes_down_and_comes_back(pair):
+def test_the_clock_exchange_goes_down_and_comes_back(link_pair):
+    pair = link_pair
     probe = ClockProbe(T0_NS + 123_000, 7)
     pair.controller_probes.send(pair.link.encode_probe(probe))
     (down,) = _receive(pair.tool_probes, 1)
@@ -209,7 +214,8 @@ def test_the_clock_exchange_goes_down_and_comes_back(pair):
     assert abs(replies[0].tool_ns - (T0_NS + 5_000_000)) < 1_000
 
 
-def test_a_bit_speed_sample_never_reads_as_a_probe(pair):
+def test_a_bit_speed_sample_never_reads_as_a_probe(link_pair):
+    pair = link_pair
     (item, *_) = pair.link.encode(_samples(1)[0], True)
     with pytest.raises((WireError, ValueError)):
         pair.link.decode_probe(item, T0_NS)

@@ -23,10 +23,11 @@ RATE_LIMIT = SafetySettings().max_acceleration  # rad/s^2, the command limiter's
 
 
 @pytest.fixture(scope="module")
-def scripted():
-    return run_virtual(load_scenario("driller_script"), "can")
+def scripted(library_run):
+    return library_run("driller_script")
 
 
+@pytest.mark.slow
 def test_every_active_segment_holds_its_request(scripted):
     segments = scripted.summary["segments"]
     expected = [  # (start, end, setpoint, engaged): the script of driller_script.toml
@@ -48,6 +49,7 @@ def test_every_active_segment_holds_its_request(scripted):
             assert segment["bit_speed_mean"] == pytest.approx(segment["setpoint"], rel=0.01)
 
 
+@pytest.mark.slow
 def test_handing_back_holds_the_drive_and_reengaging_is_bumpless(scripted):
     ticks = scripted.ticks  # t, command, z_delayed, zdot, source, z's t
     t, command = ticks[:, 0], ticks[:, 1]
@@ -66,6 +68,7 @@ def test_handing_back_holds_the_drive_and_reengaging_is_bumpless(scripted):
     assert scripted.controller.stats()["sources"]["disengaged"] == pytest.approx(3000, abs=2)
 
 
+@pytest.mark.slow
 def test_the_request_moves_at_the_operators_rate(scripted):
     # from 10 to 5 rad/s at 0.5 rad/s^2: the law's request takes 10 s; the bit follows it
     t, z = scripted.records["t"], scripted.records["bit_speed"]

@@ -4,7 +4,7 @@ stream are caught before they stall the bit; a clean run raises nothing."""
 from __future__ import annotations
 
 from hil.engines.virtual_loop import run_virtual
-from hil.scenarios.scenario import load_scenario, scenario_from_mapping
+from hil.scenarios.scenario import scenario_from_mapping
 from rigkit.wire import BitMeasurement, encode_mwd_frames
 
 ATTACK_FROM_NS = 20_000_000_000
@@ -61,8 +61,8 @@ def test_the_jump_check_alone_refuses_samples_no_bit_could_follow():
     assert abs(run.summary["bit_speed_mean"] - 8.0) < 0.01 * 8.0
 
 
-def test_a_clean_run_raises_no_doubt():
-    run = run_virtual(load_scenario("demo"), "can")
+def test_a_clean_run_raises_no_doubt(library_run):
+    run = library_run("demo")
     counts = run.controller.core.counters()["mwd_plausibility"]
     assert counts["checked"] > 500 and counts["failed"] == 0
     assert run.controller.core.source_counts["fallback"] == 0

@@ -9,7 +9,6 @@ from pathlib import Path
 import pytest
 
 from hil.cli import main
-from hil.engines.virtual_loop import run_virtual
 from hil.scenarios.library import builtin_scenarios, scenario_catalogue
 from hil.scenarios.scenario import load_scenario
 
@@ -33,11 +32,10 @@ def test_every_builtin_scenario_promises_what_it_shows():
         assert promised or name in WALL_CLOCK, f"{name}: no [expect] table"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(set(builtin_scenarios()) - WALL_CLOCK))
-def test_a_builtin_scenario_does_what_it_says_offline(name):
-    scenario = load_scenario(name)
-    run = run_virtual(scenario)
-    assert scenario.expect.failures(run.summary) == []
+def test_a_builtin_scenario_does_what_it_says_offline(name, library_run):
+    assert load_scenario(name).expect.failures(library_run(name).summary) == []
 
 
 def test_a_relative_well_is_read_beside_the_scenario(tmp_path):

@@ -49,15 +49,24 @@ def _holds(run, setpoint, within):
     assert np.mean(z[tail]) == pytest.approx(setpoint, rel=within)
 
 
-@pytest.mark.parametrize("setpoint", [5.0, 8.0])
+SLOW = pytest.mark.slow  # the estimate's errors: the full tier
+
+
 @pytest.mark.parametrize(
-    "observer",
+    ("setpoint", "observer"),
     [
-        {},
-        {"impedance": 1.1 * C.impedance},
-        {"impedance": 0.9 * C.impedance},
-        {"tau": 1.1 * C.tau},
-        {"tau": 0.9 * C.tau},
+        (5.0, {}),
+        pytest.param(8.0, {}, marks=SLOW),
+        *(
+            pytest.param(z, off, marks=SLOW)
+            for z in (5.0, 8.0)
+            for off in (
+                {"impedance": 1.1 * C.impedance},
+                {"impedance": 0.9 * C.impedance},
+                {"tau": 1.1 * C.tau},
+                {"tau": 0.9 * C.tau},
+            )
+        ),
     ],
 )
 def test_surface_sensing_holds_the_request_with_no_downhole_data(setpoint, observer):
@@ -90,8 +99,8 @@ def test_fused_with_mud_pulse_removes_the_observer_bias():
     ("mwd", "duration"),
     [
         ({"clock_offset_s": 1.0}, 60.0),
-        ({"clock_offset_s": -1.0}, 60.0),
-        ({"clock_drift_ppm": 100.0}, 600.0),
+        pytest.param({"clock_offset_s": -1.0}, 60.0, marks=SLOW),
+        pytest.param({"clock_drift_ppm": 100.0}, 600.0, marks=SLOW),
     ],
 )
 def test_the_tool_clock_is_estimated_within_5_ms(mwd, duration):
@@ -190,6 +199,7 @@ def test_bad_sensing_settings_are_one_line(law, message):
         config.law.build(config.safety)
 
 
+@pytest.mark.process
 def test_simulate_scenario_is_the_offline_twin_with_the_contract_keys(tmp_path):
     scenario = tmp_path / "mud.toml"
     scenario.write_text(

@@ -166,6 +166,7 @@ def test_bad_map_input_is_one_line_and_exit_2(tmp_path, capsys, flags, message):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path, capsys):
     out = tmp_path / "m"
     args = ["map", "--omega0", "10", "--wob", "97347", "--out", str(out)]

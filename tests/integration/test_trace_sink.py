@@ -204,6 +204,7 @@ def test_retention_keeps_the_last_starts_and_young_files_whatever_keep_files_say
     assert len(list(tmp_path.glob("c-*.rrd"))) == 4  # nothing younger than an hour goes
 
 
+@pytest.mark.root
 def test_a_full_disk_drops_rows_counted_and_the_trace_resumes_when_there_is_room(full_disk):
     mount, filler = full_disk
     mono = FakeWallClock(0.0)

@@ -7,13 +7,8 @@ import pytest
 
 from hil.engines.simulate import EngineOptions, simulate
 from hil.engines.virtual_loop import run_virtual
-from hil.scenarios.scenario import engagement, load_scenario, scenario_from_mapping
+from hil.scenarios.scenario import engagement, scenario_from_mapping
 from rigkit.wire import CAN_ID_BIT_SPEED, CanFrame
-
-
-@pytest.fixture(scope="module")
-def demo():
-    return load_scenario("demo")
 
 
 def _scenario(**sections):
@@ -28,8 +23,8 @@ def _scenario(**sections):
     return scenario_from_mapping(base, "test")
 
 
-def test_product_controller_removes_stick_slip_and_tracks_the_request(demo):
-    run = run_virtual(demo, "can")
+def test_product_controller_removes_stick_slip_and_tracks_the_request(library_run):
+    run = library_run("demo")
     assert run.summary["stick_slip"] is False
     assert run.summary["bit_speed_mean"] == pytest.approx(8.0, rel=0.01)
     assert run.summary["bit_speed_max"] - run.summary["bit_speed_min"] < 0.2
@@ -131,6 +126,7 @@ def test_the_law_takes_tau_from_the_scenarios_well_unless_set(tmp_path):
     assert pinned.law.tau == PAPER_TAU
 
 
+@pytest.mark.slow
 def test_a_wide_derivative_window_keeps_the_loop_stable_when_tau_is_wrong(tmp_path):
     """The string 5 % longer than the controller's tau: |d| + |b K0| > 1 with the paper's
     gains (``paper_pi``: (26) on a stiff top; ``product`` matches the top's impedance and has

@@ -11,6 +11,8 @@ import pytest
 
 from hil.harness.session import dump_toml, entry_point
 
+pytestmark = [pytest.mark.process]
+
 CONTROLLER = {
     "loop.duration_s": ("loop", "duration_s", 1e300),
     "law.tau": ("law", "tau", 1e300),

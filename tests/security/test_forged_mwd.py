@@ -8,12 +8,15 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import pytest
 
 from hil.harness.session import HilSession
 from hil.review.report import review
 from hil.scenarios.scenario import scenario_from_mapping
 from rigkit.transport.can import CanChannel, CanSettings
 from rigkit.wire import BitMeasurement, encode_mwd_frames
+
+pytestmark = [pytest.mark.process]
 
 
 def test_forged_downhole_data_is_detected_on_the_bus(tmp_path):

@@ -55,6 +55,8 @@ def _client_without_certificate(run):
     return zenoh.open(conf)
 
 
+@pytest.mark.network
+@pytest.mark.process
 def test_the_closed_loop_runs_through_the_router_and_only_the_controller_commands(tmp_path):
     with HilSession(_scenario(), "zenoh", tmp_path, secure=True) as run:
         time.sleep(3.0)
@@ -88,6 +90,8 @@ def test_the_closed_loop_runs_through_the_router_and_only_the_controller_command
     assert stats["accepted"] > 1000  # the MWD samples came through the router
 
 
+@pytest.mark.network
+@pytest.mark.process
 def test_only_the_hmi_identity_commands_the_operator_model_over_the_router(tmp_path):
     with HilSession(_scenario(), "zenoh", tmp_path, secure=True) as run:
         time.sleep(3.0)

@@ -25,6 +25,8 @@ from hil.scenarios.scenario import scenario_from_mapping
 from rigkit.transport.zenoh import ZenohSession, ZenohSettings
 from rigkit.wire import KEY_COMMAND, TopDriveCommand
 
+pytestmark = [pytest.mark.network, pytest.mark.process]
+
 SAFE_SPEED = 20.0
 RAMP = 4.0  # rad/s^2
 

@@ -7,11 +7,14 @@ import json
 import subprocess
 import time
 
+import pytest
+
 from hil.harness.session import HilSession, dump_toml, entry_point
 from hil.review.rrd import read_rrd
 from hil.scenarios.scenario import scenario_from_mapping
 
 
+@pytest.mark.process
 def test_sigkill_loses_at_most_a_second_of_trace(tmp_path):
     scenario = scenario_from_mapping(
         {
@@ -34,6 +37,8 @@ def test_sigkill_loses_at_most_a_second_of_trace(tmp_path):
     assert plant_t[-1] * 1e-9 >= killed_at  # the plant wrote on to its own SIGKILL
 
 
+@pytest.mark.process
+@pytest.mark.root
 def test_a_controller_on_a_full_disk_starts_and_runs(tmp_path, full_disk):
     disk, _ = full_disk
     config = tmp_path / "controller.toml"

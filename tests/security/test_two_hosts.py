@@ -16,6 +16,8 @@ import pytest
 
 from hil.harness.session import dump_toml, entry_point
 
+pytestmark = [pytest.mark.process, pytest.mark.root]
+
 ROOT = Path(__file__).resolve().parents[2]
 PEER = Path(__file__).with_name("zenoh_peer.py")
 ROUTER_IP, CLIENT_IP = "10.77.0.1", "10.77.0.2"

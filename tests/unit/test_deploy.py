@@ -42,6 +42,7 @@ def _verify(paths: list[Path]) -> subprocess.CompletedProcess[str]:
     )
 
 
+@pytest.mark.process
 def test_every_unit_verifies_without_a_warning(tmp_path):
     assert {u.name for u in UNITS} >= {
         "stickslip-controller.service",
@@ -55,6 +56,7 @@ def test_every_unit_verifies_without_a_warning(tmp_path):
     assert result.stderr == ""
 
 
+@pytest.mark.process
 def test_the_check_catches_a_bad_key(tmp_path):
     (bad,) = _render(tmp_path, [ROOT / "deploy" / "systemd" / "stickslip-controller.service"])
     bad.write_text(bad.read_text().replace("WatchdogSec=", "WatchdogSecs="))
@@ -138,6 +140,7 @@ def _rig(cls, name, pki, identity, *extra):
     return load_settings(cls, ROOT / "deploy" / "config" / name, [*tls, *extra])
 
 
+@pytest.mark.process
 def test_rig_configs_are_mutual_tls_behind_the_router(bench_pki):
     well = f"law.well={ROOT / 'rigkit' / 'default_well.toml'}"  # install.sh puts it there
     rig = _rig(ControllerConfig, "controller-rig.toml", bench_pki, "controller", well)
@@ -172,6 +175,7 @@ def test_rig_configs_are_mutual_tls_behind_the_router(bench_pki):
         )
 
 
+@pytest.mark.process
 @pytest.mark.parametrize("unit", SERVICES, ids=lambda p: p.name)
 def test_units_expose_at_most_2_5(tmp_path, unit):
     (rendered,) = _render(tmp_path, [unit])
@@ -190,6 +194,7 @@ def test_units_expose_at_most_2_5(tmp_path, unit):
     assert "IPAddressDeny=any" in unit.read_text()
 
 
+@pytest.mark.process
 def test_install_script_is_valid_bash():
     result = subprocess.run(
         ["bash", "-n", str(ROOT / "deploy" / "install.sh")],

@@ -39,6 +39,7 @@ def test_bad_hmi_settings_are_refused_with_the_key(settings, message):
         HmiSettings(**settings)
 
 
+@pytest.mark.process
 def test_a_rig_endpoint_with_sign_and_encrypt_is_accepted():
     rig = HmiSettings(
         opcua_endpoint="opc.tcp://10.77.0.2:4840/stickslip/",
@@ -98,6 +99,7 @@ def test_a_bad_users_file_is_a_config_error(tmp_path, text, message):
         Users.load(str(tmp_path / "missing.toml"))
 
 
+@pytest.mark.process
 def test_the_users_command_prints_an_entry_that_loads(tmp_path):
     made = subprocess.run(
         [sys.executable, "-m", "controller.hmi.users", "driller"],

@@ -16,6 +16,8 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = ("rigkit", "controller", "plant_emulator", "hil", "stickslip")
 FLOORS = {"rigkit": 0, "controller": 1, "plant_emulator": 1, "hil": 2, "stickslip": 3}
@@ -192,6 +194,7 @@ def test_the_rules_would_catch_a_violation():
     assert _ours("rigkit.well.Well") == "rigkit.well"
 
 
+@pytest.mark.process
 def test_the_flat_api_names_every_entry_and_imports_nothing_until_asked():
     import subprocess
     import sys

@@ -8,6 +8,10 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import pytest
+
+pytestmark = [pytest.mark.process]
+
 CHILD = r"""
 import os, signal, threading
 from rigkit.process.notify import install_stop_handlers

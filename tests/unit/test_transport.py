@@ -97,6 +97,7 @@ def test_can_channel_without_a_server_does_not_raise():
     assert ch.send_failures == 1
 
 
+@pytest.mark.network
 def test_zenoh_pair_on_loopback():
     from hil.harness.session import free_port
 

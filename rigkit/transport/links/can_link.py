@@ -48,8 +48,7 @@ class CanLink(MwdLink):
         return uplink  # the same bus
 
     def encode(self, m: BitMeasurement, with_loads: bool) -> list[Any]:
-        frames = encode_mwd_frames(m)
-        return frames if with_loads else frames[:1]
+        return encode_mwd_frames(m, with_loads=with_loads)
 
     def decode(self, item: Any, arrival_ns: int) -> Uplink:
         decoded = _frame(item)
