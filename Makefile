@@ -27,11 +27,11 @@ FAST = not (process or browser or root or slow)
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -n auto --dist worksteal -m "$(FAST)"
 
-# everything (what CI runs): the process tests one after another on one worker (the
-# services group), the rest beside them on the other
+# everything (what CI runs): the process tests one after another in one session, the
+# rest beside them in another (tests/full_tier.py)
 test: $(STAMP) lint
 	bash deploy/system-packages.sh
-	$(BIN)/python -m pytest -n auto --dist loadgroup
+	$(BIN)/python tests/full_tier.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -1,7 +1,7 @@
 """Shared fixtures.  Tests are marked by what they use (``tests/unit/test_marks.py`` holds
 that true); those that start processes run without Rerun analytics or a systemd notify
-socket, and, under pytest-xdist, one after another on one worker (the ``services``
-group): two service pairs at once on two cores would measure the machine."""
+socket, and in the full tier one after another in a session of their own
+(``tests/full_tier.py``): two service pairs at once on two cores would measure the machine."""
 
 from __future__ import annotations
 
@@ -9,12 +9,11 @@ import contextlib
 import os
 import subprocess
 from pathlib import Path
+from typing import Any
 
 import pytest
 
 from rigkit.well import Well, default_well
-
-SERVICES_GROUP = pytest.mark.xdist_group(name="services")
 
 
 @pytest.fixture(scope="session")
@@ -22,11 +21,28 @@ def well() -> Well:
     return default_well()
 
 
-@pytest.hookimpl(tryfirst=True)
-def pytest_collection_modifyitems(items):
-    for item in items:
-        if item.get_closest_marker("process") or item.get_closest_marker("realtime"):
-            item.add_marker(SERVICES_GROUP)
+@pytest.fixture(scope="session")
+def shared_run(tmp_path_factory):
+    """``shared_run(name, transport, mode=None, duration=None)``: one run of a library
+    scenario through the services, made once per session and read by every test that
+    asks for the same (scenario, transport, mode, duration): (summary, run folder)."""
+    from hil.harness.session import run_hil
+    from hil.scenarios.scenario import load_scenario
+
+    runs: dict[tuple[Any, ...], tuple[dict[str, Any], Path]] = {}
+
+    def run(name, transport, mode=None, duration=None):
+        key = (name, transport, mode, duration)
+        if key not in runs:
+            out = tmp_path_factory.mktemp(f"{name}-{transport}-{mode or 'own'}")
+            with pytest.MonkeyPatch.context() as patch:
+                patch.setenv("RERUN_ANALYTICS", "0")
+                patch.delenv("NOTIFY_SOCKET", raising=False)
+                summary = run_hil(load_scenario(name), transport, out, mode, duration)
+            runs[key] = (summary, out)
+        return runs[key]
+
+    return run
 
 
 @pytest.fixture(autouse=True)

@@ -105,6 +105,22 @@ class Service:
                         return
         raise HarnessError(f"{self.name} did not print {wanted} within {timeout:g} s")
 
+    def wait_for_log(self, text: str, timeout: float, start: int = 0) -> int:
+        """Until the service's log holds ``text`` past byte ``start`` (the event it logs,
+        rather than a guess at how long it takes); returns the offset past that line."""
+        deadline = time.monotonic() + timeout
+        while True:
+            data = self.log_path.read_text(errors="replace")
+            found = data.find(text, start)
+            if found >= 0:
+                end = data.find("\n", found)
+                return len(data) if end < 0 else end + 1
+            if self.process.poll() is not None:
+                raise HarnessError(f"{self.name} exited before logging {text!r}")
+            if time.monotonic() > deadline:
+                raise HarnessError(f"{self.name} did not log {text!r} within {timeout:g} s")
+            time.sleep(0.02)
+
     def stop(self, sig: int = signal.SIGTERM) -> int:
         if self.process.poll() is None:
             with contextlib.suppress(ProcessLookupError):
@@ -317,6 +333,17 @@ class HilSession:
                 service.wait_for_line("READY", READY_TIMEOUT_S)
         self.services[name] = service
         return service
+
+    def wait_for_log(self, name: str, text: str, timeout: float = 60.0, start: int = 0) -> int:
+        """Until service ``name`` logs ``text`` (see :meth:`Service.wait_for_log`)."""
+        return self.services[name].wait_for_log(text, timeout, start)
+
+    def wait_run_time(self, t_s: float) -> None:
+        """Realtime: until the run has lasted ``t_s`` on the wall clock since READY (the
+        plant's own time, which started then)."""
+        left = self.ready_at + t_s - time.monotonic()
+        if left > 0:
+            time.sleep(left)
 
     def kill(self, name: str, sig: int = signal.SIGKILL) -> int:
         return self.services[name].stop(sig)

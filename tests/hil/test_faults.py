@@ -113,7 +113,7 @@ def test_malformed_frames_and_payloads_are_counted(tmp_path):
         rng = np.random.default_rng(0)
         sent_can = 0
         try:
-            time.sleep(3.0)
+            run.wait_for_log("controller", "feedback engaged")
             for i in range(300):
                 can.send(CanFrame(CAN_ID_BIT_SPEED, bytes(rng.integers(0, 256, 5, np.uint8))))
                 can.send(CanFrame(0x3FF, bytes(8)))  # unknown id
@@ -122,8 +122,8 @@ def test_malformed_frames_and_payloads_are_counted(tmp_path):
                 surface.send(struct.pack("<4sBqddd", b"SSSF", 1, 0, math.nan, 0.0, 0.0))
                 commands.send(struct.pack("<4sBqQdB", b"SSCM", 1, 0, 0, math.nan, 0))
                 commands.send(b"garbage")
-                time.sleep(0.005)
-            time.sleep(5.0)
+                time.sleep(0.005)  # a flood paced as a bus would carry it
+            run.wait_run_time(8.0)  # the law holds on through what came
         finally:
             can.close()
             surface.close()
@@ -139,27 +139,34 @@ def test_malformed_frames_and_payloads_are_counted(tmp_path):
 
 @pytest.mark.process
 def test_can_server_dies_and_comes_back(tmp_path):
-    with HilSession(_scenario("realtime", 14.0), "can", tmp_path) as run:
-        time.sleep(5.0)
+    with HilSession(_scenario("realtime", 30.0), "can", tmp_path) as run:
+        seen = run.wait_for_log("controller", "feedback engaged")
+        run.wait_run_time(4.0)
         run.kill("can-server")
-        time.sleep(1.5)
+        seen = run.wait_for_log("controller", "fallback", start=seen)
         run.start("can-server")
-        time.sleep(7.0)
+        run.wait_for_log("controller", "feedback recovered", start=seen)
+        recovered = time.monotonic() - run.ready_at
+        run.wait_run_time(recovered + 3.0)
         s = run.finish()
     events = _events(tmp_path)
     assert any(e.startswith("fallback") and "link silent" in e for e in events)
     assert "feedback recovered" in events
     data = np.load(tmp_path / "plant_trace.npz")
-    assert np.all(data["bit_speed"][data["t"] > 12.0] > 4.0)
+    assert np.all(data["bit_speed"][data["t"] > recovered + 1.0] > 4.0)
     assert s["controller"]["accepted"] > 0
 
 
 @pytest.mark.process
 def test_plant_killed_and_restarted_over_zenoh(tmp_path):
-    with HilSession(_scenario("realtime", 14.0), "zenoh", tmp_path) as run:
-        time.sleep(5.0)
+    with HilSession(_scenario("realtime", 30.0), "zenoh", tmp_path) as run:
+        run.wait_for_log("controller", "feedback engaged")
+        run.wait_run_time(4.0)
         run.restart("plant")
-        time.sleep(8.0)
+        restarted = time.monotonic() - run.ready_at  # the new plant's t = 0
+        seen = run.wait_for_log("controller", "fallback")
+        run.wait_for_log("controller", "feedback recovered", start=seen)
+        run.wait_run_time(restarted + 8.0)  # the restarted plant's last half settled
         s = run.finish()
     events = _events(tmp_path)
     assert any(e.startswith("fallback") for e in events)
@@ -174,10 +181,12 @@ def test_controller_restart_does_not_kick_the_top_drive(tmp_path):
     # hidden in, or confused with, the loop's own approach; stopped well before the
     # scenario's end
     with HilSession(_scenario("realtime", 30.0), "can", tmp_path) as run:
-        time.sleep(12.0)
+        run.wait_for_log("controller", "feedback engaged")
+        run.wait_run_time(12.0)
         killed_at = time.monotonic() - run.ready_at
         run.restart("controller")
-        time.sleep(5.0)
+        run.wait_for_log("controller", "feedback engaged")  # the new controller's
+        run.wait_run_time(killed_at + 5.0)
         run.finish()
     data = np.load(tmp_path / "plant_trace.npz")
     t, omega, z = data["t"], data["top_drive_speed"], data["bit_speed"]
@@ -190,7 +199,7 @@ def test_controller_restart_does_not_kick_the_top_drive(tmp_path):
 @pytest.mark.process
 def test_sigterm_mid_run_leaves_complete_traces(tmp_path):
     with HilSession(_scenario("realtime", 60.0), "zenoh", tmp_path) as run:
-        time.sleep(4.0)
+        run.wait_for_log("controller", "feedback engaged")
         s = run.finish()  # SIGTERM long before the scenario's end
     report, contents = review(tmp_path)
     assert report["ticks"] == s["controller"]["ticks"]

@@ -114,31 +114,3 @@ def test_a_stalled_loop_stops_the_watchdog(tmp_path):
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
         sock.close()
-
-
-@pytest.mark.process
-@pytest.mark.parametrize(
-    ("service", "setting", "named"),
-    [
-        ("stickslip-controller", "loop.rate_hz=0", "loop.rate_hz"),
-        ("stickslip-plant", "mwd.dropout=2", "mwd.dropout"),
-        ("stickslip-controller", 'zenoh.connect=["tcp/0.0.0.0:7447"]', "no wildcard address"),
-        ("stickslip-controller", 'zenoh.connect=["tcp/10.0.0.1:7447"]', "only loopback"),
-        ("stickslip-plant", "scenario.well=/nonexistent.toml", "cannot read"),
-        ("stickslip-controller", "trace.rotate_minutes=0.5", "trace.rotate_minutes"),
-        ("stickslip-plant", "trace.keep_files=4", "must contain {start}"),
-        ("stickslip-controller", "trace.rrd_path=/nonexistent/c.rrd", "trace.rrd_path"),
-    ],
-)
-def test_bad_config_exits_2_with_a_clear_message(service, setting, named, tmp_path):
-    result = subprocess.run(
-        [*entry_point(service), "--set", setting],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=False,
-        cwd=tmp_path,
-    )
-    assert result.returncode == 2
-    assert list(tmp_path.iterdir()) == []  # refused before any file is written
-    assert named in result.stderr

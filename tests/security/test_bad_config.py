@@ -1,11 +1,10 @@
-"""Configs a service used to accept and then crash on: each is now refused at load, one
-line naming the key on stderr, exit status 2, and nothing written."""
+"""A bad config through each service's entry point, as systemd starts it: refused at load,
+one line naming the key on stderr, exit status 2, and nothing written."""
 
 from __future__ import annotations
 
 import socket
 import subprocess
-from pathlib import Path
 
 import pytest
 
@@ -13,29 +12,11 @@ from hil.harness.session import dump_toml, entry_point
 
 pytestmark = [pytest.mark.process]
 
-CONTROLLER = {
-    "loop.duration_s": ("loop", "duration_s", 1e300),
-    "law.tau": ("law", "tau", 1e300),
-    "law.actuation_lead_s": ("law", "actuation_lead_s", 1e300),
-    "safety.max_extrapolation_s": ("safety", "max_extrapolation_s", 1e300),
-    "trace.flush_rows": ("trace", "flush_rows", 100_000_000),
-    "safety.min_speed": ("safety", "min_speed", -1.0),
-    "safety.max_speed": ("safety", "max_speed", 1e6),
-    "trace.stats_path": ("trace", "stats_path", "/nonexistent/stats.json"),
-    "can.interface": ("can", "interface", "abc"),
-}
-PLANT = {
-    "mwd.sample_rate_hz": ("mwd", "sample_rate_hz", 1e-300),
-    "scenario.seed": ("scenario", "seed", -1),
-    "trace.trace_path": ("trace", "trace_path", "/nonexistent/plant_trace.npz"),
-    "string.length_m": ("scenario", "well", "WELL"),
-}
-
-
 def _run(service, tmp_path, config, *extra):
-    config.setdefault("trace", {}).setdefault("rrd_path", str(tmp_path / "out.rrd"))
-    config["trace"].setdefault("stats_path", str(tmp_path / "stats.json"))
-    config.setdefault("zenoh", {}).setdefault("listen", [])
+    if service != "router":
+        config.setdefault("trace", {}).setdefault("rrd_path", str(tmp_path / "out.rrd"))
+        config["trace"].setdefault("stats_path", str(tmp_path / "stats.json"))
+        config.setdefault("zenoh", {}).setdefault("listen", [])
     path = tmp_path / "service.toml"
     path.write_text(dump_toml(config))
     before = set(tmp_path.iterdir())
@@ -57,21 +38,22 @@ def _refused(done, key):
     assert "Traceback" not in done.stderr
 
 
-@pytest.mark.parametrize("key", sorted(CONTROLLER))
-def test_the_controller_refuses_at_load(tmp_path, key):
-    section, name, value = CONTROLLER[key]
-    _refused(_run("controller", tmp_path, {section: {name: value}}), key)
-
-
-@pytest.mark.parametrize("key", sorted(PLANT))
-def test_the_plant_refuses_at_load(tmp_path, key):
-    section, name, value = PLANT[key]
-    if value == "WELL":
-        well = Path(__file__).parents[2] / "rigkit" / "default_well.toml"
-        text = well.read_text().replace("length_m = 1172.0", "length_m = 1e7")  # 10 000 km
-        value = str(tmp_path.parent / f"{tmp_path.name}-far.toml")
-        Path(value).write_text(text)
-    _refused(_run("plant", tmp_path, {section: {name: value}}), key)
+@pytest.mark.parametrize(
+    ("service", "config", "named"),
+    [
+        ("controller", {"safety": {"max_speed": 1e6}}, "safety.max_speed"),
+        ("plant", {"scenario": {"seed": -1}}, "scenario.seed"),
+        ("router", {"access": {"controllers": [""]}}, "access.controllers"),
+    ],
+)
+def test_each_service_refuses_a_bad_config_through_its_entry_point(
+    tmp_path, service, config, named
+):
+    """Once per service, as systemd starts it; every key's refusal is checked in process
+    (tests/integration/test_config_refusals.py)."""
+    if service == "router":
+        config["access"]["enabled"] = False
+    _refused(_run(service, tmp_path, config), named)
 
 
 def test_a_binary_config_a_bad_log_level_and_a_busy_port(tmp_path):
