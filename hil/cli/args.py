@@ -10,7 +10,6 @@ from typing import Any
 
 from hil.engines.names import ENGINES, controller_names
 from hil.units import UNITS
-from rigkit.settings import parse_override, unwritable
 
 EXIT_USAGE = 2
 EXIT_CHECK_FAILED = 1
@@ -52,6 +51,8 @@ def finite_float(text: str) -> float:
 def output_file(text: str) -> Path:
     """A file to write: its folder must exist and be writable (nothing is created for a
     mistyped path; the error comes before the run)."""
+    from rigkit.settings import unwritable
+
     path = Path(text)
     reason = unwritable(path)
     if reason is not None:
@@ -153,6 +154,8 @@ def listed(values: Sequence[str]) -> list[str]:
 
 def tuning_flags(args: argparse.Namespace) -> dict[str, Any]:
     """The law's tuning from ``--tune KEY=VALUE`` (and ``--k0``, ``--k1``)."""
+    from rigkit.settings import parse_override
+
     tuning: dict[str, Any] = {}
     for text in args.tune:
         keys, value = parse_override(text)

@@ -2,11 +2,8 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
-
-import numpy as np
 
 if TYPE_CHECKING:
     from hil.evaluation.signals import Signals
@@ -23,6 +20,8 @@ CSV_UNITS = {  # each CSV column is named with its unit, as config keys are
 
 
 def write_json(data: Any, path: Path | None) -> None:
+    import json
+
     text = json.dumps(data, indent=2, allow_nan=False)
     if path is None:
         print(text)
@@ -32,6 +31,8 @@ def write_json(data: Any, path: Path | None) -> None:
 
 
 def write_csv(trace: Signals, path: Path) -> None:
+    import numpy as np
+
     from plant_emulator.stepper import TRACE_COLUMNS
 
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -11,8 +11,10 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-from rigkit.well import Well
+if TYPE_CHECKING:
+    from rigkit.well import Well
 
 
 @dataclass(frozen=True)

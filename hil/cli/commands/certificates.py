@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from hil.cli.args import EXIT_CHECK_FAILED, add_certificate_run, add_well, finite_float, output_file
 from hil.cli.output import write_json
 from hil.cli.registry import Command
-from rigkit.well import Well
+
+if TYPE_CHECKING:
+    from rigkit.well import Well
 
 
 def verify_arguments(p: argparse.ArgumentParser) -> None:

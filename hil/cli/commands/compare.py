@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from hil.cli.args import add_well, finite_float, listed
 from hil.cli.output import write_json
 from hil.cli.registry import Command
 from hil.engines.names import ENGINES
 from hil.studies.names import CASE_NAMES, CONTROLLERS, DURATION_S, ENGAGEMENT_SPEED, SETPOINTS
-from rigkit.well import Well
+
+if TYPE_CHECKING:
+    from rigkit.well import Well
 
 
 def arguments(p: argparse.ArgumentParser) -> None:

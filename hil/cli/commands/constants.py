@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 from hil.cli.args import add_well
 from hil.cli.output import write_json
 from hil.cli.registry import Command
-from rigkit.well import Well
+
+if TYPE_CHECKING:
+    from rigkit.well import Well
 
 
 def arguments(parser: argparse.ArgumentParser) -> None:

@@ -5,12 +5,14 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from hil.cli.args import HelpfulParser, finite_float
 from hil.cli.output import write_json
 from hil.cli.registry import Command
-from rigkit.well import Well
+
+if TYPE_CHECKING:
+    from rigkit.well import Well
 
 
 def arguments(p: argparse.ArgumentParser) -> None:

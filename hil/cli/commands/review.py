@@ -5,12 +5,15 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from hil.cli.args import add_units, output_file
 from hil.cli.output import write_json
 from hil.cli.registry import Command
 from hil.units import UNITS
-from rigkit.well import Well
+
+if TYPE_CHECKING:
+    from rigkit.well import Well
 
 
 def arguments(p: argparse.ArgumentParser) -> None:

@@ -19,12 +19,12 @@ from hil.cli.output import write_csv, write_json
 from hil.cli.registry import Command
 from hil.engines.names import OPEN_LOOP
 from hil.units import UNITS
-from rigkit.well import Well, load_well
 
-if TYPE_CHECKING:  # the engines load numba and scipy: imported when the command runs
+if TYPE_CHECKING:
     from hil.engines.simulate import EngineOptions
     from hil.evaluation.signals import Signals
     from hil.scenarios.scenario import Scenario
+    from rigkit.well import Well  # the engines load numba and scipy: imported when the command runs
 
 DEFAULT_RATE_HZ = 200.0
 
@@ -81,7 +81,7 @@ def scenario_from_flags(
     from hil.scenarios.scenario import engagement
 
     units = UNITS[getattr(args, "units", "si")]
-    law_well = load_well(args.law_well) if getattr(args, "law_well", None) else well
+    law_well = _load_well(args.law_well) if getattr(args, "law_well", None) else well
     scenario = engagement(
         units.si("speed", omega0),
         args.controller,
@@ -188,3 +188,9 @@ def run(args: argparse.Namespace, well: Well) -> None:
 
 
 COMMAND = Command("simulate", "in-process run in virtual time", arguments, run)
+
+
+def _load_well(path: object) -> Well:
+    from rigkit.well import load_well
+
+    return load_well(path)  # type: ignore[arg-type]

@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from hil.cli.args import add_study_flags, finite_float, tuning_flags, workers_flag
 from hil.cli.output import write_json
 from hil.cli.registry import Command
 from hil.engines.names import OPEN_LOOP, controller_names
 from hil.units import UNITS
-from rigkit.well import Well, load_well
+
+if TYPE_CHECKING:
+    from rigkit.well import Well
 
 
 def study_tuning(args: argparse.Namespace) -> dict[str, Any]:
@@ -21,7 +23,7 @@ def study_tuning(args: argparse.Namespace) -> dict[str, Any]:
     if tuning:
         from hil.scenarios.scenario import engagement
 
-        engagement(10.0, args.controller, tuning=tuning, well=load_well(args.well))
+        engagement(10.0, args.controller, tuning=tuning, well=_load_well(args.well))
     return tuning
 
 
@@ -139,3 +141,9 @@ MONTECARLO = Command(
     "(default: mu_static, mu_coulomb and weight_on_bit_n +-20 %%); each runs like a map "
     "cell.  montecarlo.json: the probability with a 95 %% Wilson interval, and every sample.",
 )
+
+
+def _load_well(path: object) -> Well:
+    from rigkit.well import load_well
+
+    return load_well(path)  # type: ignore[arg-type]

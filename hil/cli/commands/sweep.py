@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import argparse
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from hil.cli.args import add_law, add_well, finite_float, output_file
 from hil.cli.commands.simulate import scenario_from_flags
 from hil.cli.output import write_json
 from hil.cli.registry import Command
-from rigkit.well import Well
+
+if TYPE_CHECKING:
+    from rigkit.well import Well
 
 
 def arguments(p: argparse.ArgumentParser) -> None:
@@ -34,6 +35,8 @@ def run(args: argparse.Namespace, well: Well) -> None:
     if args.count < 1:
         raise ValueError(f"--count must be >= 1, got {args.count}")
     base, options = scenario_from_flags(args, args.omega0_from, well)
+    import numpy as np
+
     from hil.studies.sweep import engagement_grid, sweep
 
     values = np.linspace(args.omega0_from, args.omega0_to, args.count)
