@@ -49,6 +49,7 @@ class Group:
 
 
 UNIT = "tests/unit/"
+FAST_TIER = "not (process or browser or root or slow)"
 GROUPS: dict[str, Group] = {
     "law": Group(
         ("controller/laws/base.py", "controller/laws/paper.py", "controller/laws/product.py"),
@@ -152,9 +153,19 @@ def _configure(work: Path, group: Group) -> None:
     table = {
         "source_paths": sources,
         "only_mutate": list(group.modules),
-        "also_copy": ["controller/", "plant_emulator/", "hil/", "deploy/", "benchmarks/", "docs/"],
+        "also_copy": [
+            "rigkit/",
+            "controller/",
+            "plant_emulator/",
+            "hil/",
+            "stickslip/",
+            "deploy/",
+            "benchmarks/",
+            "docs/",
+        ],
         "pytest_add_cli_args_test_selection": list(group.tests),
-        "pytest_add_cli_args": ["-p", "no:cacheprovider", "-q", "-x", "-m", "not hil"],
+        # the fast tier's selection (make test-fast): its scores are the suite's
+        "pytest_add_cli_args": ["-p", "no:cacheprovider", "-q", "-x", "-m", FAST_TIER],
     }
     lines = ["", "[tool.mutmut]"] + [f"{k} = {json.dumps(v)}" for k, v in table.items()]
     with open(work / "pyproject.toml", "a") as file:
