@@ -52,7 +52,8 @@ class RunSettings(Settings):
 @dataclass(frozen=True)
 class SurfaceSensorSettings(Settings):
     """The ``[surface]`` table: the rig's surface sensors as they err (a speed offset, a
-    torque gain), what the controller's surface observer has to live with."""
+    torque gain, white noise on both), what the controller's surface observer has to live
+    with."""
 
     SECTION = "surface"
 
@@ -60,6 +61,13 @@ class SurfaceSensorSettings(Settings):
         0.0, unit="rad/s", ge=-5.0, le=5.0, help="offset of the string-top speed sensor"
     )
     torque_gain: float = setting(1.0, ge=0.5, le=2.0, help="gain of the surface torque sensor")
+    speed_noise_rad_s: float = setting(
+        0.0, unit="rad/s", ge=0.0, le=10.0, help="white noise on the speed sensor (1 sigma)"
+    )
+    torque_noise_n_m: float = setting(
+        0.0, unit="N m", ge=0.0, le=1e5, help="white noise on the torque sensor (1 sigma)"
+    )
+    seed: int = setting(0, ge=0, le=MAX_SEED, help="seed of the sensors' noise")
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
+import random
 import time
 from typing import Any
 
@@ -108,6 +109,7 @@ class PlantEmulator:
         self._disturbance = np.zeros(0)
         self._records: list[np.ndarray] = []  # rows (t, signals...) in time order
         self._formation = list(config.formation)  # changes still to come, in time order
+        self._sensor_rng = random.Random(config.surface.seed)
         self.formation_changes = 0
         first = self.stepper.sample()
         self._record(first)
@@ -309,14 +311,18 @@ class PlantEmulator:
                 self.mwd_channel.send(item)
 
     def publish_surface(self) -> None:
+        """The surface sample the rig's sensors give now: the string-top speed with its
+        offset and noise, the torque with its gain and noise (``[surface]``)."""
         s = self.stepper.sample()
         sensor = self.config.surface
+        speed_noise = self._sensor_rng.gauss(0.0, sensor.speed_noise_rad_s)
+        torque_noise = self._sensor_rng.gauss(0.0, sensor.torque_noise_n_m)
         self.surface.send(
             SurfaceSample(
                 self.timebase.absolute(self.t_ns),
                 s.top_drive_speed,
-                s.surface_speed + sensor.speed_bias_rad_s,
-                s.surface_torque * sensor.torque_gain,
+                s.surface_speed + sensor.speed_bias_rad_s + speed_noise,
+                s.surface_torque * sensor.torque_gain + torque_noise,
             ).encode()
         )
 

@@ -8,6 +8,7 @@ the moment before.  The plant applies a change at the first step at or after ``a
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -63,3 +64,16 @@ def check_schedule(changes: list[FormationChange], well: Well) -> None:
             well = change.apply(well)
         except ValueError as exc:
             raise type(exc)(f"formation at {change.at_s:g} s: {exc}") from None
+
+
+def change_steps(
+    changes: list[FormationChange], well: Well, step_s: float
+) -> list[tuple[int, Well]]:
+    """Each change as (k, the well from then on): the plant applies it before step k, the
+    first at or after ``at_s`` (the emulator's rule, on a grid of ``step_s``)."""
+    out, k_step_ns = [], step_s * 1e9
+    for change in changes:
+        well = change.apply(well)
+        k = max(0, math.ceil((change.at_s * 1e9 - 1.0) / k_step_ns))
+        out.append((k, well))
+    return out

@@ -18,6 +18,7 @@ from numba import njit
 
 from controller.laws import KernelLaw
 from controller.safety import limit_command
+from hil.engines import sensing
 from plant_emulator import kernel, top_drive
 
 DERIVATIVE_MODES = {"centered": 0, "backward": 1, "exact": 2, "exact_late": 3}
@@ -85,40 +86,88 @@ def run_law_loop(
     drive: np.ndarray,
     drive_state: np.ndarray,
     carry: np.ndarray,
+    sp: np.ndarray,
+    ss: np.ndarray,
+    rings: np.ndarray,
+    meta: np.ndarray,
 ) -> None:
     """Advance ``len(disturbance)`` steps with the law commanding the top drive.
 
-    ``limits`` = (min_speed, max_speed, max_acceleration) of the command limiter;
+    ``limits`` = (min_speed, max_speed, max_acceleration) of the command limiter, the
+    fallback speed, and (min_speed, max_speed, max_acceleration) of the velocity source
+    (the plant's ``[actuator]``; an acceleration of 0 follows the command at once);
     ``initial`` is the plant's current output row (the surface signals the law first
     reads, and the top-drive speed it starts from, bumplessly).  ``drive`` is the top
     drive with inertia (:mod:`plant_emulator.top_drive`), the command its speed
     reference; an inertia of 0 is the velocity source (6).  ``carry`` = (last command,
-    engaged) continues a run chunk by chunk: 0 engaged starts it (bumplessly, from the
-    drive's speed), and the loop leaves its last command there.
+    engaged, fallen back, the velocity source's speed) continues a run chunk by chunk: 0
+    engaged starts it (bumplessly, from the drive's speed), and the loop leaves its last
+    command there.
+
+    ``sp``, ``ss``, ``rings``, ``meta``: the sensing path (:mod:`hil.engines.sensing`).
+    Its mode ``exact`` reads the plant's history (the paper's figures); the others read z
+    as the controller's runtime would, and the law reads the surface sensors as they err.
+    Until the first usable z the drive holds its speed; a gap later holds the last
+    command, a loss (no sample as recent as t - tau, an implausible observer) falls back
+    to the fallback speed until z is usable again (the runtime's policy).
     """
     h = p[kernel.P_H]
     dt = control_every * h
     command = carry[0] if carry[1] > 0.0 else initial[kernel.O_OMEGA]
-    surface_speed = initial[kernel.O_SURF_SPEED]
-    surface_torque = initial[kernel.O_SURF_TORQUE]
+    exact = int(sp[sensing.SP_MODE]) == sensing.EXACT
+    if ss[sensing.SS_SEEDED] == 0.0:
+        sensing.sense_step(
+            sp,
+            ss,
+            rings,
+            meta,
+            scal[kernel.S_K] * h,
+            initial[kernel.O_Z],
+            initial[kernel.O_SURF_SPEED],
+            initial[kernel.O_SURF_TORQUE],
+        )
     row = np.empty(kernel.N_OUT)
     for i in range(disturbance.shape[0]):
-        if i % control_every == 0:
+        if int(scal[kernel.S_K]) % control_every == 0:
             k_next = int(scal[kernel.S_K]) + 1
-            z, zdot = delayed_bit_speed(hist, k_next, lag_steps, h, derivative)
-            if carry[1] == 0.0:
-                engage(law_p, law_s, command, z, zdot, surface_speed, surface_torque)
-                carry[1] = 1.0
-            target = update(law_p, law_s, z, zdot, surface_speed, surface_torque, dt)
+            kind = sensing.INTERPOLATED
+            if exact:
+                z, zdot = delayed_bit_speed(hist, k_next, lag_steps, h, derivative)
+            else:
+                z, zdot, kind = sensing.delayed_value(sp, ss, rings, meta, scal[kernel.S_K] * h)
+            speed, torque = ss[sensing.SS_SURFACE_SPEED], ss[sensing.SS_SURFACE_TORQUE]
+            target = command
+            if kind < sensing.GAP:
+                if carry[1] == 0.0:
+                    engage(law_p, law_s, command, z, zdot, speed, torque)
+                    carry[1] = 1.0
+                target = update(law_p, law_s, z, zdot, speed, torque, dt)
+            elif kind == sensing.LOST and carry[1] != 0.0:
+                carry[1] = 0.0  # feedback lost: the fallback speed, engaging again later
+                carry[2] = 1.0
+            if kind == sensing.LOST and carry[2] != 0.0:
+                target = limits[3]
             command = _limit(target, command, dt, limits[0], limits[1], limits[2])
         omega = command
+        if drive[top_drive.D_J] == 0.0 and limits[6] > 0.0:
+            target = min(max(command, limits[4]), limits[5])
+            omega = carry[3] + min(max(target - carry[3], -limits[6] * h), limits[6] * h)
+            carry[3] = omega
         if drive[top_drive.D_J] > 0.0:
             omega = top_drive.drive_step(
                 drive, drive_state, command, top_drive.upgoing_next(p, hist, scal), p
             )
         kernel.advance(p, hist, scal, omega, disturbance[i], row)
-        surface_speed = row[kernel.O_SURF_SPEED]
-        surface_torque = row[kernel.O_SURF_TORQUE]
+        sensing.sense_step(
+            sp,
+            ss,
+            rings,
+            meta,
+            scal[kernel.S_K] * h,
+            row[kernel.O_Z],
+            row[kernel.O_SURF_SPEED],
+            row[kernel.O_SURF_TORQUE],
+        )
         for j in range(kernel.N_OUT):
             out[i, j] = row[j]
     carry[0] = command

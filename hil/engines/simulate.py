@@ -24,12 +24,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from controller.safety import SafetySettings
+from hil.engines import sensing
 from hil.engines.fast_loop import DERIVATIVE_MODES, compiled_loop
 from hil.engines.names import ENGINES
 from hil.evaluation.signals import Signals, signals_from_records, signals_from_rows
 from hil.scenarios.scenario import Scenario, with_safety
 from plant_emulator import kernel
 from plant_emulator.disturbance import bounded_disturbance
+from plant_emulator.formation import change_steps
 from plant_emulator.stepper import DrillstringStepper
 from plant_emulator.top_drive import initial_state
 
@@ -45,14 +47,19 @@ def ideal_actuator() -> SafetySettings:
 class EngineOptions:
     """How an engine runs a scenario, beyond what the scenario says of the rig:
     ``engine`` (``compiled`` or ``runtime``); ``derivative``, how the compiled engine takes
-    z'(t - tau) from the plant's grid (:data:`~hil.engines.fast_loop.DERIVATIVE_MODES`);
+    z'(t - tau) from the plant's grid (:data:`~hil.engines.fast_loop.DERIVATIVE_MODES`;
+    any but ``centered`` reads the plant's history);
     ``every_step``, the compiled law commanding at every plant step instead of the
-    scenario's rate (the paper's figures); ``ideal_actuator``, no command limiter."""
+    scenario's rate (the paper's figures); ``ideal_actuator``, no command limiter;
+    ``exact_sensing``, the compiled law reading the plant's own bit-speed history (an
+    oracle no rig has: the paper's figures) instead of the sensing path the scenario gives
+    it (:mod:`~hil.engines.sensing`: its MWD link, surface observer or both)."""
 
     engine: str = "compiled"
     derivative: str = "centered"
     every_step: bool = False
     ideal_actuator: bool = False
+    exact_sensing: bool = False
 
     def __post_init__(self) -> None:
         if self.engine not in ENGINES:
@@ -61,7 +68,9 @@ class EngineOptions:
             raise ValueError(
                 f"derivative must be one of {tuple(DERIVATIVE_MODES)}, got {self.derivative!r}"
             )
-        if self.engine == "runtime" and (self.derivative != "centered" or self.every_step):
+        if self.engine == "runtime" and (
+            self.derivative != "centered" or self.every_step or self.exact_sensing
+        ):
             raise ValueError("the runtime engine takes z'(t - tau) from its delay line's fit")
 
 
@@ -130,15 +139,24 @@ def _blocks(
     buffers[0][0] = stepper.current_row()
     starts = list(range(0, n_steps, chunk))
 
+    changes = change_steps(scenario.plant.formation, scenario.well, step)
+
     def compute(i: int) -> np.ndarray:
         start = starts[i]
         count = min(chunk, n_steps - start)
         rows = buffers[i % 2][1 : 1 + count]
         dist = quiet[:count] if disturbance is None else disturbance[start : start + count]
-        if law is None:
-            stepper.run_into(omega[:count], dist, rows)
-        else:
-            law.advance(dist, rows)
+        done = 0
+        while done < count:
+            while changes and changes[0][0] <= start + done + 1:
+                stepper.change_bit(changes.pop(0)[1])
+            n = count - done if not changes else min(count - done, changes[0][0] - 1 - start - done)
+            part = slice(done, done + n)
+            if law is None:
+                stepper.run_into(omega[:n], dist[part], rows[part])
+            else:
+                law.advance(dist[part], rows[part])
+            done += n
         return buffers[0][: 1 + count] if i == 0 else rows
 
     if not starts:
@@ -155,11 +173,11 @@ def _blocks(
 class LawRun:
     """A scenario's law, compiled into the plant's loop, advanced block by block; the open
     loop on a top drive with inertia is the stiff law holding Omega0.  The law reads the
-    bit speed its own delay estimate back (the plant's grid step nearest to it)."""
+    bit speed its own delay estimate back through the scenario's sensing path, or, with
+    ``exact_sensing``, from the plant's history (the grid step nearest to it)."""
 
     def __init__(self, stepper: DrillstringStepper, scenario: Scenario, options: EngineOptions):
         safety = scenario.controller.safety
-        self.limits = np.array([safety.min_speed, safety.max_speed, safety.max_acceleration])
         if scenario.open_loop:  # the drive's own speed loop holds Omega0
             scenario = scenario.with_tables({"law": {"mode": "stiff", "setpoint": scenario.omega0}})
             scenario = with_safety(scenario, safety)
@@ -175,7 +193,39 @@ class LawRun:
         self.every = 1 if options.every_step else max(1, round(1.0 / (rate * step)))
         self.drive = scenario.plant.top_drive.params()
         self.drive_state = initial_state(stepper.current_row()[kernel.O_OMEGA])
-        self.carry = np.zeros(2)  # last command, engaged
+        self.carry = np.zeros(4)  # last command, engaged, fallen back, the drive's speed
+        self.carry[3] = stepper.current_row()[kernel.O_OMEGA]
+        fallback = (
+            safety.fallback_speed if safety.fallback_speed >= 0 else self.law.fallback_speed()
+        )
+        fallback = min(max(fallback, safety.min_speed), safety.max_speed)
+        actuator = scenario.plant.actuator
+        ramp = 0.0 if options.ideal_actuator else actuator.max_acceleration
+        self.limits = np.array(
+            [
+                safety.min_speed,
+                safety.max_speed,
+                safety.max_acceleration,
+                fallback,
+                actuator.min_speed,
+                actuator.max_speed,
+                ramp,
+            ]
+        )
+        settings = scenario.controller.law
+        exact = options.exact_sensing or options.derivative != "centered"
+        exact = exact or scenario.open_loop or not self.law.reads_bit_speed
+        self.sensing = "exact" if exact else settings.sensing
+        self.sp = sensing.path_params(
+            self.sensing,
+            settings,
+            safety,
+            scenario.plant.mwd,
+            scenario.plant.surface,
+            settings.observer_impedance(self.law.context.well),
+            1.0 / rate,
+        )
+        self.ss, self.rings, self.meta = sensing.new_state(sensing.capacity(self.sp, step))
 
     def advance(self, disturbance: np.ndarray, out: np.ndarray) -> None:
         s = self.stepper
@@ -197,6 +247,10 @@ class LawRun:
             self.drive,
             self.drive_state,
             self.carry,
+            self.sp,
+            self.ss,
+            self.rings,
+            self.meta,
         )
         if out.shape[0]:
             s.note_row(out[-1])

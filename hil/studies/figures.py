@@ -26,7 +26,8 @@ FIGURES = (
 
 def write_paper_figures(well: Well, out: Path, duration: float) -> dict[str, Any]:
     """Write the six PNGs, ``metrics.json`` and ``metrics.md`` into ``out``; return the table."""
-    paper = EngineOptions(every_step=True, ideal_actuator=True)  # the paper's own loop
+    # the paper's own loop: the law on the plant's exact history, commanding every step
+    paper = EngineOptions(every_step=True, ideal_actuator=True, exact_sensing=True)
     traces: dict[tuple[str, float], Signals] = {
         (controller, omega0): simulate(
             engagement(omega0, controller, duration_s=duration, well=well), paper

@@ -128,7 +128,9 @@ def test_analysis_and_simulation_agree_on_delay_mismatch(well, paper_certificate
             well=well,
             tables={"scenario": {"disturbance": 0.1}, "law": {"tau": controller_tau or 0.0}},
         )
-        trace = simulate(scenario, EngineOptions(every_step=True, ideal_actuator=True))
+        trace = simulate(
+            scenario, EngineOptions(every_step=True, ideal_actuator=True, exact_sensing=True)
+        )
         return float(np.ptp(trace.top_drive_speed[trace.t > 20.0]))
 
     # the string is 5 % longer than the controller's tau: the paper's gains diverge

@@ -12,6 +12,7 @@ from hil.harness.session import dump_toml, entry_point
 
 pytestmark = [pytest.mark.process]
 
+
 def _run(service, tmp_path, config, *extra):
     if service != "router":
         config.setdefault("trace", {}).setdefault("rrd_path", str(tmp_path / "out.rrd"))

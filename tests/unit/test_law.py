@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
 
@@ -15,8 +16,9 @@ from controller.safety import CommandLimiter, SafetySettings
 from hil.engines.fast_loop import backward_difference, centered_difference
 from hil.engines.simulate import EngineOptions, simulate
 from hil.scenarios.scenario import engagement, with_safety
+from plant_emulator.actuator import ActuatorSettings, TopDrive
 from plant_emulator.stepper import DrillstringStepper
-from rigkit.settings import SettingsError
+from rigkit.settings import MAX_ACCELERATION, MAX_SPEED_RAD_S, SettingsError
 
 
 def _paper(setpoint=10.0, **tuning):
@@ -47,10 +49,12 @@ def test_centered_derivative_is_time_aligned_and_backward_is_not():
     assert b == pytest.approx(w * math.cos(w * (t0 - h / 2)), abs=1e-4)
 
 
-def _stepwise_closed_loop(well, law_name, omega0, setpoint, duration, safety):
-    """The plant stepped in Python; the interpreted law and the limiter command each step."""
+def _stepwise_closed_loop(well, law_name, omega0, setpoint, duration, safety, actuator):
+    """The plant stepped in Python; the interpreted law and the limiter command each step,
+    the plant's velocity source following at its acceleration."""
     law = LawSettings(mode=law_name, setpoint=setpoint).build(safety)
     limiter = CommandLimiter(safety, omega0)
+    drive = TopDrive(actuator, omega0)
     stepper = DrillstringStepper(well, omega0)
     h, m = stepper.grid.step, stepper.grid.steps_per_delay
     z_hist = deque([omega0] * (m + 2), maxlen=m + 2)  # z(t_k - (m+1) h) ... z(t_k)
@@ -65,7 +69,8 @@ def _stepwise_closed_loop(well, law_name, omega0, setpoint, duration, safety):
             law.start(limiter.command, x)
         command = limiter.limit(law.step(x).target, h)
         limiter.commit(command, True)
-        sample = stepper.step(command)
+        drive.command(command)
+        sample = stepper.step(drive.advance(h))
         z_hist.append(sample.bit_speed)
         out.append(sample.bit_speed)
     return np.array(out)
@@ -93,14 +98,28 @@ def test_compiled_loop_is_the_controller_law_sample_for_sample(well, law, omega0
         if law == "paper"
         else SafetySettings()
     )
-    scenario = engagement(omega0, law, setpoint=setpoint, duration_s=duration, well=well)
-    fast = simulate(with_safety(scenario, safety), EngineOptions(every_step=True))
-    slow = _stepwise_closed_loop(well, law, omega0, setpoint, duration, safety)
+    actuator = (
+        ActuatorSettings(max_speed=MAX_SPEED_RAD_S, max_acceleration=MAX_ACCELERATION)
+        if law == "paper"
+        else ActuatorSettings()
+    )
+    scenario = engagement(
+        omega0,
+        law,
+        setpoint=setpoint,
+        duration_s=duration,
+        well=well,
+        tables={"actuator": dataclasses.asdict(actuator)},
+    )
+    fast = simulate(
+        with_safety(scenario, safety), EngineOptions(every_step=True, exact_sensing=True)
+    )
+    slow = _stepwise_closed_loop(well, law, omega0, setpoint, duration, safety, actuator)
     assert np.max(np.abs(fast.bit_speed[1:] - slow)) < 1e-9
     if law == "paper":  # the limiter set wide: (26) as printed, as with no limiter at all
         ideal = simulate(
             engagement(omega0, law, duration_s=duration, well=well),
-            EngineOptions(every_step=True, ideal_actuator=True),
+            EngineOptions(every_step=True, ideal_actuator=True, exact_sensing=True),
         )
         assert np.max(np.abs(ideal.bit_speed - fast.bit_speed)) < 1e-9
 
@@ -114,7 +133,9 @@ def test_centered_derivative_closed_loop_matches_the_exact_derivative(well):
         tables={"scenario": {"disturbance": 0.5, "seed": 2}},
     )
     exact = simulate(run, EngineOptions(derivative="exact", every_step=True, ideal_actuator=True))
-    centered = simulate(run, EngineOptions(every_step=True, ideal_actuator=True))
+    centered = simulate(
+        run, EngineOptions(every_step=True, ideal_actuator=True, exact_sensing=True)
+    )
     gap = np.abs(exact.bit_speed - centered.bit_speed)
     assert np.max(gap) < 2e-3 * np.ptp(exact.bit_speed)  # the engagement kink
     assert np.max(gap[exact.t > 5.0]) < 1e-3
@@ -128,7 +149,7 @@ def test_a_derivative_one_sample_late_breaks_the_neutral_cancellation(well):
     late = simulate(
         run, EngineOptions(derivative="exact_late", every_step=True, ideal_actuator=True)
     )
-    aligned = simulate(run, EngineOptions(every_step=True, ideal_actuator=True))
+    aligned = simulate(run, EngineOptions(every_step=True, ideal_actuator=True, exact_sensing=True))
     tail = late.t > 15.0
     assert np.ptp(late.top_drive_speed[tail]) > 100.0
     assert np.ptp(aligned.top_drive_speed[tail]) < 1.0
