@@ -65,7 +65,7 @@ class LawStep:
 class LawContext:
     """What every law may know besides its own tuning: the request, the drive's range and
     the well as the controller believes it to be (``tau``: its delay estimate; 0: the
-    well's own).  Tuning rules are written in the well's quantities (zeta, c_a, the first
+    well's own), and the top drive as the rig engineer knows it.  Tuning rules are written in the well's quantities (zeta, c_a, the first
     torsional mode), so a user's well gets its own gains."""
 
     setpoint: float
@@ -75,6 +75,8 @@ class LawContext:
     well: Well = field(default_factory=default_well)
     tau: float = 0.0
     sensing: str = "mwd"  # where z(t - tau) comes from: mwd, surface or fused
+    drive_torque_limit: float = 0.0  # N m, the top drive's motor as known; 0: unknown
+    drive_bandwidth: float = 0.0  # rad/s, its speed loop as known; 0: unknown
 
     @property
     def delay(self) -> float:

@@ -71,7 +71,17 @@ from rigkit.well import Well, sliding_bit_torque
     P_CAP,
     P_SLIP,
     P_SLIP_HOLD,
-) = range(27)
+    P_IB,
+    P_WB,
+    P_DETUNE,
+    P_IRATIO,
+    P_TSCALE,
+    P_ID_T,
+    P_ID_SPEED,
+    P_ID_ACC,
+    P_DECAYS,  # N_DECAYS candidate gamma_b / v_f of the friction identifier
+) = range(36)
+N_PARAMS = P_DECAYS + 4
 (
     S_PSI,
     S_I,
@@ -85,7 +95,19 @@ from rigkit.well import Well, sliding_bit_torque
     S_STALL_T,
     S_SLIP_T,
     S_RAMP_LEVEL,
-) = range(2, 14)
+    S_ID_BEST,  # the identifier's block that explains the friction best
+    S_KP,  # K_p scheduled on the identified friction
+    S_RAMP_RATE,  # the break-away ramp in force
+    S_ID,  # N_DECAYS blocks of ID_BLOCK: theta0, theta1, P00, P01, P11, error
+) = range(2, 18)
+N_DECAYS = 4
+ID_BLOCK = 6
+DECAY_FACTORS = (0.33, 0.6, 1.0, 1.67)  # the candidates around the nominal gamma_b / v_f
+ID_PRIOR = 0.25  # the prior's spread, in units of the nominal static torque
+ID_COVARIANCE_MAX = 4.0  # bounded covariance: no wind-up while the bit slides steadily
+ID_ERROR_TIME_S = 2.0
+NOMINAL_DECAY = 2  # DECAY_FACTORS[2] is the nominal well's own
+ID_PREFERENCE = 0.5  # another decay is taken when its error is below this share of the best
 LAMBDA_MIN, LAMBDA_MAX = 0.3, 3.0  # friction scale: what a WOB change can do
 STALLED_SHARE = 0.1  # |z'| below this share of the band per s for 2 tau: not coming in
 SLIP_MARGIN_S = 0.15
@@ -110,6 +132,13 @@ MAX_PHASE_DELAY = 0.9  # rad: the loop delay 2 tau may cost at most this much ph
 DEFAULT_PHASE_DELAY = 0.6  # rad: the default bandwidth is where 2 tau costs this much phase
 GAIN_PHASE = 1.0  # rad: |L(j w_b)| = w_b 2 tau / GAIN_PHASE (0.6 at the default bandwidth)
 FRICTION_ROUND_TRIPS = 3.0  # the friction estimate's default time: this many round trips 2 tau
+IDENTIFICATION_ROUND_TRIPS = 2.0  # the identifier's default memory, in round trips 2 tau
+ID_MIN_SPEED_RAD_S = 0.5  # the identifier reads a sliding bit only
+ID_MAX_ACCELERATION = 60.0  # rad/s^2: beyond this the waves' misalignment dominates
+GAIN_RANGE = 3.0  # the scheduled K_p stays within this factor of the nominal one
+RESTICK_ROUND_TRIPS = 4.0  # stuck after sliding this many round trips: a change of rock
+RESTICK_RISE = 1.1  # ... the identifier's friction this much above the measured one
+RESTICK_RAMP = 6.0  # ... breaks away on a ramp this many times the tuning's
 
 
 def loop_bandwidth(tuning: ProductTuning, context: LawContext) -> float:
@@ -189,18 +218,39 @@ class ProductTuning(Settings):
     torque_margin: float = setting(
         0.02, ge=0.0, le=1.0, help="surface torque cap above the measured break-away torque"
     )
+    identification_time_s: float = setting(
+        0.0,
+        unit="s",
+        ge=0.0,
+        le=600.0,
+        help="the friction identifier's memory; 0: two round trips 4 tau",
+    )
 
 
 @register
 class ProductLaw(KernelLaw):
     name = "product"
     Tuning = ProductTuning
-    STATE_SIZE = 14
+    STATE_SIZE = S_ID + N_DECAYS * ID_BLOCK
     reads_surface = True
 
     def __init__(self, tuning: ProductTuning, context: LawContext):
         super().__init__(tuning, context)
         self.state[S_LAMBDA] = 1.0
+        terms = context.well.constants()
+        coulomb = terms.coulomb_torque / terms.static_torque
+        self.state[S_ID_BEST] = S_ID + NOMINAL_DECAY * ID_BLOCK
+        self.state[S_KP] = self.params[P_KP]
+        for k in range(N_DECAYS):
+            block = S_ID + k * ID_BLOCK
+            self.state[block : block + ID_BLOCK] = (
+                coulomb,
+                1.0 - coulomb,
+                ID_PRIOR**2,
+                0.0,
+                ID_PRIOR**2,
+                0.0,
+            )
 
     @staticmethod
     def pack(tuning: ProductTuning, context: LawContext) -> Sequence[float]:
@@ -244,6 +294,18 @@ class ProductLaw(KernelLaw):
             2.0 * (1.0 + tuning.torque_margin),
             slip_speed(context),
             0.0 if context.sensing == "mwd" else SLIP_HOLD_S,
+            well.bha_inertia_kg_m2,
+            bandwidth,
+            bandwidth * loop_delay / GAIN_PHASE * well.bha_inertia_kg_m2 / (2.0 * zeta),
+            tuning.integral_ratio * bandwidth,
+            terms.static_torque,
+            tuning.identification_time_s or IDENTIFICATION_ROUND_TRIPS * loop_delay,
+            max(3.0 * context.stick_threshold, ID_MIN_SPEED_RAD_S),
+            ID_MAX_ACCELERATION,
+            *(
+                factor * well.stribeck_decay / well.stribeck_velocity_rad_s
+                for factor in DECAY_FACTORS
+            ),
         )
 
     @staticmethod
@@ -261,24 +323,33 @@ class ProductLaw(KernelLaw):
                 s[S_SLIP_T] = 0.0
                 s[S_OFFSET] = 0.0
                 hold = p[P_HOLD] + s[S_LAMBDA] * p[P_FRIC]
+                # the friction the identifier saw on the way in (a change of formation)
+                best = int(s[S_ID_BEST])
+                identified = min(max(s[best] + s[best + 1], LAMBDA_MIN), LAMBDA_MAX)
                 level = s[S_LAMBDA] * p[P_BREAK]
                 # a stuck bit reflects the wave whole: the top's torque in 2 tau is twice it
                 top = 0.5 * p[P_CAP] * level
+                # before any break-away the friction is the estimate's: preload less of it
                 s[S_PSI] = max(s[S_PSI], min(max(p[P_PRELOAD] * level, hold), top))
                 if s[S_SLIDE_T] < 2.0 * p[P_TAU]:  # stuck again at once: resume the ramp
                     s[S_PSI] = max(s[S_PSI], s[S_RAMP_LEVEL])
+                # stuck after sliding a while on more friction than measured: the rock
+                # changed, by how much is not known
+                rerun = s[S_SLIDE_T] >= RESTICK_ROUND_TRIPS * 2.0 * p[P_TAU]
+                rerun = rerun and identified > RESTICK_RISE * s[S_LAMBDA]
+                s[S_RAMP_RATE] = p[P_RAMP] * (RESTICK_RAMP if rerun else 1.0)
                 s[S_START] = s[S_PSI]
                 s[S_SLIDE_T] = 0.0
             else:
                 s[S_RAMP_T] += dt
-                s[S_PSI] += p[P_RAMP] * dt
+                s[S_PSI] += s[S_RAMP_RATE] * dt
             psi = s[S_PSI]
         else:
             if s[S_GUARD] > 0.5:  # the bit slipped tau ago, on the wave sent 2 tau ago
                 s[S_GUARD] = 0.0
                 s[S_RAMP_LEVEL] = s[S_PSI]
-                ramped = s[S_RAMP_T] - 2.0 * p[P_TAU]
-                seen = s[S_START] + p[P_RAMP] * max(ramped, 0.0)
+                ramped = s[S_RAMP_T] - 2.0 * p[P_TAU] - p[P_SLIP_HOLD]
+                seen = s[S_START] + s[S_RAMP_RATE] * max(ramped, 0.0)
                 if ramped >= SLIP_MARGIN_S:  # it slipped on the ramp: seen is the static level
                     scale = seen / p[P_BREAK]
                 else:  # it slipped on the first wave: the static level is at most that
@@ -287,6 +358,43 @@ class ProductLaw(KernelLaw):
                 s[S_I] = 0.0
                 s[S_APPROACH] = 1.0
             s[S_SLIDE_T] += dt
+            if z >= p[P_ID_SPEED] and abs(zdot) <= p[P_ID_ACC] and s[S_SLIDE_T] >= p[P_TAU]:
+                # the bit's torque balance at t - tau, I_B z' = zeta (2 b - z) - T(z), with
+                # b = z - phi'(t): the friction measured from what the top sees
+                measured = p[P_ZETA] * (z - 2.0 * s[S_UP]) - p[P_IB] * zdot - p[P_CB] * z
+                y = measured / p[P_TSCALE]
+                forget = math.exp(-dt / p[P_ID_T])
+                for k in range(N_DECAYS):
+                    b0 = S_ID + k * ID_BLOCK
+                    x1 = math.exp(-p[P_DECAYS + k] * z)
+                    e = y - s[b0] - s[b0 + 1] * x1
+                    px0 = s[b0 + 2] + s[b0 + 3] * x1
+                    px1 = s[b0 + 3] + s[b0 + 4] * x1
+                    gain = 1.0 / (forget + px0 + px1 * x1)
+                    s[b0] += gain * px0 * e
+                    s[b0 + 1] += gain * px1 * e
+                    s[b0 + 2] = min((s[b0 + 2] - gain * px0 * px0) / forget, ID_COVARIANCE_MAX)
+                    s[b0 + 4] = min((s[b0 + 4] - gain * px1 * px1) / forget, ID_COVARIANCE_MAX)
+                    bound = math.sqrt(max(s[b0 + 2] * s[b0 + 4], 0.0))
+                    s[b0 + 3] = min(max((s[b0 + 3] - gain * px0 * px1) / forget, -bound), bound)
+                    s[b0 + 5] += (e * e - s[b0 + 5]) * dt / (ID_ERROR_TIME_S + dt)
+                best = S_ID + NOMINAL_DECAY * ID_BLOCK
+                for k in range(N_DECAYS):
+                    b0 = S_ID + k * ID_BLOCK
+                    if s[b0 + 5] < ID_PREFERENCE * s[best + 5]:
+                        best = b0
+                s[S_ID_BEST] = best
+                # K_p on the identified Stribeck slope at the request (proportional_gain)
+                x1 = math.exp(-p[P_DECAYS + (best - S_ID) // ID_BLOCK] * p[P_SETPOINT])
+                slope = (
+                    p[P_CB]
+                    - p[P_TSCALE] * s[best + 1] * p[P_DECAYS + (best - S_ID) // ID_BLOCK] * x1
+                )
+                pole = (p[P_ZETA] + slope) / p[P_IB]
+                s[S_KP] = min(
+                    max(p[P_DETUNE] * math.hypot(p[P_WB], pole), p[P_KP] / GAIN_RANGE),
+                    p[P_KP] * GAIN_RANGE,
+                )
             steady = s[S_SLIDE_T] >= 2.0 * p[P_TAU] and abs(zdot) <= band
             if steady:  # sliding steadily: the surface torque is the bit's
                 nominal = p[P_CB] * z + p[P_DRY_C] + p[P_DRY_S] * math.exp(-p[P_DECAY] * z)
@@ -309,12 +417,12 @@ class ProductLaw(KernelLaw):
                 fade = min(max(2.0 - abs(error) / band, 0.0), 1.0)
             error = min(max(error, -band), band) * fade
             if integrate and p[P_MIN] < s[S_PSI] / p[P_C] < p[P_MAX]:
-                s[S_I] += p[P_KI] * error * dt
+                s[S_I] += s[S_KP] * p[P_IRATIO] * error * dt
             psi = (
                 p[P_HOLD]
                 + s[S_LAMBDA] * p[P_FRIC]
                 + s[S_I]
-                + p[P_KP] * error
+                + s[S_KP] * error
                 - p[P_KD] * zdot
                 + s[S_OFFSET]
             )
@@ -337,7 +445,7 @@ class ProductLaw(KernelLaw):
         s[S_APPROACH] = 1.0
         s[S_PSI] = psi_now
         error = p[P_SETPOINT] - z
-        law = p[P_HOLD] + s[S_LAMBDA] * p[P_FRIC] + p[P_KP] * error - p[P_KD] * zdot
+        law = p[P_HOLD] + s[S_LAMBDA] * p[P_FRIC] + s[S_KP] * error - p[P_KD] * zdot
         s[S_OFFSET] = psi_now - law
 
     def guard_event(self) -> str:

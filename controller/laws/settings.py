@@ -88,6 +88,20 @@ class LawSettings(Settings):
     observer_smoothing_s: float = setting(
         0.05, unit="s", ge=0.0, le=10.0, help="low-pass of the observed z (tau errors at high f)"
     )
+    drive_torque_limit_n_m: float = setting(
+        0.0,
+        unit="N m",
+        ge=0.0,
+        le=1e7,
+        help="the top drive's motor torque limit, as the rig engineer knows it; 0: unknown",
+    )
+    drive_bandwidth_rad_s: float = setting(
+        0.0,
+        unit="rad/s",
+        ge=0.0,
+        le=200.0,
+        help="the top drive's own speed-loop bandwidth, as known; 0: unknown",
+    )
     tunings: dict[str, Any] = field(default_factory=dict)
 
     @classmethod
@@ -171,6 +185,8 @@ class LawSettings(Settings):
             well,
             self.tau,
             self.sensing,
+            self.drive_torque_limit_n_m,
+            self.drive_bandwidth_rad_s,
         )
 
     def build(self, safety: SafetySettings, well: Well | None = None) -> KernelLaw:

@@ -2,18 +2,16 @@
 
 Every controller runs on the same emulator from the same start: the bit engages at
 ``ENGAGEMENT_SPEED`` (10 rad/s) and the law is asked for each requested bit speed, for
-``DURATION_S`` (60 s); metrics are those of :mod:`hil.evaluation.metrics` over the last half.
-Laws on surface signals alone (``reads_bit_speed`` False: the baselines) sample them every
-``SURFACE_PERIOD_S`` (10 ms); laws on the bit speed run at ``MWD_RATE_HZ`` (200 Hz).  The
-compiled engine (:mod:`hil.engines.fast_loop`) runs each case; a process pool runs them
-side by side.
+``DURATION_S`` (60 s; a case may run longer); metrics are those of
+:mod:`hil.evaluation.metrics` over the last half.
 
-Robustness cases (:data:`CASES`) change the plant, never the law's tuning, which stays
-on the nominal well: ``wob0.7``/``wob1.3`` scale the weight on bit, ``len0.9``/``len1.1``
-the string length (so the law's tau is off too), ``tauhat0.9``/``tauhat1.1`` the law's
-delay estimate, ``dist_paper`` adds the paper's disturbance (|omega| <= 0.894 rad/s^2),
-``dist_big`` ten times that, and ``inertia`` replaces the velocity source by a top drive
-with inertia and its own speed loop (:class:`plant_emulator.top_drive.TopDriveSettings`).
+No law is told more than a rig can know.  Each reads its own estimate of the well (the
+case says which, :mod:`hil.studies.compare_cases`), and the signals a rig has: every law
+runs on the surface signals (``surface`` sensing: the top drive's speed and torque, and
+for a law on the bit speed, the surface observer's estimate of it) at ``SURFACE_RATE_HZ``;
+the laws of ``wired_pipe`` also run on a wired-pipe MWD link (``mwd`` sensing, 200 Hz), in
+rows of their own labelled so.  The compiled engine models the sensing path it is given
+(:mod:`hil.engines.sensing`); a process pool runs the jobs side by side.
 """
 
 from __future__ import annotations
@@ -32,17 +30,23 @@ from hil.engines.simulate import EngineOptions, simulate
 from hil.evaluation.metrics import TRACKING_KEYS, run_metrics
 from hil.evaluation.signals import Signals
 from hil.scenarios.scenario import Scenario, engagement
+from hil.studies.compare_cases import CASES
 from hil.studies.names import CONTROLLERS, DURATION_S, ENGAGEMENT_SPEED, SETPOINTS
 from rigkit.well import Well
 
-SURFACE_PERIOD_S = 0.01
+SURFACE_RATE_HZ = 100.0
 MWD_RATE_HZ = 200.0
-PAPER_DISTURBANCE = 0.894  # rad/s^2, the bound of the paper's figures
 TRACE_SETPOINT = 5.0
+WIRED_PIPE = ("product",)
+SURFACE, MWD = "surface", "mwd"
 ROW_KEYS = (
     "controller",
+    "label",
+    "sensing",
     "setpoint",
     "case",
+    "plant_tau_s",
+    "law_tau_s",
     "stick_fraction",
     "ssi",
     "bit_speed_mean",
@@ -52,50 +56,6 @@ ROW_KEYS = (
     "stuck_s",
     "stick_free",
 )
-
-
-Change = Callable[[Well], tuple[Well, dict[str, Any]]]
-
-
-def _scaled(field_name: str, factor: float) -> Change:
-    """The plant's well with one field scaled; the law keeps the nominal well."""
-
-    def change(well: Well) -> tuple[Well, dict[str, Any]]:
-        return well.with_changes(**{field_name: getattr(well, field_name) * factor}), {}
-
-    return change
-
-
-def _tau_estimate(factor: float) -> Change:
-    def change(well: Well) -> tuple[Well, dict[str, Any]]:
-        return well, {"law": {"tau": factor * well.constants().tau}}
-
-    return change
-
-
-def _disturbed(bound: float) -> Change:
-    def change(well: Well) -> tuple[Well, dict[str, Any]]:
-        return well, {"scenario": {"disturbance": bound}}
-
-    return change
-
-
-def _inertia(well: Well) -> tuple[Well, dict[str, Any]]:
-    return well, {"top_drive": {"inertia_kg_m2": 2900.0}}
-
-
-CASES: dict[str, Change] = {
-    "nominal": lambda well: (well, {}),
-    "wob0.7": _scaled("weight_on_bit_n", 0.7),
-    "wob1.3": _scaled("weight_on_bit_n", 1.3),
-    "len0.9": _scaled("length_m", 0.9),
-    "len1.1": _scaled("length_m", 1.1),
-    "tauhat0.9": _tau_estimate(0.9),
-    "tauhat1.1": _tau_estimate(1.1),
-    "dist_paper": _disturbed(PAPER_DISTURBANCE),
-    "dist_big": _disturbed(10.0 * PAPER_DISTURBANCE),
-    "inertia": _inertia,
-}
 ROBUSTNESS_CASES = tuple(name for name in CASES if name not in ("nominal", "inertia"))
 
 
@@ -104,8 +64,14 @@ class Job:
     controller: str
     setpoint: float
     case: str
+    sensing: str = SURFACE
     keep_trace: bool = False
     engine: str = "compiled"
+
+    @property
+    def label(self) -> str:
+        """The row's name: the law, and the link it reads when that is not the surface's."""
+        return self.controller if self.sensing == SURFACE else f"{self.controller} (wired pipe)"
 
 
 def check_names(controllers: Sequence[str], cases: Sequence[str]) -> None:
@@ -119,38 +85,51 @@ def check_names(controllers: Sequence[str], cases: Sequence[str]) -> None:
             raise ValueError(f"--cases: unknown case {name!r}; known: {', '.join(CASES)}")
 
 
-def control_rate_hz(law: str) -> float:
-    """A law's control rate in the studies: the MWD's 200 Hz for a law on the bit speed,
-    the surface signals' 100 Hz for one on surface signals alone."""
-    return MWD_RATE_HZ if LAWS[law].reads_bit_speed else 1.0 / SURFACE_PERIOD_S
+def control_rate_hz(law: str, sensing: str = SURFACE) -> float:
+    """A law's control rate in the studies: the wired pipe's 200 Hz for a law on the MWD
+    link, the surface signals' 100 Hz otherwise."""
+    return MWD_RATE_HZ if sensing == MWD and LAWS[law].reads_bit_speed else SURFACE_RATE_HZ
 
 
 def job_scenario(well: Well, job: Job) -> Scenario:
-    """One job's run: the case's plant, the law told the nominal ``well``."""
-    plant_well, tables = CASES[job.case](well)
+    """One job's run: the case's plant, the law told the case's estimate of ``well``."""
+    setup = CASES[job.case](well)
+    tables = dict(setup.tables)
+    tables["law"] = {**tables.get("law", {}), "sensing": job.sensing}
+    if job.sensing == SURFACE:
+        tables["mwd"] = {"profile": "none"}
     return engagement(
         ENGAGEMENT_SPEED,
         job.controller,
         setpoint=job.setpoint,
-        duration_s=DURATION_S,
-        well=plant_well,
-        law_well=well,
-        rate_hz=control_rate_hz(job.controller),
+        duration_s=setup.duration_s or DURATION_S,
+        well=setup.plant_well,
+        law_well=setup.law_well,
+        rate_hz=control_rate_hz(job.controller, job.sensing),
         tables=tables,
-        name=f"{job.controller}@{job.setpoint:g}/{job.case}",
+        name=f"{job.label}@{job.setpoint:g}/{job.case}",
     )
 
 
 def run_job(well: Well, job: Job) -> tuple[dict[str, Any], Signals | None]:
-    trace = simulate(job_scenario(well, job), EngineOptions(engine=job.engine))
-    return row_of(job, trace), trace if job.keep_trace else None
+    scenario = job_scenario(well, job)
+    trace = simulate(scenario, EngineOptions(engine=job.engine))
+    return row_of(job, scenario, trace), trace if job.keep_trace else None
 
 
-def row_of(job: Job, trace: Signals) -> dict[str, Any]:
+def row_of(job: Job, scenario: Scenario, trace: Signals) -> dict[str, Any]:
     metrics = run_metrics(
         trace.t, trace.bit_speed, trace.axial_y, trace.surface_torque, job.setpoint
     )
-    row: dict[str, Any] = {"controller": job.controller, "setpoint": job.setpoint, "case": job.case}
+    row: dict[str, Any] = {
+        "controller": job.controller,
+        "label": job.label,
+        "sensing": job.sensing,
+        "setpoint": job.setpoint,
+        "case": job.case,
+        "plant_tau_s": scenario.well.constants().tau,
+        "law_tau_s": scenario.law().context.delay,
+    }
     for key in ("stick_fraction", "ssi", "bit_speed_mean", *TRACKING_KEYS):
         row[key] = metrics[key]
     row["stick_free"] = metrics["stick_fraction"] == 0.0
@@ -169,22 +148,31 @@ def run_compare(
     workers: int | None = None,
     progress: Callable[[str], None] | None = None,
     engine: str = "compiled",
+    wired_pipe: Sequence[str] = WIRED_PIPE,
 ) -> tuple[list[dict[str, Any]], dict[str, Signals]]:
-    """Every controller x setpoint x case; rows in that order, and the nominal traces at
-    :data:`TRACE_SETPOINT` by controller (when that setpoint is asked for).  ``engine``
-    ``runtime`` runs the controller's own runtime and MWD link (about 2 s a run)."""
+    """Every controller x setpoint x case on surface sensing, then the ``wired_pipe`` laws
+    (among ``controllers``) on the MWD link; rows in that order, and the nominal traces at
+    :data:`TRACE_SETPOINT` by label (when that setpoint is asked for).  ``engine``
+    ``runtime`` runs the controller's own runtime and its links (about 2 s a run).  Every
+    case's scenario is built, and so checked, before anything runs."""
     check_names(controllers, cases)
+    check_names(wired_pipe, ())
     for z in setpoints:
         if not (math.isfinite(z) and z > 0.0):
             raise ValueError(f"--setpoints: a requested bit speed must be > 0, got {z!r}")
-    for name in controllers:  # a tuning rule undefined for this well fails before any run
-        job_scenario(well, Job(name, setpoints[0], "nominal"))
+    runs = [(c, SURFACE) for c in controllers]
+    runs += [(c, MWD) for c in wired_pipe if c in controllers and LAWS[c].reads_bit_speed]
     jobs = [
-        Job(c, z, k, keep_trace=(k == "nominal" and z == TRACE_SETPOINT), engine=engine)
-        for c in controllers
+        Job(c, z, k, sensing, keep_trace=(k == "nominal" and z == TRACE_SETPOINT), engine=engine)
+        for c, sensing in runs
         for z in setpoints
         for k in cases
     ]
+    for job in {(j.controller, j.sensing, j.case): j for j in jobs}.values():
+        try:  # a tuning the well refuses, an estimate too far off: before any run
+            job_scenario(well, job).law()
+        except ValueError as exc:
+            raise ValueError(f"case {job.case}, {job.label}: {exc}") from None
     workers = workers or min(len(jobs), os.cpu_count() or 1)
     results: dict[Job, tuple[dict[str, Any], Signals | None]] = {}
     started = time.monotonic()
@@ -196,6 +184,7 @@ def run_compare(
     else:
         # one batch per controller: a worker compiles each law it runs once (about 0.5 s)
         batches = [[j for j in jobs if j.controller == c] for c in dict.fromkeys(controllers)]
+        batches = [b for b in batches if b]
         done = 0
         with ProcessPoolExecutor(max_workers=workers) as pool:
             futures = {pool.submit(_run_jobs_in_worker, well, b): b for b in batches}
@@ -205,13 +194,13 @@ def run_compare(
                     results[job] = result
                     say(_progress_line(done, len(jobs), job, started))
     rows = [results[job][0] for job in jobs]
-    traces = {job.controller: trace for job in jobs if (trace := results[job][1]) is not None}
+    traces = {job.label: trace for job in jobs if (trace := results[job][1]) is not None}
     return rows, traces
 
 
 def _progress_line(done: int, total: int, job: Job, started: float) -> str:
     return (
-        f"compare: {done}/{total} {job.controller} at {job.setpoint:g} rad/s, {job.case} "
+        f"compare: {done}/{total} {job.label} at {job.setpoint:g} rad/s, {job.case} "
         f"({time.monotonic() - started:.1f} s)"
     )
 

@@ -102,6 +102,57 @@ def _against_baselines(
 
 
 CHECK_KEYS = ("holds", "stick_free", "ssi", "settle", "peak")
+DOMINANCE_PEAK_RATIO = 1.05
+
+
+def dominance(rows: Sequence[dict[str, Any]], label: str = "product") -> list[dict[str, Any]]:
+    """Where the row ``label`` falls short of the baselines, per case and setpoint: where
+    some baseline holds the request (stick-free, within 1 %), ``label`` must too; it must
+    settle no later than the earliest-settling stick-free baseline, and peak no more than
+    5 % above the lowest peak surface torque among the stick-free baselines.  An empty
+    list: it dominates."""
+    exceptions = []
+    for case in dict.fromkeys(r["case"] for r in rows):
+        table = {(r["label"], r["setpoint"]): r for r in rows if r["case"] == case}
+        for setpoint in sorted({z for (_, z) in table}):
+            ours = table.get((label, setpoint))
+            rivals = [
+                table[(b, setpoint)]
+                for b in BASELINES
+                if (b, setpoint) in table and table[(b, setpoint)]["stick_free"]
+            ]
+            if ours is None or not rivals:
+                continue
+            holding = [r["label"] for r in rivals if holds(r)]
+
+            def fall(what: str, ours_value: Any, best: Any, by: str) -> None:
+                exceptions.append(
+                    {
+                        "case": case,
+                        "setpoint": setpoint,
+                        "what": what,
+                        "ours": ours_value,
+                        "best": best,
+                        "baseline": by,
+                    }
+                )
+
+            if holding and not holds(ours):
+                fall("holds", verdict_cell(ours), "holds", holding[0])
+            settled = [r for r in rivals if r["settle_s"] is not None]
+            if settled:
+                first = min(settled, key=lambda r: r["settle_s"])
+                if ours["settle_s"] is None or ours["settle_s"] > first["settle_s"]:
+                    fall("settle_s", ours["settle_s"], first["settle_s"], first["label"])
+            lowest = min(rivals, key=lambda r: r["peak_surface_torque"])
+            if ours["peak_surface_torque"] > DOMINANCE_PEAK_RATIO * lowest["peak_surface_torque"]:
+                fall(
+                    "peak_surface_torque",
+                    ours["peak_surface_torque"],
+                    lowest["peak_surface_torque"],
+                    lowest["label"],
+                )
+    return exceptions
 
 
 def passed(check: dict[str, Any]) -> bool:
