@@ -65,7 +65,8 @@ class LawStep:
 class LawContext:
     """What every law may know besides its own tuning: the request, the drive's range and
     the well as the controller believes it to be (``tau``: its delay estimate; 0: the
-    well's own), and the top drive as the rig engineer knows it.  Tuning rules are written in the well's quantities (zeta, c_a, the first
+    well's own), and the top drive as the rig engineer knows it.  Tuning rules are
+    written in the well's quantities (zeta, c_a, the first
     torsional mode), so a user's well gets its own gains."""
 
     setpoint: float

@@ -29,6 +29,26 @@ lambda = b_break / b_break(nominal), which schedules the steady-state wave (WOB 
 scale friction as a whole).  After the slip psi returns at once to the steady-state wave,
 which the bit approaches from above, without overshooting into the unstable range.
 
+Friction identified online (in the spirit of Auriol, Aarsnes and Shor, "Self-tuning
+torsional drilling model for real-time applications", ACC 2020): while the bit slides, its
+torque balance at t - tau, I_B z' = zeta (2 b - z) - T(z) with b = z - phi'(t), gives the
+friction it meets from what the top measures, T = zeta (z - 2 phi') - I_B z' (in steady
+state the surface torque itself).  A bank of recursive least-squares fits, one per Stribeck
+decay around the well's gamma_b / v_f (x 0.33, 0.6, 1, 1.67), fits T = c_b z + theta0 +
+theta1 exp(-d z) with forgetting over ``identification_time_s`` (0: 4 tau) and a bounded
+covariance; the decay that explains the torque best (half the error of the nominal one to
+be preferred) gives the Stribeck slope at the request, and K_p is scheduled on it
+(:func:`proportional_gain`, within a factor 3 of the nominal gain), so a flatter or
+steeper real friction than the estimate's keeps the loop's crossover where it belongs.
+
+A change of formation: a bit that sticks after sliding four round trips or more, with the
+identifier's static friction 10 % or more above the last measured one, breaks away on a
+ramp six times ``ramp_rate``: the rock changed, by how much is not known, and a bit stuck
+on more friction than the string holds must be freed in seconds.
+
+The drive: where ``[law] drive_torque_limit_n_m`` is known, the wave keeps the string's
+torque at the top, zeta (psi - phi'), below 90 % of it, on the ramp and sliding alike.
+
 On engagement the wave in force is kept (bumpless) and handed over to the law within
 ``handover_s``; while feedback is not running the law follows the top drive.
 """
@@ -79,8 +99,9 @@ from rigkit.well import Well, sliding_bit_torque
     P_ID_T,
     P_ID_SPEED,
     P_ID_ACC,
+    P_DRIVE_CAP,  # the drive's torque budget over zeta (psi - phi' below it)
     P_DECAYS,  # N_DECAYS candidate gamma_b / v_f of the friction identifier
-) = range(36)
+) = range(37)
 N_PARAMS = P_DECAYS + 4
 (
     S_PSI,
@@ -135,6 +156,7 @@ FRICTION_ROUND_TRIPS = 3.0  # the friction estimate's default time: this many ro
 IDENTIFICATION_ROUND_TRIPS = 2.0  # the identifier's default memory, in round trips 2 tau
 ID_MIN_SPEED_RAD_S = 0.5  # the identifier reads a sliding bit only
 ID_MAX_ACCELERATION = 60.0  # rad/s^2: beyond this the waves' misalignment dominates
+DRIVE_TORQUE_SHARE = 0.9  # the string torque asked of a drive of known limit, at most
 GAIN_RANGE = 3.0  # the scheduled K_p stays within this factor of the nominal one
 RESTICK_ROUND_TRIPS = 4.0  # stuck after sliding this many round trips: a change of rock
 RESTICK_RISE = 1.1  # ... the identifier's friction this much above the measured one
@@ -302,6 +324,9 @@ class ProductLaw(KernelLaw):
             tuning.identification_time_s or IDENTIFICATION_ROUND_TRIPS * loop_delay,
             max(3.0 * context.stick_threshold, ID_MIN_SPEED_RAD_S),
             ID_MAX_ACCELERATION,
+            DRIVE_TORQUE_SHARE * context.drive_torque_limit / zeta
+            if context.drive_torque_limit > 0.0
+            else math.inf,
             *(
                 factor * well.stribeck_decay / well.stribeck_velocity_rad_s
                 for factor in DECAY_FACTORS
@@ -342,7 +367,7 @@ class ProductLaw(KernelLaw):
                 s[S_SLIDE_T] = 0.0
             else:
                 s[S_RAMP_T] += dt
-                s[S_PSI] += s[S_RAMP_RATE] * dt
+                s[S_PSI] = min(s[S_PSI] + s[S_RAMP_RATE] * dt, p[P_DRIVE_CAP] + s[S_UP])
             psi = s[S_PSI]
         else:
             if s[S_GUARD] > 0.5:  # the bit slipped tau ago, on the wave sent 2 tau ago
@@ -429,6 +454,7 @@ class ProductLaw(KernelLaw):
             s[S_OFFSET] -= s[S_OFFSET] * dt / (p[P_HANDOVER] + dt)
             # the top's torque zeta (psi - phi') stays below the measured break-away torque
             psi = min(psi, p[P_CAP] * s[S_LAMBDA] * p[P_BREAK] + s[S_UP])
+            psi = min(psi, p[P_DRIVE_CAP] + s[S_UP])  # and within the drive's own limit
             s[S_PSI] = psi
         target = (psi + p[P_UPS] * s[S_UP]) / p[P_C]
         s[S_U] = target - p[P_SETPOINT]

@@ -141,7 +141,7 @@ def run_in_process(
     summary.update(sensing_summary(controller_stats, plant_stats))
     summary.update(controller=controller_stats, plant=plant_stats)
     ticks_array = np.array(ticks)
-    if ctl_cfg.operator.script:
+    if ctl_cfg.operator.script or plant_cfg.formation:
         summary["segments"] = segments(
             records["t"],
             records["bit_speed"],
@@ -151,5 +151,6 @@ def run_in_process(
             ticks_array[:, 1],
             ctl_cfg.operator.script,
             ctl_cfg.law.setpoint,
+            [change.at_s for change in plant_cfg.formation],
         )
     return VirtualRun(records, summary, runtime, plant, events, ticks_array, statuses)

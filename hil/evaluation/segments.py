@@ -1,7 +1,9 @@
-"""A scripted run cut at its operator actions: one segment per interval between actions,
-with the metrics of :mod:`hil.evaluation.metrics` over its last half (against the request in
-force) and ``max_command_step``, the largest change of the top-drive command between two
-control periods within it (the step at its opening action included)."""
+"""A run cut at its operator actions and changes of formation: one segment per interval
+between them, opened by ``"start"``, ``"operator"`` or ``"formation"`` (``opened_by``), with
+the metrics of :mod:`hil.evaluation.metrics` (against the request in force: over its last
+half, and ``stuck_s`` and ``settle_s`` over the whole segment, from its start) and
+``max_command_step``, the largest change of the top-drive command between two control
+periods within it (the step at its opening action included)."""
 
 from __future__ import annotations
 
@@ -23,11 +25,15 @@ def segments(
     command: np.ndarray,
     script: list[OperatorAction],
     setpoint: float,
+    formation_s: list[float] | None = None,
 ) -> list[dict[str, Any]]:
     """The segments of a run whose plant signals are (t, ...) and whose published commands
-    are (command_t, command), for the operator ``script`` from the initial ``setpoint``."""
+    are (command_t, command), for the operator ``script`` from the initial ``setpoint`` and
+    the changes of formation at ``formation_s``."""
     end = float(t[-1])
-    edges = [0.0, *(a.at_s for a in script if 0.0 < a.at_s < end), end]
+    actions = {a.at_s for a in script if 0.0 < a.at_s < end}
+    rock = {at for at in formation_s or () if 0.0 < at < end}
+    edges = [0.0, *sorted(actions | rock), end]
     out = []
     engaged = True
     for k, (start, stop) in enumerate(itertools.pairwise(edges)):
@@ -43,6 +49,7 @@ def segments(
         row: dict[str, Any] = {
             "start_s": start,
             "end_s": stop,
+            "opened_by": "start" if k == 0 else ("operator" if start in actions else "formation"),
             "setpoint": setpoint,
             "engaged": engaged,
         }

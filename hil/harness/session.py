@@ -15,6 +15,7 @@ import copy
 import json
 import os
 import select
+import shutil
 import signal
 import socket
 import subprocess
@@ -89,21 +90,34 @@ class Service:
     lines: list[str] = field(default_factory=list)
 
     def wait_for_line(self, wanted: str, timeout: float) -> None:
-        assert self.process.stdout is not None
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            if self.process.poll() is not None and not _readable(self.process.stdout, 0):
-                raise HarnessError(
-                    f"{self.name} exited with {self.process.returncode} before "
-                    f"{wanted}; see {self.log_path}"
-                )
-            if _readable(self.process.stdout, 0.1):
-                line = self.process.stdout.readline()
-                if line:
-                    self.lines.append(line.strip())
-                    if line.strip() == wanted:
-                        return
+            if self.poll_line(wanted, 0.1):
+                return
         raise HarnessError(f"{self.name} did not print {wanted} within {timeout:g} s")
+
+    def poll_line(self, wanted: str, wait_s: float) -> bool:
+        """True once the service has printed ``wanted``; a service that exits first is a
+        :class:`HarnessError` with the error line of its log."""
+        assert self.process.stdout is not None
+        if not _readable(self.process.stdout, wait_s):
+            return False
+        line = self.process.stdout.readline()
+        if line:
+            self.lines.append(line.strip())
+            return line.strip() == wanted
+        code = self.process.wait()  # the end of its output: it has exited
+        raise HarnessError(f"{self.name} exited with {code} before {wanted}: {self.error_line()}")
+
+    def error_line(self) -> str:
+        """What the service's log says last of what went wrong (its last line otherwise)."""
+        try:
+            lines = [ln.strip() for ln in self.log_path.read_text(errors="replace").splitlines()]
+        except OSError:
+            return f"see {self.log_path}"
+        lines = [ln for ln in lines if ln]
+        errors = [ln for ln in lines if "error" in ln.lower()]
+        return (errors or lines or [f"nothing logged; see {self.log_path}"])[-1]
 
     def wait_for_log(self, text: str, timeout: float, start: int = 0) -> int:
         """Until the service's log holds ``text`` past byte ``start`` (the event it logs,
@@ -179,6 +193,18 @@ def start_can_server(run_dir: Path, port: int, env: dict[str, str]) -> Service:
             time.sleep(0.05)
     service.stop()
     raise HarnessError("CAN server did not open its port")
+
+
+def wait_ready(services: list[Service], timeout: float) -> None:
+    """Until every service has printed READY; the first to exit before it fails the wait
+    at once (with its error line), whichever it is."""
+    deadline = time.monotonic() + timeout
+    waiting = list(services)
+    while waiting:
+        if time.monotonic() > deadline:
+            names = ", ".join(s.name for s in waiting)
+            raise HarnessError(f"{names} did not print READY within {timeout:g} s")
+        waiting = [s for s in waiting if not s.poll_line("READY", 0.05)]
 
 
 @dataclass
@@ -290,10 +316,13 @@ class HilSession:
             raise HarnessError(f"{scenario.name}: an open-loop scenario runs offline only")
         if mode is not None and mode != scenario.mode:
             scenario = scenario.with_tables({"loop": {"mode": mode}})
+        scenario.law()  # a tuning or an estimate the controller would refuse: before anything
         self.scenario = scenario
         self.transport = transport
         self.out = out
+        self.created_out = not out.exists()
         out.mkdir(parents=True, exist_ok=True)
+        self.there_before = set(out.iterdir())
         self.layout = RunLayout(
             out.resolve(),
             free_port(),
@@ -310,8 +339,8 @@ class HilSession:
         for name, cfg in (("plant", self.plant_cfg), ("controller", self.ctl_cfg)):
             for section, values in (overrides or {}).get(name, {}).items():
                 cfg.setdefault(section, {}).update(values)
-        (out / "plant.toml").write_text(dump_toml(self.plant_cfg))
-        (out / "controller.toml").write_text(dump_toml(self.ctl_cfg))
+        for name, cfg in (("plant", self.plant_cfg), ("controller", self.ctl_cfg)):
+            (out / f"{name}.toml").write_text(dump_toml(cfg))
         self.env = {**os.environ, "RERUN_ANALYTICS": "0", "PYTHONUNBUFFERED": "1"}
         self.env.pop("NOTIFY_SOCKET", None)
         self.services: dict[str, Service] = {}
@@ -360,16 +389,28 @@ class HilSession:
                 self.start("can-server")
             controller = self.start("controller", wait=False)
             plant = self.start("plant", wait=False)
-            controller.wait_for_line("READY", READY_TIMEOUT_S)
-            plant.wait_for_line("READY", READY_TIMEOUT_S)
+            wait_ready([controller, plant], READY_TIMEOUT_S)
         except BaseException:
             self.close()
+            self.discard()
             raise
         self.ready_at = time.monotonic()
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+    def discard(self) -> None:
+        """A run that never started leaves no run folder behind: the one this session made
+        goes, or, in a folder that was there already, the files it wrote."""
+        if self.created_out:
+            shutil.rmtree(self.out, ignore_errors=True)
+            return
+        for path in set(self.out.iterdir()) - self.there_before:
+            if path.is_dir():
+                shutil.rmtree(path, ignore_errors=True)
+            else:
+                path.unlink(missing_ok=True)
 
     def close(self) -> None:
         for service in reversed(list(self.services.values())):
@@ -404,7 +445,12 @@ class HilSession:
                 raise HarnessError(f"{name} exited with {code}; see {self.out / (name + '.log')}")
         self.close()
         config = self.scenario.controller
-        summary = summarize_run(self.out, config.law.setpoint, config.operator.script)
+        summary = summarize_run(
+            self.out,
+            config.law.setpoint,
+            config.operator.script,
+            [change.at_s for change in self.scenario.plant.formation],
+        )
         summary.update(self.scenario.described_wells())
         summary.update(
             scenario=self.scenario.name,
@@ -443,17 +489,21 @@ def run_hil(
 
 
 def summarize_run(
-    out: Path, requested: float | None = None, script: list[OperatorAction] | None = None
+    out: Path,
+    requested: float | None = None,
+    script: list[OperatorAction] | None = None,
+    formation_s: list[float] | None = None,
 ) -> dict[str, Any]:
     """Metrics from the plant's true signals (.npz), or from its trace when it kept none;
     with the ``requested`` bit speed, how the run met it (:func:`tracking`); with an
-    operator ``script``, its ``segments`` (the commands read from the controller's trace)."""
+    operator ``script`` or changes of formation at ``formation_s``, its ``segments`` (the
+    commands read from the controller's trace)."""
     if (out / "plant_trace.npz").exists():
         data = np.load(out / "plant_trace.npz")
         summary = run_metrics(
             data["t"], data["bit_speed"], data["axial_y"], data["surface_torque"], requested
         )
-        if script and requested is not None:
+        if (script or formation_s) and requested is not None:
             from hil.evaluation.segments import segments
             from hil.review.rrd import read_rrd
 
@@ -465,8 +515,9 @@ def summarize_run(
                 data["surface_torque"],
                 command_t * 1e-9,
                 command,
-                script,
+                script or [],
                 requested,
+                formation_s,
             )
     else:
         from hil.review.report import review

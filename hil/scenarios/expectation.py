@@ -34,6 +34,14 @@ class Expectation(Settings):
     segments_hold: bool = setting(
         False, help="every engaged segment stick-free, its mean within `within` of its request"
     )
+    stuck_after_formation_s: float | None = setting(
+        None,
+        unit="s",
+        ge=0.0,
+        le=3600.0,
+        help="each segment a change of formation opens: the bit stuck at most this long, "
+        "and stick-free over its last half",
+    )
     clock_offset_s: float | None = setting(
         None, unit="s", ge=-3600.0, le=3600.0, help="the tool clock's offset estimate"
     )
@@ -66,6 +74,18 @@ class Expectation(Settings):
                 request, seg_mean = segment["setpoint"], segment["bit_speed_mean"]
                 if segment["stick_slip"] or abs(seg_mean - request) > self.within * request:
                     out.append(f"segment at {segment['start_s']:g} s: {seg_mean} for {request}")
+        if self.stuck_after_formation_s is not None:
+            opened = [g for g in summary.get("segments", []) if g.get("opened_by") == "formation"]
+            if not opened:
+                out.append("no segment opened by a change of formation")
+            for segment in opened:
+                stuck = segment["stuck_s"]
+                if stuck > self.stuck_after_formation_s or segment["stick_slip"]:
+                    out.append(
+                        f"formation at {segment['start_s']:g} s: stuck {stuck:.2f} s "
+                        f"(at most {self.stuck_after_formation_s:g}), stick-slip "
+                        f"{segment['stick_slip']}"
+                    )
         if self.clock_offset_s is not None:
             estimate = summary.get("mwd_clock_offset_estimate_s")
             if estimate is None or abs(estimate - self.clock_offset_s) > self.clock_within_s:

@@ -131,13 +131,17 @@ class Scenario:
     def described_wells(self) -> dict[str, dict[str, Any]]:
         """What the summary says of the wells: the plant's and the one the law was told."""
         law = self.controller.law
+        plant_path = self.plant.scenario.well or "the paper's table"
+        if law.well:
+            law_path = law.well
+        elif self.law_well == self.well:
+            law_path = plant_path  # told the plant's own well: no estimate was given
+        else:
+            law_path = "an estimate given in memory"
         return {
-            "well": {
-                "path": self.plant.scenario.well or "the paper's table",
-                "tau": self.well.constants().tau,
-            },
+            "well": {"path": plant_path, "tau": self.well.constants().tau},
             "law_well": {
-                "path": law.well or "the paper's table",
+                "path": law_path,
                 "tau": law.tau,
                 "impedance": law.observer_impedance(self.law_well),
             },

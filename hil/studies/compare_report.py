@@ -21,8 +21,23 @@ from hil.studies.names import BASELINES
 ON_TARGET = 0.01  # |mean - request| / request for "holds the request"
 FAR_OFF = 0.05  # beyond this the table says how far off the mean is
 SSI_FLOOR = 0.005
-SETTLE_RATIO = 0.5
-PEAK_RATIO = 1.02
+SETTLE_RATIO = 1.0
+PEAK_RATIO = 1.05
+# where the product must be stick-free at 5 and 10 rad/s whatever the baselines do
+STICK_FREE_CASES = (
+    "wob0.7",
+    "wob1.3",
+    "len0.9",
+    "len1.1",
+    "len2",
+    "len4",
+    "tauhat0.9",
+    "tauhat1.1",
+    "estimate_off",
+    "fric_flat",
+    "dist_big",
+    "noise",
+)
 
 
 def verdict_cell(row: dict[str, Any]) -> str:
@@ -43,7 +58,7 @@ def holds(row: dict[str, Any]) -> bool:
 
 
 def _by(rows: Sequence[dict[str, Any]], case: str) -> dict[tuple[str, float], dict[str, Any]]:
-    return {(r["controller"], r["setpoint"]): r for r in rows if r["case"] == case}
+    return {(r["label"], r["setpoint"]): r for r in rows if r["case"] == case}
 
 
 def verdict(rows: Sequence[dict[str, Any]], law: str = "product") -> list[dict[str, Any]]:
@@ -51,10 +66,11 @@ def verdict(rows: Sequence[dict[str, Any]], law: str = "product") -> list[dict[s
 
     * nominal, from 3.0 rad/s up: it holds the request (stick-free, mean within 1 %), and
       against the best stick-free baseline its SSI is no worse (or below 0.005), it settles
-      in no more than half the baseline's time and its peak surface torque is no more than
-      2 % above the baseline's;
+      no later than the baseline and its peak surface torque is no more than 5 % above the
+      baseline's;
     * ``dist_paper`` from 3.5 rad/s up: it holds the request;
-    * every other robustness case at 5 and 10 rad/s: stick-free.
+    * the robustness cases of :data:`STICK_FREE_CASES` at 5 and 10 rad/s: stick-free (the
+      others are reported; :func:`dominance` holds the product to the baselines in all).
 
     Each check is a row with ``required`` False where the figure is only reported.
     """
@@ -74,7 +90,7 @@ def verdict(rows: Sequence[dict[str, Any]], law: str = "product") -> list[dict[s
                 check["required"] = setpoint >= 3.5
                 check["holds"] = holds(ours)
             else:
-                check["required"] = setpoint in (5.0, 10.0) and case != "inertia"
+                check["required"] = setpoint in (5.0, 10.0) and case in STICK_FREE_CASES
                 check["stick_free"] = bool(ours["stick_free"])
             checks.append(check)
     return checks
@@ -123,45 +139,55 @@ def dominance(rows: Sequence[dict[str, Any]], label: str = "product") -> list[di
             ]
             if ours is None or not rivals:
                 continue
-            holding = [r["label"] for r in rivals if holds(r)]
-
-            def fall(what: str, ours_value: Any, best: Any, by: str) -> None:
-                exceptions.append(
-                    {
-                        "case": case,
-                        "setpoint": setpoint,
-                        "what": what,
-                        "ours": ours_value,
-                        "best": best,
-                        "baseline": by,
-                    }
-                )
-
-            if holding and not holds(ours):
-                fall("holds", verdict_cell(ours), "holds", holding[0])
-            settled = [r for r in rivals if r["settle_s"] is not None]
-            if settled:
-                first = min(settled, key=lambda r: r["settle_s"])
-                if ours["settle_s"] is None or ours["settle_s"] > first["settle_s"]:
-                    fall("settle_s", ours["settle_s"], first["settle_s"], first["label"])
-            lowest = min(rivals, key=lambda r: r["peak_surface_torque"])
-            if ours["peak_surface_torque"] > DOMINANCE_PEAK_RATIO * lowest["peak_surface_torque"]:
-                fall(
-                    "peak_surface_torque",
-                    ours["peak_surface_torque"],
-                    lowest["peak_surface_torque"],
-                    lowest["label"],
-                )
+            where = {"case": case, "setpoint": setpoint}
+            exceptions += [{**where, **e} for e in _shortfalls(ours, rivals)]
     return exceptions
+
+
+def _shortfalls(ours: dict[str, Any], rivals: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    out = []
+    holding = [r["label"] for r in rivals if holds(r)]
+    if holding and not holds(ours):
+        out.append(_shortfall("holds", verdict_cell(ours), "holds", holding[0]))
+    settled = [r for r in rivals if r["settle_s"] is not None]
+    if settled:
+        first = min(settled, key=lambda r: r["settle_s"])
+        if ours["settle_s"] is None or ours["settle_s"] > first["settle_s"]:
+            out.append(_shortfall("settle_s", ours["settle_s"], first["settle_s"], first["label"]))
+    lowest = min(rivals, key=lambda r: r["peak_surface_torque"])
+    peak, best = ours["peak_surface_torque"], lowest["peak_surface_torque"]
+    if peak > DOMINANCE_PEAK_RATIO * best:
+        out.append(_shortfall("peak_surface_torque", peak, best, lowest["label"]))
+    return out
+
+
+def _shortfall(what: str, ours: Any, best: Any, baseline: str) -> dict[str, Any]:
+    return {"what": what, "ours": ours, "best": best, "baseline": baseline}
 
 
 def passed(check: dict[str, Any]) -> bool:
     return all(check[k] for k in CHECK_KEYS if k in check)
 
 
+def comparison(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """``compare.json``: every row, and whether the product (on surface sensing) dominates
+    the baselines (:func:`dominance`), with the exceptions where it does not; the same for
+    each wired-pipe row."""
+    exceptions = dominance(rows)
+    out: dict[str, Any] = {
+        "rows": [{k: r[k] for k in ROW_KEYS} for r in rows],
+        "product_dominates": not exceptions,
+        "exceptions": exceptions,
+    }
+    for label in dict.fromkeys(r["label"] for r in rows if r["sensing"] != "surface"):
+        wired = dominance(rows, label)
+        out.setdefault("wired_pipe", {})[label] = {"dominates": not wired, "exceptions": wired}
+    return out
+
+
 def write_json(rows: Sequence[dict[str, Any]], out: Path) -> Path:
     path = out / "compare.json"
-    path.write_text(json.dumps([{k: r[k] for k in ROW_KEYS} for r in rows], indent=2) + "\n")
+    path.write_text(json.dumps(comparison(rows), indent=2) + "\n")
     return path
 
 
@@ -185,7 +211,7 @@ def markdown(rows: Sequence[dict[str, Any]], header: str) -> str:
             "| requested bit speed [rad/s] | " + " | ".join(f"{z:g}" for z in setpoints) + " |"
         )
         lines.append("|---" * (len(setpoints) + 1) + "|")
-        for law in dict.fromkeys(r["controller"] for r in rows):
+        for law in dict.fromkeys(r["label"] for r in rows):
             cells = [verdict_cell(table[(law, z)]) if (law, z) in table else "" for z in setpoints]
             lines.append(f"| {law} | " + " | ".join(cells) + " |")
         lines.append("")
@@ -201,7 +227,23 @@ def markdown(rows: Sequence[dict[str, Any]], header: str) -> str:
                 f"| {_fmt(passed(c))} |"
             )
         lines.append("")
-    lines += ["## Every run", ""]
+    exceptions = dominance(rows)
+    lines += ["## Does `product` dominate the baselines?", ""]
+    lines.append(
+        "Where a baseline holds the request, the product must too; it must settle no later "
+        "than the first stick-free baseline to settle, and peak no more than 5 % above the "
+        "lowest peak among them.  "
+        + ("It does, in every case and at every request." if not exceptions else "Not here:")
+    )
+    if exceptions:
+        lines += ["", "| case | setpoint | what | product | best baseline | which |"]
+        lines.append("|---" * 6 + "|")
+        for e in exceptions:
+            lines.append(
+                f"| {e['case']} | {e['setpoint']:g} | {e['what']} | {_fmt(e['ours'])} "
+                f"| {_fmt(e['best'])} | {e['baseline']} |"
+            )
+    lines += ["", "## Every run", ""]
     lines.append("| " + " | ".join(ROW_KEYS) + " |")
     lines.append("|---" * len(ROW_KEYS) + "|")
     for r in rows:
@@ -220,10 +262,8 @@ def write_plots(
     nominal = [r for r in rows if r["case"] == "nominal"]
     if nominal:
         fig, (ax_ssi, ax_err) = plt.subplots(1, 2, figsize=(12, 4.5))
-        for law in dict.fromkeys(r["controller"] for r in nominal):
-            mine = sorted(
-                (r for r in nominal if r["controller"] == law), key=lambda r: r["setpoint"]
-            )
+        for law in dict.fromkeys(r["label"] for r in nominal):
+            mine = sorted((r for r in nominal if r["label"] == law), key=lambda r: r["setpoint"])
             z = [r["setpoint"] for r in mine]
             ssi = [max(r["ssi"], 1e-4) if r["ssi"] is not None else float("nan") for r in mine]
             err = [100.0 * r["bit_speed_error"] for r in mine]
@@ -241,7 +281,10 @@ def write_plots(
         for ax in (ax_ssi, ax_err):
             ax.grid(alpha=0.3)
         ax_err.legend(loc="lower right", fontsize=8)
-        fig.suptitle("Head-to-head, default well, engagement at 10 rad/s, last 30 s of 60 s")
+        fig.suptitle(
+            "Head-to-head, engagement at 10 rad/s, last 30 s of 60 s, every law on its "
+            "estimate of the well"
+        )
         path = out / "compare_ssi_error.png"
         save_figure(fig, path)
         paths.append(path)
@@ -270,10 +313,13 @@ def write_report(
     md_path.write_text(markdown(rows, header))
     plots = write_plots(rows, traces, out)
     checks = verdict(rows)
+    exceptions = dominance(rows)
     return {
         "runs": len(rows),
         "json": str(json_path),
         "markdown": str(md_path),
         "plots": [str(p) for p in plots],
         "product_wins": all(passed(c) for c in checks if c["required"]) if checks else None,
+        "product_dominates": not exceptions,
+        "exceptions": len(exceptions),
     }

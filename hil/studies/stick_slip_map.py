@@ -26,7 +26,7 @@ from hil.engines.names import OPEN_LOOP, controller_names
 from hil.engines.simulate import simulate
 from hil.evaluation.metrics import run_metrics
 from hil.scenarios.scenario import Scenario, engagement
-from hil.studies.compare import MWD_RATE_HZ, control_rate_hz
+from hil.studies.compare import MWD_RATE_HZ, SURFACE, control_rate_hz
 from hil.studies.study import finite_or_none
 from rigkit.well import Well
 
@@ -140,6 +140,14 @@ def cell_scenario(well: Well, spec: dict[str, Any], cell: dict[str, float]) -> S
     if "wob" in cell:
         changes["weight_on_bit_n"] = cell["wob"]
     controller = spec["controller"]
+    tables: dict[str, Any] = {
+        "scenario": {
+            "disturbance": cell.get("disturbance", spec.get("disturbance", 0.0)),
+            "seed": int(cell.get("seed", spec.get("seed", 0))),
+        }
+    }
+    if controller != OPEN_LOOP:  # the signals a rig has: the surface's
+        tables.update(law={"sensing": SURFACE}, mwd={"profile": "none"})
     return engagement(
         cell.get("omega0", spec.get("omega0", 10.0)),
         controller,
@@ -149,12 +157,7 @@ def cell_scenario(well: Well, spec: dict[str, Any], cell: dict[str, float]) -> S
         well=well.with_changes(**changes),
         law_well=well,
         rate_hz=MWD_RATE_HZ if controller == OPEN_LOOP else control_rate_hz(controller),
-        tables={
-            "scenario": {
-                "disturbance": cell.get("disturbance", spec.get("disturbance", 0.0)),
-                "seed": int(cell.get("seed", spec.get("seed", 0))),
-            }
-        },
+        tables=tables,
         name="cell",
     )
 
@@ -183,6 +186,8 @@ def map_document(spec: MapSpec, rows: list[dict[str, Any]], well_path: str) -> d
         "duration_s": spec.duration_s,
         "metrics_window": "last half of each run",
         "well": well_path,
+        "law_well": well_path,  # every cell's law is told the nominal well
+        "sensing": SURFACE,
         "cells": rows,
     }
 

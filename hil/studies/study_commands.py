@@ -59,8 +59,10 @@ def _checked_jobs(well: Well, spec: dict[str, Any], cells: list[dict[str, float]
     """Every cell's job, each checked (its well and run built) before any runs."""
     jobs = []
     for cell in cells:
-        try:
-            cell_scenario(well, spec, cell)
+        try:  # the law as it will run: a tuning outside its stable range fails here
+            scenario = cell_scenario(well, spec, cell)
+            if not scenario.open_loop:
+                scenario.law()
         except ValueError as exc:
             raise ValueError(f"cell {_describe(cell)}: {exc}") from None
         jobs.append({"spec": spec, "cell": cell})

@@ -50,8 +50,8 @@ def _coerce(value: Any, annotation: Any, name: str) -> Any:
         (item,) = typing.get_args(annotation)
         if not isinstance(value, list):
             raise SettingsError(f"{name}: expected a list, got {value!r}")
-        if dataclasses.is_dataclass(item):
-            return [_coerce(v, item, name) for v in value]
+        if dataclasses.is_dataclass(item):  # [[name]] tables, counted from 1 as written
+            return [_coerce(v, item, f"{name}[{i + 1}]") for i, v in enumerate(value)]
         return [_coerce(v, item, f"{name}[{i}]") for i, v in enumerate(value)]
     if origin in (typing.Union, __import__("types").UnionType):
         args = [a for a in typing.get_args(annotation) if a is not type(None)]
@@ -100,7 +100,12 @@ def from_mapping(cls: type[S], data: dict[str, Any], prefix: str = "") -> S:
     try:
         return cls(**kwargs)
     except SettingsError as exc:
-        raise SettingsError(f"{prefix}: {exc}" if prefix else str(exc)) from None
+        text, section = str(exc), getattr(cls, "SECTION", "")
+        if prefix and section and text.startswith(f"{section}.") and prefix != section:
+            raise SettingsError(prefix + text[len(section) :]) from None  # formation[2].at_s
+        if prefix and (text.startswith(f"{prefix}.") or text.startswith(f"{prefix}:")):
+            raise SettingsError(text) from None
+        raise SettingsError(f"{prefix}: {text}" if prefix else text) from None
     except TypeError as exc:
         raise SettingsError(f"{prefix or cls.__name__}: {exc}") from None
 

@@ -22,7 +22,6 @@ from controller.laws.base import LAWS, KernelLaw, law_class, register
 from controller.laws.product import (
     P_KI,
     P_KP,
-    S_ID_BEST,
     P_LAMBDA_T,
     ProductLaw,
     ProductTuning,
@@ -312,10 +311,8 @@ def test_stuck_again_after_sliding_starts_from_the_preload_on_the_new_friction()
     law, x = _stuck_law()
     _run(law, x, 0.5)  # friction scale 0.9
     _run(law, x._replace(z=SETPOINT, zdot=5.0), 1.0)  # not steady: no estimate update
-    best = int(law.state[S_ID_BEST])
-    identified = law.state[best] + law.state[best + 1]  # what the sliding bit's balance said
     again = law.step(x)
-    psi = 0.9 * max(0.9, identified) * _terms(WELL)["level"]
+    psi = 0.9 * 0.9 * _terms(WELL)["level"]
     assert again.target == pytest.approx(_command_for(WELL, psi, _upgoing(WELL, x)), rel=1e-9)
 
 

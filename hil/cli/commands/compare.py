@@ -30,9 +30,16 @@ def arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--cases",
         nargs="+",
-        default=["nominal", "inertia"],
+        default=list(CASE_NAMES),
         metavar="CASE",
-        help=f"any of {', '.join(CASE_NAMES)} (default: nominal inertia)",
+        help=f"any of {', '.join(CASE_NAMES)} (default: all)",
+    )
+    p.add_argument(
+        "--wired-pipe",
+        nargs="*",
+        default=["product"],
+        metavar="LAW",
+        help="laws that also run on a wired-pipe MWD, in rows of their own (default: product)",
     )
     p.add_argument("--engine", choices=ENGINES, default="compiled", help="see simulate --engine")
     p.add_argument("--workers", type=int, default=0, help="processes (default: one per core)")
@@ -60,11 +67,15 @@ def run(args: argparse.Namespace, well: Well) -> None:
         workers=args.workers or None,
         progress=print_progress,
         engine=args.engine,
+        wired_pipe=listed(args.wired_pipe),
     )
     header = (
         f"Well: {args.well or 'the paper table'}; engine {args.engine}; engagement at "
-        f"{ENGAGEMENT_SPEED:g} rad/s, {DURATION_S:g} s runs, metrics over the last half. "
-        "Reproduce: `stickslip compare` with the same flags."
+        f"{ENGAGEMENT_SPEED:g} rad/s, {DURATION_S:g} s runs (wob_step 90 s), metrics over "
+        "the last half.  Every law is told its own estimate of the well (each case says "
+        "which: the nominal well unless the rig would know better) and reads the surface "
+        "signals; the wired-pipe rows read a 200 Hz MWD link.  Reproduce: `stickslip "
+        "compare` with the same flags."
     )
     write_json(write_report(rows, traces, args.out, header), None)
 
@@ -75,5 +86,6 @@ COMMAND = Command(
     arguments,
     run,
     description="Every controller at every requested bit speed and case, from engagement "
-    "at 10 rad/s for 60 s, metrics over the last 30 s: compare.json, compare.md, plots.",
+    "at 10 rad/s for 60 s, metrics over the last 30 s, each law on its own estimate of the "
+    "well and the surface signals: compare.json, compare.md, plots.",
 )
