@@ -188,7 +188,11 @@ class LawRun:
         self.derivative = DERIVATIVE_MODES[options.derivative]
         self.lag_steps = max(2, round(self.law.context.delay / step))
         if self.lag_steps + 2 > stepper.grid.steps_per_round_trip:
-            raise ValueError("the law's tau must stay below twice the string's delay")
+            raise ValueError(
+                f"law.well: the law's delay estimate {self.law.context.delay:.4g} s is twice "
+                f"the string's {stepper.well.constants().tau:.4g} s or more: an estimate this "
+                "far from the plant is refused"
+            )
         rate = scenario.rate_hz
         self.every = 1 if options.every_step else max(1, round(1.0 / (rate * step)))
         self.drive = scenario.plant.top_drive.params()

@@ -40,7 +40,7 @@ from hil.scenarios.expectation import Expectation
 from hil.scenarios.library import builtin_folder, builtin_scenarios
 from plant_emulator.config import PlantConfig
 from plant_emulator.formation import check_schedule
-from rigkit.settings import SettingsError, from_mapping
+from rigkit.settings import SettingsError, from_mapping, require
 from rigkit.well import Well, WellError, default_well, load_well
 
 PLANT_SECTIONS = (
@@ -131,7 +131,9 @@ class Scenario:
     def described_wells(self) -> dict[str, dict[str, Any]]:
         """What the summary says of the wells: the plant's and the one the law was told."""
         law = self.controller.law
-        plant_path = self.plant.scenario.well or "the paper's table"
+        plant_path = self.plant.scenario.well or (
+            "the paper's table" if self.well == default_well() else "a well given in memory"
+        )
         if law.well:
             law_path = law.well
         elif self.law_well == self.well:
@@ -254,7 +256,25 @@ def scenario_from_mapping(
     )
     if not open_loop:
         scenario.law()  # a tuning the well cannot take is refused now, naming its bound
+        check_estimate(controller.law.tau, plant_well)
     return scenario
+
+
+ESTIMATE_FACTOR = 2.0
+
+
+def check_estimate(law_tau: float, plant_well: Well) -> None:
+    """The law's delay estimate within a factor 2 of the string it runs on: farther off no
+    delay compensation holds (the compiled engine's history ends at one round trip), and
+    the run would say nothing of the law."""
+    plant_tau = plant_well.constants().tau
+    ratio = law_tau / plant_tau
+    require(
+        1.0 / ESTIMATE_FACTOR < ratio < ESTIMATE_FACTOR,
+        f"law.well: the law's delay estimate {law_tau:.4g} s is {ratio:.2f} times the "
+        f"plant's {plant_tau:.4g} s; an estimate must lie within a factor "
+        f"{ESTIMATE_FACTOR:g} of the string it runs on",
+    )
 
 
 def _well_file(path: Any, key: str) -> Well:

@@ -92,7 +92,11 @@ def scenario_from_flags(
         law_well=law_well,
         rate_hz=args.rate_hz or DEFAULT_RATE_HZ,
         tables={
-            "scenario": {"disturbance": args.disturbance, "seed": getattr(args, "seed", 0)},
+            "scenario": {
+                "disturbance": args.disturbance,
+                "seed": getattr(args, "seed", 0),
+                **({"well": str(args.well)} if getattr(args, "well", None) else {}),
+            },
             "loop": {"max_step_s": getattr(args, "max_step", 1e-3)},
             **({"law": {"well": str(args.law_well)}} if getattr(args, "law_well", None) else {}),
         },
