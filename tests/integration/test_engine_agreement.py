@@ -18,11 +18,17 @@ SCALE_FLOOR = 1.0  # rad/s: a stuck bit's RMS is no scale
 SETPOINTS = {"paper": 20.0}
 
 
-def _cases() -> list[tuple[str, str, float]]:
+FAST = {"product", "softspeed"}  # in the fast tier; every other law in the full one
+
+
+def _cases() -> list:
     cases = []
     for name, law in sorted(LAWS.items()):
         modes = ("mwd", "surface", "fused") if law.reads_bit_speed else ("mwd",)
-        cases += [(name, mode, SETPOINTS.get(name, 10.0)) for mode in modes]
+        marks = () if name in FAST else (pytest.mark.slow,)
+        cases += [
+            pytest.param(name, mode, SETPOINTS.get(name, 10.0), marks=marks) for mode in modes
+        ]
     cases += [("product", mode, 5.0) for mode in ("mwd", "surface", "fused")]
     return cases
 

@@ -23,6 +23,9 @@ from controller.laws.product import (
     P_KI,
     P_KP,
     P_LAMBDA_T,
+    S_ID,
+    S_ID_BEST,
+    S_KP,
     ProductLaw,
     ProductTuning,
     bit_pole,
@@ -607,3 +610,92 @@ def test_the_default_tuning_follows_the_well(length_m):
     assert _law(well=well, bandwidth=0.1).params[P_KP] == pytest.approx(
         proportional_gain(context, 0.1)
     )
+
+
+# --- the friction identifier, a change of formation, the drive's budget ------------------
+
+STEEP = WELL.with_changes(mu_static=0.9, mu_coulomb=0.36, stribeck_decay=0.9 * 0.3 / 0.9)
+
+
+def _sliding_on(plant: Well, t: float, dt: float = DT) -> LawInputs:
+    """A bit sliding at z(t) = 7 + 5 sin(t / 2) on ``plant``'s friction, as the top sees it:
+    the up-going wave phi' = (zeta z - I_B z' - T(z)) / (2 zeta), the top at z."""
+    zeta = _terms(plant)["zeta"]
+    z, zdot = 7.0 + 5.0 * math.sin(0.5 * t), 2.5 * math.cos(0.5 * t)
+    up = (zeta * z - plant.bha_inertia_kg_m2 * zdot - _torque(plant, z)) / (2.0 * zeta)
+    return LawInputs(z, zdot, z, zeta * (z - 2.0 * up), dt)
+
+
+def _slide(law: ProductLaw, plant: Well, seconds: float, start: float = 0.0) -> None:
+    law.start(_rigid_speed(WELL, SETPOINT), _sliding_on(plant, start))
+    for k in range(round(seconds / DT)):
+        law.step(_sliding_on(plant, start + k * DT))
+
+
+def _scheduled_gain(plant: Well) -> float:
+    """K_p of the tuning rule on ``plant``'s own Stribeck slope at the request."""
+    context = LawContext(SETPOINT, STICK, 0.0, 120.0, plant)
+    return proportional_gain(context, 0.6 / (2.0 * _terms(WELL)["tau"]))
+
+
+def test_on_the_told_friction_the_identifier_keeps_the_nominal_gain():
+    law = _law()
+    _slide(law, WELL, 20.0)
+    assert law.state[S_KP] == pytest.approx(law.params[P_KP], rel=1e-3)
+    assert int(law.state[S_ID_BEST]) == S_ID + 2 * 6  # the nominal decay explains it
+
+
+def test_a_steeper_friction_is_identified_and_the_gain_scheduled_on_its_slope():
+    law = _law()
+    _slide(law, STEEP, 30.0)
+    expected = _scheduled_gain(STEEP)
+    assert abs(law.params[P_KP] / expected - 1.0) > 0.5  # the nominal slope is far off
+    assert law.state[S_KP] == pytest.approx(expected, rel=0.05)
+    assert int(law.state[S_ID_BEST]) == S_ID  # the decay x0.33, the steep one's 0.3 s/rad
+
+
+def test_the_identifier_reads_a_sliding_bit_only():
+    law = _law()
+    law.start(1.0, STUCK)
+    before = law.state.copy()
+    _run(law, STUCK._replace(z=0.3, surface_torque=9000.0), 2.0)  # below its 0.5 rad/s
+    assert law.state[S_ID : S_ID + 24] == pytest.approx(before[S_ID : S_ID + 24], abs=0.0)
+
+
+def _decelerating_on(plant: Well, t: float) -> LawInputs:
+    """The bit slowing from 10 rad/s at 30 rad/s^2 on ``plant``'s friction (t from 0)."""
+    zeta = _terms(plant)["zeta"]
+    z, zdot = 10.0 - 30.0 * t, -30.0
+    up = (zeta * z - plant.bha_inertia_kg_m2 * zdot - _torque(plant, z)) / (2.0 * zeta)
+    return LawInputs(z, zdot, z, zeta * (z - 2.0 * up), DT)
+
+
+def _ramp_after_sliding(seconds: float, rock: Well) -> float:
+    """psi's ramp once the bit sticks, after sliding ``seconds`` on the told friction and
+    coming to a stop on ``rock``'s (the way a change of formation stops it)."""
+    law = _law()
+    _slide(law, WELL, seconds)
+    for k in range(round(0.3 / DT)):
+        law.step(_decelerating_on(rock, k * DT))
+    stuck = [s.target for s in _run(law, STUCK, 0.5)]
+    return (stuck[-1] - stuck[-21]) / (20 * DT) * _terms(WELL)["c"]
+
+
+def test_stuck_after_sliding_into_more_friction_breaks_away_six_times_faster():
+    heavier = WELL.with_changes(weight_on_bit_n=1.4 * WELL.weight_on_bit_n)
+    assert _ramp_after_sliding(4.0, heavier) == pytest.approx(6.0, rel=1e-6)
+    assert _ramp_after_sliding(4.0, WELL) == pytest.approx(1.0, rel=1e-6)  # the same rock
+    assert _ramp_after_sliding(1.5, heavier) == pytest.approx(1.0, rel=1e-6)  # < 8 tau slid
+
+
+def test_a_known_drive_limit_caps_the_string_torque_at_the_top():
+    limit = 0.8 * _terms(WELL)["static"]  # below what the ramp would reach
+    context = LawContext(SETPOINT, STICK, 0.0, 120.0, WELL, drive_torque_limit=limit)
+    law = ProductLaw(ProductTuning(ramp_rate=20.0), context)
+    law.start(1.0, STUCK)
+    targets = [s.target for s in _run(law, STUCK, 3.0)]
+    cap = 0.9 * limit / _terms(WELL)["zeta"] + _upgoing(WELL, STUCK)
+    assert max(targets) == pytest.approx(_command_for(WELL, cap, _upgoing(WELL, STUCK)), rel=1e-9)
+    free = _law(ramp_rate=20.0)
+    free.start(1.0, STUCK)
+    assert max(s.target for s in _run(free, STUCK, 3.0)) > max(targets)
