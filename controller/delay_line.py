@@ -127,19 +127,37 @@ def _fit(t_ns: list[int], z: list[float], t0_ns: int, degree: int) -> tuple[floa
     s2 = sum(x * x for x in s)
     y0 = sum(z)
     y1 = sum(x * y for x, y in zip(s, z, strict=True))
-    scale = 1e9 / span  # d/dt = d/ds * ds/dt
-    if degree >= 2 and len(s) >= 3:
-        s3 = sum(x**3 for x in s)
-        s4 = sum(x**4 for x in s)
-        y2 = sum(x * x * y for x, y in zip(s, z, strict=True))
+    quadratic = degree >= 2 and len(s) >= 3
+    s3 = sum(x**3 for x in s) if quadratic else 0.0
+    s4 = sum(x**4 for x in s) if quadratic else 0.0
+    y2 = sum(x * x * y for x, y in zip(s, z, strict=True)) if quadratic else 0.0
+    c0, c1 = solve_fit(n, s1, s2, s3, s4, y0, y1, y2, quadratic)
+    return c0, c1 * 1e9 / span  # d/dt = d/ds * ds/dt
+
+
+def solve_fit(
+    n: float,
+    s1: float,
+    s2: float,
+    s3: float,
+    s4: float,
+    y0: float,
+    y1: float,
+    y2: float,
+    quadratic: bool,
+) -> tuple[float, float]:
+    """The normal equations of the fit from its sums (s^k and s^k y over the samples):
+    value and slope in s at s = 0; the line when ``quadratic`` is false or the quadratic's
+    determinant vanishes, the mean when the line's does.  Pure arithmetic, so the compiled
+    engine compiles this same function."""
+    if quadratic:
         det = n * (s2 * s4 - s3 * s3) - s1 * (s1 * s4 - s3 * s2) + s2 * (s1 * s3 - s2 * s2)
         if abs(det) > 1e-12 * max(1.0, n) ** 3:
             c0 = y0 * (s2 * s4 - s3 * s3) - s1 * (y1 * s4 - s3 * y2) + s2 * (y1 * s3 - s2 * y2)
             c1 = n * (y1 * s4 - s3 * y2) - y0 * (s1 * s4 - s3 * s2) + s2 * (s1 * y2 - y1 * s2)
-            return c0 / det, c1 / det * scale
+            return c0 / det, c1 / det
     det = n * s2 - s1 * s1
     if abs(det) <= 1e-12 * max(1.0, n) ** 2:
         return y0 / n, 0.0
     c1 = (n * y1 - s1 * y0) / det
-    c0 = (y0 - c1 * s1) / n
-    return c0, c1 * scale
+    return (y0 - c1 * s1) / n, c1

@@ -68,6 +68,16 @@ def delayed_bit_speed(
     return z, zdot
 
 
+@njit(cache=True)
+def _sense(
+    sp: np.ndarray, ss: np.ndarray, rings: np.ndarray, meta: np.ndarray, t: float, row: np.ndarray
+) -> None:
+    """The sensing path's step on one plant output row (its z and surface signals)."""
+    sensing.sense_step(
+        sp, ss, rings, meta, t, row[kernel.O_Z], row[kernel.O_SURF_SPEED], row[kernel.O_SURF_TORQUE]
+    )
+
+
 def run_law_loop(
     update: Any,
     engage: Any,
@@ -116,16 +126,7 @@ def run_law_loop(
     command = carry[0] if carry[1] > 0.0 else initial[kernel.O_OMEGA]
     exact = int(sp[sensing.SP_MODE]) == sensing.EXACT
     if ss[sensing.SS_SEEDED] == 0.0:
-        sensing.sense_step(
-            sp,
-            ss,
-            rings,
-            meta,
-            scal[kernel.S_K] * h,
-            initial[kernel.O_Z],
-            initial[kernel.O_SURF_SPEED],
-            initial[kernel.O_SURF_TORQUE],
-        )
+        _sense(sp, ss, rings, meta, scal[kernel.S_K] * h, initial)
     row = np.empty(kernel.N_OUT)
     for i in range(disturbance.shape[0]):
         if int(scal[kernel.S_K]) % control_every == 0:
@@ -158,16 +159,7 @@ def run_law_loop(
                 drive, drive_state, command, top_drive.upgoing_next(p, hist, scal), p
             )
         kernel.advance(p, hist, scal, omega, disturbance[i], row)
-        sensing.sense_step(
-            sp,
-            ss,
-            rings,
-            meta,
-            scal[kernel.S_K] * h,
-            row[kernel.O_Z],
-            row[kernel.O_SURF_SPEED],
-            row[kernel.O_SURF_TORQUE],
-        )
+        _sense(sp, ss, rings, meta, scal[kernel.S_K] * h, row)
         for j in range(kernel.N_OUT):
             out[i, j] = row[j]
     carry[0] = command

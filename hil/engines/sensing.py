@@ -30,6 +30,7 @@ import numpy as np
 from numba import njit
 
 from controller.core import FUSION_HORIZON_S
+from controller.delay_line import solve_fit
 from controller.laws.settings import LawSettings
 from controller.safety import SafetySettings
 from plant_emulator.config import SurfaceSensorSettings
@@ -218,6 +219,9 @@ def _upper(ts: np.ndarray, start: int, count: int, t: float) -> int:
     return lo
 
 
+_solve_fit = njit(cache=True)(solve_fit)
+
+
 @njit(cache=True)
 def fit(ts: np.ndarray, vs: np.ndarray, lo: int, hi: int, t0: float, degree: int) -> tuple:
     """The least-squares polynomial of ``degree`` (1 or 2) in s = t - t0 on samples
@@ -239,18 +243,8 @@ def fit(ts: np.ndarray, vs: np.ndarray, lo: int, hi: int, t0: float, degree: int
         y0 += y
         y1 += x * y
         y2 += x * x * y
-    scale = 1.0 / span
-    if degree >= 2 and hi - lo >= 3:
-        det = n * (s2 * s4 - s3 * s3) - s1 * (s1 * s4 - s3 * s2) + s2 * (s1 * s3 - s2 * s2)
-        if abs(det) > 1e-12 * max(1.0, n) ** 3:
-            c0 = y0 * (s2 * s4 - s3 * s3) - s1 * (y1 * s4 - s3 * y2) + s2 * (y1 * s3 - s2 * y2)
-            c1 = n * (y1 * s4 - s3 * y2) - y0 * (s1 * s4 - s3 * s2) + s2 * (s1 * y2 - y1 * s2)
-            return c0 / det, c1 / det * scale
-    det = n * s2 - s1 * s1
-    if abs(det) <= 1e-12 * max(1.0, n) ** 2:
-        return y0 / n, 0.0
-    c1 = (n * y1 - s1 * y0) / det
-    return (y0 - c1 * s1) / n, c1 * scale
+    c0, c1 = _solve_fit(n, s1, s2, s3, s4, y0, y1, y2, degree >= 2 and hi - lo >= 3)
+    return c0, c1 / span
 
 
 @njit(cache=True)

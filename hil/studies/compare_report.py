@@ -16,28 +16,18 @@ from typing import Any
 
 from hil.evaluation.signals import Signals
 from hil.studies.compare import ROW_KEYS, TRACE_SETPOINT
-from hil.studies.names import BASELINES
+from hil.studies.names import BASELINES, CASE_NAMES
 
 ON_TARGET = 0.01  # |mean - request| / request for "holds the request"
 FAR_OFF = 0.05  # beyond this the table says how far off the mean is
 SSI_FLOOR = 0.005
 SETTLE_RATIO = 1.0
 PEAK_RATIO = 1.05
-# where the product must be stick-free at 5 and 10 rad/s whatever the baselines do
-STICK_FREE_CASES = (
-    "wob0.7",
-    "wob1.3",
-    "len0.9",
-    "len1.1",
-    "len2",
-    "len4",
-    "tauhat0.9",
-    "tauhat1.1",
-    "estimate_off",
-    "fric_flat",
-    "dist_big",
-    "noise",
-)
+# where the product must be stick-free at 5 and 10 rad/s whatever the baselines do: every
+# case but the nominal one (held to the full figures), the steepest friction, the step of
+# WOB, the paper's disturbance, the heavy top drive and the torque-limited drive
+NOT_STICK_FREE_CASES = ("nominal", "fric_steep", "wob_step", "dist_paper", "inertia", "tlim")
+STICK_FREE_CASES = tuple(name for name in CASE_NAMES if name not in NOT_STICK_FREE_CASES)
 
 
 def verdict_cell(row: dict[str, Any]) -> str:
