@@ -50,6 +50,7 @@ TRACE_PATHS = (
     "controller/latency_ms",
     "controller/lateness_ms",
     "controller/compute_ms",
+    "controller/request",
 )
 SAMPLE_LATENCY_PATH = "controller/sample_latency_ms"
 STATUS_PATHS = (
@@ -301,6 +302,7 @@ class ControllerRuntime:
                 self.last_latency_ms,
                 lateness_ms,
                 compute * 1e3,
+                self.core.setpoint_target,
             ),
         )
         self.monitor.observe(result.z_delayed, self.core.state, self.core.setpoint)

@@ -18,6 +18,7 @@ ENTITIES: dict[str, tuple[str, str]] = {
     "plant/command": ("top-drive command the plant applies", "rad/s"),
     "controller/command": ("top-drive command the controller publishes", "rad/s"),
     "controller/u": ("law output u(t) of (26)", "rad/s"),
+    "controller/request": ("the driller's requested bit speed in force", "rad/s"),
     "controller/z_delayed": ("z(t - tau) the law used", "rad/s"),
     "controller/zdot_delayed": ("z'(t - tau) the law used", "rad/s^2"),
     "controller/source": (
@@ -47,7 +48,13 @@ ENTITIES: dict[str, tuple[str, str]] = {
 BLUEPRINT: tuple[tuple[str, tuple[str, ...]], ...] = (
     (
         "Bit speed and top drive [rad/s]",
-        ("plant/bit_speed", "plant/top_drive_speed", "controller/command", "controller/z_delayed"),
+        (
+            "plant/bit_speed",
+            "controller/request",
+            "plant/top_drive_speed",
+            "controller/command",
+            "controller/z_delayed",
+        ),
     ),
     ("Torque on bit and surface torque [N m]", ("plant/torque_on_bit", "plant/surface_torque")),
     ("Axial y [m]", ("plant/axial_y",)),

@@ -51,8 +51,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Exit status: 0 done, 1 a check that failed (``verify`` on a non-certificate), 2 bad
-    input, 130 interrupted (Ctrl-C; no traceback).  A closed pipe (``| head``) ends quietly."""
+    """Exit status: 0 done, 1 a check that failed (``verify`` on a certificate whose
+    conditions do not hold), 2 bad input (a file that is not a certificate among it), 130
+    interrupted (Ctrl-C; no traceback).  A closed pipe (``| head``) ends quietly."""
     # a command's start allocates some million long-lived objects (numba's, above all):
     # collected at Python's default rate they cost a quarter of a second of traversals
     gc.set_threshold(100_000, 50, 100)

@@ -76,7 +76,13 @@ def add_units(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def add_law(parser: argparse.ArgumentParser, default: str, engine: str) -> None:
+def add_law(
+    parser: argparse.ArgumentParser,
+    default: str,
+    engine: str,
+    setpoint_default: str = "--omega0",
+    field_units: bool = True,
+) -> None:
     names = controller_names()
     parser.add_argument(
         "--controller",
@@ -88,7 +94,8 @@ def add_law(parser: argparse.ArgumentParser, default: str, engine: str) -> None:
         "--setpoint",
         type=finite_float,
         default=None,
-        help="requested bit speed [rad/s; rpm with --units field] (default: --omega0)",
+        help=f"requested bit speed [{'rad/s; rpm with --units field' if field_units else 'rad/s'}]"
+        f" (default: {setpoint_default})",
     )
     parser.add_argument("--k0", type=finite_float, default=None, help="gain K0 of (26)")
     parser.add_argument("--k1", type=finite_float, default=None, help="gain K1 of (26)")

@@ -15,7 +15,7 @@ import numpy as np
 
 from controller.config import ControllerConfig
 from controller.runtime import ControllerRuntime
-from hil.evaluation.metrics import run_metrics, sensing_summary
+from hil.evaluation.metrics import request_in_force, run_metrics, sensing_summary
 from hil.evaluation.segments import segments
 from hil.scenarios.scenario import Scenario
 from plant_emulator.config import PlantConfig
@@ -33,7 +33,8 @@ class VirtualRun:
     controller: ControllerRuntime
     plant: PlantEmulator
     events: list[tuple[float, str]]  # (t [s], text): what the controller said, in order
-    ticks: np.ndarray  # per tick: t [s], command, z_delayed, zdot_delayed, source, z's t [s]
+    # per tick: t [s], command, z_delayed, zdot_delayed, source, z's t [s], the request
+    ticks: np.ndarray
     statuses: list[dict[str, Any]]  # the driller's status, every status period
 
 
@@ -125,22 +126,26 @@ def run_in_process(
                 result.zdot_delayed,
                 float(result.source),
                 result.z_t_ns * 1e-9,
+                runtime.core.setpoint_target,
             )
         )
         plant.poll_commands(seq)
         seq += 1
     records = plant.records()
+    ticks_array = np.array(ticks, dtype=float).reshape(-1, 7)
+    requested = request_in_force(
+        records["t"], ticks_array[:, 0], ticks_array[:, 6], ctl_cfg.law.setpoint
+    )
     summary = run_metrics(
         records["t"],
         records["bit_speed"],
         records["axial_y"],
         records["surface_torque"],
-        ctl_cfg.law.setpoint,
+        requested,
     )
     controller_stats, plant_stats = runtime.stats(), plant.stats()
     summary.update(sensing_summary(controller_stats, plant_stats))
     summary.update(controller=controller_stats, plant=plant_stats)
-    ticks_array = np.array(ticks)
     if ctl_cfg.operator.script or plant_cfg.formation:
         summary["segments"] = segments(
             records["t"],

@@ -7,12 +7,14 @@
 * ``axial_p2p``: peak-to-peak of the axial variable y = Y - ROP t of (9), in metres;
 * ``stick_slip``: the bit stuck for at least ``STICK_SLIP_MIN_FRACTION`` of the window.
 
-Against the request z_ref (:func:`tracking`), over the whole run from engagement:
+Against the request z_ref in force (:func:`tracking`; one value, or one a sample when the
+driller changed it during the run), over the whole run from engagement:
 
-* ``bit_speed_error``: (mean z - z_ref) / z_ref over the window, signed (a fraction);
+* ``bit_speed_error``: mean z / mean z_ref - 1 over the window, signed (a fraction; the
+  request's mean is its time-weighted value, the samples being evenly spaced);
 * ``peak_surface_torque``: max |S| [N m], the torque the top drive and the pipe carry;
-* ``settle_s``: the instant after which z stays within ``SETTLE_BAND`` (5 %) of z_ref to
-  the end (0 if it always was; None if the last sample is outside);
+* ``settle_s``: the instant after which z stays within ``SETTLE_BAND`` (5 %) of the
+  z_ref in force to the end (0 if it always was; None if the last sample is outside);
 * ``stuck_s``: the time the bit spends stuck (|z| <= ``STICK_SPEED_RAD_S``).
 """
 
@@ -86,14 +88,16 @@ def tracking(
     t: np.ndarray,
     bit_speed: np.ndarray,
     surface_torque: np.ndarray,
-    requested: float,
+    requested: float | np.ndarray,
     window_s: float | None = None,
 ) -> dict[str, float | None]:
-    """How the run met the request ``requested`` (> 0); see the module docstring."""
-    if not (math.isfinite(requested) and requested > 0.0):
+    """How the run met the request ``requested`` (> 0: one value, or the value in force at
+    each sample); see the module docstring."""
+    request = np.broadcast_to(np.asarray(requested, dtype=float), bit_speed.shape)
+    if not (np.all(np.isfinite(request)) and np.all(request > 0.0)):
         raise ValueError(f"requested bit speed must be > 0, got {requested!r}")
     keep = in_window(t, trailing_window(t, window_s))
-    outside = np.flatnonzero(np.abs(bit_speed - requested) > SETTLE_BAND * requested)
+    outside = np.flatnonzero(np.abs(bit_speed - request) > SETTLE_BAND * request)
     if outside.size == 0:
         settle: float | None = 0.0
     elif outside[-1] == t.size - 1:
@@ -102,11 +106,22 @@ def tracking(
         settle = float(t[outside[-1] + 1] - t[0])
     dt = np.diff(t, prepend=t[0])
     return {
-        "bit_speed_error": float(np.mean(bit_speed[keep]) / requested - 1.0),
+        "bit_speed_error": float(np.mean(bit_speed[keep]) / np.mean(request[keep]) - 1.0),
         "peak_surface_torque": float(np.max(np.abs(surface_torque))),
         "settle_s": settle,
         "stuck_s": float(np.sum(dt[np.abs(bit_speed) <= STICK_SPEED_RAD_S])),
     }
+
+
+def request_in_force(
+    t: np.ndarray, request_t: np.ndarray, request: np.ndarray, initial: float
+) -> np.ndarray:
+    """The request at each instant of ``t``: the last one set at or before it in the
+    controller's (request_t, request), ``initial`` before the first."""
+    if request_t.size == 0:
+        return np.full(t.shape, float(initial))
+    index = np.searchsorted(request_t, t, side="right") - 1
+    return np.where(index >= 0, request[np.clip(index, 0, None)], float(initial))
 
 
 def run_metrics(
@@ -114,12 +129,13 @@ def run_metrics(
     bit_speed: np.ndarray,
     axial_y: np.ndarray,
     surface_torque: np.ndarray,
-    requested: float | None,
+    requested: float | np.ndarray | None,
     window_s: float | None = None,
 ) -> dict[str, Any]:
-    """:func:`summarize`, and :func:`tracking` when a positive bit speed was requested."""
+    """:func:`summarize`, and :func:`tracking` when a positive bit speed was requested
+    (one value, or the value in force at each sample)."""
     metrics: dict[str, Any] = dict(summarize(t, bit_speed, axial_y, window_s))
-    if requested is not None and requested > 0.0:
+    if requested is not None and np.all(np.asarray(requested) > 0.0):
         metrics.update(tracking(t, bit_speed, surface_torque, requested, window_s))
     return metrics
 

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from controller.operator import OperatorAction
-from hil.evaluation.metrics import METRIC_KEYS, run_metrics, sensing_summary
+from hil.evaluation.metrics import METRIC_KEYS, request_in_force, run_metrics, sensing_summary
 from hil.scenarios.scenario import Scenario
 from rigkit.well import default_well, load_well, well_toml
 
@@ -495,19 +495,27 @@ def summarize_run(
     formation_s: list[float] | None = None,
 ) -> dict[str, Any]:
     """Metrics from the plant's true signals (.npz), or from its trace when it kept none;
-    with the ``requested`` bit speed, how the run met it (:func:`tracking`); with an
+    with the ``requested`` bit speed, how the run met the request in force (the driller's
+    changes as the controller traced them; :func:`tracking`); with an
     operator ``script`` or changes of formation at ``formation_s``, its ``segments`` (the
     commands read from the controller's trace)."""
     if (out / "plant_trace.npz").exists():
+        from hil.review.rrd import read_rrd
+
         data = np.load(out / "plant_trace.npz")
+        trace = out / "controller.rrd"
+        traced = read_rrd(trace).series if trace.exists() else {}
+        in_force: float | np.ndarray | None = requested
+        if requested is not None and "controller/request" in traced:
+            request_t, request = traced["controller/request"]
+            in_force = request_in_force(data["t"], request_t * 1e-9, request, requested)
         summary = run_metrics(
-            data["t"], data["bit_speed"], data["axial_y"], data["surface_torque"], requested
+            data["t"], data["bit_speed"], data["axial_y"], data["surface_torque"], in_force
         )
         if (script or formation_s) and requested is not None:
             from hil.evaluation.segments import segments
-            from hil.review.rrd import read_rrd
 
-            command_t, command = read_rrd(out / "controller.rrd").series["controller/command"]
+            command_t, command = traced["controller/command"]
             summary["segments"] = segments(
                 data["t"],
                 data["bit_speed"],

@@ -2,7 +2,9 @@
 
 Everything comes from the Rerun recordings alone (no other file of the run is read), so
 the review works on traces copied off a rig: the drilling metrics from
-``plant/bit_speed`` and ``plant/axial_y`` (the keys of ``summary.json``), the events from
+``plant/bit_speed`` and ``plant/axial_y``, and against the request in force
+(``controller/request``) with ``plant/surface_torque`` (the keys of ``summary.json``,
+computed as the summary computes them), the events from
 the text logs, and timing and latency statistics from the controller's series.  The PNG
 dashboard is for people without the viewer.
 """
@@ -15,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from controller.runtime import SAMPLE_LATENCY_PATH
-from hil.evaluation.metrics import STICK_SPEED_RAD_S, summarize
+from hil.evaluation.metrics import STICK_SPEED_RAD_S, request_in_force, summarize, tracking
 from hil.review.rrd import RrdContents, read_rrd
 from hil.units import SI, Units
 from rigkit.events import EventKind
@@ -59,6 +61,12 @@ def review(*targets: Path) -> tuple[dict[str, Any], RrdContents]:
         t_ns, z = series["plant/bit_speed"]
         _, y = series["plant/axial_y"]
         report.update(summarize(t_ns * 1e-9, z, y))
+        if "controller/request" in series and "plant/surface_torque" in series:
+            request_t, request = series["controller/request"]
+            if request.size and np.all(request > 0.0):
+                in_force = request_in_force(t_ns * 1e-9, request_t * 1e-9, request, request[0])
+                torque = series["plant/surface_torque"][1]
+                report.update(tracking(t_ns * 1e-9, z, torque, in_force))
     if "controller/command" in series:
         report["ticks"] = int(series["controller/command"][0].size)
         sources = series["controller/source"][1].astype(int)
@@ -93,8 +101,9 @@ def plot_dashboard(
     units: Units = SI,
     setpoint: float | None = None,
 ) -> None:
-    """Speeds (with the requested bit speed), torques, axial y and timing of a run from its
-    traces; stick phases shaded, events marked, speeds and torques in ``units``."""
+    """Speeds (with the request in force as the controller traced it, else ``setpoint``),
+    torques, axial y and timing of a run from its traces; stick phases shaded, events
+    marked, speeds and torques in ``units``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -126,7 +135,11 @@ def plot_dashboard(
         for key in keys:
             t, v = s[key]
             ax.plot(t * 1e-9, v * factor, lw=0.8, label=key.rsplit("/", 1)[-1])
-        if row == 0 and setpoint is not None:
+        if row == 0 and "controller/request" in s:
+            t, v = s["controller/request"]
+            ax.step(t * 1e-9, v * k_speed, where="post", color="tab:orange", ls="--", lw=1.0,
+                    label="requested")  # fmt: skip
+        elif row == 0 and setpoint is not None:
             ax.axhline(setpoint * k_speed, color="tab:orange", ls="--", lw=1.0, label="requested")
         if bit is not None:
             shade_stuck(ax, bit[0] * 1e-9, bit[1] <= STICK_SPEED_RAD_S, label=row == 0)
@@ -173,6 +186,16 @@ def format_text(report: dict[str, Any], units: Units = SI) -> str:
             f"{100 * report['stick_fraction']:.1f} % of the window), SSI "
             f"{'n/a (bit stalled)' if ssi is None else f'{ssi:.4f}'}",
             f"{'axial':>12}: peak-to-peak {report['axial_p2p']:.4g} m",
+        ]
+    if "bit_speed_error" in report:
+        settle = report["settle_s"]
+        torque = units.show("torque", report["peak_surface_torque"])
+        lines += [
+            f"{'request':>12}: mean off the request in force by "
+            f"{100 * report['bit_speed_error']:+.2f} %, settled "
+            f"{'never' if settle is None else f'after {settle:.2f} s'}, stuck "
+            f"{report['stuck_s']:.2f} s",
+            f"{'torque':>12}: peak surface {torque:.4g} {units.label('torque')}",
         ]
     if "ticks" in report:
         lines.append(f"{'ticks':>12}: {report['ticks']}")

@@ -189,6 +189,8 @@ def test_review_agrees_with_the_runs_summary_figure_for_figure(shared_run, mode)
     else:
         summary, tmp_path = shared_run("demo", "zenoh", "realtime", REALTIME_S)
     report, _ = review(tmp_path)
+    for key in (*METRIC_KEYS, *TRACKING_KEYS):
+        assert report[key] == pytest.approx(summary[key], rel=1e-9, abs=1e-12), key
     assert report["ticks"] == summary["controller"]["ticks"]
     assert report["sources"] == summary["controller"]["sources"]
     for key in ("compute_ms", "lateness_ms"):

@@ -193,3 +193,12 @@ def test_any_operator_input_keeps_the_command_within_its_limits(script):
     assert np.all(np.isfinite(command))
     assert np.all((command >= safety.min_speed) & (command <= safety.max_speed))
     assert np.max(np.abs(np.diff(command))) <= safety.max_acceleration * 0.01 + 1e-9
+
+
+def test_the_summary_follows_the_drillers_request():
+    # engaged at 10, asked for 8, then for 6 at 5 s: the last half (15-30 s) is held at 6
+    run = _run([{"at_s": 5.0, "setpoint": 6.0}], duration=30.0)
+    t, z = run.records["t"], run.records["bit_speed"]
+    assert np.mean(z[t >= 15.0]) == pytest.approx(6.0, rel=0.01)
+    assert run.summary["bit_speed_error"] == pytest.approx(0.0, abs=0.01)  # not 6/8 - 1
+    assert run.summary["settle_s"] is not None and run.summary["settle_s"] < 15.0

@@ -33,3 +33,20 @@ def test_every_flag_has_help_and_its_default_in_the_help():
                 hidden.append(f"{flag} (default {default!r})")
     assert not missing, missing
     assert not hidden, hidden
+
+
+def test_the_help_names_only_flags_its_command_has_and_prints_no_escapes():
+    import re
+
+    wrong = []
+    for path, parser in _parsers(build_parser()):
+        text = parser.format_help()
+        if not path:
+            continue  # the tool's description speaks of its commands' flags
+        if "%%" in text:
+            wrong.append(f"{' '.join(path)}: '%%' in its help")
+        own = {flag for action in parser._actions for flag in action.option_strings}
+        for named in set(re.findall(r"(?<![\w-])--[a-z][a-z0-9-]*", text)):
+            if named not in own and named.rstrip("-") not in own:
+                wrong.append(f"{' '.join(path)}: names {named}, which it lacks")
+    assert not wrong, wrong

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hil.evaluation.metrics import SETTLE_BAND, summarize, tracking
+from hil.evaluation.metrics import SETTLE_BAND, request_in_force, summarize, tracking
 
 
 def test_tracking_metrics_of_a_known_signal():
@@ -173,3 +173,31 @@ def test_tracking_counts_stuck_time_by_sample_spacing_and_settling_from_the_star
     assert m["bit_speed_error"] == pytest.approx(0.0)
     assert tracking(t, np.full(5, 5.2), np.zeros(5), 5.0)["settle_s"] == 0.0  # within 5 %
     assert tracking(t, np.full(5, 5.3), np.zeros(5), 5.0)["settle_s"] is None
+
+
+def test_a_run_that_follows_the_drillers_change_is_on_its_request():
+    # 10 rad/s, then the driller asks 6 at 40 s and the bit follows 2 s later
+    t = np.arange(0.0, 100.0, 0.01)
+    z = np.where(t < 42.0, 10.0, 6.0)
+    request = request_in_force(t, np.array([0.0, 40.0]), np.array([10.0, 6.0]), 10.0)
+    m = tracking(t, z, np.zeros_like(t), request)
+    assert m["bit_speed_error"] == pytest.approx(0.0, abs=1e-12)  # the window is 50-100 s
+    assert m["settle_s"] == pytest.approx(42.0, abs=0.011)  # outside 6 +- 5 % until 42 s
+    # judged against the first request, the same run is 40 % slow and never settled
+    assert tracking(t, z, np.zeros_like(t), 10.0)["bit_speed_error"] == pytest.approx(-0.4)
+
+
+def test_the_error_is_against_the_time_weighted_request_of_the_window():
+    t = np.arange(0.0, 100.0, 0.01)
+    request = np.where(t < 75.0, 4.0, 8.0)  # the window (50-100 s): half at 4, half at 8
+    m = tracking(t, np.full_like(t, 6.0), np.zeros_like(t), request)
+    assert m["bit_speed_error"] == pytest.approx(0.0, abs=1e-3)
+    with pytest.raises(ValueError, match="requested"):
+        tracking(t, t, t, np.where(t < 50.0, 4.0, 0.0))
+
+
+def test_the_request_in_force_holds_each_value_until_the_next():
+    t = np.array([0.0, 0.5, 1.0, 1.5, 2.0, 3.0])
+    held = request_in_force(t, np.array([1.0, 2.0]), np.array([7.0, 9.0]), 5.0)
+    assert held.tolist() == [5.0, 5.0, 7.0, 7.0, 9.0, 9.0]
+    assert request_in_force(t, np.zeros(0), np.zeros(0), 5.0).tolist() == [5.0] * 6

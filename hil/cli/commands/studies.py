@@ -138,8 +138,8 @@ MONTECARLO = Command(
     montecarlo_arguments,
     run_montecarlo,
     description="Samples draw each uncertain well parameter uniformly within +-its bound "
-    "(default: mu_static, mu_coulomb and weight_on_bit_n +-20 %%); each runs like a map "
-    "cell.  montecarlo.json: the probability with a 95 %% Wilson interval, and every sample.",
+    "(default: mu_static, mu_coulomb and weight_on_bit_n +-20 %); each runs like a map "
+    "cell.  montecarlo.json: the probability with a 95 % Wilson interval, and every sample.",
 )
 
 

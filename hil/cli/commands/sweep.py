@@ -22,7 +22,13 @@ def arguments(p: argparse.ArgumentParser) -> None:
         "--omega0-to", type=finite_float, required=True, help="last engagement speed [rad/s]"
     )
     p.add_argument("--count", type=int, default=12, help="number of engagement speeds")
-    add_law(p, default="paper", engine="compiled")
+    add_law(
+        p,
+        default="paper",
+        engine="compiled",
+        setpoint_default="each run's omega0",
+        field_units=False,
+    )
     p.add_argument("--duration", type=finite_float, default=60.0, help="simulated seconds")
     p.add_argument(
         "--disturbance", type=finite_float, default=0.0, help="bound W on |omega| [rad/s^2]"
