@@ -56,13 +56,14 @@ class StudyStore:
             except (OSError, ValueError) as exc:
                 raise StudyError(f"{manifest}: not a study manifest ({exc})") from None
             mine = json.loads(json.dumps(self.identity))
-            for key in ("kind", "version", "spec"):
-                if found.get(key) != mine[key]:
-                    raise StudyError(
-                        f"{self.folder} holds another study (its {key} differs: "
-                        f"{_short(found.get(key))} here, {_short(mine[key])} asked); "
-                        "nothing was overwritten: choose another --out"
-                    )
+            differs = first_difference(found, mine, ("kind", "version", "spec"))
+            if differs is not None:
+                key, here, asked = differs
+                raise StudyError(
+                    f"{self.folder} holds another study (its {key} differs: "
+                    f"{_short(here)} here, {_short(asked)} asked); "
+                    "nothing was overwritten: choose another --out"
+                )
             return dict(self._finished())
         if self.folder.exists() and any(self.folder.iterdir()):
             raise StudyError(
@@ -90,6 +91,35 @@ class StudyStore:
                 out.write(json.dumps({"index": index, **row}, allow_nan=False) + "\n")
             out.flush()
             os.fsync(out.fileno())
+
+
+_ABSENT = "(absent)"
+
+
+def first_difference(
+    here: Any, asked: Any, keys: Sequence[str] | None = None, path: str = ""
+) -> tuple[str, Any, Any] | None:
+    """The first field (its dotted path, ``axes.wob``; a list's item as ``[i]``) whose
+    value differs between two JSON values, with both values; None if they are equal.
+    ``keys`` orders a mapping's fields (its own order else, then the other's extra)."""
+    if isinstance(here, dict) and isinstance(asked, dict):
+        order = list(keys) if keys is not None else list(here)
+        order += [k for k in asked if k not in order]
+        for key in order:
+            inner = f"{path}.{key}" if path else key
+            if key not in here or key not in asked:
+                return inner, here.get(key, _ABSENT), asked.get(key, _ABSENT)
+            found = first_difference(here[key], asked[key], path=inner)
+            if found is not None:
+                return found
+        return None
+    if isinstance(here, list) and isinstance(asked, list) and len(here) == len(asked):
+        for i, (a, b) in enumerate(zip(here, asked, strict=True)):
+            found = first_difference(a, b, path=f"{path}[{i}]")
+            if found is not None:
+                return found
+        return None
+    return None if here == asked else (path, here, asked)
 
 
 def _short(value: Any) -> str:

@@ -12,7 +12,7 @@ from hil.cli import main
 from hil.studies import study as study_module
 from hil.studies.montecarlo import MonteCarloSpec, wilson_interval
 from hil.studies.stick_slip_map import MapSpec, run_cell
-from hil.studies.study import StudyStore, run_study
+from hil.studies.study import StudyStore, first_difference, run_study
 from hil.units import RPM_PER_RAD_S
 from rigkit.well import default_well
 
@@ -128,14 +128,15 @@ def test_a_folder_of_another_study_or_version_is_refused_untouched(tmp_path, cap
     status, _ = run_map(tmp_path, *args[:-1], "4")
     assert status == 2
     err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and "another study" in err and "spec" in err
+    assert err.count("\n") == 0 and "another study" in err
+    assert "its spec.duration_s differs: 3.0 here, 4.0 asked" in err  # the field, named
     manifest = json.loads((out / "study.json").read_text())
     manifest["version"] = "0.0.1"
     (out / "study.json").write_text(json.dumps(manifest))
     before["study.json"] = (out / "study.json").read_bytes()
     status, _ = run_map(tmp_path, *args)
     assert status == 2
-    assert "version" in capsys.readouterr().err
+    assert 'its version differs: "0.0.1" here' in capsys.readouterr().err
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     (tmp_path / "busy").mkdir()
     (tmp_path / "busy" / "notes.txt").write_text("mine")
@@ -241,3 +242,15 @@ def test_bad_uncertainty_is_one_line_and_exit_2(tmp_path, capsys, text):
     err = capsys.readouterr().err.strip()
     assert "--uncertainty" in err and err.count("\n") == 0
     assert not out.exists()
+
+
+def test_the_first_field_that_differs_is_named_with_its_path():
+    here = {"kind": "map", "spec": {"axes": {"omega0": [5.0, 10.0]}, "seed": 1}}
+    assert first_difference(here, here) is None
+    moved = {"kind": "map", "spec": {"axes": {"omega0": [5.0, 11.0]}, "seed": 2}}
+    assert first_difference(here, moved) == ("spec.axes.omega0[1]", 10.0, 11.0)
+    longer = {"kind": "map", "spec": {"axes": {"omega0": [5.0, 10.0, 15.0]}, "seed": 1}}
+    assert first_difference(here, longer)[0] == "spec.axes.omega0"
+    extra = {"kind": "map", "spec": {"axes": {"omega0": [5.0, 10.0]}, "seed": 1, "well": "w"}}
+    assert first_difference(here, extra) == ("spec.well", "(absent)", "w")
+    assert first_difference(here, {**here, "kind": "montecarlo"}, ("kind", "spec"))[0] == "kind"

@@ -60,18 +60,29 @@ def _run(args: argparse.Namespace) -> Any:
     from hil.scenarios.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
-    overrides = None
-    if args.hmi:
-        from hil.harness.hmi import bench_hmi
+    if not args.hmi:
+        return run_hil(scenario, args.transport, args.out, args.mode, args.duration, True)
+    from hil.harness.hmi import bench_hmi
 
-        overrides, hmi = bench_hmi(args.out, users_file=args.hmi_users)
-        login = f"user {hmi.user}, password {hmi.password}" if hmi.password else "your users"
-        print(
-            f"stickslip hil: OPC UA {hmi.opcua_url}, web HMI {hmi.web_url} ({login})",
-            file=sys.stderr,
-            flush=True,
+    had_folder = args.out.exists()
+    overrides, hmi = bench_hmi(args.out, users_file=args.hmi_users)
+    login = f"user {hmi.user}, password {hmi.password}" if hmi.password else "your users"
+    print(
+        f"stickslip hil: OPC UA {hmi.opcua_url}, web HMI {hmi.web_url} ({login})",
+        file=sys.stderr,
+        flush=True,
+    )
+    try:
+        return run_hil(
+            scenario, args.transport, args.out, args.mode, args.duration, True, overrides
         )
-    return run_hil(scenario, args.transport, args.out, args.mode, args.duration, True, overrides)
+    except Exception:
+        # a run that never started leaves nothing behind: not the users file written for it
+        if args.hmi_users is None and set(args.out.iterdir()) == {hmi.users_file}:
+            hmi.users_file.unlink()
+            if not had_folder:
+                args.out.rmdir()
+        raise
 
 
 def run(args: argparse.Namespace, well: Well) -> None:
