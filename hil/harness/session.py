@@ -418,13 +418,26 @@ class HilSession:
                 with contextlib.suppress(HarnessError):
                     service.stop()
 
+    @property
+    def endpoints(self) -> dict[str, str]:
+        """Where an outside tool reaches this run: the plant's Zenoh endpoint (the
+        router's, secured), the controller's, and the CAN bus (python-can ``remote``)."""
+        plant = self.plant_cfg["zenoh"].get("listen") or self.plant_cfg["zenoh"].get("connect")
+        found = {"zenoh": plant[0]} if plant else {}
+        if controller := self.ctl_cfg["zenoh"].get("listen"):
+            found["controller_zenoh"] = controller[0]
+        if self.transport == "can":
+            found["can"] = self.plant_cfg["can"]["channel"]
+        return found
+
     def wait_until_done(self, progress: bool = False) -> None:
         """Lockstep: until the plant has run the scenario; realtime: the scenario's length,
         saying how far it is every ``PROGRESS_EVERY_S`` on stderr with ``progress``."""
         if progress:
+            reach = ", ".join(f"{name} {where}" for name, where in self.endpoints.items())
             print(
                 f"stickslip hil: {self.scenario.name}, {self.scenario.mode}, "
-                f"{self.run_seconds:g} s simulated",
+                f"{self.run_seconds:g} s simulated; {reach}",
                 file=sys.stderr,
                 flush=True,
             )
@@ -458,6 +471,7 @@ class HilSession:
             transport=self.transport,
             rate_hz=self.scenario.rate_hz,
             recording_id=self.layout.recording_id,
+            endpoints=self.endpoints,
             wall_s={"startup": self.ready_at - self.started, "run": finished - self.ready_at},
             rrd=[str(p) for p in sorted(self.out.glob("*.rrd"))],
         )

@@ -9,6 +9,7 @@ import os
 import signal
 import struct
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -38,6 +39,21 @@ def _scenario(mode="lockstep", duration=20.0, **sections):
     for k, v in sections.items():
         data.setdefault(k, {}).update(v)
     return scenario_from_mapping(data, "fault")
+
+
+def _outside_client(endpoint, seconds):
+    """Runs the client of docs/wire.md as written (its endpoint replaced) for ``seconds``;
+    the message names it decoded."""
+    docs = Path(__file__).resolve().parents[2] / "docs" / "wire.md"
+    block = docs.read_text().split("```python\n", 1)[1].split("```", 1)[0]
+    assert 'ENDPOINT = "tcp/127.0.0.1:7447"' in block
+    decoded = []
+    space = {"print": decoded.append}
+    exec(block.replace("tcp/127.0.0.1:7447", endpoint, 1), space)
+    time.sleep(seconds)
+    space["subscriber"].undeclare()
+    space["session"].close()
+    return {item["message"] for item in decoded}
 
 
 def _events(out):
@@ -161,6 +177,7 @@ def test_can_server_dies_and_comes_back(tmp_path):
 def test_plant_killed_and_restarted_over_zenoh(tmp_path):
     with HilSession(_scenario("realtime", 30.0), "zenoh", tmp_path) as run:
         run.wait_for_log("controller", "feedback engaged")
+        heard = _outside_client(run.endpoints["zenoh"], seconds=2.0)
         run.wait_run_time(4.0)
         run.restart("plant")
         restarted = time.monotonic() - run.ready_at  # the new plant's t = 0
@@ -168,6 +185,8 @@ def test_plant_killed_and_restarted_over_zenoh(tmp_path):
         run.wait_for_log("controller", "feedback recovered", start=seen)
         run.wait_run_time(restarted + 8.0)  # the restarted plant's last half settled
         s = run.finish()
+    # the outside client of docs/wire.md, as written, on the endpoint the run names
+    assert {"BitMeasurement", "SurfaceSample", "TopDriveCommand", "json"} <= heard
     events = _events(tmp_path)
     assert any(e.startswith("fallback") for e in events)
     assert "feedback recovered" in events
