@@ -8,8 +8,8 @@ lockstep: the leading half of the handshake of :mod:`rigkit.process.lockstep`: p
 control period the plant advances one period, sends what the MWD tool has delivered by
 then and a surface sample, publishes a ClockTick and waits for the controller's command.
 
-READY on stdout / READY=1 once running; SIGTERM stops it (lockstep stops by itself after
-``scenario.duration_s`` and prints DONE).  On exit the trace is flushed and the true
+READY on stdout / READY=1 once running; SIGTERM stops it; after ``scenario.duration_s``
+(when it is not 0) it stops by itself and prints DONE.  On exit the trace is flushed and the true
 signals are written to ``trace.trace_path`` (.npz) for the harness's metrics.
 """
 
@@ -82,6 +82,8 @@ def run(config: PlantConfig, stop: threading.Event) -> dict[str, Any]:
             else:
                 res.ready("realtime")
                 extra = _realtime(config, emulator, res, stop, timebase)
+                if not stop.is_set():
+                    print("DONE", flush=True)  # the scenario's length, not a stop request
         finally:
             if config.trace.trace_path:
                 np.savez(config.trace.trace_path, **emulator.records())  # type: ignore[arg-type]

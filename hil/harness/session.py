@@ -35,6 +35,7 @@ from rigkit.well import default_well, load_well, well_toml
 
 READY_TIMEOUT_S = 60.0
 STOP_TIMEOUT_S = 10.0
+REALTIME_SLACK_S = 10.0  # s past the run's length for the plant's DONE (a loaded machine)
 LOCKSTEP_SLACK_S = 120.0
 PROGRESS_EVERY_S = 5.0
 
@@ -135,10 +136,13 @@ class Service:
                 raise HarnessError(f"{self.name} did not log {text!r} within {timeout:g} s")
             time.sleep(0.02)
 
-    def stop(self, sig: int = signal.SIGTERM) -> int:
+    def send_signal(self, sig: int = signal.SIGTERM) -> None:
         if self.process.poll() is None:
             with contextlib.suppress(ProcessLookupError):
                 os.killpg(self.process.pid, sig)
+
+    def stop(self, sig: int = signal.SIGTERM) -> int:
+        self.send_signal(sig)
         try:
             return self.process.wait(STOP_TIMEOUT_S)
         except subprocess.TimeoutExpired:
@@ -441,18 +445,29 @@ class HilSession:
                 file=sys.stderr,
                 flush=True,
             )
+        plant = self.services["plant"]
         if self.scenario.mode == "lockstep":
-            self.services["plant"].wait_for_line("DONE", self.run_seconds * 5 + LOCKSTEP_SLACK_S)
+            plant.wait_for_line("DONE", self.run_seconds * 5 + LOCKSTEP_SLACK_S)
             return
-        while (elapsed := time.monotonic() - self.ready_at) < self.run_seconds:
-            time.sleep(min(PROGRESS_EVERY_S, self.run_seconds - elapsed))
-            if progress and time.monotonic() - self.ready_at < self.run_seconds:
-                done = time.monotonic() - self.ready_at
+        if self.run_seconds <= 0.0:
+            return
+        # until the plant's run ends by itself (its DONE): stopped then, the controller
+        # never meets a silent plant (no fallback, no alarm at an orderly end)
+        deadline = self.ready_at + self.run_seconds + REALTIME_SLACK_S
+        while not plant.poll_line("DONE", PROGRESS_EVERY_S):
+            if time.monotonic() > deadline:
+                raise HarnessError(f"plant did not print DONE within {self.run_seconds:g} s")
+            done = time.monotonic() - self.ready_at
+            if progress and done < self.run_seconds:
                 print(f"stickslip hil: {done:.0f} of {self.run_seconds:g} s", file=sys.stderr)
 
     def finish(self) -> dict[str, Any]:
         finished = time.monotonic()
-        codes = {name: self.services[name].stop() for name in ("plant", "controller")}
+        # both at once, the controller first: an orderly end is no silence of the plant's
+        # for the controller to fall back on, nor of the controller's for the deadman
+        for name in ("controller", "plant"):
+            self.services[name].send_signal()
+        codes = {name: self.services[name].stop() for name in ("controller", "plant")}
         for name, code in codes.items():
             if code != 0:
                 raise HarnessError(f"{name} exited with {code}; see {self.out / (name + '.log')}")

@@ -200,3 +200,6 @@ def test_review_agrees_with_the_runs_summary_figure_for_figure(shared_run, mode)
         assert summary["timing"]["lateness_ms"] == {"count": 0}  # no deadlines to miss
     else:
         assert summary["timing"]["lateness_ms"]["count"] == summary["controller"]["ticks"]
+    # an orderly end: the controller stops with the plant, never meeting a silent link
+    assert not [e for e in report["events"] if e["source"].endswith("/fallback")]
+    assert set(report["alarms_raised"]) <= {"stick_slip"}  # the engagement's, if any
