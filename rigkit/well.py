@@ -48,7 +48,7 @@ def _declared(
     gt: float | None = None,
     le: float | None = None,
     lt: float | None = None,
-) -> Any:
+) -> Any:  # pragma: no mutate block (runs at import, before any mutant is switched on)
     """A well field: where it stands in the file, its unit, range and meaning."""
     spec = Spec(help, unit, ge=ge, gt=gt, le=le, lt=lt)
     return field(metadata={SPEC: spec, TOML_KEY: (section, key)})

@@ -15,17 +15,26 @@ import cmath
 import math
 from dataclasses import dataclass
 
+import numpy as np
 import pytest
 
 from controller.laws import LawContext, LawInputs
 from controller.laws.base import LAWS, KernelLaw, law_class, register
 from controller.laws.product import (
+    P_CB,
+    P_DECAYS,
+    P_IB,
+    P_ID_T,
     P_KI,
     P_KP,
     P_LAMBDA_T,
+    P_LP,
+    P_TSCALE,
+    P_ZETA,
     S_ID,
     S_ID_BEST,
     S_KP,
+    S_UP,
     ProductLaw,
     ProductTuning,
     bit_pole,
@@ -662,6 +671,18 @@ def test_the_identifier_reads_a_sliding_bit_only():
     assert law.state[S_ID : S_ID + 24] == pytest.approx(before[S_ID : S_ID + 24], abs=0.0)
 
 
+@pytest.mark.parametrize(("z", "read"), [(1.4, False), (1.6, True)])
+def test_the_identifier_reads_above_three_times_the_stick_threshold(z, read):
+    # the stick threshold 0.5 rad/s: the identifier reads from 1.5 rad/s (0.5 at the least)
+    law = _law()
+    law.start(1.0, STUCK)
+    sliding = STUCK._replace(z=z, surface_speed=z, surface_torque=9000.0)
+    _run(law, sliding, 1.0)
+    before = law.state[S_ID : S_ID + 24].copy()
+    _run(law, sliding, 0.1)
+    assert (law.state[S_ID : S_ID + 24] != before).any() == read
+
+
 def _decelerating_on(plant: Well, t: float) -> LawInputs:
     """The bit slowing from 10 rad/s at 30 rad/s^2 on ``plant``'s friction (t from 0)."""
     zeta = _terms(plant)["zeta"]
@@ -699,3 +720,69 @@ def test_a_known_drive_limit_caps_the_string_torque_at_the_top():
     free = _law(ramp_rate=20.0)
     free.start(1.0, STUCK)
     assert max(s.target for s in _run(free, STUCK, 3.0)) > max(targets)
+
+
+def test_the_identifier_starts_on_the_told_friction_with_its_stated_prior():
+    # every decay's block: theta = (mu_cb / mu_sb, 1 - mu_cb / mu_sb) in units of the told
+    # static torque, covariance ID_PRIOR^2 = 0.25^2 on the diagonal, no correlation, no error
+    law = _law()
+    ratio = WELL.mu_coulomb / WELL.mu_static
+    for k in range(4):
+        block = law.state[S_ID + 6 * k : S_ID + 6 * k + 6]
+        assert block.tolist() == pytest.approx([ratio, 1.0 - ratio, 0.0625, 0.0, 0.0625, 0.0])
+    assert law.state[S_ID_BEST] == S_ID + 2 * 6  # the nominal decay, before any reading
+
+
+def test_the_identifier_recovers_an_exact_friction_and_keeps_its_covariance_sound():
+    # the law told a well with real viscous damping; the plant the same but 30 % more WOB:
+    # the nominal decay's model is then exact, theta = 1.3 (mu_cb / mu_sb, 1 - mu_cb / mu_sb)
+    # (a Stribeck velocity of 2 rad/s: the decays are gamma_b / v_f)
+    told = WELL.with_changes(
+        bit_viscous_damping_n_m_s=400.0, stribeck_decay=0.9, stribeck_velocity_rad_s=2.0
+    )
+    plant = told.with_changes(weight_on_bit_n=1.3 * told.weight_on_bit_n)
+    law = _law(well=told)
+    law.start(_rigid_speed(told, SETPOINT), _sliding_on(plant, 0.0))
+    for k in range(round(24.0 / DT)):  # three periods of the slide: z from 2 to 12 rad/s
+        law.step(_sliding_on(plant, k * DT))
+    ratio = told.mu_coulomb / told.mu_static
+    nominal = law.state[S_ID + 12 : S_ID + 18]
+    # within 0.3 %: where three periods of the slide bring the estimate
+    assert nominal[:2].tolist() == pytest.approx([1.3 * ratio, 1.3 * (1.0 - ratio)], rel=3e-3)
+    p00, p01, p11, error = nominal[2:]
+    assert 0.0 < p00 <= 4.0 and 0.0 < p11 <= 4.0 and p01 * p01 <= p00 * p11 * (1 + 1e-9)
+    assert error < 1e-6  # (0.1 % of the static torque)^2: the exact model leaves none
+    others = [law.state[S_ID + 6 * k + 5] for k in (0, 1, 3)]
+    assert min(others) > 10.0 * error  # the other decays cannot explain it
+    assert law.state[S_ID_BEST] == S_ID + 12
+
+
+def test_one_identifier_step_is_the_textbook_recursive_least_squares():
+    # each decay's model y = theta . (1, exp(-decay z)): K = P x / (lambda + x'P x),
+    # theta += K e, P = (P - K x'P) / lambda, lambda = exp(-dt / T_id); its error's mean
+    # square low-passed over 2 s.  y: the bit's friction from the top, I_B z' = zeta (2 b -
+    # z) - T(z), in units of the told static torque, on the up-going wave low-passed
+    told = WELL.with_changes(bit_viscous_damping_n_m_s=400.0)
+    plant = told.with_changes(weight_on_bit_n=1.3 * told.weight_on_bit_n)
+    law = _law(well=told)
+    _slide(law, plant, 12.0)
+    before, p = law.state.copy(), law.params
+    now = _sliding_on(plant, 12.0)
+    law.step(now)
+    z, zdot = now.z, now.zdot
+    wave = 0.5 * (now.surface_speed - now.surface_torque / p[P_ZETA])
+    up = before[S_UP] + (wave - before[S_UP]) * DT / (p[P_LP] + DT)
+    y = (p[P_ZETA] * (z - 2.0 * up) - p[P_IB] * zdot - p[P_CB] * z) / p[P_TSCALE]
+    forget = math.exp(-DT / p[P_ID_T])
+    for k in range(4):
+        b0 = S_ID + 6 * k
+        theta = before[b0 : b0 + 2]
+        cov = np.array([[before[b0 + 2], before[b0 + 3]], [before[b0 + 3], before[b0 + 4]]])
+        x = np.array([1.0, math.exp(-p[P_DECAYS + k] * z)])
+        e = y - theta @ x
+        gain = cov @ x / (forget + x @ cov @ x)
+        cov_next = (cov - np.outer(gain, x @ cov)) / forget
+        error = before[b0 + 5] + (e * e - before[b0 + 5]) * DT / (2.0 + DT)
+        expected = [*(theta + gain * e), cov_next[0, 0], cov_next[0, 1], cov_next[1, 1], error]
+        assert law.state[b0 : b0 + 6].tolist() == pytest.approx(expected, rel=1e-9, abs=1e-15)
+        assert abs(before[b0 + 3]) > 1e-6  # a correlated covariance: every term counts

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from hil.cli import main
-from rigkit.well import WellError, load_well
+from rigkit.well import WellError, load_well, well_toml
 
 
 def test_default_constants_match_the_paper(well):
@@ -152,3 +152,16 @@ def test_the_friction_of_another_well_by_hand():
     c = well.constants()
     assert c.static_torque == pytest.approx(wr * well.mu_static, rel=1e-12)
     assert c.coulomb_torque == pytest.approx(wr * well.mu_coulomb, rel=1e-12)
+
+
+def test_a_well_written_as_toml_reads_back_the_same_well(tmp_path, well):
+    changed = well.with_changes(length_m=2500.0, mu_static=0.7)
+    text = well_toml(changed, "My well")
+    assert text.splitlines()[0] == "# My well (SI units; each key named with its unit)"
+    assert well_toml(well).startswith("# A well (SI units")
+    tables = tomllib.loads(text)
+    # the tables of the default file, in its order, each opened once
+    assert list(tables) == list(tomllib.loads(_default_text()))
+    assert sum(line.startswith("[") for line in text.splitlines()) == len(tables)
+    (tmp_path / "mine.toml").write_text(text)
+    assert load_well(tmp_path / "mine.toml") == changed
