@@ -26,6 +26,7 @@ from controller.safety import (
     SequenceCheck,
     StuckSignal,
 )
+from rigkit.settings import SettingsError
 from rigkit.wire import MWD_STATUS_OK, CommandSource
 
 S = 1_000_000_000  # ns
@@ -407,3 +408,33 @@ def test_the_default_repeat_window_is_a_quarter_second():
     check.refusal(9, 0)
     assert check.refusal(9, 250 * MS) == "repeated_sequence"
     assert check.refusal(9, 500 * MS + 1) is None
+
+
+@pytest.mark.parametrize(
+    ("values", "message"),
+    [
+        (
+            {"max_speed": 120.0, "drive_rating_rad_s": 100.0},
+            "safety.max_speed: must not exceed drive_rating_rad_s = 100 rad/s, got 120.0",
+        ),
+        (
+            {"fallback_speed": 101.0, "drive_rating_rad_s": 100.0, "max_speed": 100.0},
+            "safety.fallback_speed: must not exceed drive_rating_rad_s = 100 rad/s, got 101.0",
+        ),
+        ({"min_speed": 5.0, "max_speed": 5.0}, "safety.min_speed: must be below max_speed"),
+        (
+            {"bit_speed_min": 3.0, "bit_speed_max": 3.0},
+            "safety.bit_speed_min: must be below bit_speed_max",
+        ),
+    ],
+)
+def test_limits_out_of_order_are_refused_in_one_line_naming_the_key(values, message):
+    with pytest.raises(SettingsError) as refused:
+        SafetySettings(**values)
+    assert str(refused.value) == message
+
+
+def test_limits_at_the_drive_rating_are_accepted():
+    rating = 100.0
+    held = SafetySettings(drive_rating_rad_s=rating, max_speed=rating, fallback_speed=rating)
+    assert held.max_speed == held.fallback_speed == rating

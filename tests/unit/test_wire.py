@@ -121,3 +121,12 @@ def test_timestamp_unwraps_across_the_32_bit_wrap():
     before = 3 * wrap_ns - 1_000_000  # just before it, seen after it
     low = (before // 1000) % wire.TIMESTAMP_MODULO_US
     assert unwrap_timestamp_us(low, reference_ns=3 * wrap_ns + 5_000_000) == before
+
+
+def test_unwrap_takes_the_nearest_wrap_when_the_reference_is_just_past_half_the_range():
+    modulo_us = 2**32
+    # 1 s past half the range: the next wrap is 2 s nearer than the last one
+    reference_ns = (modulo_us // 2 + 1_000_000) * 1000
+    assert unwrap_timestamp_us(0, reference_ns) == modulo_us * 1000
+    # 1 s short of half: the last one is nearer
+    assert unwrap_timestamp_us(0, (modulo_us // 2 - 1_000_000) * 1000) == 0
