@@ -56,6 +56,7 @@ GROUPS: dict[str, Group] = {
         (
             UNIT + "test_law.py",
             UNIT + "test_product_law.py",
+            UNIT + "test_floor.py",
             UNIT + "test_controller_core.py",
             UNIT + "test_safety_states.py",
         ),

@@ -67,6 +67,8 @@ class AlarmInputs:
     mwd_stale: bool  # the bit speed is read from the MWD and none came within the timeout
     surface_silent: bool  # the surface signals are needed and none came within the timeout
     waiting_for_clock: bool  # MWD samples wait for the tool's clock
+    request: float = 0.0  # the driller's request [rad/s]
+    floor: float = 0.0  # the stick-slip floor at this WOB (controller.floor) [rad/s]
 
 
 @dataclass(frozen=True)
@@ -134,6 +136,15 @@ def _mwd_link(x: AlarmInputs) -> bool:
 @alarm("surface_link", 500, "surface signals silent: no top-drive speed or torque")
 def _surface_link(x: AlarmInputs) -> bool:
     return x.surface_silent
+
+
+@alarm(
+    "below_floor",
+    200,
+    "the request is below the stick-slip floor at this WOB: raise the speed or lower the WOB",
+)
+def _below_floor(x: AlarmInputs) -> bool:
+    return x.state == "active" and x.request < x.floor
 
 
 @alarm("tool_clock", 300, "the downhole tool's clock is not yet known: samples wait")

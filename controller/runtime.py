@@ -56,6 +56,7 @@ SAMPLE_LATENCY_PATH = "controller/sample_latency_ms"
 STATUS_PATHS = (
     "controller/ssi",
     "controller/stick_fraction",
+    "controller/stick_slip_floor",
     "controller/state",
     "controller/alarms_active",
 )
@@ -357,6 +358,7 @@ class ControllerRuntime:
             (
                 nan if status.ssi is None else status.ssi,
                 nan if status.stick_fraction is None else status.stick_fraction,
+                status.stick_slip_floor_rad_s,
                 float(STATES.index(self.core.state)),
                 float(status.alarms_active),
             ),

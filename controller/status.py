@@ -28,6 +28,7 @@ import numpy as np
 
 from controller.alarms import AlarmInputs, AlarmSettings, AlarmTable, holding
 from controller.core import ControllerCore, TickResult
+from controller.floor import max_wob_for_request, stick_slip_floor
 from rigkit.settings import Settings, setting
 from rigkit.wire import CommandSource
 
@@ -80,6 +81,12 @@ class Status:
     command_source: str = setting(help="feedback, hold, fallback, startup, ...")
     ssi: float | None = setting(help="stick-slip severity over the window")
     stick_fraction: float | None = setting(help="stuck share of the window")
+    stick_slip_floor_rad_s: float = setting(
+        unit="rad/s", help="the lowest bit speed held at this WOB, on the friction the law knows"
+    )
+    max_wob_for_request_n: float | None = setting(
+        unit="N", help="the highest WOB at which the request is above the floor (None: any)"
+    )
     window_s: float = setting(unit="s", help="the window the severity covers so far")
     mwd_age_s: float | None = setting(unit="s", help="age of the newest accepted MWD sample")
     surface_age_s: float | None = setting(unit="s", help="age of the newest surface sample")
@@ -106,6 +113,17 @@ def severity(z: np.ndarray, stick_threshold: float) -> tuple[float | None, float
     mean = float(np.mean(z))
     ssi = float((np.max(z) - np.min(z)) / (2.0 * mean)) if mean > 0.0 else None
     return ssi, float(np.mean(z <= stick_threshold))
+
+
+def floor_of(core: ControllerCore) -> tuple[float, float]:
+    """The stick-slip floor [rad/s] and the highest WOB [N] for the driller's request, on
+    the friction the law knows and the impedance of the well it was told."""
+    friction = core.law.friction_estimate()
+    impedance = core.law.context.well.constants().impedance
+    return (
+        stick_slip_floor(friction, impedance),
+        max_wob_for_request(friction, impedance, core.setpoint_target),
+    )
 
 
 def _age_s(now_ns: int, last_ns: int | None) -> float | None:
@@ -155,6 +173,8 @@ class StatusMonitor:
         """What the alarm conditions read now."""
         reads_mwd = core.law.reads_bit_speed and core.settings.sensing != "surface"
         return AlarmInputs(
+            request=core.setpoint_target,
+            floor=floor_of(core)[0],
             settings=self.alarms.settings,
             state=core.state,
             standby=core.standby,
@@ -191,6 +211,7 @@ class StatusMonitor:
         events = self.alarms.update(t_s, self.conditions(core, now_ns, waiting > 0))
         z = result.z_delayed
         known = math.isfinite(z)
+        floor, max_wob = floor_of(core)
         status = Status(
             t_s=t_s,
             state=core.state,
@@ -209,6 +230,8 @@ class StatusMonitor:
             command_source=CommandSource.NAMES[result.source],
             ssi=self.ssi,
             stick_fraction=self.stick_fraction,
+            stick_slip_floor_rad_s=floor,
+            max_wob_for_request_n=max_wob if math.isfinite(max_wob) else None,
             window_s=len(self.window) * core.period_s,
             mwd_age_s=_age_s(now_ns, core.gate.last_accept_ns),
             surface_age_s=_age_s(now_ns, core.last_surface_ns),

@@ -32,6 +32,10 @@ ENTITIES: dict[str, tuple[str, str]] = {
     "controller/sample_latency_ms": ("latency of each accepted sample", "ms"),
     "controller/ssi": ("stick-slip severity over the status window (controller.status)", "-"),
     "controller/stick_fraction": ("share of the status window with the bit stuck", "-"),
+    "controller/stick_slip_floor": (
+        "the lowest bit speed held at this WOB, on the friction the law knows (controller.floor)",
+        "rad/s",
+    ),
     "controller/state": (
         "driller's state: 0 standby, 1 engaging, 2 active, 3 fallback, 4 fault",
         "-",
@@ -51,6 +55,7 @@ BLUEPRINT: tuple[tuple[str, tuple[str, ...]], ...] = (
         (
             "plant/bit_speed",
             "controller/request",
+            "controller/stick_slip_floor",
             "plant/top_drive_speed",
             "controller/command",
             "controller/z_delayed",

@@ -50,7 +50,13 @@ APPLICATION_URI = "urn:stickslip:controller:opcua"
 OBJECT = "StickSlipController"
 UNECE = "http://www.opcfoundation.org/UA/units/un/cefact"
 # unit: (UNECE common code, display name)
-EU_CODES = {"rad/s": ("2A", "rad/s"), "rpm": ("M46", "r/min"), "s": ("SEC", "s"), "1": ("C62", "1")}
+EU_CODES = {
+    "rad/s": ("2A", "rad/s"),
+    "rpm": ("M46", "r/min"),
+    "s": ("SEC", "s"),
+    "1": ("C62", "1"),
+    "N": ("NEW", "N"),
+}
 WRITE_REQUESTS = {
     ua.NodeId(ua.ObjectIds.WriteRequest_Encoding_DefaultBinary),
     ua.NodeId(ua.ObjectIds.CallRequest_Encoding_DefaultBinary),
@@ -69,6 +75,8 @@ READ_ONLY: dict[str, tuple[str, str | None, ua.VariantType]] = {
     "Law": ("law", None, ua.VariantType.String),
     "SSI": ("ssi", "1", ua.VariantType.Double),
     "StickFraction": ("stick_fraction", "1", ua.VariantType.Double),
+    "StickSlipFloor": ("stick_slip_floor_rad_s", "speed", ua.VariantType.Double),
+    "MaxWobForRequest": ("max_wob_for_request_n", "N", ua.VariantType.Double),
     "MwdAge": ("mwd_age_s", "s", ua.VariantType.Double),
     "SurfaceAge": ("surface_age_s", "s", ua.VariantType.Double),
     "ClockOffset": ("clock_offset_s", "s", ua.VariantType.Double),

@@ -39,6 +39,7 @@ SPEED_KEYS = (
     "bit_speed",
     "top_drive_speed",
     "top_drive_command",
+    "stick_slip_floor_rad_s",
 )
 MAX_SESSIONS = 64
 

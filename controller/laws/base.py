@@ -31,6 +31,7 @@ from typing import Any, ClassVar, NamedTuple, TypeVar
 
 import numpy as np
 
+from controller.floor import FrictionEstimate
 from rigkit.events import Event, EventKind
 from rigkit.well import Well, default_well
 
@@ -146,6 +147,18 @@ class KernelLaw:
     def fallback_speed(self) -> float:
         """The operator's speed when feedback is lost: by default the requested speed."""
         return self.context.setpoint
+
+    def friction_estimate(self) -> FrictionEstimate:
+        """The bit's friction as the law knows it: by default the told well's (4)-(5)."""
+        well = self.context.well
+        terms = well.constants()
+        return FrictionEstimate(
+            terms.coulomb_torque,
+            terms.static_torque - terms.coulomb_torque,
+            well.stribeck_decay / well.stribeck_velocity_rad_s,
+            well.bit_viscous_damping_n_m_s,
+            well.weight_on_bit_n,
+        )
 
 
 L = TypeVar("L", bound=type[KernelLaw])

@@ -59,6 +59,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from controller.floor import FrictionEstimate
 from controller.laws.base import S_GUARD, S_U, KernelLaw, LawContext, Vec, register
 from rigkit.settings import Settings, SettingsError, setting
 from rigkit.well import Well, sliding_bit_torque
@@ -476,6 +477,20 @@ class ProductLaw(KernelLaw):
 
     def guard_event(self) -> str:
         return "break-away: bit stuck, ramping the string torque until it slips"
+
+    def friction_estimate(self) -> FrictionEstimate:
+        """The identified friction: the decay whose model explains the torque balance best,
+        its Coulomb level and weakening (the told well's until the bit has slid)."""
+        p, s = self.params, self.state
+        best = int(s[S_ID_BEST])
+        told = super().friction_estimate()
+        return FrictionEstimate(
+            float(p[P_TSCALE] * s[best]),
+            float(p[P_TSCALE] * s[best + 1]),
+            float(p[P_DECAYS + (best - S_ID) // ID_BLOCK]),
+            told.viscous_n_m_s,
+            told.weight_on_bit_n,
+        )
 
     def fallback_speed(self) -> float:
         """The top-drive speed that holds the request in steady state, on the friction

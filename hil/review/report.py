@@ -115,7 +115,8 @@ def plot_dashboard(
     k_speed, k_torque = units.speed[1], units.torque[1]
     panels = [
         (f"speed [{units.label('speed')}]", k_speed,
-         ["plant/bit_speed", "plant/top_drive_speed", "controller/command"]),
+         ["plant/bit_speed", "plant/top_drive_speed", "controller/command",
+          "controller/stick_slip_floor"]),
         (f"torque [{units.label('torque')}]", k_torque,
          ["plant/torque_on_bit", "plant/surface_torque"]),
         ("axial y [m]", 1.0, ["plant/axial_y"]),

@@ -91,3 +91,20 @@ def test_a_live_action_is_taken_on_the_next_period():
     # the request ramps at operator.setpoint_rate_rad_s2 = 0.5: 8 -> 6 in 4 s
     ramp = {round(s["t_s"], 1): s["setpoint_applied"] for s in run.statuses}
     assert ramp[17.0] == pytest.approx(7.0, abs=0.01) and ramp[19.5] == pytest.approx(6.0)
+
+
+def test_a_request_below_the_floor_raises_the_advisory_and_the_status_shows_the_floor():
+    # the paper's well: floor 2.90 rad/s; the driller asks 2.5 at 10 s (below it)
+    def driller(t_ns, inbox):
+        if t_ns == 10 * 10**9:
+            inbox.submit(OperatorAction(setpoint=2.5), "opcua")
+
+    run = run_virtual(
+        load_scenario("demo"), "can", {"scenario": {"duration_s": 16.0}}, operator=driller
+    )
+    before = [s for s in run.statuses if s["t_s"] < 10.0]
+    assert all(s["stick_slip_floor_rad_s"] == pytest.approx(2.905, abs=0.05) for s in before[-5:])
+    assert before[-1]["max_wob_for_request_n"] > run.statuses[-1]["max_wob_for_request_n"]
+    raised = [t for t, e in run.events if e.startswith("alarm raised: below_floor")]
+    assert len(raised) == 1 and 10.0 < raised[0] < 12.5  # on its 1 s on-delay
+    assert any(a["name"] == "below_floor" for a in run.statuses[-1]["alarms"])

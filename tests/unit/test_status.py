@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 
 from controller.alarms import AlarmSettings
+from controller.floor import FrictionEstimate
 from controller.status import StatusMonitor, StatusSettings, severity
 from hil.evaluation.metrics import summarize
+from rigkit.well import default_well
 
 
 def test_severity_by_hand():
@@ -44,12 +46,32 @@ class _FakeCore(SimpleNamespace):
         return heard is None or now_ns - heard > self.safety.stale_timeout_s * 1e9
 
 
+def _law(reads_surface=False, well=None):
+    """A law's face the status reads: what it reads, its told well and friction."""
+    told = well or default_well()
+    terms = told.constants()
+    friction = FrictionEstimate(
+        terms.coulomb_torque,
+        terms.static_torque - terms.coulomb_torque,
+        told.stribeck_decay / told.stribeck_velocity_rad_s,
+        told.bit_viscous_damping_n_m_s,
+        told.weight_on_bit_n,
+    )
+    return SimpleNamespace(
+        reads_bit_speed=True,
+        reads_surface=reads_surface,
+        context=SimpleNamespace(well=told),
+        friction_estimate=lambda: friction,
+    )
+
+
 def _core(**changes):
     core = _FakeCore(
         state="active",
         standby=False,
         period_s=0.01,
-        law=SimpleNamespace(reads_bit_speed=True, reads_surface=False),
+        setpoint_target=8.0,
+        law=_law(),
         settings=SimpleNamespace(sensing="mwd"),
         observer=None,
         gate=SimpleNamespace(stale=lambda now: False),
@@ -120,13 +142,15 @@ def test_a_bit_stuck_a_whole_window_while_engaged_is_a_stall():
         ),
         (
             {
-                "law": SimpleNamespace(reads_bit_speed=True, reads_surface=True),
+                "law": _law(reads_surface=True),
                 "last_surface_ns": None,
             },
             False,
             {"surface_link"},
         ),
         ({}, True, {"tool_clock"}),
+        ({"setpoint_target": 2.5}, False, {"below_floor"}),  # the paper's floor: 2.90 rad/s
+        ({"setpoint_target": 2.5, "state": "standby"}, False, set()),  # not while handed back
     ],
 )
 def test_each_condition_from_the_core(changes, waiting, expected):
@@ -134,7 +158,7 @@ def test_each_condition_from_the_core(changes, waiting, expected):
 
 
 def test_surface_signals_older_than_the_stale_timeout_are_silent():
-    core = _core(law=SimpleNamespace(reads_bit_speed=True, reads_surface=True))
+    core = _core(law=_law(reads_surface=True))
     core.last_surface_ns = 0
     assert _conditions(_monitor(), core, now_ns=400_000_000) == set()
     assert _conditions(_monitor(), core, now_ns=600_000_000) == {"surface_link"}

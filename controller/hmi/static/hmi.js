@@ -19,6 +19,9 @@ function show(status) {
   $("ssi").textContent = fmt(status.ssi, 3);
   $("stick-fraction").textContent = status.stick_fraction === null || status.stick_fraction === undefined
     ? "-" : (100 * status.stick_fraction).toFixed(1) + " %";
+  $("floor").textContent = fmt(status.stick_slip_floor_rad_s, 2);
+  $("max-wob").textContent = status.max_wob_for_request_n === null || status.max_wob_for_request_n === undefined
+    ? "any" : (status.max_wob_for_request_n / 1000).toFixed(1);
   $("law").textContent = status.law || "-";
   $("clock-offset").textContent = fmt(status.clock_offset_s, 3);
   $("state").textContent = status.state || "-";

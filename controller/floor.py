@@ -1,0 +1,56 @@
+"""The stick-slip floor: where the bit's own motion turns unstable, whatever the top does.
+
+The bit sees the string as a damper of impedance zeta (the wave of (3) leaving it carries
+zeta z away) and its friction (4)-(5) sliding, T(z) = c_b z + T_c + T_w exp(-d z) with
+T_c = W_ob R_b mu_cb, T_w = W_ob R_b (mu_sb - mu_cb), d = gamma_b / v_f.  Linearised about
+a sliding speed z, the bit's damping is zeta + T'(z) = zeta + c_b - d T_w exp(-d z): it
+turns negative, and the bit stick-slips, below
+
+    z_floor = ln(d T_w / (zeta + c_b)) / d          (0 where d T_w <= zeta + c_b).
+
+T_w grows with the weight on bit, so the same condition read the other way gives the
+highest WOB at which a request z_r can still be held:
+
+    W_max = W_ob (zeta + c_b) exp(d z_r) / (d T_w).
+
+On the paper's well the floor is 2.90 rad/s (2.51 at 0.7 W_ob, 3.20 at 1.3 W_ob).  The
+controller evaluates both on its own estimate of the friction (the product's identified
+one, the told well's for the other laws), never on the plant's.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class FrictionEstimate:
+    """The bit's sliding friction as a law knows it: T(z) = c_b z + T_c + T_w exp(-d z),
+    at the weight on bit ``weight_on_bit_n`` it was read at."""
+
+    coulomb_n_m: float  # T_c
+    weakening_n_m: float  # T_w: the static torque above the Coulomb level
+    decay_s_per_rad: float  # d = gamma_b / v_f
+    viscous_n_m_s: float  # c_b
+    weight_on_bit_n: float
+
+
+def stick_slip_floor(friction: FrictionEstimate, impedance: float) -> float:
+    """The lowest bit speed [rad/s] at which the bit's damping zeta + T'(z) is positive."""
+    damping = impedance + friction.viscous_n_m_s
+    pull = friction.decay_s_per_rad * friction.weakening_n_m
+    if pull <= damping or friction.decay_s_per_rad <= 0.0:
+        return 0.0
+    return math.log(pull / damping) / friction.decay_s_per_rad
+
+
+def max_wob_for_request(friction: FrictionEstimate, impedance: float, request: float) -> float:
+    """The highest weight on bit [N] at which ``request`` [rad/s] is above the floor
+    (infinite for a friction without Stribeck weakening)."""
+    pull = friction.decay_s_per_rad * friction.weakening_n_m
+    if pull <= 0.0:
+        return math.inf
+    damping = impedance + friction.viscous_n_m_s
+    exponent = min(friction.decay_s_per_rad * request, 700.0)  # exp stays finite
+    return friction.weight_on_bit_n * damping * math.exp(exponent) / pull

@@ -1,0 +1,64 @@
+"""The stick-slip floor of controller.floor against the paper's well, worked by hand: the
+bit's damping zeta + T'(z) = zeta + c_b - d T_w exp(-d z) changes sign at the floor."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from controller.floor import FrictionEstimate, max_wob_for_request, stick_slip_floor
+from controller.laws import LawContext
+from controller.laws.product import ProductLaw, ProductTuning
+from rigkit.well import default_well
+
+WELL = default_well()
+ZETA = math.sqrt(WELL.shear_modulus_pa * WELL.polar_moment_m4 * WELL.inertia_per_length_kg_m)
+
+
+def _friction(wob_scale: float = 1.0) -> FrictionEstimate:
+    wob = wob_scale * WELL.weight_on_bit_n
+    level = wob * WELL.bit_radius_m
+    return FrictionEstimate(
+        level * WELL.mu_coulomb,
+        level * (WELL.mu_static - WELL.mu_coulomb),
+        WELL.stribeck_decay / WELL.stribeck_velocity_rad_s,
+        WELL.bit_viscous_damping_n_m_s,
+        wob,
+    )
+
+
+@pytest.mark.parametrize(("wob_scale", "floor"), [(0.7, 2.508), (1.0, 2.905), (1.3, 3.196)])
+def test_the_floor_moves_with_the_weight_on_bit(wob_scale, floor):
+    friction = _friction(wob_scale)
+    found = stick_slip_floor(friction, ZETA)
+    assert found == pytest.approx(floor, abs=1e-3)
+    slope = friction.viscous_n_m_s - friction.decay_s_per_rad * friction.weakening_n_m * math.exp(
+        -friction.decay_s_per_rad * found
+    )
+    assert ZETA + slope == pytest.approx(0.0, abs=1e-9)  # the bit's damping vanishes there
+
+
+@pytest.mark.parametrize(("request_rad_s", "share"), [(2.0, 0.443), (2.5, 0.695)])
+def test_the_highest_wob_for_a_request_puts_its_floor_at_the_request(request_rad_s, share):
+    wob = max_wob_for_request(_friction(), ZETA, request_rad_s)
+    assert wob / WELL.weight_on_bit_n == pytest.approx(share, abs=1e-3)
+    assert stick_slip_floor(_friction(wob / WELL.weight_on_bit_n), ZETA) == pytest.approx(
+        request_rad_s, rel=1e-9
+    )
+
+
+def test_a_friction_without_enough_weakening_has_no_floor():
+    weak = FrictionEstimate(7000.0, 100.0, 0.9, 0.03, 1e5)  # d T_w = 90 < zeta
+    assert stick_slip_floor(weak, ZETA) == 0.0
+    flat = FrictionEstimate(7000.0, 0.0, 0.9, 0.03, 1e5)
+    assert max_wob_for_request(flat, ZETA, 3.0) == math.inf
+
+
+def test_the_product_reports_the_friction_it_has_identified():
+    law = ProductLaw(ProductTuning(), LawContext(8.0, 0.5, 0.0, 120.0, WELL))
+    told = law.friction_estimate()  # before any slide: the told well's
+    assert stick_slip_floor(told, ZETA) == pytest.approx(2.905, abs=1e-3)
+    expected = _friction()
+    for name in ("coulomb_n_m", "weakening_n_m", "decay_s_per_rad", "viscous_n_m_s"):
+        assert getattr(told, name) == pytest.approx(getattr(expected, name), rel=1e-12), name
