@@ -127,11 +127,10 @@ def _fit(t_ns: list[int], z: list[float], t0_ns: int, degree: int) -> tuple[floa
     s2 = sum(x * x for x in s)
     y0 = sum(z)
     y1 = sum(x * y for x, y in zip(s, z, strict=True))
-    quadratic = degree >= 2 and len(s) >= 3
-    s3 = sum(x**3 for x in s) if quadratic else 0.0
-    s4 = sum(x**4 for x in s) if quadratic else 0.0
-    y2 = sum(x * x * y for x, y in zip(s, z, strict=True)) if quadratic else 0.0
-    c0, c1 = solve_fit(n, s1, s2, s3, s4, y0, y1, y2, quadratic)
+    s3 = sum(x**3 for x in s)
+    s4 = sum(x**4 for x in s)
+    y2 = sum(x * x * y for x, y in zip(s, z, strict=True))
+    c0, c1 = solve_fit(n, s1, s2, s3, s4, y0, y1, y2, degree >= 2 and len(s) >= 3)
     return c0, c1 * 1e9 / span  # d/dt = d/ds * ds/dt
 
 

@@ -231,3 +231,12 @@ def test_the_derivative_is_in_rad_s_per_second_to_the_last_digit():
     assert got.zdot == pytest.approx(7.0, rel=1e-12)
     late = _line(np.arange(0.0, 1.0001, 0.005), lambda t: 7.0 * t).evaluate(round(1.05 * 1e9))
     assert late.zdot == pytest.approx(7.0, rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("horizon", "window", "extrapolation"), [(0.0, 0.1, 0.0), (1.0, 0.0, 0.0), (1.0, 0.1, -0.1)]
+)
+def test_a_line_without_a_horizon_or_window_is_refused_saying_why(horizon, window, extrapolation):
+    with pytest.raises(ValueError) as refused:
+        DelayLine(horizon, window, extrapolation)
+    assert str(refused.value) == "horizon and window must be > 0, extrapolation >= 0"
