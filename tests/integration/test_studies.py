@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 import math
+import re
+from pathlib import Path
 
 import pytest
 
@@ -209,6 +211,10 @@ def test_montecarlo_of_the_open_loop_and_of_a_light_bit(tmp_path, capsys):
     assert result["stick_slip_samples"] == 6 and len(result["cells"]) == 6
     low, high = result["ci95"]
     assert high == 1.0 and low == pytest.approx(wilson_interval(6, 6)[0])
+    # the layout docs/studies.md gives, key for key
+    docs = (Path(__file__).resolve().parents[2] / "docs" / "studies.md").read_text()
+    said = docs.split("`montecarlo.json` holds", 1)[1].split("`montecarlo.parquet`", 1)[0]
+    assert set(re.findall(r"`(\w+)`", said)) == set(result)
     # a bit with almost no weight never sticks, whatever the friction
     out2 = tmp_path / "mc2"
     status = main(["montecarlo", "--controller", "none", "--omega0", "10", "--samples", "4",
