@@ -164,6 +164,7 @@ class OperatorInbox:
     def __init__(self, capacity: int = 64):
         self._lock = threading.Lock()
         self._queue: deque[Submitted] = deque(maxlen=capacity)
+        self._refusals: deque[tuple[str, str]] = deque(maxlen=capacity)
         self.dropped = 0
 
     def submit(self, action: OperatorAction, origin: str) -> None:
@@ -176,4 +177,18 @@ class OperatorInbox:
         with self._lock:
             out = list(self._queue)
             self._queue.clear()
+        return out
+
+    def refuse(self, what: str, why: str, origin: str) -> None:
+        """An action an interface refused before queueing it (out of range, wrong type,
+        not allowed now): the loop counts it and logs it with its interface and user."""
+        with self._lock:
+            if len(self._refusals) == self._refusals.maxlen:
+                self.dropped += 1
+            self._refusals.append((f"operator: refused {what}: {why}", origin))
+
+    def drain_refusals(self) -> list[tuple[str, str]]:
+        with self._lock:
+            out = list(self._refusals)
+            self._refusals.clear()
         return out

@@ -326,6 +326,11 @@ class ControllerRuntime:
         for submitted in self.inbox.drain():
             self.operator_delay.add((time.monotonic_ns() - submitted.at_ns) * 1e-9)
             self._events += self._apply(submitted.action, submitted.origin, t_s)
+        for text, origin in self.inbox.drain_refusals():  # refused by the interface itself
+            event = _said_through(Event(text, EventKind.REFUSED), origin)
+            self.operator_refused += 1
+            self.last_operator_event = event
+            self._events.append(event)
 
     def _apply(self, action: Any, origin: str, t_s: float) -> list[str]:
         if action.acknowledge is not None:

@@ -69,6 +69,8 @@ class StatusBoard:
         why = refusal(action, self.operator, str(self.status().get("law", "")))
         if why is None:
             self.inbox.submit(action, origin)
+        else:
+            self.inbox.refuse(action.describe(), why, origin)
         return why
 
 

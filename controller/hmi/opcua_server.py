@@ -31,7 +31,7 @@ import asyncio
 import logging
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from asyncua import Server, ua
 from asyncua.crypto.permission_rules import USER_TYPES, PermissionRuleset, User, UserRole
@@ -251,13 +251,11 @@ class OpcUaServer(BoardServer):
         raw = value.Value.Value if value.Value is not None else None
         if name == "Setpoint":
             if isinstance(raw, bool) or not isinstance(raw, (int, float)) or not math.isfinite(raw):
-                self.writes_refused += 1
-                raise ua.UaStatusCodeError(ua.StatusCodes.BadTypeMismatch)
+                self._refuse_type(name, raw)
             action = OperatorAction(setpoint=float(raw) / self.settings.unit_factor)
         else:
             if not isinstance(raw, bool):
-                self.writes_refused += 1
-                raise ua.UaStatusCodeError(ua.StatusCodes.BadTypeMismatch)
+                self._refuse_type(name, raw)
             action = OperatorAction(engage=raw)
         why = self.board.submit(action, "opcua")
         if why is not None:
@@ -270,6 +268,11 @@ class OpcUaServer(BoardServer):
             )
             raise ua.UaStatusCodeError(code)
         node.attributes[attr].value = value
+
+    def _refuse_type(self, name: str, raw: Any) -> NoReturn:
+        self.writes_refused += 1
+        self.board.inbox.refuse(f"a {name} write of {raw!r}", "wrong type", "opcua")
+        raise ua.UaStatusCodeError(ua.StatusCodes.BadTypeMismatch)
 
     async def _acknowledge(self, parent: ua.NodeId, name: ua.Variant) -> list[ua.Variant]:
         text = name.Value if isinstance(name, ua.Variant) else name

@@ -57,6 +57,11 @@ def in_units(status: dict[str, Any], settings: HmiSettings) -> dict[str, Any]:
     return out
 
 
+def _short(body: Any) -> str:
+    text = json.dumps(body, default=str)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 class WebHmi(BoardServer):
     def __init__(self, settings: HmiSettings, board: StatusBoard, users: Users, rate_hz: float):
         super().__init__(settings, board, users, rate_hz)
@@ -175,6 +180,7 @@ class WebHmi(BoardServer):
                 body = {**body, "setpoint": value / self.settings.unit_factor}
             action = action_from(body)
         except (SettingsError, TypeError) as exc:
+            self.board.inbox.refuse(f"an action {_short(body)}", str(exc), f"web:{user.name}")
             raise web.HTTPBadRequest(text=str(exc)) from None
         why = self.board.submit(action, f"web:{user.name}")
         if why is not None:

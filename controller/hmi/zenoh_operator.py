@@ -30,8 +30,8 @@ class ZenohOperator:
         self.refused = 0
 
     def poll(self) -> list[str]:
-        """Take the waiting actions; the events of those refused."""
-        events = []
+        """Take the waiting actions (the board queues them, or its inbox the refusals,
+        which the loop counts and logs as every interface's); no events of its own."""
         while (payload := self.actions.recv(0.0)) is not None:
             try:
                 if len(payload) > MAX_ACTION_BYTES:
@@ -39,13 +39,11 @@ class ZenohOperator:
                 action = action_from(json.loads(payload))
             except (ValueError, SettingsError, TypeError) as exc:
                 self.malformed += 1
-                events.append(f"operator (zenoh): refused a malformed action: {exc}")
+                self.board.inbox.refuse("a malformed action", str(exc), "zenoh")
                 continue
-            why = self.board.submit(action, "zenoh")
-            if why is not None:
+            if self.board.submit(action, "zenoh") is not None:
                 self.refused += 1
-                events.append(f"operator (zenoh): refused {action.describe()}: {why}")
-        return events
+        return []
 
     def publish(self, status: dict[str, Any]) -> None:
         self.status_channel.send(json.dumps(json_safe(status), allow_nan=False).encode())

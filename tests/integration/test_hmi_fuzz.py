@@ -70,5 +70,8 @@ def test_any_live_input_keeps_the_command_within_its_limits(sends):
     assert np.all((command >= safety.min_speed) & (command <= safety.max_speed))
     assert np.max(np.abs(np.diff(command))) <= safety.max_acceleration * 0.01 + 1e-9
     op = zenoh_operator[0]
-    assert len(said) == op.malformed + op.refused  # every refusal said once
-    assert all(text.startswith("operator (zenoh): refused") for text in said)
+    assert said == []  # the loop says them, as every interface's
+    refusals = [text for _, text in run.events if text.startswith("operator (zenoh): refused")]
+    # every refusal said once and counted: the interface's own, then the loop's
+    assert len(refusals) >= op.malformed + op.refused
+    assert run.controller.stats()["operator"]["refused"] == len(refusals)

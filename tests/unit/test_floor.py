@@ -9,6 +9,7 @@ import pytest
 
 from controller.floor import FrictionEstimate, max_wob_for_request, stick_slip_floor
 from controller.laws import LawContext
+from controller.laws.paper import PaperLaw, PaperTuning
 from controller.laws.product import ProductLaw, ProductTuning
 from rigkit.well import default_well
 
@@ -60,5 +61,32 @@ def test_the_product_reports_the_friction_it_has_identified():
     told = law.friction_estimate()  # before any slide: the told well's
     assert stick_slip_floor(told, ZETA) == pytest.approx(2.905, abs=1e-3)
     expected = _friction()
-    for name in ("coulomb_n_m", "weakening_n_m", "decay_s_per_rad", "viscous_n_m_s"):
+    for name in (
+        "coulomb_n_m",
+        "weakening_n_m",
+        "decay_s_per_rad",
+        "viscous_n_m_s",
+        "weight_on_bit_n",
+    ):
         assert getattr(told, name) == pytest.approx(getattr(expected, name), rel=1e-12), name
+
+
+def test_a_law_without_an_identifier_reports_the_told_wells_friction():
+    heavier = WELL.with_changes(
+        weight_on_bit_n=1.3 * WELL.weight_on_bit_n, stribeck_decay=0.9, stribeck_velocity_rad_s=2.0
+    )
+    law = PaperLaw(PaperTuning(), LawContext(8.0, 0.5, 0.0, 120.0, heavier))
+    told = law.friction_estimate()
+    level = heavier.weight_on_bit_n * heavier.bit_radius_m
+    assert told == FrictionEstimate(
+        pytest.approx(level * heavier.mu_coulomb, rel=1e-12),
+        pytest.approx(level * (heavier.mu_static - heavier.mu_coulomb), rel=1e-12),
+        pytest.approx(heavier.stribeck_decay / heavier.stribeck_velocity_rad_s, rel=1e-12),
+        heavier.bit_viscous_damping_n_m_s,
+        heavier.weight_on_bit_n,
+    )
+    # the decay halved: ln(d T_w / zeta) / d with d = 0.45 s/rad
+    d = 0.45
+    assert stick_slip_floor(told, ZETA) == pytest.approx(
+        math.log(d * told.weakening_n_m / (ZETA + 0.03)) / d
+    )
