@@ -161,12 +161,15 @@ def test_the_run_keeps_every_action_in_its_trace_and_no_command_jumps(rig):
     summary = session.finish()
     stats = json.loads((session.out / "controller_stats.json").read_text())
     # opcua 7, o6 7.5, three from the browser test's writes, hand back, engage, 9; the 500
-    # from the page and the anonymous writes were refused before the loop saw them
-    assert stats["operator"]["taken"] == 8 and stats["operator"]["refused"] == 0
+    # from the page refused by the web HMI, counted and said by the loop (the anonymous
+    # writes never had a session to act in)
+    assert stats["operator"]["taken"] == 8 and stats["operator"]["refused"] == 1
     assert stats["operator"]["delay_ms"]["max"] <= 2 * PERIOD_S * 1e3
     trace = read_rrd(session.out / "controller.rrd")
     texts = [text for _, path, _, text in trace.events if path.startswith("controller/events/")]
     assert "operator (opcua): setpoint 7 rad/s" in texts
+    refusal = "operator (web:driller): refused setpoint 500 rad/s: setpoint 500.0 outside"
+    assert any(t.startswith(refusal) for t in texts)
     assert any(t.startswith("operator (web:driller): hand back") for t in texts)
     assert "operator (web:driller): engage" in texts
     assert "state: standby -> engaging (waiting for a usable bit speed)" in texts or (

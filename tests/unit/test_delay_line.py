@@ -240,3 +240,17 @@ def test_a_line_without_a_horizon_or_window_is_refused_saying_why(horizon, windo
     with pytest.raises(ValueError) as refused:
         DelayLine(horizon, window, extrapolation)
     assert str(refused.value) == "horizon and window must be > 0, extrapolation >= 0"
+
+
+def test_a_window_of_two_samples_widens_until_it_holds_three():
+    # samples 30 ms apart, window +-20 ms: at 1.005 s the windows of +-20 and +-40 ms hold
+    # the two samples around it only (0.99, 1.02 s); +-60 ms holds four
+    line = DelayLine(horizon_s=5.0, window_s=0.04, max_extrapolation_s=0.05)
+    times = [k * 0.03 for k in range(60)]
+    for t in times:
+        line.push(round(t * 1e9), (t - 1.0) ** 2)
+    value = line.evaluate(round(1.005e9))
+    assert value.kind == INTERPOLATED and value.samples == 4
+    # samples of a parabola: the quadratic fit is exact
+    assert value.z == pytest.approx(0.005**2, abs=1e-9)
+    assert value.zdot == pytest.approx(2 * 0.005, abs=1e-6)

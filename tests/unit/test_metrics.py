@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hil.evaluation.metrics import SETTLE_BAND, request_in_force, summarize, tracking
+from hil.evaluation.metrics import (
+    SETTLE_BAND,
+    request_in_force,
+    run_metrics,
+    summarize,
+    tracking,
+)
 
 
 def test_tracking_metrics_of_a_known_signal():
@@ -201,3 +207,28 @@ def test_the_request_in_force_holds_each_value_until_the_next():
     held = request_in_force(t, np.array([1.0, 2.0]), np.array([7.0, 9.0]), 5.0)
     assert held.tolist() == [5.0, 5.0, 7.0, 7.0, 9.0, 9.0]
     assert request_in_force(t, np.zeros(0), np.zeros(0), 5.0).tolist() == [5.0] * 6
+
+
+def test_an_empty_run_or_a_window_longer_than_the_run_is_refused():
+    with pytest.raises(ValueError, match=r"^cannot summarise an empty run$"):
+        summarize(np.zeros(0), np.zeros(0), np.zeros(0))
+    t = np.arange(10.0, 20.0, 0.01)  # 10 s long, starting at 10 s
+    with pytest.raises(ValueError):
+        summarize(t, np.ones_like(t), np.zeros_like(t), window_s=15.0)
+
+
+def test_a_slow_bit_has_a_severity_and_one_percent_stuck_is_stick_slip():
+    t = np.arange(0.0, 2.0, 0.01)  # the last half: 100 samples
+    z = np.full_like(t, 0.5)
+    z[-1] = 0.0  # one sample of the window stuck: exactly 1 %
+    m = summarize(t, z, np.zeros_like(t))
+    assert m["stick_fraction"] == pytest.approx(0.01)
+    assert m["stick_slip"] is True
+    assert m["ssi"] == pytest.approx(0.5 / (2.0 * np.mean(z[t >= 1.0])))
+
+
+def test_a_request_below_1_rad_s_is_still_a_request():
+    t = np.arange(0.0, 10.0, 0.01)
+    z = np.full_like(t, 0.5)
+    assert tracking(t, z, np.zeros_like(t), 0.5)["bit_speed_error"] == pytest.approx(0.0)
+    assert run_metrics(t, z, np.zeros_like(t), np.zeros_like(t), 0.5)["settle_s"] == 0.0
