@@ -13,7 +13,7 @@ identity); for the kernel, whose functions are all ``@njit``, the copy's decorat
 removed (the same code, run as plain Python) and a seeded sample of its mutants is run,
 pure-Python kernels being slow.
 
-Run: ``make mutation`` (not in CI: about 16 minutes on two cores) or
+Run: ``make mutation`` (not in CI: about 45 minutes on two cores) or
 ``.venv/bin/python benchmarks/mutation.py [--groups wire phi ...] [--kernel-sample N]``.
 Prints a table per module and the surviving mutants; ``--json FILE`` writes it all.
 """
