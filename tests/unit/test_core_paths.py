@@ -17,6 +17,7 @@ from controller.laws import LAWS, KernelLaw
 from controller.laws.settings import LawSettings
 from controller.operator import OperatorAction, OperatorSettings
 from controller.safety import SafetySettings
+from rigkit.events import EventKind, kind_of
 from rigkit.well import default_well, sliding_bit_torque
 from rigkit.wire import CommandSource
 
@@ -119,6 +120,8 @@ def test_a_start_that_does_not_engage_says_why_once_after_five_seconds(mode, scr
     ]
     assert 4_990.0 <= events[0][0] <= 5_010.0
     assert core.state == "engaging"
+    # filed in the trace with the fallbacks (controller/events/fallback)
+    assert kind_of(events[0][1]) == EventKind.FALLBACK
 
 
 def test_a_start_that_engages_in_time_says_nothing_of_it():
@@ -136,6 +139,9 @@ def test_every_state_change_is_an_event_with_its_reason():
     said = _events(_run(core, 0.0, 1_000.0, live))
     assert ("state: engaging -> active (feedback)") in [e for _, e in said]
     assert (core.state, core.state_reason) == ("active", "feedback")
+    # every state change filed as one (controller/events/state)
+    changes = [e for _, e in said if str(e).startswith("state: ")]
+    assert changes and all(kind_of(e) == EventKind.STATE for e in changes)
     silent = _events(_run(core, 1_000.0, 2_000.0, Script(surface=_steady(12.0))))
     texts = [e for _, e in silent]
     reason = "no sample after t - tau (link silent, or latency above tau)"
