@@ -9,6 +9,7 @@ import itertools
 import pytest
 
 from controller.clock_sync import ClockSyncSettings, ToolClock
+from rigkit.events import EventKind, kind_of
 from rigkit.settings import SettingsError
 
 S = 1_000_000_000
@@ -159,12 +160,14 @@ def test_the_reliable_report_and_the_unreliable_one_say_their_numbers():
     clock = ToolClock(ClockSyncSettings(tolerance_s=0.002, window=3))
     events = _settle(clock, -1_500 * MS, 1.0)
     assert events == ["tool clock: offset -1500.0 ms, drift +0.0 ppm (3 probes, scatter 0.00 ms)"]
+    assert kind_of(events[0]) == EventKind.CLOCK
     said: list[str] = []
     for k, wobble in enumerate((20, -20, 20, -20)):  # replies scattered by +-20 ms
         said = _one(clock, 2 * S + k * 100 * MS, -1_500 * MS + wobble * MS)
         if said:
             break
     (unreliable,) = said
+    assert kind_of(unreliable) == EventKind.CLOCK
     prefix = "tool clock estimate unreliable: scatter "
     assert unreliable.startswith(prefix) and unreliable.endswith(" ms")
     scatter_ms = float(unreliable[len(prefix) : -3])
@@ -199,8 +202,11 @@ def test_a_step_beyond_the_threshold_is_an_event_once_confirmed():
     clock = _steady_clock()
     assert _one(clock, 4 * S, 100 * MS) == []  # suspect: one reply says nothing yet
     assert clock.offset_at(4 * S) == pytest.approx(0.0, abs=1e3)
-    assert _one(clock, 4 * S + 100 * MS, 100 * MS) == ["tool clock stepped by +100.0 ms"]
+    stepped = _one(clock, 4 * S + 100 * MS, 100 * MS)
+    assert stepped == ["tool clock stepped by +100.0 ms"]
+    assert kind_of(stepped[0]) == EventKind.CLOCK  # filed under controller/events/clock
     assert clock.steps == 1 and clock.summary(4 * S)["reliable"] is False
+    assert clock.reliable is False  # not merely falsy: the status publishes it
     _one(clock, 4 * S + 200 * MS, 100 * MS)
     assert clock.reliable and clock.offset_at(5 * S) == pytest.approx(100 * MS, abs=1e3)
     assert clock.summary(5 * S)["steps"] == 1
