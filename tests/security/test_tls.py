@@ -119,7 +119,7 @@ def test_only_the_hmi_identity_commands_the_operator_model_over_the_router(tmp_p
         run.finish()
     assert shown is not None and shown["engaged"] is True and shown["state"] == "active"
     stats = json.loads((tmp_path / "controller_stats.json").read_text())
-    assert stats["operator"]["taken"] == 1 and stats["operator"]["refused"] == 0
+    assert stats["operator"]["taken"] == 1 and stats["operator"]["refused"] == 1  # the malformed
     log = (tmp_path / "controller.log").read_text()
     assert "operator (zenoh): setpoint 6 rad/s" in log
     assert "refused a malformed action" in log
