@@ -169,12 +169,15 @@ class StatusMonitor:
     def due(self, tick: int) -> bool:
         return tick % self.every == 0
 
-    def alarm_inputs(self, core: ControllerCore, now_ns: int, waiting: bool) -> AlarmInputs:
-        """What the alarm conditions read now."""
+    def alarm_inputs(
+        self, core: ControllerCore, now_ns: int, waiting: bool, floor: float | None = None
+    ) -> AlarmInputs:
+        """What the alarm conditions read now (``floor``: the stick-slip floor, when the
+        caller has worked it out already)."""
         reads_mwd = core.law.reads_bit_speed and core.settings.sensing != "surface"
         return AlarmInputs(
             request=core.setpoint_target,
-            floor=floor_of(core)[0],
+            floor=floor_of(core)[0] if floor is None else floor,
             settings=self.alarms.settings,
             state=core.state,
             standby=core.standby,
@@ -189,9 +192,15 @@ class StatusMonitor:
             waiting_for_clock=waiting,
         )
 
-    def conditions(self, core: ControllerCore, now_ns: int, waiting_for_clock: bool) -> set[str]:
+    def conditions(
+        self,
+        core: ControllerCore,
+        now_ns: int,
+        waiting_for_clock: bool,
+        floor: float | None = None,
+    ) -> set[str]:
         """The alarms whose condition holds now."""
-        return holding(self.alarm_inputs(core, now_ns, waiting_for_clock))
+        return holding(self.alarm_inputs(core, now_ns, waiting_for_clock, floor))
 
     def report(
         self,
@@ -208,10 +217,10 @@ class StatusMonitor:
         self.ssi, self.stick_fraction = severity(
             np.fromiter(self.window, float, len(self.window)), self.stick_threshold
         )
-        events = self.alarms.update(t_s, self.conditions(core, now_ns, waiting > 0))
+        floor, max_wob = floor_of(core)
+        events = self.alarms.update(t_s, self.conditions(core, now_ns, waiting > 0, floor))
         z = result.z_delayed
         known = math.isfinite(z)
-        floor, max_wob = floor_of(core)
         status = Status(
             t_s=t_s,
             state=core.state,

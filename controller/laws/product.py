@@ -481,15 +481,14 @@ class ProductLaw(KernelLaw):
     def friction_estimate(self) -> FrictionEstimate:
         """The identified friction: the decay whose model explains the torque balance best,
         its Coulomb level and weakening (the told well's until the bit has slid)."""
-        p, s = self.params, self.state
+        p, s, well = self.params, self.state, self.context.well
         best = int(s[S_ID_BEST])
-        told = super().friction_estimate()
         return FrictionEstimate(
             float(p[P_TSCALE] * s[best]),
             float(p[P_TSCALE] * s[best + 1]),
             float(p[P_DECAYS + (best - S_ID) // ID_BLOCK]),
-            told.viscous_n_m_s,
-            told.weight_on_bit_n,
+            well.bit_viscous_damping_n_m_s,
+            well.weight_on_bit_n,
         )
 
     def fallback_speed(self) -> float:
