@@ -7,6 +7,11 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT ?= runs/demo
 
+# Python's bytecode and pytest's rewritten tests are cached in __pycache__ even where the
+# environment turns that off: every service a test starts, and every pytest worker,
+# would otherwise compile the same sources again.
+unexport PYTHONDONTWRITEBYTECODE
+
 .PHONY: demo test test-fast lint bench bench-cli bench-compare bench-services bench-soak bench-trace-memory bench-safety bench-hmi mutation figures clean
 
 $(STAMP): pyproject.toml

@@ -6,8 +6,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from plant_emulator.jit import njit
 from rigkit.settings import MAX_ACCELERATION, MAX_SPEED_RAD_S, Settings, require, setting
 
 

@@ -31,7 +31,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from plant_emulator.jit import njit
 
 # parameter vector layout
 P_PSI = 0

@@ -21,10 +21,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from plant_emulator import kernel
 from plant_emulator.actuator import ActuatorSettings, TopDrive
+from plant_emulator.jit import njit
 from rigkit.settings import Settings, require, setting
 
 D_J, D_KP, D_KI, D_TMAX = range(4)

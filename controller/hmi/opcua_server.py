@@ -28,6 +28,7 @@ with its status code (BadOutOfRange, BadTypeMismatch, BadInvalidArgument).
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import logging
 import math
 from pathlib import Path
@@ -39,6 +40,7 @@ from asyncua.crypto.truststore import TrustStore
 from asyncua.crypto.validator import CertificateValidator, CertificateValidatorOptions
 from asyncua.server.address_space import NodeData
 
+from controller.hmi.address_space import cache_folder, initialised_server
 from controller.hmi.board import BoardServer, StatusBoard
 from controller.hmi.settings import HmiSettings
 from controller.hmi.users import Users
@@ -148,17 +150,26 @@ class OpcUaServer(BoardServer):
 
     def __init__(self, settings: HmiSettings, board: StatusBoard, users: Users, rate_hz: float):
         super().__init__(settings, board, users, rate_hz)
-        self.server = Server(user_manager=UsersManager(users))
+        self._server: Server | None = None
         self.nodes: dict[str, Any] = {}
         self._updating = False
         self._task: asyncio.Task[None] | None = None
         self._alarm_seq = 0
         self.writes_refused = 0
 
+    @property
+    def server(self) -> Server:
+        if self._server is None:
+            raise RuntimeError("the OPC UA server is not started")
+        return self._server
+
     async def start(self) -> None:
         s = self.settings
-        server = self.server
-        await server.init()
+        server, made = await initialised_server(
+            lambda: Server(user_manager=UsersManager(self.users)), cache_folder()
+        )
+        self._server = server
+        log.info("OPC UA: the standard address space %s", made)
         server.set_endpoint(s.opcua_endpoint)
         server.set_server_name("stickslip controller")
         await server.set_application_uri(APPLICATION_URI)
@@ -339,4 +350,11 @@ class OpcUaServer(BoardServer):
     async def stop(self) -> None:
         if self._task is not None:
             self._task.cancel()
-        await self.server.stop()
+        if self._server is not None:
+            clock = self._server.iserver.time_task  # asyncua's stop waits out its 1 s tick
+            if clock is not None:
+                clock.cancel()
+                with contextlib.suppress(asyncio.CancelledError):
+                    await clock
+                self._server.iserver.time_task = None
+            await self._server.stop()

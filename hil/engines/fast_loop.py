@@ -10,16 +10,17 @@ taken as ``derivative`` says; it commands every ``control_every`` plant steps.
 
 from __future__ import annotations
 
+import types
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from numba import njit
 
 from controller.laws import KernelLaw
 from controller.safety import limit_command
 from hil.engines import sensing
 from plant_emulator import kernel, top_drive
+from plant_emulator.jit import njit, stamped_by
 
 DERIVATIVE_MODES = {"centered": 0, "backward": 1, "exact": 2, "exact_late": 3}
 
@@ -78,9 +79,15 @@ def _sense(
     )
 
 
+def _no_law(*args: Any) -> Any:
+    raise RuntimeError("run_law_loop runs as compiled_loop(law) returns it, bound to a law")
+
+
+law_update: Callable[..., float] = _no_law
+law_engage: Callable[..., None] = _no_law
+
+
 def run_law_loop(
-    update: Any,
-    engage: Any,
     p: np.ndarray,
     hist: np.ndarray,
     scal: np.ndarray,
@@ -140,9 +147,9 @@ def run_law_loop(
             target = command
             if kind < sensing.GAP:
                 if carry[1] == 0.0:
-                    engage(law_p, law_s, command, z, zdot, speed, torque)
+                    law_engage(law_p, law_s, command, z, zdot, speed, torque)
                     carry[1] = 1.0
-                target = update(law_p, law_s, z, zdot, speed, torque, dt)
+                target = law_update(law_p, law_s, z, zdot, speed, torque, dt)
             elif kind == sensing.LOST and carry[1] != 0.0:
                 carry[1] = 0.0  # feedback lost: the fallback speed, engaging again later
                 carry[2] = 1.0
@@ -165,17 +172,20 @@ def run_law_loop(
     carry[0] = command
 
 
-# The loop takes the law's kernels as arguments, and numba's on-disk cache cannot hold
-# such a function: its index pickles the kernels' dispatcher types, which are new in every
-# process, so the index grows with each run and breaks once one of them is gone.  The loop
-# is therefore compiled in memory, once per law and process (about 0.5 s); the drillstring
-# kernel it calls keeps its disk cache.
-_run_law_loop = njit(run_law_loop, nogil=True)
-_COMPILED: dict[type[KernelLaw], tuple[Callable[..., Any], ...]] = {}
+_COMPILED: dict[type[KernelLaw], Callable[..., None]] = {}
 
 
-def compiled_loop(law: type[KernelLaw]) -> tuple[Callable[..., Any], ...]:
-    """The loop and the law's ``update`` and ``engage``, compiled for this process."""
+def compiled_loop(law: type[KernelLaw]) -> Callable[..., None]:
+    """The loop bound to the law's ``update`` and ``engage``, compiled once per law.
+
+    Each law gets a copy of :func:`run_law_loop` whose globals name its kernels, so the
+    compiled loop's arguments are arrays and numbers only and numba's disk cache keeps it
+    (stamped by the law's module too, :mod:`plant_emulator.jit`)."""
     if law not in _COMPILED:
-        _COMPILED[law] = (_run_law_loop, njit(law.update), njit(law.engage))
+        scope = dict(run_law_loop.__globals__)
+        scope.update(law_update=njit(law.update), law_engage=njit(law.engage))
+        bound = types.FunctionType(run_law_loop.__code__, scope, f"run_law_loop_{law.__name__}")
+        bound.__qualname__ = bound.__name__
+        bound.__doc__ = run_law_loop.__doc__
+        _COMPILED[law] = njit(cache=True, nogil=True)(stamped_by(bound, [law.__module__]))
     return _COMPILED[law]

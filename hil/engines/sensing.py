@@ -27,13 +27,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from controller.core import FUSION_HORIZON_S
 from controller.delay_line import solve_fit
 from controller.laws.settings import LawSettings
 from controller.safety import SafetySettings
 from plant_emulator.config import SurfaceSensorSettings
+from plant_emulator.jit import njit
 from plant_emulator.mwd import MwdSettings
 
 EXACT, MWD, SURFACE, FUSED = 0, 1, 2, 3

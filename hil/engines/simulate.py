@@ -182,7 +182,7 @@ class LawRun:
             scenario = scenario.with_tables({"law": {"mode": "stiff", "setpoint": scenario.omega0}})
             scenario = with_safety(scenario, safety)
         self.law = scenario.law(safety)
-        self.loop, self.update, self.engage = compiled_loop(type(self.law))
+        self.loop = compiled_loop(type(self.law))
         self.stepper = stepper
         step = stepper.grid.step
         self.derivative = DERIVATIVE_MODES[options.derivative]
@@ -234,8 +234,6 @@ class LawRun:
     def advance(self, disturbance: np.ndarray, out: np.ndarray) -> None:
         s = self.stepper
         self.loop(
-            self.update,
-            self.engage,
             s.params,
             s.history,
             s.scalars,

@@ -81,6 +81,8 @@ def test_services_are_hardened_and_supervised(unit):
         assert service.get("Type") == "notify"
         assert service.get("WatchdogSec")
         assert service.get("StateDirectory") == "stickslip"
+        compiles = unit.name in ("stickslip-controller.service", "stickslip-plant.service")
+        assert (service.get("CacheDirectory") == "stickslip") == compiles
         assert "/etc/stickslip/" in service["ExecStart"]
     assert "127.0.0.1" in service["ExecStart"] or "bridge" not in unit.name
 
