@@ -25,6 +25,7 @@ from hil.harness.session import HilSession, free_port
 from hil.review.report import review
 from hil.review.rrd import read_rrd
 from hil.scenarios.scenario import load_scenario
+from rigkit.wire import CommandSource
 
 pytestmark = [pytest.mark.network, pytest.mark.process]
 
@@ -180,8 +181,13 @@ def test_the_run_keeps_every_action_in_its_trace_and_no_command_jumps(rig):
         "state: standby -> active (feedback)" in texts
     )
     t_ns, command = trace.series["controller/command"]
-    # the limiter's rate between consecutive periods, whatever each period's length
-    rate = np.abs(np.diff(command)) / (np.diff(t_ns) * 1e-9)
+    _, source = trace.series["controller/source"]
+    # the limiter's rate between consecutive periods, whatever each period's length, from
+    # the first period past the silent start (which publishes nothing: its command follows
+    # the drive's measured speed until five readings agree)
+    begun = int(np.argmax(source != CommandSource.STARTUP))
+    assert 0 < begun < source.size
+    rate = np.abs(np.diff(command[begun:])) / (np.diff(t_ns[begun:]) * 1e-9)
     assert rate.max() <= RATE_LIMIT * (1 + 1e-6)
     for path in ("controller/ssi", "controller/stick_fraction", "controller/state"):
         assert trace.series[path][1].size > 100

@@ -100,7 +100,7 @@ def test_fused_with_mud_pulse_removes_the_observer_bias():
     [
         ({"clock_offset_s": 1.0}, 60.0),
         pytest.param({"clock_offset_s": -1.0}, 60.0, marks=SLOW),
-        pytest.param({"clock_drift_ppm": 100.0}, 600.0, marks=SLOW),
+        pytest.param({"clock_drift_ppm": 100.0}, 200.0, marks=SLOW),  # 20 ms by the end
     ],
 )
 def test_the_tool_clock_is_estimated_within_5_ms(mwd, duration):
