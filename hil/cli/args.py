@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from hil.engines.names import ENGINES, controller_names
+from hil.engines.names import CONTROLLER_CHOICES, ENGINES
 from hil.units import UNITS
 
 EXIT_USAGE = 2
@@ -83,12 +83,12 @@ def add_law(
     setpoint_default: str = "--omega0",
     field_units: bool = True,
 ) -> None:
-    names = controller_names()
     parser.add_argument(
         "--controller",
-        choices=names,
+        choices=CONTROLLER_CHOICES,
+        metavar="LAW",
         default=default,
-        help=f"'none' (open loop) or a registered law (default: {default})",
+        help=f"'none' (open loop) or a registered law: %(choices)s (default: {default})",
     )
     parser.add_argument(
         "--setpoint",

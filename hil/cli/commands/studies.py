@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any
 from hil.cli.args import add_study_flags, finite_float, tuning_flags, workers_flag
 from hil.cli.output import write_json
 from hil.cli.registry import Command
-from hil.engines.names import OPEN_LOOP, controller_names
+from hil.engines.names import CONTROLLER_CHOICES, OPEN_LOOP
 from hil.units import UNITS
 
 if TYPE_CHECKING:
@@ -29,7 +29,11 @@ def study_tuning(args: argparse.Namespace) -> dict[str, Any]:
 
 def map_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
-        "--controller", choices=controller_names(), default="product", help="law or 'none'"
+        "--controller",
+        choices=CONTROLLER_CHOICES,
+        metavar="LAW",
+        default="product",
+        help="a registered law or 'none': %(choices)s",
     )
     p.add_argument(
         "--omega0",
@@ -75,7 +79,11 @@ def run_map(args: argparse.Namespace, well: Well) -> None:
 
 def montecarlo_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
-        "--controller", choices=controller_names(), default="product", help="law or 'none'"
+        "--controller",
+        choices=CONTROLLER_CHOICES,
+        metavar="LAW",
+        default="product",
+        help="a registered law or 'none': %(choices)s",
     )
     p.add_argument(
         "--omega0", type=finite_float, default=10.0, help="engagement speed (--units speed unit)"
