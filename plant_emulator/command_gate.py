@@ -22,10 +22,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from rigkit.settings import Settings, Spec, setting
+from rigkit.settings import Settings, Spec, require, setting
 from rigkit.wire import LEASE_DEADMAN, LEASE_FREE, LEASE_HELD, TopDriveCommand, TopDriveLease
 
 REFUSALS = ("not_allowed", "lease_held", "replayed", "out_of_range")
+MIN_LEASE_S = 0.05  # a lease or deadman shorter hands the drive over between two commands
 
 
 @dataclass(frozen=True)
@@ -35,14 +36,19 @@ class GatewaySettings(Settings):
     SECTION = "gateway"
 
     lease_s: float = setting(
-        1.0, unit="s", gt=0.0, le=60.0, help="a writer silent this long loses the drive"
+        1.0,
+        unit="s",
+        ge=MIN_LEASE_S,
+        le=60.0,
+        help="a writer silent this long loses the drive (at least 3 control periods)",
     )
     deadman_s: float = setting(
         2.0,
         unit="s",
-        gt=0.0,
+        ge=MIN_LEASE_S,
         le=60.0,
-        help="no command this long: the drive ramps to the safe speed (rides a restart)",
+        help="no command this long: the drive ramps to the safe speed (rides a restart; "
+        "at least the lease)",
     )
     safe_speed: float = setting(
         -1.0, unit="rad/s", ge=-1.0, le=300.0, help="< 0: the scenario's omega0"
@@ -55,6 +61,13 @@ class GatewaySettings(Settings):
         items=Spec(ge=0, le=2**32 - 1),
         factory=list,
     )
+
+    def validate(self) -> None:
+        require(
+            self.deadman_s >= self.lease_s,
+            f"gateway.deadman_s: must be at least gateway.lease_s ({self.lease_s:g} s), "
+            f"got {self.deadman_s:g}: the deadman would stop a drive whose writer holds it",
+        )
 
 
 class CommandGate:

@@ -18,12 +18,15 @@ from rigkit.settings import (
     MAX_SPEED_RAD_S,
     Settings,
     Spec,
+    require,
     setting,
 )
 from rigkit.telemetry import TraceSettings
 from rigkit.transport.faults import FaultSettings
 from rigkit.transport.links import LinkTables
 from rigkit.transport.zenoh import ZenohSettings
+
+LEASE_PERIODS = 3  # the gateway's lease outlasts this many control periods
 
 
 @dataclass(frozen=True)
@@ -143,3 +146,10 @@ class PlantConfig(LinkTables, Settings):
 
     def validate(self) -> None:
         self.check_link_tables([f.name for f in dataclasses.fields(self) if f.name != "links"])
+        periods = LEASE_PERIODS / self.loop.control_rate_hz
+        require(
+            self.gateway.lease_s >= periods,
+            f"gateway.lease_s: must be at least {LEASE_PERIODS} control periods "
+            f"({periods:g} s at loop.control_rate_hz = {self.loop.control_rate_hz:g}), "
+            f"got {self.gateway.lease_s:g}",
+        )

@@ -29,6 +29,7 @@ pytestmark = [pytest.mark.network, pytest.mark.process]
 
 SAFE_SPEED = 20.0
 RAMP = 4.0  # rad/s^2
+LEASE_S, DEADMAN_S = 0.5, 1.0  # the deadman outlasts the lease (a config rule)
 
 
 def _scenario(duration: float):
@@ -39,8 +40,8 @@ def _scenario(duration: float):
             "mwd": {"sample_rate_hz": 200.0, "latency_s": 0.05},
             "loop": {"rate_hz": 100.0, "mode": "realtime"},
             "gateway": {
-                "lease_s": 1.0,
-                "deadman_s": 0.5,
+                "lease_s": LEASE_S,
+                "deadman_s": DEADMAN_S,
                 "safe_speed": SAFE_SPEED,
                 "safe_ramp_rad_s2": RAMP,
             },
@@ -81,14 +82,19 @@ def _stop_plant(run: HilSession) -> None:
 
 
 def test_a_second_controller_waits_and_takes_over_only_when_the_first_is_gone(tmp_path):
+    """The second writer is refused while the first lives, takes the drive a lease after
+    the first is killed (before any deadman); once it dies too and nobody commands, the
+    deadman ramps the drive to its safe speed."""
     with HilSession(_scenario(16.0), "zenoh", tmp_path) as run:
         time.sleep(2.0)
         second = _start_second_controller(run, writer=2)
         time.sleep(3.0)
         killed_at = _trace_s(run)
         run.kill("controller")  # SIGKILL: no last word
-        time.sleep(4.0)
-        assert second.stop(signal.SIGTERM) == 0
+        time.sleep(2.0)
+        second_killed_at = _trace_s(run)
+        second.stop(signal.SIGKILL)
+        time.sleep(3.0)
         _stop_plant(run)
     events = _plant_events(tmp_path)
     texts = [text for _, text in events]
@@ -98,18 +104,19 @@ def test_a_second_controller_waits_and_takes_over_only_when_the_first_is_gone(tm
     # the second one said so too
     log = (tmp_path / "controller2.log").read_text()
     assert "standby: the top drive is held by writer 1" in log
-    # the first one's death: the deadman within deadman_s, then the takeover after lease_s
-    ((t_dead, _),) = [(t, x) for t, x in events if x.startswith("deadman:")]
+    # the first one's death: the takeover after lease_s, no deadman before it
     ((t_take, take),) = [(t, x) for t, x in events if "taken from 1" in x]
-    assert killed_at < t_dead <= killed_at + 0.5 + 0.1
-    assert take.startswith("writer 2 epoch") and t_take - killed_at >= 1.0 - 0.02  # a period
-    assert "commanding again" in (tmp_path / "controller2.log").read_text()
-    # between the deadman and the takeover the drive ramps towards its safe speed
+    assert take.startswith("writer 2 epoch") and t_take - killed_at >= LEASE_S - 0.02
+    assert "commanding again" in log
+    # the second one's death: the deadman after deadman_s, then the ramp to the safe speed
+    ((t_dead, _),) = [(t, x) for t, x in events if x.startswith("deadman:")]
+    assert second_killed_at < t_dead <= second_killed_at + DEADMAN_S + 0.1
+    assert t_dead > t_take
     t, speed = read_rrd(tmp_path / "plant.rrd").series["plant/command"]
     t = t * 1e-9
-    ramp = (t > t_dead + 0.05) & (t < t_take - 0.05)
+    ramp = (t > t_dead + 0.05) & (t < t_dead + 1.5)
     slope = np.polyfit(t[ramp], speed[ramp], 1)[0]
-    assert slope == pytest.approx(RAMP, rel=0.05)
+    assert abs(slope) == pytest.approx(RAMP, rel=0.05)
 
 
 def test_a_rogue_writer_on_the_command_key_is_refused(tmp_path):

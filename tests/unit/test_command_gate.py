@@ -45,7 +45,7 @@ def test_the_first_writer_takes_the_lease_and_a_second_is_refused_while_it_lasts
 
 
 def test_a_silent_holder_loses_the_lease_to_the_next_writer_after_lease_s():
-    gate = _gate(lease_s=1.0, deadman_s=0.5)
+    gate = _gate(lease_s=1.0, deadman_s=2.0)
     gate.admit(_cmd(A, 0), 0)
     assert not gate.admit(_cmd(B, 0), 1000 * MS)[0]  # exactly lease_s: still held
     ok, events = gate.admit(_cmd(B, 1), 1001 * MS)
@@ -78,7 +78,7 @@ def test_writers_outside_the_allowed_list_and_speeds_outside_the_drive_are_refus
 
 
 def test_the_deadman_starts_after_deadman_s_of_silence_and_ramps_to_the_safe_speed():
-    gate = _gate(deadman_s=0.5, safe_ramp_rad_s2=2.0)
+    gate = _gate(lease_s=0.5, deadman_s=0.5, safe_ramp_rad_s2=2.0)
     assert gate.deadman(10_000 * MS) == []  # never armed before a first command
     gate.admit(_cmd(A, 0), 0)
     assert gate.deadman(500 * MS) == [] and not gate.deadman_active
@@ -102,6 +102,30 @@ def test_bad_gateway_settings_name_the_key(key, value):
         GatewaySettings(**{key: value})
 
 
+@pytest.mark.parametrize(
+    ("tables", "message"),
+    [
+        ({"gateway": {"lease_s": 1e-300, "deadman_s": 1e-300}}, r"gateway\.lease_s: must lie in"),
+        ({"gateway": {"lease_s": 0.2, "deadman_s": 0.01}}, r"gateway\.deadman_s: must lie in"),
+        (
+            {"gateway": {"lease_s": 1.0, "deadman_s": 0.5}},
+            r"gateway\.deadman_s: must be at least gateway\.lease_s \(1 s\), got 0\.5",
+        ),
+        (
+            {"gateway": {"lease_s": 0.1, "deadman_s": 0.2}, "loop": {"control_rate_hz": 20.0}},
+            r"gateway\.lease_s: must be at least 3 control periods \(0\.15 s",
+        ),
+    ],
+)
+def test_a_gateway_that_would_switch_the_lease_off_is_refused(tables, message):
+    """A lease shorter than three control periods hands the drive to any writer between
+    two commands; a deadman shorter than the lease stops a drive whose writer holds it."""
+    with pytest.raises(SettingsError, match=message):
+        from_mapping(PlantConfig, tables)
+    edge = {"gateway": {"lease_s": 0.15, "deadman_s": 0.15}, "loop": {"control_rate_hz": 20.0}}
+    assert from_mapping(PlantConfig, edge).gateway.deadman_s == 0.15
+
+
 def test_the_emulator_ramps_the_drive_to_its_safe_speed_when_commands_stop():
     """Commands at 30 rad/s for 1 s, then none: the drive's target holds 30 for deadman_s,
     then falls at safe_ramp_rad_s2 to omega0 (10 rad/s), as worked out by hand."""
@@ -109,7 +133,7 @@ def test_the_emulator_ramps_the_drive_to_its_safe_speed_when_commands_stop():
         PlantConfig,
         {
             "scenario": {"omega0": 10.0},
-            "gateway": {"deadman_s": 0.5, "safe_ramp_rad_s2": 4.0},
+            "gateway": {"lease_s": 0.5, "deadman_s": 0.5, "safe_ramp_rad_s2": 4.0},
             "mwd": {"transport": "zenoh"},
         },
     )
