@@ -30,6 +30,7 @@ import numpy as np
 
 from controller.operator import OperatorAction
 from hil.evaluation.metrics import METRIC_KEYS, request_in_force, run_metrics, sensing_summary
+from hil.harness.can_capture import CanCapture, check_capture_path
 from hil.scenarios.scenario import Scenario
 from rigkit.well import default_well, load_well, well_toml
 
@@ -315,7 +316,10 @@ class HilSession:
         duration: float | None = None,
         overrides: dict[str, dict[str, dict[str, Any]]] | None = None,
         secure: bool = False,
+        can_log: Path | None = None,
     ):
+        if can_log is not None:
+            check_capture_path(can_log, transport)
         if scenario.open_loop:
             raise HarnessError(f"{scenario.name}: an open-loop scenario runs offline only")
         if mode is not None and mode != scenario.mode:
@@ -348,6 +352,9 @@ class HilSession:
         self.env = {**os.environ, "RERUN_ANALYTICS": "0", "PYTHONUNBUFFERED": "1"}
         self.env.pop("NOTIFY_SOCKET", None)
         self.services: dict[str, Service] = {}
+        self.can_log = can_log
+        self.capture: CanCapture | None = None
+        self.captured: dict[str, Any] | None = None
         self.run_seconds = float(self.plant_cfg["scenario"].get("duration_s", 60.0))
         self.started = time.monotonic()
         self.ready_at = self.started
@@ -391,6 +398,8 @@ class HilSession:
                 self.start("router")
             if self.transport == "can":
                 self.start("can-server")
+                if self.can_log is not None:
+                    self.capture = CanCapture(self.plant_cfg["can"]["channel"], self.can_log)
             controller = self.start("controller", wait=False)
             plant = self.start("plant", wait=False)
             wait_ready([controller, plant], READY_TIMEOUT_S)
@@ -418,6 +427,9 @@ class HilSession:
 
     def close(self) -> None:
         for service in reversed(list(self.services.values())):
+            if service.name == "can-server" and self.capture is not None:
+                self.captured = self.capture.close()  # the bus's last frame, then the bus
+                self.capture = None
             if service.process.poll() is None:
                 with contextlib.suppress(HarnessError):
                     service.stop()
@@ -490,6 +502,8 @@ class HilSession:
             wall_s={"startup": self.ready_at - self.started, "run": finished - self.ready_at},
             rrd=[str(p) for p in sorted(self.out.glob("*.rrd"))],
         )
+        if self.captured is not None:
+            summary["can_log"] = self.captured
         (self.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         return summary
 
@@ -502,11 +516,15 @@ def run_hil(
     duration: float | None = None,
     progress: bool = False,
     overrides: dict[str, dict[str, dict[str, Any]]] | None = None,
+    can_log: Path | None = None,
 ) -> dict[str, Any]:
-    """Run one scenario with real processes; returns (and writes) the summary.  Ctrl-C
+    """Run one scenario with real processes; returns (and writes) the summary; with
+    ``can_log``, the bus recorded to that file (:mod:`hil.harness.can_capture`).  Ctrl-C
     stops the services cleanly, writes the summary of what ran (``"interrupted": true``)
     and goes on up as KeyboardInterrupt."""
-    with HilSession(scenario, transport, out, mode, duration, overrides) as session:
+    with HilSession(
+        scenario, transport, out, mode, duration, overrides, can_log=can_log
+    ) as session:
         try:
             session.wait_until_done(progress)
         except KeyboardInterrupt:  # stop the services cleanly and keep what they wrote

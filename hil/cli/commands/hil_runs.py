@@ -40,6 +40,13 @@ def arguments(p: argparse.ArgumentParser) -> None:
         "http://127.0.0.1:8580/ (user driller, a password printed at start)",
     )
     q.add_argument("--hmi-users", type=Path, default=None, help="the HMI's users file (with --hmi)")
+    q.add_argument(
+        "--can-log",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="record the CAN bus to FILE, .asc or .blf (python-can's formats; --transport can)",
+    )
     q = hil_sub.add_parser("scenarios", help="list the built-in scenarios, a line each")
     q.add_argument("--json", action="store_true", help="print JSON instead of text")
 
@@ -60,8 +67,14 @@ def _run(args: argparse.Namespace) -> Any:
     from hil.scenarios.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
+    if args.can_log is not None:
+        from hil.harness.can_capture import check_capture_path
+
+        check_capture_path(args.can_log, args.transport)  # before any file is written
     if not args.hmi:
-        return run_hil(scenario, args.transport, args.out, args.mode, args.duration, True)
+        return run_hil(
+            scenario, args.transport, args.out, args.mode, args.duration, True, None, args.can_log
+        )
     from hil.harness.hmi import bench_hmi
 
     had_folder = args.out.exists()
@@ -74,7 +87,14 @@ def _run(args: argparse.Namespace) -> Any:
     )
     try:
         return run_hil(
-            scenario, args.transport, args.out, args.mode, args.duration, True, overrides
+            scenario,
+            args.transport,
+            args.out,
+            args.mode,
+            args.duration,
+            True,
+            overrides,
+            args.can_log,
         )
     except Exception:
         # a run that never started leaves nothing behind: not the users file written for it
