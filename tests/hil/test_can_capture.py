@@ -25,8 +25,8 @@ def _blocks(language: str) -> list[str]:
     return [b.split("```", 1)[0] for b in section.split(f"```{language}\n")[1:]]
 
 
-def test_the_docs_record_a_run_and_decode_it_as_written(tmp_path):
-    (record,) = _blocks("sh")
+def test_the_docs_record_a_run_decode_it_and_replay_it_as_written(tmp_path):
+    record, replay = _blocks("sh")
     (decode,) = _blocks("python")
     (tmp_path / "rigkit").symlink_to(ROOT / "rigkit")  # the DBC where the docs name it
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
@@ -53,3 +53,17 @@ def test_the_docs_record_a_run_and_decode_it_as_written(tmp_path):
     assert all(1 <= step <= 10 or step == 255 for step in steps)
     assert steps.count(1) > len(steps) / 2
     assert {values[1] for values in printed} >= {"MWD_BitSpeed", "MWD_Loads", "MWD_ClockProbe"}
+    # the replay: every recorded sample sent, taken by the controller, which engages on it
+    done = subprocess.run(
+        ["bash", "-ec", replay], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr
+    out = tmp_path / "runs" / "replay"
+    played = json.loads((out / "summary.json").read_text())
+    samples = sum(1 for f in frames if f.arbitration_id == 0x101)
+    assert played["replay"]["sent"] == played["replay"]["frames"] >= samples
+    assert played["mode"] == "realtime" and played["transport"] == "can"
+    stats = json.loads((out / "controller_stats.json").read_text())
+    assert stats["tool_clock"]["method"] == "one_way"
+    assert stats["accepted"] > 0.8 * samples and stats["sources"]["feedback"] > 0
+    assert stats["alarms"]["feedback_lost"]["raised"] == 0

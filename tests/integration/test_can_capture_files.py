@@ -54,3 +54,29 @@ def test_a_capture_that_cannot_be_made_is_one_line_and_nothing_starts(
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0] and err[0].startswith("stickslip: error: --can-log")
     assert not out.exists() and [p.name for p in tmp_path.iterdir()] == ["blocked"]
+
+
+@pytest.mark.parametrize(
+    ("name", "content", "message"),
+    [
+        ("bus.csv", b"", "a recording ends in .asc or .blf"),
+        ("missing.asc", None, "no such file"),
+        (
+            "empty.asc",
+            b"date Thu Dec 17 09:31:52.168 2026\nbase hex  timestamps absolute\n",
+            "no MWD_BitSpeed frame",
+        ),
+        ("garbage.blf", b"\x00" * 100, "not a readable CAN recording"),
+    ],
+)
+def test_a_recording_that_cannot_be_played_is_one_line_and_nothing_starts(
+    tmp_path, capsys, name, content, message
+):
+    path = tmp_path / name
+    if content is not None:
+        path.write_bytes(content)
+    out = tmp_path / "replay"
+    assert main(["hil", "replay", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0] and str(path) in err[0], err
+    assert not out.exists()

@@ -47,6 +47,13 @@ def arguments(p: argparse.ArgumentParser) -> None:
         metavar="FILE",
         help="record the CAN bus to FILE, .asc or .blf (python-can's formats; --transport can)",
     )
+    q = hil_sub.add_parser(
+        "replay",
+        help="play a recording of the CAN bus back into the controller, against a plant",
+    )
+    q.add_argument("recording", type=Path, metavar="FILE", help="the recording: .asc or .blf")
+    q.add_argument("--scenario", default="demo", help="the run it plays into: built-in or TOML")
+    q.add_argument("--out", type=Path, default=Path("runs/replay"), help="run directory")
     q = hil_sub.add_parser("scenarios", help="list the built-in scenarios, a line each")
     q.add_argument("--json", action="store_true", help="print JSON instead of text")
 
@@ -105,8 +112,16 @@ def _run(args: argparse.Namespace) -> Any:
         raise
 
 
+def _replay(args: argparse.Namespace) -> Any:
+    from hil.harness.can_replay import replay_hil
+    from hil.scenarios.scenario import load_scenario
+
+    return replay_hil(args.recording, load_scenario(args.scenario), args.out, True)
+
+
 def run(args: argparse.Namespace, well: Well) -> None:
-    result = _scenarios(args) if args.hil_command == "scenarios" else _run(args)
+    actions = {"scenarios": _scenarios, "replay": _replay, "run": _run}
+    result = actions[args.hil_command](args)
     if result is not None:
         write_json(result, None)
 
