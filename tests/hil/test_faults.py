@@ -198,8 +198,11 @@ def test_plant_killed_and_restarted_over_zenoh(tmp_path):
 def test_controller_restart_does_not_kick_the_top_drive(tmp_path):
     # killed once the integral action has settled (about 10 s in): a kick is then not
     # hidden in, or confused with, the loop's own approach; stopped well before the
-    # scenario's end
-    with HilSession(_scenario("realtime", 30.0), "can", tmp_path) as run:
+    # scenario's end.  The deadman waits 10 s: a restart slowed by a loaded machine past
+    # the default 2 s would otherwise meet the deadman's ramp, which is not a kick
+    # (test_top_drive_writer.py has the deadman)
+    scenario = _scenario("realtime", 30.0, gateway={"deadman_s": 10.0})
+    with HilSession(scenario, "can", tmp_path) as run:
         run.wait_for_log("controller", "feedback engaged")
         run.wait_run_time(12.0)
         killed_at = time.monotonic() - run.ready_at
