@@ -5,7 +5,9 @@ server's event loop already runs, with server-sent events built in).
 * ``GET /api/status``: the newest status as JSON (speeds in ``hmi.units``);
 * ``GET /api/stream``: the same as server-sent events, one per status period;
 * ``POST /api/login`` ``{"user", "password"}``: a session cookie (HttpOnly, SameSite=Strict)
-  for a user of ``hmi.users_file``; ``POST /api/logout``;
+  for a user of ``hmi.users_file`` (429 with ``Retry-After`` while the name's logins are
+  held back after wrong passwords; sessions expire: :mod:`controller.hmi.sessions`);
+  ``POST /api/logout``;
 * ``POST /api/action`` ``{"setpoint": x}`` | ``{"engage": bool}`` | ``{"law": name}`` |
   ``{"acknowledge": name}``: an operator's action (401 without a session, 403 for a viewer,
   400 for a malformed or refused one, with the reason).
@@ -18,7 +20,7 @@ from __future__ import annotations
 
 import asyncio
 import json
-import secrets
+import math
 import ssl
 from pathlib import Path
 from typing import Any
@@ -26,6 +28,7 @@ from typing import Any
 from aiohttp import web
 
 from controller.hmi.board import BoardServer, StatusBoard, json_safe
+from controller.hmi.sessions import Sessions
 from controller.hmi.settings import HmiSettings
 from controller.hmi.users import User, Users
 from controller.operator import action_from
@@ -41,7 +44,6 @@ SPEED_KEYS = (
     "top_drive_command",
     "stick_slip_floor_rad_s",
 )
-MAX_SESSIONS = 64
 
 
 def in_units(status: dict[str, Any], settings: HmiSettings) -> dict[str, Any]:
@@ -65,7 +67,7 @@ def _short(body: Any) -> str:
 class WebHmi(BoardServer):
     def __init__(self, settings: HmiSettings, board: StatusBoard, users: Users, rate_hz: float):
         super().__init__(settings, board, users, rate_hz)
-        self.sessions: dict[str, User] = {}
+        self.sessions = Sessions()
         self.runner: web.AppRunner | None = None
         self.streams: set[asyncio.Task[Any]] = set()
         app = web.Application(client_max_size=16 * 1024)
@@ -132,14 +134,14 @@ class WebHmi(BoardServer):
         return response
 
     def _user(self, request: web.Request) -> User | None:
-        return self.sessions.get(request.cookies.get(COOKIE, ""))
+        return self.sessions.user(request.cookies.get(COOKIE, ""))
 
     async def _json(self, request: web.Request) -> Any:
         if request.content_type != "application/json":
             raise web.HTTPUnsupportedMediaType(text="send application/json")
         try:
             return await request.json()
-        except ValueError:
+        except (ValueError, RecursionError):  # nested too deep for the parser: malformed too
             raise web.HTTPBadRequest(text="malformed JSON") from None
 
     async def login(self, request: web.Request) -> web.Response:
@@ -147,22 +149,26 @@ class WebHmi(BoardServer):
         if not isinstance(body, dict):
             raise web.HTTPBadRequest(text='send {"user": ..., "password": ...}')
         name, password = body.get("user"), body.get("password")
-        user = None
-        if isinstance(name, str) and isinstance(password, str):
-            user = await asyncio.to_thread(self.users.authenticate, name, password)
-        if user is None:
+        if not isinstance(name, str) or not isinstance(password, str):
             raise web.HTTPUnauthorized(text="unknown user or wrong password")
-        if len(self.sessions) >= MAX_SESSIONS:
-            self.sessions.pop(next(iter(self.sessions)))
-        token = secrets.token_urlsafe(32)
-        self.sessions[token] = user
+        held = self.sessions.held_for(name)
+        if held > 0.0:
+            raise web.HTTPTooManyRequests(
+                text=f"too many wrong passwords for {name!r}: try again in {math.ceil(held)} s",
+                headers={"Retry-After": str(math.ceil(held))},
+            )
+        user = await asyncio.to_thread(self.users.authenticate, name, password)
+        if user is None:
+            self.sessions.failed(name)
+            raise web.HTTPUnauthorized(text="unknown user or wrong password")
+        token = self.sessions.open(user)
         response = web.json_response({"user": user.name, "role": user.role})
         secure = bool(self.settings.web_certificate)
         response.set_cookie(COOKIE, token, httponly=True, samesite="Strict", secure=secure)
         return response
 
     async def logout(self, request: web.Request) -> web.Response:
-        self.sessions.pop(request.cookies.get(COOKIE, ""), None)
+        self.sessions.close(request.cookies.get(COOKIE, ""))
         response = web.json_response({"user": None})
         response.del_cookie(COOKIE)
         return response

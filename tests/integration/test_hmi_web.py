@@ -12,6 +12,7 @@ import urllib.request
 import pytest
 from conftest import PASSWORDS, hmi_bench
 
+from controller.hmi.sessions import FAILURES
 from controller.operator import OperatorAction
 
 
@@ -144,3 +145,31 @@ def test_the_stream_sends_each_new_status_and_unknowns_as_null(bench, make_statu
     assert line.startswith("data: ")
     shown = json.loads(line[len("data: ") :])
     assert shown["t_s"] == 20.0 and shown["bit_speed"] is None and shown["ssi"] is None
+
+
+@pytest.mark.network
+def test_guessing_is_held_back_and_viewers_cannot_log_the_driller_out(tmp_path):
+    with hmi_bench(tmp_path, opcua=False) as own:
+        driller, guesser = Browser(own.web_url), Browser(own.web_url)
+        assert driller.login("driller") == 200
+        for _ in range(FAILURES):
+            assert guesser.post("/api/login", {"user": "driller", "password": "guess"})[0] == 401
+        # held back now, the right password included; another user is not
+        status, text = guesser.post("/api/login", {"user": "driller", "password": "x"})
+        assert status == 429 and "try again in" in text
+        assert Browser(own.web_url).login("driller") == 429
+        viewers = [Browser(own.web_url) for _ in range(70)]
+        assert all(viewer.login("visitor") == 200 for viewer in viewers)
+        # the driller's own session lives on, whatever the viewers did
+        assert driller.post("/api/action", {"setpoint": 6.0})[0] == 200
+        assert [s.origin for s in own.inbox.drain()] == ["web:driller"]
+
+
+@pytest.mark.network
+def test_json_nested_too_deep_is_malformed_not_a_server_error(bench):
+    deep = b"[" * 5_000 + b"]" * 5_000  # 10 kB, within the body limit, too deep to parse
+    browser = Browser(bench.web_url)
+    assert browser.post("/api/login", deep) == (400, "malformed JSON")
+    assert browser.login("driller") == 200
+    assert browser.post("/api/action", deep) == (400, "malformed JSON")
+    assert bench.inbox.drain() == []
