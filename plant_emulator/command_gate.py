@@ -16,13 +16,20 @@ event says who took it from whom).  Once commands have started, a silence of
 ``deadman_s`` starts the deadman: the drive's target ramps at ``safe_ramp_rad_s2`` to
 ``safe_speed`` (the speed the drive's own control held before the controller engaged,
 by default) and stays there until the holder, or the next writer, commands again.
+
+What it admits, it hands on rate-limited as the controller's own limiter does: at most
+``max_command_rate_rad_s2`` times the time since the last command it applied (one
+control period at least, and exactly one for a writer's first), from the drive's present
+target, so no writer, however it got the lease, steps the drive.  The default is the
+drive's own acceleration, above the controller's limit: a sound controller is never
+limited here.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from rigkit.settings import Settings, Spec, require, setting
+from rigkit.settings import MAX_ACCELERATION, Settings, Spec, require, setting
 from rigkit.wire import LEASE_DEADMAN, LEASE_FREE, LEASE_HELD, TopDriveCommand, TopDriveLease
 
 REFUSALS = ("not_allowed", "lease_held", "replayed", "out_of_range")
@@ -56,6 +63,13 @@ class GatewaySettings(Settings):
     safe_ramp_rad_s2: float = setting(
         2.0, unit="rad/s^2", gt=0.0, le=100.0, help="the deadman's ramp to the safe speed"
     )
+    max_command_rate_rad_s2: float = setting(
+        80.0,
+        unit="rad/s^2",
+        gt=0.0,
+        le=MAX_ACCELERATION,
+        help="the fastest an admitted command may move the drive's target",
+    )
     allowed_writers: list[int] = setting(
         help="writer ids that may hold the drive; empty: any",
         items=Spec(ge=0, le=2**32 - 1),
@@ -73,8 +87,18 @@ class GatewaySettings(Settings):
 class CommandGate:
     """Who may drive the top drive, and what it does when nobody does; see the module doc."""
 
-    def __init__(self, settings: GatewaySettings, safe_speed: float, lo: float, hi: float):
+    def __init__(
+        self,
+        settings: GatewaySettings,
+        safe_speed: float,
+        lo: float,
+        hi: float,
+        period_s: float = 0.005,
+    ):
         self.settings = settings
+        self.period_s = period_s
+        self.rate_limited = 0
+        self._applied: tuple[tuple[int, int], int] | None = None  # (writer, epoch), t_ns
         self.safe_speed = settings.safe_speed if settings.safe_speed >= 0 else safe_speed
         self.lo, self.hi = lo, hi
         self.holder: tuple[int, int] | None = None
@@ -105,6 +129,31 @@ class CommandGate:
             self.deadman_active = False
             events.append(f"deadman released by writer {cmd.writer}")
         return True, events
+
+    def limited(self, cmd: TopDriveCommand, target: float, now_ns: int) -> tuple[float, list[str]]:
+        """The admitted ``cmd``'s speed as the drive takes it, moved from its present
+        ``target`` at most ``max_command_rate_rad_s2`` over the time since the last
+        command applied (see the module's docstring); an event the first time a writer's
+        epoch is limited."""
+        me = (cmd.writer, cmd.epoch)
+        dt = self.period_s
+        if self._applied is not None and self._applied[0] == me:
+            dt = max((now_ns - self._applied[1]) * 1e-9, self.period_s)
+        self._applied = (me, now_ns)
+        step = self.settings.max_command_rate_rad_s2 * dt
+        omega = min(max(cmd.omega, target - step), target + step)
+        if omega == cmd.omega:
+            return omega, []
+        self.rate_limited += 1
+        key = (cmd.writer, cmd.epoch, "rate")
+        if key in self._reported:
+            return omega, []
+        self._reported.add(key)
+        return omega, [
+            f"command rate limited: writer {cmd.writer} epoch {cmd.epoch} asked "
+            f"{cmd.omega:g} rad/s from {target:g}; at most "
+            f"{self.settings.max_command_rate_rad_s2:g} rad/s^2"
+        ]
 
     def _holder_text(self) -> str:
         return "" if self.holder is None else f"; held by {self.holder[0]} epoch {self.holder[1]}"
@@ -167,4 +216,5 @@ class CommandGate:
             "takeovers": self.takeovers,
             "deadman_events": self.deadman_count,
             "deadman_active": self.deadman_active,
+            "rate_limited": self.rate_limited,
         }

@@ -97,7 +97,11 @@ class PlantEmulator:
         self.keep_records = keep_records  # the true signals in memory, for .npz and metrics
         self.lease = lease  # the gate's status, for the writers
         self.gate = CommandGate(
-            config.gateway, s.omega0, config.actuator.min_speed, config.actuator.max_speed
+            config.gateway,
+            s.omega0,
+            config.actuator.min_speed,
+            config.actuator.max_speed,
+            1.0 / config.loop.control_rate_hz,
         )
         self._next_lease_ns = 0
         self.malformed_commands = 0
@@ -345,7 +349,13 @@ class PlantEmulator:
                 self._next_lease_ns = 0
             if not admitted:
                 continue
-            if not math.isfinite(cmd.omega) or not self.top_drive.command(cmd.omega):
+            if not math.isfinite(cmd.omega):
+                self.malformed_commands += 1
+                continue
+            omega, limited = self.gate.limited(cmd, self.top_drive.target, self.t_ns)
+            for text in limited:
+                self._event(self.t_ns, text, "WARN")
+            if not self.top_drive.command(omega):
                 self.malformed_commands += 1
                 continue
             self.last_command = cmd

@@ -165,3 +165,35 @@ def test_the_emulator_ramps_the_drive_to_its_safe_speed_when_commands_stop():
     while (payload := lease.recv(0.0)) is not None:
         statuses.append(TopDriveLease.decode(payload))
     assert statuses[-1].state == LEASE_DEADMAN and statuses[-1].writer == 1
+
+
+def test_the_gate_hands_on_what_it_admits_rate_limited_from_the_drives_target():
+    """At most max_command_rate_rad_s2 (80) times the time since the writer's last
+    command, one period (10 ms) at least and for a writer's first: a sound controller at
+    60 rad/s^2 is never limited, a new writer's step is."""
+    gate = CommandGate(GatewaySettings(), safe_speed=10.0, lo=0.0, hi=150.0, period_s=0.01)
+    target, t = 10.0, 0
+    for k in range(20):  # the controller's own ramp: 0.6 rad/s per 10 ms period
+        cmd = _cmd(A, k, omega=target + 0.6)
+        assert gate.admit(cmd, t)[0]
+        assert gate.limited(cmd, target, t) == (pytest.approx(target + 0.6), [])
+        target, t = target + 0.6, t + 10 * MS
+    assert gate.rate_limited == 0
+    t += 1100 * MS  # silent past the lease: B takes over and asks for a step
+    step = _cmd(B, 0, omega=60.0)
+    assert gate.admit(step, t)[0]
+    omega, events = gate.limited(step, target, t)
+    assert omega == pytest.approx(target + 0.8)  # 80 rad/s^2 for one period
+    assert events == [
+        f"command rate limited: writer 2 epoch 200 asked 60 rad/s from {target:g}; "
+        "at most 80 rad/s^2"
+    ]
+    # 20 ms later, two commands at once: each may move one period's worth from where
+    # the drive is, reported once
+    again = _cmd(B, 1, omega=60.0)
+    assert gate.admit(again, t + 20 * MS)[0]
+    assert gate.limited(again, omega, t + 20 * MS) == (pytest.approx(omega + 1.6), [])
+    burst = _cmd(B, 2, omega=60.0)
+    assert gate.admit(burst, t + 20 * MS)[0]
+    assert gate.limited(burst, omega + 1.6, t + 20 * MS)[0] == pytest.approx(omega + 2.4)
+    assert gate.rate_limited == 3 and gate.stats()["rate_limited"] == 3
