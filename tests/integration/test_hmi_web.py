@@ -12,7 +12,7 @@ import urllib.request
 import pytest
 from conftest import PASSWORDS, hmi_bench
 
-from controller.hmi.sessions import FAILURES
+from controller.hmi.sessions import FAILURES, PER_USER
 from controller.operator import OperatorAction
 
 
@@ -158,7 +158,7 @@ def test_guessing_is_held_back_and_viewers_cannot_log_the_driller_out(tmp_path):
         status, text = guesser.post("/api/login", {"user": "driller", "password": "x"})
         assert status == 429 and "try again in" in text
         assert Browser(own.web_url).login("driller") == 429
-        viewers = [Browser(own.web_url) for _ in range(70)]
+        viewers = [Browser(own.web_url) for _ in range(PER_USER + 2)]  # more: unit tests
         assert all(viewer.login("visitor") == 200 for viewer in viewers)
         # the driller's own session lives on, whatever the viewers did
         assert driller.post("/api/action", {"setpoint": 6.0})[0] == 200
