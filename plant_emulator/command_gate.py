@@ -84,6 +84,11 @@ class GatewaySettings(Settings):
         )
 
 
+def toward(start: float, goal: float, step: float) -> float:
+    """``goal``, or ``start`` moved at most ``step`` towards it."""
+    return min(max(goal, start - step), start + step)
+
+
 class CommandGate:
     """Who may drive the top drive, and what it does when nobody does; see the module doc."""
 
@@ -115,9 +120,7 @@ class CommandGate:
         reason, events = self._refusal(cmd, now_ns)
         if reason is not None:
             self.refused[reason] += 1
-            key = (cmd.writer, cmd.epoch, reason)
-            if key not in self._reported:  # one event per writer, run and reason
-                self._reported.add(key)
+            if self._first_report(cmd, reason):
                 events.append(
                     f"command refused ({reason}) from writer {cmd.writer} epoch {cmd.epoch}"
                     + self._holder_text()
@@ -140,20 +143,24 @@ class CommandGate:
         if self._applied is not None and self._applied[0] == me:
             dt = max((now_ns - self._applied[1]) * 1e-9, self.period_s)
         self._applied = (me, now_ns)
-        step = self.settings.max_command_rate_rad_s2 * dt
-        omega = min(max(cmd.omega, target - step), target + step)
+        omega = toward(target, cmd.omega, self.settings.max_command_rate_rad_s2 * dt)
         if omega == cmd.omega:
             return omega, []
         self.rate_limited += 1
-        key = (cmd.writer, cmd.epoch, "rate")
-        if key in self._reported:
+        if not self._first_report(cmd, "rate"):
             return omega, []
-        self._reported.add(key)
         return omega, [
             f"command rate limited: writer {cmd.writer} epoch {cmd.epoch} asked "
             f"{cmd.omega:g} rad/s from {target:g}; at most "
             f"{self.settings.max_command_rate_rad_s2:g} rad/s^2"
         ]
+
+    def _first_report(self, cmd: TopDriveCommand, what: str) -> bool:
+        """Whether this is the first ``what`` of the writer's run (one event each)."""
+        key = (cmd.writer, cmd.epoch, what)
+        first = key not in self._reported
+        self._reported.add(key)
+        return first
 
     def _holder_text(self) -> str:
         return "" if self.holder is None else f"; held by {self.holder[0]} epoch {self.holder[1]}"
@@ -196,8 +203,7 @@ class CommandGate:
 
     def ramp(self, target: float, dt: float) -> float:
         """The deadman's next target from ``target``: towards the safe speed."""
-        step = self.settings.safe_ramp_rad_s2 * dt
-        return min(max(self.safe_speed, target - step), target + step)
+        return toward(target, self.safe_speed, self.settings.safe_ramp_rad_s2 * dt)
 
     def status(self, now_ns: int) -> TopDriveLease:
         writer, epoch = self.holder or (0, 0)

@@ -40,6 +40,13 @@ def shelf_folder(root: Path) -> Path:
     return root / f"opcua-{version('asyncua')}"
 
 
+async def _built(make: Callable[[], Server]) -> Server:
+    """A server from ``make``, its address space built as asyncua builds it."""
+    server = make()
+    await server.init()
+    return server
+
+
 async def initialised_server(make: Callable[[], Server], root: Path) -> tuple[Server, str]:
     """A server from ``make`` with its address space initialised (``Server.init``) from the
     shelf kept under ``root``, or built and kept there for the next start; and how it was
@@ -57,9 +64,7 @@ async def initialised_server(make: Callable[[], Server], root: Path) -> tuple[Se
         root.mkdir(parents=True, exist_ok=True)
         private = Path(tempfile.mkdtemp(prefix=".building-", dir=root))
     except OSError:
-        server = make()
-        await server.init()
-        return server, "built"
+        return await _built(make), "built"
     try:
         server = make()
         await server.init(private / SHELF)
@@ -67,9 +72,7 @@ async def initialised_server(make: Callable[[], Server], root: Path) -> tuple[Se
     except OSError as error:  # the shelf could not be written: build without one
         log.warning("OPC UA: the address space is not kept (%s)", error)
         shutil.rmtree(private, ignore_errors=True)
-        server = make()
-        await server.init()
-        return server, "built"
+        return await _built(make), "built"
     try:
         private.rename(shelf.parent)
         return server, "built and kept"

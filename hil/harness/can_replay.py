@@ -28,11 +28,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from hil.harness.can_capture import FORMATS
+from rigkit.wire import DecodedBitSpeed
 
 if TYPE_CHECKING:
     from hil.scenarios.scenario import Scenario
 
-US_WRAP = 1 << 32  # MWD_BitSpeed's TimestampUs: the tool clock's low 32 bits
 PLANT_SLACK_S = 30.0  # the plant's run outlasts the recording: the replay's end ends it
 
 
@@ -45,6 +45,7 @@ class RecordedFrame:
     at_s: float  # tool time since the recording's first sample
     arbitration_id: int
     data: bytes
+    reading: DecodedBitSpeed | None  # what a bit-speed frame says (None: its loads frame)
 
 
 def recorded_mwd_frames(path: Path) -> list[RecordedFrame]:
@@ -52,30 +53,37 @@ def recorded_mwd_frames(path: Path) -> list[RecordedFrame]:
     recording of them is refused naming it."""
     import can
 
-    from rigkit.wire import mwd_database
+    from rigkit.wire import (
+        CAN_ID_BIT_SPEED,
+        CAN_ID_LOADS,
+        CanFrame,
+        WireError,
+        decode_mwd_frame,
+        unwrap_timestamp_us,
+    )
 
     if path.suffix.lower() not in FORMATS:
         raise ReplayError(f"{path}: a recording ends in .asc or .blf")
     if not path.is_file():
         raise ReplayError(f"{path}: no such file")
-    db = mwd_database()
-    speed, loads = (db.get_message_by_name(n) for n in ("MWD_BitSpeed", "MWD_Loads"))
     frames: list[RecordedFrame] = []
-    first_us = last_us = None
-    unwrapped = 0
+    first_ns = last_ns = None
     try:
         for message in can.LogReader(str(path)):
             data = bytes(message.data)
-            if message.arbitration_id == speed.frame_id and len(data) == speed.length:
-                stamp = db.decode_message(speed.frame_id, data)["TimestampUs"]
-                if last_us is not None and stamp < last_us - US_WRAP // 2:
-                    unwrapped += US_WRAP
-                last_us = stamp
-                first_us = unwrapped + stamp if first_us is None else first_us
-                at = (unwrapped + stamp - first_us) * 1e-6
-                frames.append(RecordedFrame(max(at, 0.0), speed.frame_id, data))
-            elif message.arbitration_id == loads.frame_id and frames:
-                frames.append(RecordedFrame(frames[-1].at_s, loads.frame_id, data))
+            if message.arbitration_id == CAN_ID_BIT_SPEED:
+                try:
+                    reading = decode_mwd_frame(CanFrame(CAN_ID_BIT_SPEED, data))
+                except WireError:
+                    continue  # a frame the tool could not have sent
+                assert isinstance(reading, DecodedBitSpeed)
+                stamp_ns = reading.timestamp_us * 1000
+                last_ns = unwrap_timestamp_us(reading.timestamp_us, last_ns or stamp_ns)
+                first_ns = last_ns if first_ns is None else first_ns
+                at = max((last_ns - first_ns) * 1e-9, 0.0)
+                frames.append(RecordedFrame(at, CAN_ID_BIT_SPEED, data, reading))
+            elif message.arbitration_id == CAN_ID_LOADS and frames:
+                frames.append(RecordedFrame(frames[-1].at_s, CAN_ID_LOADS, data, None))
     except Exception as error:  # python-can's readers raise their own kinds (BLFParseError)
         raise ReplayError(f"{path}: not a readable CAN recording ({error})") from error
     if not frames:
@@ -103,20 +111,17 @@ class CanReplay:
     def _play(self) -> None:
         import can
 
-        from rigkit.wire import mwd_database
+        from rigkit.wire import BitMeasurement, encode_mwd_frames
 
-        db = mwd_database()
-        speed = db.get_message_by_name("MWD_BitSpeed")
         started_ns = time.monotonic_ns()
         for frame in self.frames:
             due_ns = started_ns + round(frame.at_s * 1e9)
             if self._stop.wait(max(due_ns - time.monotonic_ns(), 0) * 1e-9):
                 return
-            data = frame.data
-            if frame.arbitration_id == speed.frame_id:
-                signals = db.decode_message(speed.frame_id, data, scaling=False)
-                signals["TimestampUs"] = (due_ns // 1000) % US_WRAP
-                data = db.encode_message(speed.frame_id, signals, scaling=False)
+            data, r = frame.data, frame.reading
+            if r is not None:  # stamped again: the instant it is sent
+                sample = BitMeasurement(due_ns, r.seq, r.bit_speed, 0.0, 0.0)
+                data = encode_mwd_frames(sample, r.status, with_loads=False)[0].data
             message = can.Message(
                 arbitration_id=frame.arbitration_id, data=data, is_extended_id=False
             )
