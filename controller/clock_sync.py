@@ -22,6 +22,15 @@ with three points whose standard error (scatter / sqrt(n)) is below ``tolerance_
 then samples wait (:class:`ToolClock` keeps them for the controller), and the controller
 does not engage on them.
 
+The tool answers each probe once.  A second reply to the probe answered last, with
+another tool time (more than ``tolerance_s`` apart), is a forged reply on the link (on a
+CAN bus anyone can answer the probe they see): both are dropped and the estimate is put
+back as it was before the first came (its exchanges, its shortest round trip);
+counted (``replies_conflicting``) and reported at the 1st, 10th, 100th...  A forger that
+answers first therefore moves nothing while the tool answers too, and once it stops the
+estimate goes on from the tool's own replies.  A reply to an older probe is unmatched
+(an answer to a stale probe removes nothing).
+
 A link that never answers (a replayed log, a one-way telemetry channel): after
 ``one_way_after_s`` without a reply, the offset is the largest t_tool - arrival seen over
 the last minute plus the link's assumed minimum latency ``link_latency_s`` (method
@@ -34,6 +43,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import Any
 
 from rigkit.events import Event, EventKind
 from rigkit.settings import Settings, setting
@@ -119,6 +129,9 @@ class ToolClock:
         self.probes_sent = 0
         self.replies = 0
         self.replies_unmatched = 0
+        self.replies_conflicting = 0
+        # the probe answered last, its tool time and the estimate before its reply came
+        self._last_answer: tuple[int, int, tuple[Any, ...]] | None = None
         self.steps = 0
         self._points: deque[Exchange] = deque(maxlen=settings.window)
         self._suspect: Exchange | None = None
@@ -144,8 +157,12 @@ class ToolClock:
         return ClockProbe(now_ns, probe_id)
 
     def on_reply(self, tool_ns: int, probe_id: int, arrival_ns: int) -> list[str]:
-        sent = self._sent.pop(probe_id % PROBE_ID_MODULO, None)
+        probe_id %= PROBE_ID_MODULO
+        sent = self._sent.pop(probe_id, None)
         if sent is None or arrival_ns < sent:
+            last = self._last_answer
+            if last is not None and last[0] == probe_id:
+                return self._second_reply(tool_ns, last)
             self.replies_unmatched += 1
             return []
         self.replies += 1
@@ -154,6 +171,7 @@ class ToolClock:
         x = Exchange(
             (sent + arrival_ns) // 2, tool_ns - (sent + arrival_ns) // 2, arrival_ns - sent
         )
+        self._last_answer = (probe_id, tool_ns, self._state())
         # the shortest round trip of the recent replies: a lucky early one must not shut out
         # all that follow
         self._rtts.append(x.rtt_ns)
@@ -171,6 +189,51 @@ class ToolClock:
             if self._points:
                 self._fit()
         return self._accept(x)
+
+    def _second_reply(self, tool_ns: int, last: tuple[int, int, tuple[Any, ...]]) -> list[str]:
+        """Another reply to the probe answered last: the same tool time is a duplicate;
+        another is a forgery, and both replies go (see the module's docstring)."""
+        probe_id, first_tool_ns, before = last
+        apart = tool_ns - first_tool_ns
+        if abs(apart) <= self.settings.tolerance_s * 1e9:
+            self.replies_unmatched += 1
+            return []
+        self._restore(before)
+        self._last_answer = None
+        self.replies_conflicting += 1
+        count = self.replies_conflicting
+        if str(count).rstrip("0") != "1":  # said at the 1st, 10th, 100th...
+            return []
+        return [
+            Event(
+                f"tool clock: two replies to probe {probe_id}, {apart * 1e-6:+.1f} ms apart: "
+                f"a forged reply on the MWD link, both dropped ({count} so far)",
+                EventKind.CLOCK,
+            )
+        ]
+
+    def _state(self) -> tuple[object, ...]:
+        """What a reply may change, to be put back should it prove forged."""
+        return (
+            deque(self._points, maxlen=self.settings.window),
+            self._line,
+            self.reliable,
+            self._suspect,
+            self.scatter_ns,
+            deque(self._rtts, maxlen=RTT_MEMORY),
+            self._min_rtt_ns,
+        )
+
+    def _restore(self, state: tuple[Any, ...]) -> None:
+        (
+            self._points,
+            self._line,
+            self.reliable,
+            self._suspect,
+            self.scatter_ns,
+            self._rtts,
+            self._min_rtt_ns,
+        ) = state
 
     def _accept(self, x: Exchange) -> list[str]:
         events: list[str] = []
@@ -285,6 +348,7 @@ class ToolClock:
             "probes_sent": self.probes_sent,
             "replies": self.replies,
             "replies_unmatched": self.replies_unmatched,
+            "replies_conflicting": self.replies_conflicting,
             "min_rtt_ms": None if self._min_rtt_ns is None else self._min_rtt_ns * 1e-6,
             "steps": self.steps,
         }

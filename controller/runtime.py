@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
+import secrets
 import time
 from collections import deque
 from collections.abc import Callable, Iterator
@@ -20,6 +21,7 @@ from controller.core import ControllerCore, TickResult
 from controller.operator import STATES, OperatorInbox, OperatorScript
 from controller.safety import RateLimit, SequenceCheck
 from controller.status import OperatorCounts, StatusMonitor
+from rigkit.command_auth import KEY_BYTES, signed_payload
 from rigkit.events import Event, EventKind, kind_of
 from rigkit.process.stats import LOOP_HISTOGRAM, DurationHistogram
 from rigkit.process.timebase import Timebase
@@ -80,11 +82,15 @@ class ControllerRuntime:
         well: Well | None = None,
         downlink: Channel[Any] | None = None,
         lease: Channel[bytes] | None = None,
+        command_key: bytes | None = None,
     ):
         self.config = config
         self.writer = config.command.writer_id
+        # no key given: one of its own, which no gateway knows (a runtime nobody drives by)
+        self.command_key = command_key or secrets.token_bytes(KEY_BYTES)
         self.epoch = time.time_ns()  # this run of the writer
         self.lease = lease  # the top-drive gateway's status: who holds the drive
+        self._refusals_report_at = 1  # the gateway's refusals: reported at 1, 10, 100...
         self.period_s = 1.0 / config.loop.rate_hz
         self.core = ControllerCore(
             config.law,
@@ -192,6 +198,15 @@ class ControllerRuntime:
                     Event("the top drive's lease is free: commanding again", EventKind.WRITER)
                 )
             self.core.standby = standby
+            if lease.refused >= self._refusals_report_at:
+                self._events.append(
+                    Event(
+                        f"the top drive has refused {lease.refused} commands (writer "
+                        f"{lease.writer} holds it): another writer, a forged or a replayed one",
+                        EventKind.WRITER,
+                    )
+                )
+                self._refusals_report_at = 10 ** len(str(lease.refused))
 
     def _drain_surface(self, now_ns: int) -> None:
         self._drain_lease()
@@ -403,17 +418,16 @@ class ControllerRuntime:
     def _send_command(self, seq: int, result: TickResult) -> None:
         """The top-drive command of ``result`` for tick ``seq``, with the clock probes sent
         so far (lockstep: the plant takes them before it advances)."""
-        self.command_channel.send(
-            TopDriveCommand(
-                result.t_ns,
-                seq,
-                result.command,
-                result.source,
-                self.writer,
-                self.epoch,
-                self.clock.probes_sent,
-            ).encode()
+        command = TopDriveCommand(
+            result.t_ns,
+            seq,
+            result.command,
+            result.source,
+            self.writer,
+            self.epoch,
+            self.clock.probes_sent,
         )
+        self.command_channel.send(signed_payload(command, self.command_key))
 
     def stats(self) -> dict[str, Any]:
         counters = self.core.counters()

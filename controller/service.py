@@ -25,6 +25,7 @@ from controller.hmi.board import StatusBoard
 from controller.hmi.thread import HmiError, HmiThread
 from controller.hmi.zenoh_operator import ZenohOperator
 from controller.runtime import ControllerRuntime
+from rigkit.command_auth import key_from_setting
 from rigkit.process.clock import MonotonicClock
 from rigkit.process.entry import CONFIG_ERRORS, service_main
 from rigkit.process.fixed_rate import LoopTiming, run_fixed_rate
@@ -52,6 +53,7 @@ def run(config: ControllerConfig, stop: threading.Event) -> dict[str, Any]:
     follower = FollowerStats()
     runtime: ControllerRuntime | None = None
     loop = config.loop
+    command_key = key_from_setting(config.command.key_file, "command.key_file")
     with ServiceResources(
         config.zenoh, config.trace, loop.cpu_affinity, loop.realtime_priority
     ) as res:
@@ -66,7 +68,15 @@ def run(config: ControllerConfig, stop: threading.Event) -> dict[str, Any]:
         if probes is not mwd:
             res.track(probes)
         runtime = ControllerRuntime(
-            config, mwd, surface, command, res.trace, timebase, downlink=probes, lease=lease
+            config,
+            mwd,
+            surface,
+            command,
+            res.trace,
+            timebase,
+            downlink=probes,
+            lease=lease,
+            command_key=command_key,
         )
         hmi = _operator_interfaces(config, runtime, res)
         if hmi is not None:

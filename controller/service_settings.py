@@ -51,3 +51,9 @@ class CommandSettings(Settings):
     writer_id: int = setting(
         1, ge=1, le=2**32 - 1, help="this controller's identity on the command key"
     )
+    key_file: str = setting(
+        "",
+        help="the secret key this writer signs its commands with (0600, stickslip "
+        "writer-key FILE; the gateway's writer_keys names the same file); empty: the "
+        "bench's shared key",
+    )

@@ -29,6 +29,13 @@ install -m 0644 "$PREFIX"/deploy/config/schema/*.schema.json "$CONF_DIR/schema/"
 # a rig's router config; its certificates go to $CONF_DIR/pki (docs/security.md)
 [ -e "$CONF_DIR/router.toml" ] || install -m 0644 "$PREFIX/deploy/config/router-rig.toml" "$CONF_DIR/router.toml"
 install -d -m 0750 -g stickslip "$CONF_DIR/pki"
+# the rig controller's command-signing key (controller-rig.toml, plant-rig.toml); a gateway
+# on another host gets a copy of it by the operator's own secure means (docs/security.md)
+install -d -m 0750 -g stickslip "$CONF_DIR/keys"
+if [ ! -e "$CONF_DIR/keys/writer-1.key" ]; then
+    "$PREFIX/.venv/bin/stickslip" writer-key "$CONF_DIR/keys/writer-1.key"
+    chown stickslip:stickslip "$CONF_DIR/keys/writer-1.key"
+fi
 # the well the rig config derives tau from: the paper's table until the operator's own
 [ -e "$CONF_DIR/well.toml" ] || install -m 0644 "$PREFIX/rigkit/default_well.toml" "$CONF_DIR/well.toml"
 for unit in "$PREFIX"/deploy/systemd/stickslip*.*; do

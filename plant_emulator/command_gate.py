@@ -1,15 +1,22 @@
-"""The top-drive gateway's command gate: one writer at a time, and a deadman.
+"""The top-drive gateway's command gate: one authenticated writer at a time, and a deadman.
 
 Every :class:`~rigkit.wire.TopDriveCommand` carries its writer's id, the epoch of the
-writer's run and a sequence number.  The gate admits commands from one (writer, epoch),
-the lease holder, in increasing ``seq``; it refuses, counts and reports
+writer's run, a sequence number and a tag, the writer's signature of all of it
+(:mod:`rigkit.command_auth`).  The gate admits commands from one (writer, epoch), the
+lease holder, in increasing ``seq``; it refuses, counts and reports
 
 * ``not_allowed``: a writer outside ``allowed_writers`` (when that list is set);
-* ``lease_held``: another writer, or another run of the same writer, while the holder's
-  last command is younger than ``lease_s``;
+* ``unknown_writer``: a writer ``writer_keys`` names no key for;
+* ``bad_signature``: a tag the writer's key does not give (a forged, altered or unsigned
+  command: a writer id and epoch copied off the lease key are worth nothing);
+* ``out_of_range``: a speed outside ``[min_speed, max_speed]`` of the drive;
 * ``replayed``: the holder's ``seq`` not above the last admitted one (a duplicate, a
-  reordered or a replayed command);
-* ``out_of_range``: a speed outside ``[min_speed, max_speed]`` of the drive.
+  reordered or a replayed command), or an epoch older than one the writer has held (a
+  recording of an earlier run);
+* ``seq_jump``: the holder's ``seq`` more than ``seq_window`` ahead of the last admitted
+  one (no single frame may move the counter out of the writer's reach);
+* ``lease_held``: another writer, or another run of the same writer, while the holder's
+  last command is younger than ``lease_s``.
 
 When the holder has been silent for ``lease_s``, the next writer takes the lease (an
 event says who took it from whom).  Once commands have started, a silence of
@@ -29,10 +36,20 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from rigkit.command_auth import WriterKeys, authentic
 from rigkit.settings import MAX_ACCELERATION, Settings, Spec, require, setting
 from rigkit.wire import LEASE_DEADMAN, LEASE_FREE, LEASE_HELD, TopDriveCommand, TopDriveLease
 
-REFUSALS = ("not_allowed", "lease_held", "replayed", "out_of_range")
+REFUSALS = (
+    "not_allowed",
+    "unknown_writer",
+    "bad_signature",
+    "out_of_range",
+    "replayed",
+    "seq_jump",
+    "lease_held",
+)
+MAX_WRITER = 2**32 - 1
 MIN_LEASE_S = 0.05  # a lease or deadman shorter hands the drive over between two commands
 
 
@@ -72,16 +89,37 @@ class GatewaySettings(Settings):
     )
     allowed_writers: list[int] = setting(
         help="writer ids that may hold the drive; empty: any",
-        items=Spec(ge=0, le=2**32 - 1),
+        items=Spec(ge=0, le=MAX_WRITER),
         factory=list,
+    )
+    writer_keys: dict[str, str] = setting(
+        help="writer id = the key file its commands are checked against (0600, "
+        "stickslip writer-key FILE); empty: the bench's shared key for every writer",
+        factory=dict,
+    )
+    seq_window: int = setting(
+        100_000,
+        ge=1,
+        le=2**32,
+        help="the furthest ahead of the holder's last admitted command a seq may be",
     )
 
     def validate(self) -> None:
+        for writer, path in self.writer_keys.items():
+            require(
+                writer.isdigit() and 1 <= int(writer) <= MAX_WRITER,
+                f"gateway.writer_keys: a writer id from 1 to {MAX_WRITER}, got {writer!r}",
+            )
+            require(bool(path), f"gateway.writer_keys.{writer}: a key file, got an empty path")
         require(
             self.deadman_s >= self.lease_s,
             f"gateway.deadman_s: must be at least gateway.lease_s ({self.lease_s:g} s), "
             f"got {self.deadman_s:g}: the deadman would stop a drive whose writer holds it",
         )
+
+    def key_files(self) -> dict[int, str]:
+        """``writer_keys`` by writer id."""
+        return {int(w): p for w, p in self.writer_keys.items()}
 
 
 def toward(start: float, goal: float, step: float) -> float:
@@ -95,12 +133,15 @@ class CommandGate:
     def __init__(
         self,
         settings: GatewaySettings,
+        keys: WriterKeys,
         safe_speed: float,
         lo: float,
         hi: float,
         period_s: float = 0.005,
     ):
         self.settings = settings
+        self.keys = keys
+        self.newest_epoch: dict[int, int] = {}  # per writer, the newest epoch it has held
         self.period_s = period_s
         self.rate_limited = 0
         self._applied: tuple[tuple[int, int], int] | None = None  # (writer, epoch), t_ns
@@ -169,13 +210,23 @@ class CommandGate:
         s = self.settings
         if s.allowed_writers and cmd.writer not in s.allowed_writers:
             return "not_allowed", []
+        key = self.keys.key_for(cmd.writer)
+        if key is None:
+            return "unknown_writer", []
+        if not authentic(cmd, key):
+            return "bad_signature", []
         if not self.lo <= cmd.omega <= self.hi:
             return "out_of_range", []
         me = (cmd.writer, cmd.epoch)
         if self.holder == me:
-            return ("replayed", []) if cmd.seq <= self.last_seq else (None, [])
+            if cmd.seq <= self.last_seq:
+                return "replayed", []
+            return ("seq_jump", []) if cmd.seq - self.last_seq > s.seq_window else (None, [])
+        if cmd.epoch < self.newest_epoch.get(cmd.writer, cmd.epoch):
+            return "replayed", []
         if self.holder is not None and not self._expired(now_ns):
             return "lease_held", []
+        self.newest_epoch[cmd.writer] = cmd.epoch
         events = [f"writer {cmd.writer} epoch {cmd.epoch} holds the top drive"]
         if self.holder is not None and self.last_admit_ns is not None:
             self.takeovers += 1

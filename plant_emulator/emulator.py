@@ -25,6 +25,7 @@ from plant_emulator.disturbance import bounded_disturbance
 from plant_emulator.mwd import MwdTool
 from plant_emulator.stepper import TRACE_COLUMNS, DrillstringStepper, PlantSample
 from plant_emulator.top_drive import make_top_drive
+from rigkit.command_auth import WriterKeys
 from rigkit.process.timebase import Timebase
 from rigkit.telemetry import TraceSink
 from rigkit.transport.channel import Channel
@@ -76,6 +77,8 @@ class PlantEmulator:
         keep_records: bool = True,
         downlink: Channel[Any] | None = None,
         lease: Channel[bytes] | None = None,
+        *,
+        keys: WriterKeys,
     ):
         self.config = config
         self.well = well
@@ -98,6 +101,7 @@ class PlantEmulator:
         self.lease = lease  # the gate's status, for the writers
         self.gate = CommandGate(
             config.gateway,
+            keys,
             s.omega0,
             config.actuator.min_speed,
             config.actuator.max_speed,

@@ -25,6 +25,7 @@ import numpy as np
 from plant_emulator.config import PlantConfig
 from plant_emulator.emulator import TRACE_PATHS, PlantEmulator
 from plant_emulator.stepper import load_kernels
+from rigkit.command_auth import gateway_keys
 from rigkit.process.clock import MonotonicClock
 from rigkit.process.entry import CONFIG_ERRORS, service_main
 from rigkit.process.fixed_rate import LoopTiming, run_fixed_rate
@@ -40,6 +41,7 @@ from rigkit.wire import KEY_CLOCK, KEY_COMMAND, KEY_LEASE, KEY_SURFACE
 
 def run(config: PlantConfig, stop: threading.Event) -> dict[str, Any]:
     well = load_well(config.scenario.well or None)
+    keys = gateway_keys(config.gateway.key_files())
     lockstep = config.loop.mode == "lockstep"
     emulator: PlantEmulator | None = None
     mwd: Channel[Any] | None = None
@@ -72,6 +74,7 @@ def run(config: PlantConfig, stop: threading.Event) -> dict[str, Any]:
             keep_records=bool(config.trace.trace_path),
             downlink=probes,
             lease=lease,
+            keys=keys,
         )
         try:
             if lockstep:

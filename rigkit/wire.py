@@ -155,11 +155,13 @@ class TopDriveCommand(_Packed):
     ``writer`` in its run ``epoch`` (the top drive takes one writer at a time; ``seq``
     grows within an epoch), with the number of clock probes the writer has sent so far
     (``probes``: in lockstep the plant takes them all before it advances, as the
-    controller waits for the MWD items a tick announces)."""
+    controller waits for the MWD items a tick announces), and ``tag``: the writer's
+    signature of every byte before it (:mod:`rigkit.command_auth`; zeros: unsigned)."""
 
     MAGIC: ClassVar[bytes] = b"SSCM"
-    VERSION: ClassVar[int] = 3
-    FORMAT: ClassVar[str] = "qQdBIQI"
+    VERSION: ClassVar[int] = 4
+    FORMAT: ClassVar[str] = "qQdBIQI16s"
+    TAG_BYTES: ClassVar[int] = 16
 
     t_ns: int
     seq: int
@@ -168,14 +170,19 @@ class TopDriveCommand(_Packed):
     writer: int = 0
     epoch: int = 0
     probes: int = 0
+    tag: bytes = bytes(16)
+
+    def body(self) -> bytes:
+        """The bytes the tag signs: the payload before its tag."""
+        return self.encode()[: -self.TAG_BYTES]
 
     @classmethod
     def decode(cls, payload: bytes) -> TopDriveCommand:
-        t_ns, seq, omega, source, writer, epoch, probes = cls._unpack(payload)
+        t_ns, seq, omega, source, writer, epoch, probes, tag = cls._unpack(payload)
         _finite("TopDriveCommand", omega)
         if source not in CommandSource.NAMES:
             raise WireError(f"TopDriveCommand: unknown source {source}")
-        return cls(t_ns, seq, omega, source, writer, epoch, probes)
+        return cls(t_ns, seq, omega, source, writer, epoch, probes, tag)
 
 
 LEASE_FREE, LEASE_HELD, LEASE_DEADMAN = 0, 1, 2

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 import struct
 import sys
 from importlib import resources
@@ -55,6 +56,14 @@ STRUCT_TYPES = {
     "B": "uint8",
     "d": "float64",
 }
+FIELD_CODE = re.compile(r"(\d*)([a-zA-Z])")  # a struct field: a count, then its type
+DESCRIPTIONS = {
+    "tag": "HMAC-SHA256 of every byte before it under the writer's key, its first 16 bytes",
+}
+
+
+def _field_type(count: str, code: str) -> str:
+    return f"bytes[{count}]" if code == "s" else STRUCT_TYPES[code]
 
 
 def wire_schema() -> dict[str, Any]:
@@ -65,8 +74,11 @@ def wire_schema() -> dict[str, Any]:
             {"name": "magic", "type": "bytes[4]", "value": cls.MAGIC.decode()},
             {"name": "version", "type": "uint8", "value": cls.VERSION},
         ]
-        for f, code in zip(dataclasses.fields(cls), cls.FORMAT, strict=True):
-            entry: dict[str, Any] = {"name": f.name, "type": STRUCT_TYPES[code]}
+        codes = FIELD_CODE.findall(cls.FORMAT)
+        for f, (count, code) in zip(dataclasses.fields(cls), codes, strict=True):
+            entry: dict[str, Any] = {"name": f.name, "type": _field_type(count, code)}
+            if f.name in DESCRIPTIONS:
+                entry["description"] = DESCRIPTIONS[f.name]
             if f.name in UNITS:
                 entry["unit"] = UNITS[f.name]
             if f.name in ENUMS:

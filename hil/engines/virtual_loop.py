@@ -8,6 +8,7 @@ controller answers.  Deterministic and fast: for tests and sweeps of the product
 
 from __future__ import annotations
 
+import secrets
 from dataclasses import dataclass
 from typing import Any
 
@@ -20,6 +21,7 @@ from hil.evaluation.segments import segments
 from hil.scenarios.scenario import Scenario
 from plant_emulator.config import PlantConfig
 from plant_emulator.emulator import PlantEmulator
+from rigkit.command_auth import KEY_BYTES, WriterKeys
 from rigkit.telemetry import TraceSink
 from rigkit.transport.channel import CountingChannel, InMemoryChannel
 from rigkit.transport.faults import FaultInjector
@@ -86,8 +88,17 @@ def run_in_process(
     counting: CountingChannel[Any] = CountingChannel(mwd_wire)
     mwd_out: Any = FaultInjector(counting, plant_cfg.faults) if plant_cfg.faults.any() else counting
     off = TraceSink("", "virtual")
+    key = secrets.token_bytes(KEY_BYTES)  # the run's own writer key, in memory only
     plant = PlantEmulator(
-        plant_cfg, well, mwd_out, surface, commands, off, downlink=downlink, lease=lease
+        plant_cfg,
+        well,
+        mwd_out,
+        surface,
+        commands,
+        off,
+        downlink=downlink,
+        lease=lease,
+        keys=WriterKeys(shared=key),
     )
     runtime = ControllerRuntime(
         ctl_cfg,
@@ -98,6 +109,7 @@ def run_in_process(
         well=law_well or well,
         downlink=downlink,
         lease=lease,
+        command_key=key,
     )
     statuses: list[dict[str, Any]] = []
     runtime.status_listeners.append(statuses.append)

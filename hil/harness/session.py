@@ -32,6 +32,7 @@ from controller.operator import OperatorAction
 from hil.evaluation.metrics import METRIC_KEYS, request_in_force, run_metrics, sensing_summary
 from hil.harness.can_capture import CanCapture, check_capture_path
 from hil.scenarios.scenario import Scenario
+from rigkit.command_auth import write_key_file
 from rigkit.well import default_well, load_well, well_toml
 
 READY_TIMEOUT_S = 60.0
@@ -232,6 +233,7 @@ def service_configs(
     plant: dict[str, Any] = copy.deepcopy(dict(scenario.plant_tables))
     ctl: dict[str, Any] = copy.deepcopy(dict(scenario.controller_tables))
     _well_files(scenario, d, plant, ctl)
+    _writer_key(d, plant, ctl)
     if duration is not None:
         plant.setdefault("scenario", {})["duration_s"] = duration
     plant.setdefault("mwd", {})["transport"] = transport
@@ -276,6 +278,21 @@ def _well_files(
             path = run_dir / name
             path.write_text(well_toml(well))
             table["well"] = str(path)
+
+
+def _writer_key(run_dir: Path, plant: dict[str, Any], ctl: dict[str, Any]) -> None:
+    """The run's own command-signing key (``run_dir/writer.key``), named by the
+    controller's ``command.key_file`` and the plant's ``gateway.writer_keys``, unless the
+    scenario names keys of its own."""
+    command = ctl.setdefault("command", {})
+    gateway = plant.setdefault("gateway", {})
+    if command.get("key_file") or gateway.get("writer_keys"):
+        return
+    path = run_dir / "writer.key"
+    path.unlink(missing_ok=True)  # an earlier run's, in the same folder
+    write_key_file(path)
+    command["key_file"] = str(path)
+    gateway["writer_keys"] = {str(command.get("writer_id", 1)): str(path)}
 
 
 def secure_configs(layout: RunLayout, plant: dict[str, Any], ctl: dict[str, Any]) -> dict[str, Any]:

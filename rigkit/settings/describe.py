@@ -46,6 +46,9 @@ def _type_name(annotation: Any) -> str:
     if typing.get_origin(annotation) is list:
         (item,) = typing.get_args(annotation)
         return f"list of {_type_name(item)}"
+    if typing.get_origin(annotation) is dict:
+        key, item = typing.get_args(annotation)
+        return "table" if item is Any else f"table of {_type_name(key)} to {_type_name(item)}"
     return getattr(annotation, "__name__", str(annotation)).replace("typing.", "")
 
 
@@ -134,6 +137,9 @@ def value_schema(annotation: Any, spec: Spec | None) -> dict[str, Any]:
         (item,) = typing.get_args(annotation)
         items = spec.items if spec is not None else None
         out = {"type": "array", "items": value_schema(item, items)}
+    elif typing.get_origin(annotation) is dict:
+        _, item = typing.get_args(annotation)
+        out = {"type": "object", "additionalProperties": value_schema(item, None)}
     elif dataclasses.is_dataclass(annotation):
         out = table_schema(annotation)  # type: ignore[arg-type]
     else:

@@ -61,7 +61,8 @@ def _coerce(value: Any, annotation: Any, name: str) -> Any:
     if origin is dict:
         if not isinstance(value, dict):
             raise SettingsError(f"{name}: expected a table, got {value!r}")
-        return dict(value)
+        _, item = typing.get_args(annotation) or (str, Any)
+        return {k: _coerce(v, item, f"{name}.{k}") for k, v in value.items()}
     if dataclasses.is_dataclass(annotation):
         if not isinstance(value, dict):
             raise SettingsError(f"{name}: expected a table, got {value!r}")

@@ -21,6 +21,7 @@ import pytest
 
 from controller.config import ControllerConfig
 from plant_emulator.config import PlantConfig
+from rigkit.command_auth import gateway_keys, key_from_setting
 from rigkit.process.entry import CONFIG_ERRORS, service_main
 from rigkit.router.service import RouterConfig
 from rigkit.settings import spec_of
@@ -42,6 +43,13 @@ HOSTILE = (
     2**70,
 )
 CONFIGS = {"controller": ControllerConfig, "plant": PlantConfig, "router": RouterConfig}
+
+
+@pytest.fixture(autouse=True)
+def _bench_key_of_its_own(tmp_path, monkeypatch):
+    """A config that names no command key uses the bench's, made here on first use."""
+    monkeypatch.delenv("STATE_DIRECTORY", raising=False)
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
 
 
 def _keys(config: type) -> list[str]:
@@ -85,9 +93,12 @@ def _first_steps(config: Any, stop: threading.Event) -> None:
     trace = getattr(config, "trace", None)
     for key, path in trace.output_paths().items() if trace is not None else ():
         require_writable(key, path)
-    if isinstance(config, PlantConfig) and config.scenario.well:
-        load_well(config.scenario.well)
+    if isinstance(config, PlantConfig):
+        if config.scenario.well:
+            load_well(config.scenario.well)
+        gateway_keys(config.gateway.key_files())
     if isinstance(config, ControllerConfig):
+        key_from_setting(config.command.key_file, "command.key_file")
         config.law.build(config.safety)
 
 
@@ -156,6 +167,8 @@ REFUSED = [  # configs a service once took and then crashed on, with what the re
     ("plant", ["scenario.well=/nonexistent.toml"], "cannot read"),
     ("plant", ["trace.keep_files=4"], "must contain {start}"),
     ("plant", ["mwd.profile=[1]"], "mwd.profile"),
+    ("plant", ['gateway.writer_keys={1 = "/nonexistent.key"}'], "gateway.writer_keys.1"),
+    ("controller", ["command.key_file=/nonexistent.key"], "command.key_file"),
     ("router", ["access.enabled=true"], "access.enabled"),
 ]
 

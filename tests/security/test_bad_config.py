@@ -75,3 +75,28 @@ def test_a_binary_config_a_bad_log_level_and_a_busy_port(tmp_path):
         port = busy.getsockname()[1]
         done = _run("controller", tmp_path, {"zenoh": {"listen": [f"tcp/127.0.0.1:{port}"]}})
     _refused(done, "address already in use")
+
+
+@pytest.mark.parametrize("service", ["controller", "plant"])
+@pytest.mark.parametrize(
+    ("mode", "content", "says"),
+    [
+        (0o644, "ab" * 32, "readable by others"),
+        (0o600, "not a key", "must hold 64 hex digits"),
+    ],
+)
+def test_a_command_key_shared_or_malformed_stops_the_service_before_it_writes(
+    tmp_path, service, mode, content, says
+):
+    """The writer's key (controller) and the gateway's copy (plant), as systemd starts
+    them: one line naming the key's setting, exit 2, no trace."""
+    key = tmp_path / "writer-1.key"
+    key.write_text(content)
+    key.chmod(mode)
+    if service == "controller":
+        config, named = {"command": {"key_file": str(key)}}, "command.key_file"
+    else:
+        config, named = {"gateway": {"writer_keys": {"1": str(key)}}}, "gateway.writer_keys.1"
+    done = _run(service, tmp_path, config)
+    _refused(done, named)
+    assert says in done.stderr

@@ -146,6 +146,7 @@ def test_the_summary_in_its_units():
         "probes_sent": summary["probes_sent"],
         "replies": summary["probes_sent"],
         "replies_unmatched": 0,
+        "replies_conflicting": 0,
         "min_rtt_ms": 6.0,
         "steps": 0,
     }
@@ -415,3 +416,175 @@ def test_one_way_keeps_a_sample_exactly_a_minute_old_and_holds_the_offset_flat()
     clock.on_sample(68 * S, 61 * S)  # 7 s ahead, exactly 60 s later: the first still counts
     assert clock.offset_at(61 * S) == 9 * S
     assert clock.offset_at(61 * S + 3_600 * S) == 9 * S  # no drift on a one-way estimate
+
+
+def _at(clock: ToolClock, now_ns: int, offset_ns: int, rtt_ns: int) -> list[str]:
+    """One exchange at ``now_ns`` with this round trip, split evenly (the midpoint is then
+    the tool's instant: the exchange's offset is ``offset_ns`` exactly)."""
+    clock._next_probe_ns = now_ns
+    return _reply(clock, now_ns, offset_ns, rtt_ns // 2, rtt_ns // 2) or []
+
+
+def test_a_reply_exactly_at_the_slack_is_quick_and_does_not_restart_the_step_rule():
+    """Round trips of 4 and 5 ms with a 1 ms slack: all quick, none purged, so a suspect
+    is kept and the next reply confirms the step."""
+    clock = ToolClock(ClockSyncSettings(rtt_slack_s=0.001, step_s=0.05))
+    for k in range(8):
+        _at(clock, k * S, 0, (4 + k % 2) * MS)
+    assert clock.reliable
+    assert _at(clock, 8 * S, 300 * MS, 4 * MS) == []
+    assert _at(clock, 9 * S, 300 * MS, 5 * MS) == ["tool clock stepped by +300.0 ms"]
+
+
+def test_a_quicker_reply_keeps_the_exchanges_exactly_at_the_new_slack():
+    """6 and 7 ms round trips, then one of 5 ms with a 1 ms slack: the 7 ms ones were
+    queued, the 6 ms ones are within the slack and stay, so the estimate stays reliable."""
+    clock = ToolClock(ClockSyncSettings(rtt_slack_s=0.001))
+    for k in range(6):
+        _at(clock, k * S, 0, (6 + k % 2) * MS)
+    assert clock.reliable
+    assert _at(clock, 6 * S, 0, 5 * MS) == []
+    assert clock.reliable and clock.offset_at(6 * S) == 0.0
+
+
+def test_once_queued_exchanges_are_purged_the_window_still_holds():
+    """Window 3: after a purge the estimate is the mean of the newest three exchanges."""
+    clock = ToolClock(ClockSyncSettings(rtt_slack_s=0.0, window=3, tolerance_s=0.01))
+    for k in range(3):
+        _at(clock, k * S, 0, 6 * MS)
+    assert clock.reliable
+    # quicker: the three slow ones go, and with them the estimate, with no event
+    assert _at(clock, 3 * S, 0, 4 * MS) == []
+    assert not clock.reliable and clock.offset_at(3 * S) == 0.0
+    for k, offset in enumerate((0, 0, 3 * MS)):
+        _at(clock, (4 + k) * S, offset, 4 * MS)
+    assert clock.offset_at(6 * S) == pytest.approx(1 * MS)  # (0 + 0 + 3) / 3, not / 4
+
+
+def test_a_confirming_reply_exactly_half_the_jump_away_is_the_step():
+    """Suspect 300 ms off, then a reply 600 ms off: 300 ms from the suspect is exactly
+    half its own jump, which still confirms (the rule is 'more than half')."""
+    clock = ToolClock(ClockSyncSettings(step_s=0.05))
+    for k in range(5):
+        _at(clock, k * S, 0, 4 * MS)
+    assert _at(clock, 5 * S, 300 * MS, 4 * MS) == []
+    assert _at(clock, 6 * S, 600 * MS, 4 * MS) == ["tool clock stepped by +600.0 ms"]
+
+
+def test_an_exchange_exactly_at_the_outlier_limit_is_kept():
+    """Eight exchanges at 0 and one 2.25 ms off: the line sits at 0.25 ms, the ninth is
+    2 ms off it, exactly the limit (the tolerance, above four robust sigmas): kept."""
+    clock = ToolClock(ClockSyncSettings(tolerance_s=0.002))
+    for k in range(8):
+        _at(clock, k * S, 0, 4 * MS)
+    _at(clock, 8 * S, 2_250_000, 4 * MS)
+    assert clock.offset_at(8 * S) == 250_000.0
+    assert clock.summary(8 * S)["scatter_ms"] == pytest.approx(0.7071068, rel=1e-6)
+
+
+def test_a_standard_error_exactly_at_the_tolerance_is_reliable():
+    """+-4 ms about 0 on four exchanges: scatter 4 ms, standard error 4 / sqrt(4) = 2 ms,
+    exactly the tolerance."""
+    clock = ToolClock(ClockSyncSettings(tolerance_s=0.002))
+    events = []
+    for k, offset in enumerate((4 * MS, -4 * MS, 4 * MS, -4 * MS)):
+        events = _at(clock, k * S, offset, 4 * MS)
+    assert clock.reliable and clock.summary(3 * S)["scatter_ms"] == 4.0
+    assert events and events[0].startswith("tool clock: offset +0.0 ms")
+
+
+def _forged_first(clock: ToolClock, now_ns: int, apart_ns: int):
+    """A probe at ``now_ns`` answered twice: a forger's reply 1 ms after it was sent, with
+    a tool time ``apart_ns`` from the tool's own, then the tool's own reply (offset 0, a
+    4 ms round trip)."""
+    clock._next_probe_ns = now_ns
+    probe = clock.due_probe(now_ns)
+    tool_ns = now_ns + 2 * MS
+    forged = clock.on_reply(tool_ns - apart_ns, probe.probe_id, now_ns + MS)
+    genuine = clock.on_reply(tool_ns, probe.probe_id, now_ns + 4 * MS)
+    return forged, genuine
+
+
+def test_a_second_reply_with_another_tool_time_drops_both_and_is_said():
+    """The forger answers first, 255 ms off: both replies go, the estimate is the tool's,
+    and the event names it at the 1st, 10th and 100th forged reply only."""
+    clock = ToolClock(ClockSyncSettings(step_s=0.05))
+    for k in range(6):
+        _at(clock, k * S, 0, 4 * MS)
+    assert clock.reliable and clock.offset_at(6 * S) == 0.0
+    said = []
+    for k in range(100):
+        forged, genuine = _forged_first(clock, (6 + k) * S, 255 * MS)
+        assert forged == []  # the first reply alone is a plain exchange (a suspect here)
+        said += genuine
+    assert clock.replies_conflicting == 100 and clock.steps == 0
+    assert [str(e) for e in said] == [
+        f"tool clock: two replies to probe {p}, +255.0 ms apart: a forged reply on the "
+        f"MWD link, both dropped ({n} so far)"
+        for p, n in ((6 % 256, 1), (15, 10), (105 % 256, 100))
+    ]
+    assert all(kind_of(e) is EventKind.CLOCK for e in said)
+    assert clock.reliable and clock.offset_at(106 * S) == 0.0
+    assert clock.summary(106 * S)["replies_conflicting"] == 100
+
+
+def test_a_forged_reply_taken_into_the_fit_leaves_it_with_the_tool_s_own():
+    """The forger's first reply, 1 ms off (no step to suspect), enters the fit; the tool's
+    reply to the same probe takes it out again."""
+    clock = ToolClock(ClockSyncSettings(tolerance_s=0.0005))
+    for k in range(3):
+        _at(clock, k * S, 0, 4 * MS)
+    clock._next_probe_ns = 3 * S
+    probe = clock.due_probe(3 * S)
+    for _ in range(2):  # the same reply twice: a duplicate, not a forgery
+        clock.on_reply(3 * S + 2 * MS, probe.probe_id, 3 * S + 4 * MS)
+    assert clock.replies_conflicting == 0 and clock.summary(3 * S)["replies_unmatched"] == 1
+    forged, genuine = _forged_first(clock, 4 * S, 1 * MS)
+    assert forged == [] and genuine and clock.replies_conflicting == 1
+    assert clock.offset_at(4 * S) == 0.0 and clock.scatter_ns == 0.0
+
+
+def test_a_reply_within_the_tolerance_of_the_first_is_a_duplicate():
+    clock = ToolClock(ClockSyncSettings(tolerance_s=0.002))
+    for k in range(4):
+        _at(clock, k * S, 0, 4 * MS)
+    _forged_first(clock, 4 * S, 2 * MS)  # 2 ms apart from the genuine: within 2 ms
+    assert clock.replies_conflicting == 0
+    _forged_first(clock, 5 * S, -2 * MS - 1)  # just beyond
+    assert clock.replies_conflicting == 1
+
+
+def test_a_second_answer_to_an_older_probe_is_unmatched_and_removes_nothing():
+    """A forger answering stale probes (its backlog) cannot take the tool's exchanges out."""
+    clock = ToolClock(ClockSyncSettings())
+    for k in range(8):
+        _at(clock, k * S, 0, 4 * MS)
+    before = clock.summary(8 * S)
+    assert clock.on_reply(500 * MS, 2, 8 * S) == []
+    assert clock.replies_conflicting == 0 and clock.replies_unmatched == 1
+    assert clock.summary(8 * S) == {**before, "replies_unmatched": 1}
+    assert clock.on_reply(500 * MS, 7, 8 * S + MS) != []  # the probe answered last
+
+
+def test_a_forged_reply_quicker_than_the_tool_purges_nothing_for_good():
+    """The forger answers within 1 ms, the tool in 60 ms: the quick reply would make every
+    kept exchange look queued; once the tool's reply to the same probe shows it forged,
+    the estimate is put back as it was (points, reliability, shortest round trip)."""
+    clock = ToolClock(ClockSyncSettings(rtt_slack_s=0.003))
+    for k in range(6):
+        _at(clock, k * S, 0, 60 * MS)
+    before = clock.summary(6 * S)
+    for k in range(6, 16):
+        clock._next_probe_ns = k * S
+        probe = clock.due_probe(k * S)
+        clock.on_reply(k * S - 255 * MS, probe.probe_id, k * S + MS)
+        assert not clock.reliable  # for now: the quick reply purged the tool's exchanges
+        clock.on_reply(k * S + 30 * MS, probe.probe_id, k * S + 60 * MS)
+        assert clock.summary(6 * S) == {
+            **before,
+            "probes_sent": k + 1,
+            "replies": k + 1,
+            "replies_conflicting": k - 5,
+        }
+    assert _at(clock, 16 * S, 0, 60 * MS) == [] and clock.reliable
+    assert clock.offset_at(16 * S) == 0.0 and clock.summary(16 * S)["min_rtt_ms"] == 60.0

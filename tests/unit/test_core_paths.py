@@ -83,6 +83,14 @@ def _events(results) -> list[tuple[float, str]]:
     return [(t, e) for t, r in results for e in r.events]
 
 
+def _kinds(events) -> list[tuple[str, EventKind]]:
+    """Each event's text with its kind (what the trace files it under)."""
+    return [(str(e), kind_of(e)) for e in events]
+
+
+OP, REFUSED = EventKind.OPERATOR, EventKind.REFUSED
+
+
 def _steady(value=SETPOINT):
     return lambda t: value
 
@@ -120,6 +128,7 @@ def test_a_start_that_does_not_engage_says_why_once_after_five_seconds(mode, scr
     ]
     assert 4_990.0 <= events[0][0] <= 5_010.0
     assert core.state == "engaging"
+    assert core.counters()["startup_report"] == events[0][1]  # in the statistics too
     # filed in the trace with the fallbacks (controller/events/fallback)
     assert kind_of(events[0][1]) == EventKind.FALLBACK
 
@@ -128,6 +137,26 @@ def test_a_start_that_engages_in_time_says_nothing_of_it():
     core = _core()
     events = _run(core, 0.0, 10_000.0, Script(mwd=_steady(), surface=_steady()))
     assert not any("not engaged" in e for _, e in _events(events))
+    assert core.counters()["startup_report"] == ""
+
+
+def test_a_bit_exactly_at_the_stick_threshold_is_stuck():
+    core = _core()
+    threshold = core.settings.stick_threshold
+    events = _events(
+        _run(core, 0.0, 3_000.0, Script(mwd=lambda t: 5.0 if t < 1_000 else threshold))
+    )
+    assert ("stick detected", EventKind.STICK) in _kinds(e for _, e in events)
+
+
+@pytest.mark.parametrize(("lo", "hi"), [(0.0, 12.0), (-8.0, 0.0)], ids=["min", "max"])
+def test_a_bit_speed_exactly_at_a_plausible_limit_is_fed_back(lo, hi):
+    """A stuck bit, z = 0 exactly (the delay line's fit of zeros is exact), at either limit
+    of [bit_speed_min, bit_speed_max]: plausible, the law gets it."""
+    core = _core(bit_speed_min=lo, bit_speed_max=hi)
+    results = _run(core, 0.0, 2_000.0, Script(mwd=_steady(0.0)))
+    assert results[-1][1].source == CommandSource.FEEDBACK
+    assert results[-1][1].z_delayed == 0.0
 
 
 # --- states and their reasons --------------------------------------------------------------
@@ -146,9 +175,11 @@ def test_every_state_change_is_an_event_with_its_reason():
     texts = [e for _, e in silent]
     reason = "no sample after t - tau (link silent, or latency above tau)"
     assert f"state: active -> fallback ({reason})" in texts
-    assert f"fallback to {SETPOINT:g} rad/s: {reason}" in texts  # the paper's Omega0
+    fell = (f"fallback to {SETPOINT:g} rad/s: {reason}", EventKind.FALLBACK)  # paper's Omega0
+    assert fell in _kinds(texts)
     back = [e for _, e in _events(_run(core, 2_000.0, 3_000.0, live))]
-    assert "state: fallback -> active (feedback)" in back and "feedback recovered" in back
+    assert "state: fallback -> active (feedback)" in back
+    assert ("feedback recovered", EventKind.STATE) in _kinds(back)
     core.standby = True
     held = _run(core, 3_000.0, 3_100.0, live)
     assert "state: active -> standby (another writer holds the drive)" in [
@@ -194,7 +225,7 @@ def test_a_non_finite_law_latches_a_fault_at_the_fallback_speed(nan_law):
     results = _run(core, 0.0, 2_000.0, Script(mwd=_steady(), surface=_steady()))
     texts = [e for _, e in _events(results)]
     reason = "the law gave a non-finite command (latched)"
-    assert f"fallback to 7 rad/s: {reason}" in texts
+    assert (f"fallback to 7 rad/s: {reason}", EventKind.FALLBACK) in _kinds(texts)
     assert f"state: engaging -> fault ({reason})" in texts
     latched = [r for _, r in results if r.source == CommandSource.FALLBACK]
     assert latched and all(r.command == 7.0 and r.u == 0.0 for r in latched)
@@ -208,7 +239,9 @@ def test_a_non_finite_law_latches_a_fault_at_the_fallback_speed(nan_law):
 
 def test_a_new_setpoint_ramps_at_the_operators_rate_and_stops_on_it():
     core = _core(operator=OperatorSettings(setpoint_rate_rad_s2=0.5))
-    assert core.apply(OperatorAction(setpoint=12.0)) == ["operator: setpoint 12 rad/s"]
+    assert _kinds(core.apply(OperatorAction(setpoint=12.0))) == [
+        ("operator: setpoint 12 rad/s", OP)
+    ]
     live = Script(mwd=_steady(), surface=_steady())
     _run(core, 0.0, 1_000.0, live)
     assert core.setpoint == pytest.approx(10.5, abs=1e-9)  # 200 periods of 2.5 mrad/s
@@ -223,8 +256,10 @@ def test_an_action_outside_what_the_operator_may_do_is_refused_and_changes_nothi
     core = _core(operator=OperatorSettings(max_setpoint_rad_s=30.0, laws=["product"]))
     (said,) = core.apply(OperatorAction(setpoint=31.0))
     assert said == "operator: refused setpoint 31 rad/s: setpoint 31.0 outside [0.5, 30] rad/s"
+    assert kind_of(said) == REFUSED
     (said,) = core.apply(OperatorAction(law="softtorque"))
     assert said.startswith("operator: refused law softtorque: law 'softtorque' not allowed")
+    assert kind_of(said) == REFUSED
     assert core.setpoint_target == SETPOINT and core.settings.mode == "paper"
 
 
@@ -232,15 +267,17 @@ def test_a_law_switch_keeps_the_request_and_engages_the_new_law_bumplessly():
     core = _core(operator=OperatorSettings(laws=["product"]))
     live = Script(mwd=_steady(), surface=_steady())
     _run(core, 0.0, 1_000.0, live)
-    assert core.apply(OperatorAction(law="paper")) == ["operator: law paper already in use"]
+    assert _kinds(core.apply(OperatorAction(law="paper"))) == [
+        ("operator: law paper already in use", OP)
+    ]
     core.apply(OperatorAction(setpoint=11.0))
     _run(core, 1_000.0, 1_500.0, live)  # half way up the ramp
     before = core.command
-    assert core.apply(OperatorAction(law="product")) == ["operator: law product"]
+    assert _kinds(core.apply(OperatorAction(law="product"))) == [("operator: law product", OP)]
     assert core.law.name == "product" and core.settings.mode == "product"
     assert core.setpoint == pytest.approx(10.25, abs=1e-9) and not core.engaged
     (_t, first), *_ = _run(core, 1_500.0, 1_505.0, live)
-    assert "feedback engaged" in first.events or "feedback recovered" in first.events
+    assert ("feedback engaged", EventKind.STATE) in _kinds(first.events)
     assert first.command == pytest.approx(before, abs=0.05)
 
 
@@ -248,13 +285,17 @@ def test_hand_back_and_engage_each_once():
     core = _core(fallback_speed=6.0)
     live = Script(mwd=_steady(), surface=_steady())
     _run(core, 0.0, 1_000.0, live)
-    assert core.apply(OperatorAction(engage=True)) == ["operator: engage: already so"]
-    assert core.apply(OperatorAction(engage=False)) == ["operator: hand back, the drive to 6 rad/s"]
-    assert core.apply(OperatorAction(engage=False)) == ["operator: hand back: already so"]
+    assert _kinds(core.apply(OperatorAction(engage=True))) == [("operator: engage: already so", OP)]
+    assert _kinds(core.apply(OperatorAction(engage=False))) == [
+        ("operator: hand back, the drive to 6 rad/s", OP)
+    ]
+    assert _kinds(core.apply(OperatorAction(engage=False))) == [
+        ("operator: hand back: already so", OP)
+    ]
     handed = _run(core, 1_000.0, 1_100.0, live)
     assert all(r.source == CommandSource.DISENGAGED and r.command == 6.0 for _, r in handed)
     assert "state: active -> standby (handed back)" in [e for _, e in _events(handed)]
-    assert core.apply(OperatorAction(engage=True)) == ["operator: engage"]
+    assert _kinds(core.apply(OperatorAction(engage=True))) == [("operator: engage", OP)]
     back = _run(core, 1_100.0, 1_200.0, live)
     assert back[0][1].source == CommandSource.FEEDBACK
 
@@ -436,8 +477,8 @@ def test_stick_and_slip_are_events_once_each_tau_after_the_bit():
         return speeds[min(int(t // 1_000), 3)]
 
     texts = [(t, e) for t, e in _events(_run(core, 0.0, 4_000.0, Script(mwd=z, surface=z)))]
-    sticks = [t for t, e in texts if e == "stick detected"]
-    slips = [t for t, e in texts if e == "bit slipping again"]
+    sticks = [t for t, e in texts if e == "stick detected" and kind_of(e) == EventKind.STICK]
+    slips = [t for t, e in texts if e == "bit slipping again" and kind_of(e) == EventKind.STICK]
     # seen tau later, give or take the fit's half window (50 ms) and the 20 ms latency
     assert len(sticks) == 1 and abs(sticks[0] - (1_000.0 + TAU_MS)) <= 60.0
     assert len(slips) == 1 and abs(slips[0] - (3_000.0 + TAU_MS)) <= 60.0

@@ -153,6 +153,8 @@ def test_rig_configs_are_mutual_tls_behind_the_router(bench_pki):
     plant = _rig(PlantConfig, "plant-rig.toml", bench_pki, "plant")
     assert plant.zenoh.connect == rig.zenoh.connect and plant.gateway.allowed_writers == [1]
     assert rig.command.writer_id == 1
+    # the controller signs with the key the gateway checks its commands against
+    assert plant.gateway.key_files() == {1: rig.command.key_file}
     hmi = rig.hmi
     assert hmi.opcua_security == "sign_encrypt" and hmi.allow_remote and not hmi.web
     assert hmi.opcua_trusted_clients and hmi.users_file

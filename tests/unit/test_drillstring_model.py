@@ -144,3 +144,111 @@ def test_disturbance_enters_equation_3_additively(well):
         + c.pi * omega0
     )
     assert np.max(np.abs(lhs - rhs - dist[i])) < 1e-9
+
+
+# --- the integrators, step by step, against solutions worked out independently ------------
+
+
+def _kernel_parameters(well, step: float) -> np.ndarray:
+    from plant_emulator import kernel
+    from plant_emulator.stepper import pack_parameters
+
+    p = pack_parameters(well, DrillstringStepper(well, 10.0).grid)
+    p[kernel.P_H] = step
+    return p
+
+
+def _axial_exact(well, y0, v0, f0, f1, h):
+    """(9) with f linear over [0, h], solved with scipy to 1e-13."""
+    from scipy.integrate import solve_ivp
+
+    m, c, k, rop = (
+        well.axial_mass_kg,
+        well.axial_damping_kg_s,
+        well.axial_stiffness_kg_s2,
+        well.rate_of_penetration_m_s,
+    )
+
+    def rhs(t, s):
+        f = f0 + (f1 - f0) * t / h
+        return [s[1], (f - c * (s[1] + rop) - k * s[0]) / m]
+
+    sol = solve_ivp(rhs, (0.0, h), [y0, v0], method="DOP853", rtol=1e-13, atol=1e-16)
+    return sol.y[0, -1], sol.y[1, -1]
+
+
+def test_the_axial_step_is_fourth_order_rk4_of_equation_9(well):
+    """One step's error against the exact solution falls 32-fold when h halves (local
+    error h^5), and is far below the state's own size."""
+    from plant_emulator import kernel
+
+    omega_n = math.sqrt(well.axial_stiffness_kg_s2 / well.axial_mass_kg)
+    y0, v0, f0, slope = 1e-3, -2e-3, 400.0, 2e4  # the force rises at 20 kN/s
+    errors = []
+    for h in (0.2 / omega_n, 0.1 / omega_n):
+        f1 = f0 + slope * h
+        y1, v1 = kernel._axial_step(_kernel_parameters(well, h), y0, v0, f0, f1)
+        ye, ve = _axial_exact(well, y0, v0, f0, f1, h)
+        errors.append((abs(y1 - ye), abs(v1 - ve), abs(ye - y0), abs(ve - v0)))
+    (ey, ev, dy, dv), (fy, fv, _, _) = errors
+    assert ey < 1e-3 * dy and ev < 1e-3 * dv  # a step's error against its own change
+    assert 20.0 < ey / fy < 50.0 and 20.0 < ev / fv < 50.0
+
+
+def _sliding_exact(p, z0, b0, b1, e0, e1, direction):
+    from scipy.integrate import solve_ivp
+
+    from plant_emulator import kernel
+
+    h = p[kernel.P_H]
+
+    def rhs(t, z):
+        s = t / h
+        b, e = b0 + (b1 - b0) * s, e0 + (e1 - e0) * s
+        return [kernel._zdot(p, z[0], b, e, direction)]
+
+    return solve_ivp(rhs, (0.0, h), [z0], method="DOP853", rtol=1e-13, atol=1e-14).y[0, -1]
+
+
+def test_the_sliding_bit_step_is_fourth_order_and_the_cached_slope_changes_nothing(well):
+    """(3) while sliding, b and e linear over the step: the piece's error falls 32-fold as
+    h halves; the whole step with its first slope given is the same number to the bit."""
+    from plant_emulator import kernel
+
+    z0, b0, b1, e0, e1 = 6.0, 9.0, 9.6, 0.4, -0.3
+    errors = []
+    for h in (0.02, 0.01):
+        p = _kernel_parameters(well, h)
+        z1 = kernel._rk4_piece(p, z0, b0, b1, e0, e1, 0.0, 1.0, 1.0)
+        errors.append(abs(z1 - _sliding_exact(p, z0, b0, b1, e0, e1, 1.0)))
+        k1 = kernel._zdot(p, z0, b0, e0, 1.0)
+        assert kernel._rk4_step(p, z0, k1, b0, b1, e0, e1, 1.0) == z1
+    assert errors[0] < 1e-6
+    assert 20.0 < errors[0] / errors[1] < 50.0
+
+
+def test_a_breakaway_whose_slide_would_run_backwards_stays_stuck_at_rest(well):
+    """The guard of the breakaway: a drive past static friction whose slide over the rest
+    of the step ends at or behind zero leaves the bit stuck, at exactly zero speed (here
+    forced by a psi too small for the drive, so that the slope at breakaway is negative)."""
+    from plant_emulator import kernel
+
+    p = _kernel_parameters(well, 0.01)
+    static = p[kernel.P_WR] * p[kernel.P_MUS]
+    b = 1.01 * static / (2.0 * p[kernel.P_Z])
+    assert kernel._from_rest(p, 0.0, 0.0, 2.0 * p[kernel.P_Z] * b, b, b, 0.0, 0.0)[1] == 0.0
+    p[kernel.P_PSI] *= 0.5
+    assert kernel._from_rest(p, 0.0, 0.0, 2.0 * p[kernel.P_Z] * b, b, b, 0.0, 0.0) == (0.0, 1.0)
+
+
+def test_a_bit_driven_hard_backwards_reverses_through_zero(well):
+    """20 rad/s, then the drive at -50 rad/s: the bit slows, passes through zero with a
+    drive far beyond static friction and turns backwards without sticking there."""
+    stepper = DrillstringStepper(well, 20.0)
+    n = math.ceil(8.0 / stepper.grid.step)
+    omega = np.where(np.arange(n) * stepper.grid.step < 4.0, 20.0, -50.0)
+    rows = stepper.run(omega)
+    z, stuck = rows[:, 0], rows[:, 7] > 0.5
+    assert np.all(np.isfinite(rows)) and z[-1] < -20.0
+    crossing = np.flatnonzero((z[:-1] > 0.0) & (z[1:] < 0.0))
+    assert crossing.size >= 1 and not stuck[crossing[0] : crossing[0] + 2].any()

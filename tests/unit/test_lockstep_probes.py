@@ -12,6 +12,7 @@ import time
 
 from plant_emulator.config import PlantConfig
 from plant_emulator.emulator import PlantEmulator
+from rigkit.command_auth import WriterKeys, signed_payload
 from rigkit.settings import from_mapping
 from rigkit.telemetry import TraceSink
 from rigkit.transport.channel import InMemoryChannel
@@ -19,6 +20,7 @@ from rigkit.transport.links import mwd_link
 from rigkit.well import default_well
 from rigkit.wire import ClockProbe, ClockReply, TopDriveCommand, WireError
 
+KEY = bytes(32)  # the writer's key, as the gate knows it
 MS = 1_000_000
 LINK = mwd_link("zenoh")
 
@@ -42,6 +44,7 @@ def _plant() -> tuple[PlantEmulator, InMemoryChannel, InMemoryChannel, InMemoryC
         commands,
         TraceSink("", "probes"),
         downlink=downlink,
+        keys=WriterKeys(shared=KEY),
     )
     return plant, uplink, downlink, commands
 
@@ -60,7 +63,7 @@ def test_a_late_probe_is_waited_for_and_answered_on_time():
     plant, uplink, downlink, commands = _plant()
     late = threading.Timer(0.2, downlink.send, (LINK.encode_probe(ClockProbe(0, 7)),))
     late.start()
-    commands.send(TopDriveCommand(0, 1, 10.0, 0, 1, 1, probes=1).encode())
+    commands.send(signed_payload(TopDriveCommand(0, 1, 10.0, 0, 1, 1, probes=1), KEY))
     started = time.monotonic()
     assert plant.poll_commands(1, timeout=1.0)
     assert plant.take_announced_probes(5.0)
@@ -72,7 +75,7 @@ def test_a_late_probe_is_waited_for_and_answered_on_time():
 
 def test_a_probe_that_never_comes_is_a_counted_timeout_not_a_hang():
     plant, uplink, _downlink, commands = _plant()
-    commands.send(TopDriveCommand(0, 1, 10.0, 0, 1, 1, probes=2).encode())
+    commands.send(signed_payload(TopDriveCommand(0, 1, 10.0, 0, 1, 1, probes=2), KEY))
     assert plant.poll_commands(1, timeout=1.0)
     started = time.monotonic()
     assert not plant.take_announced_probes(0.2)
@@ -84,7 +87,7 @@ def test_a_probe_that_never_comes_is_a_counted_timeout_not_a_hang():
 
 def test_a_command_announcing_no_probe_does_not_wait():
     plant, _uplink, _downlink, commands = _plant()
-    commands.send(TopDriveCommand(0, 1, 10.0, 0, 1, 1).encode())
+    commands.send(signed_payload(TopDriveCommand(0, 1, 10.0, 0, 1, 1), KEY))
     assert plant.poll_commands(1, timeout=1.0)
     started = time.monotonic()
     assert plant.take_announced_probes(5.0)

@@ -8,6 +8,7 @@ import pytest
 
 from plant_emulator.config import PlantConfig
 from plant_emulator.emulator import PlantEmulator
+from rigkit.command_auth import WriterKeys
 from rigkit.settings import from_mapping
 from rigkit.telemetry import TraceSink
 from rigkit.transport.channel import InMemoryChannel
@@ -22,7 +23,13 @@ def _surface_samples(surface: dict, n: int = 400) -> np.ndarray:
     )
     out: InMemoryChannel[bytes] = InMemoryChannel()
     plant = PlantEmulator(
-        config, default_well(), InMemoryChannel(), out, InMemoryChannel(), TraceSink("", "s")
+        config,
+        default_well(),
+        InMemoryChannel(),
+        out,
+        InMemoryChannel(),
+        TraceSink("", "s"),
+        keys=WriterKeys(),
     )
     rows = []
     for k in range(1, n + 1):

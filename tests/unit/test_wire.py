@@ -46,18 +46,25 @@ def test_malformed_payloads_are_refused():
     with pytest.raises(WireError, match="version"):
         BitMeasurement.decode(good[:4] + b"\x09" + good[5:])
     with pytest.raises(WireError, match="magic"):
-        TopDriveCommand.decode(SurfaceSample(1, 1.0, 1.0, 1.0).encode().ljust(46, b"\0"))
+        TopDriveCommand.decode(SurfaceSample(1, 1.0, 1.0, 1.0).encode().ljust(62, b"\0"))
     nan = struct.pack("<4sBqIddd", b"SSMW", 1, 1, 1, math.nan, 0.0, 0.0)
     with pytest.raises(WireError, match="non-finite"):
         BitMeasurement.decode(nan)
     with pytest.raises(WireError, match="non-finite"):
-        TopDriveCommand.decode(struct.pack("<4sBqQdBIQI", b"SSCM", 3, 0, 0, math.inf, 0, 1, 1, 0))
+        TopDriveCommand.decode(
+            struct.pack("<4sBqQdBIQI16s", b"SSCM", 4, 0, 0, math.inf, 0, 1, 1, 0, bytes(16))
+        )
     with pytest.raises(WireError, match="bytes"):  # a version-2 command, without probes
         TopDriveCommand.decode(struct.pack("<4sBqQdBIQ", b"SSCM", 2, 0, 0, 1.0, 0, 1, 1))
-    with pytest.raises(WireError, match="version"):  # version 2's fields and a count
-        TopDriveCommand.decode(struct.pack("<4sBqQdBIQI", b"SSCM", 2, 0, 0, 1.0, 0, 1, 1, 0))
+    with pytest.raises(WireError, match="bytes"):  # a version-3 command, without its tag
+        TopDriveCommand.decode(struct.pack("<4sBqQdBIQI", b"SSCM", 3, 0, 0, 1.0, 0, 1, 1, 0))
+    v3_fields_and_a_tag = struct.pack("<4sBqQdBIQI16s", b"SSCM", 3, 0, 0, 1.0, 0, 1, 1, 0, b"")
+    with pytest.raises(WireError, match="version"):
+        TopDriveCommand.decode(v3_fields_and_a_tag)
     with pytest.raises(WireError, match="source"):
-        TopDriveCommand.decode(struct.pack("<4sBqQdBIQI", b"SSCM", 3, 0, 0, 1.0, 7, 1, 1, 0))
+        TopDriveCommand.decode(
+            struct.pack("<4sBqQdBIQI16s", b"SSCM", 4, 0, 0, 1.0, 7, 1, 1, 0, bytes(16))
+        )
     with pytest.raises(WireError, match="state"):
         TopDriveLease.decode(struct.pack("<4sBqIQBQ", b"SSLS", 1, 0, 1, 1, 3, 0))
 

@@ -73,8 +73,8 @@ def test_zenoh_messages_are_the_documented_struct_layout():
     assert m.encode() == b"SSMW\x01" + struct.pack("<qIddd", -7, 9, 1.5, -2.5, 3.5)
     s = SurfaceSample(11, 1.0, 2.0, 3.0)
     assert s.encode() == b"SSSF\x01" + struct.pack("<qddd", 11, 1.0, 2.0, 3.0)
-    c = TopDriveCommand(1, 2, 3.0, 6, 4, 5, 7)
-    assert c.encode() == b"SSCM\x03" + struct.pack("<qQdBIQI", 1, 2, 3.0, 6, 4, 5, 7)
+    c = TopDriveCommand(1, 2, 3.0, 6, 4, 5, 7, b"T" * 16)
+    assert c.encode() == b"SSCM\x04" + struct.pack("<qQdBIQI", 1, 2, 3.0, 6, 4, 5, 7) + b"T" * 16
 
 
 @pytest.mark.parametrize("field", range(3))
@@ -174,11 +174,11 @@ def test_unwrapping_picks_the_nearest_of_three_wraps_in_whole_nanoseconds():
     [
         (BitMeasurement, b"SSMW", "<qIddd", (0, 0, math.nan, 0.0, 0.0)),
         (SurfaceSample, b"SSSF", "<qddd", (0, math.nan, 0.0, 0.0)),
-        (TopDriveCommand, b"SSCM", "<qQdBIQI", (0, 0, math.nan, 0, 1, 1, 0)),
+        (TopDriveCommand, b"SSCM", "<qQdBIQI16s", (0, 0, math.nan, 0, 1, 1, 0, bytes(16))),
     ],
 )
 def test_a_refusal_names_the_message(cls, magic, layout, fields):
-    version = 3 if cls is TopDriveCommand else 1
+    version = 4 if cls is TopDriveCommand else 1
     with pytest.raises(WireError, match=f"^{cls.__name__}: non-finite"):
         cls.decode(magic + bytes([version]) + struct.pack(layout, *fields))
     with pytest.raises(WireError, match=r"unsupported version 200$"):

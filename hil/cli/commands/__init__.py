@@ -17,6 +17,7 @@ from hil.cli.commands import (
     simulate,
     studies,
     sweep,
+    writer_key,
 )
 from hil.cli.registry import Command
 
@@ -35,4 +36,5 @@ REGISTERED: tuple[Command, ...] = (
     studies.MAP,
     studies.MONTECARLO,
     figures.COMMAND,
+    writer_key.COMMAND,
 )

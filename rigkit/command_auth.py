@@ -1,0 +1,159 @@
+"""Authenticated top-drive commands: a writer signs each command with its own key.
+
+A :class:`~rigkit.wire.TopDriveCommand` ends in a 16-byte tag, HMAC-SHA256 of every byte
+before it (magic, version, time, sequence, speed, source, writer, epoch, probes) under the
+writer's secret key, cut to 16 bytes.  The top-drive gateway checks the tag against the key
+it was given for that writer (``[gateway] writer_keys``), so a writer id, epoch or sequence
+number copied off the wire is worth nothing without the key.
+
+A key file holds 32 random bytes as 64 hex digits (a trailing newline allowed), readable
+by its owner only (mode 0600 or 0400): ``stickslip writer-key FILE`` makes one.  A bench
+where nothing names a key shares one local secret, made on first use by whichever service
+starts first: ``bench-writer.key`` in systemd's ``STATE_DIRECTORY`` (the units share
+``/var/lib/stickslip``), else ``$XDG_CONFIG_HOME/stickslip`` or ``~/.config/stickslip``;
+only the user the services run as can read it.
+"""
+
+from __future__ import annotations
+
+import hmac
+import os
+import secrets
+import stat
+import tempfile
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from rigkit.settings import SettingsError
+from rigkit.wire import TopDriveCommand
+
+KEY_BYTES = 32
+TAG_BYTES = 16
+BENCH_KEY_NAME = "bench-writer.key"
+
+
+def tag_of(body: bytes, key: bytes) -> bytes:
+    """The tag of a command's bytes before its tag."""
+    return hmac.digest(key, body, "sha256")[:TAG_BYTES]
+
+
+def signed(cmd: TopDriveCommand, key: bytes) -> TopDriveCommand:
+    """``cmd`` with its tag under ``key``."""
+    return replace(cmd, tag=tag_of(cmd.body(), key))
+
+
+def signed_payload(cmd: TopDriveCommand, key: bytes) -> bytes:
+    """``signed(cmd, key).encode()``, the body packed once."""
+    body = cmd.body()
+    return body + tag_of(body, key)
+
+
+def authentic(cmd: TopDriveCommand, key: bytes) -> bool:
+    """Whether ``cmd``'s tag is the one ``key`` gives its bytes (constant time)."""
+    return hmac.compare_digest(cmd.tag, tag_of(cmd.body(), key))
+
+
+def bench_key_path() -> Path:
+    """Where a bench's shared key lives (see the module's docstring)."""
+    if os.environ.get("STATE_DIRECTORY"):
+        return Path(os.environ["STATE_DIRECTORY"].split(":")[0]) / BENCH_KEY_NAME
+    base = os.environ.get("XDG_CONFIG_HOME") or str(Path.home() / ".config")
+    return Path(base) / "stickslip" / BENCH_KEY_NAME
+
+
+def write_key_file(path: Path) -> None:
+    """A new key at ``path`` (mode 0600); refuses to replace one."""
+    path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+    fd, temporary = tempfile.mkstemp(dir=path.parent, prefix=".writer-key-")
+    try:
+        os.write(fd, (secrets.token_hex(KEY_BYTES) + "\n").encode())
+        os.fsync(fd)
+        os.close(fd)
+        os.link(temporary, path)  # whole, and only if absent: two services may race here
+    finally:
+        os.unlink(temporary)
+
+
+def read_key_file(path: Path, key_name: str) -> bytes:
+    """The key in ``path``; a missing, unreadable, shared or malformed file raises
+    :class:`SettingsError` naming ``key_name`` (the setting that names the file)."""
+    try:
+        info = path.stat()
+        text = path.read_text(encoding="ascii")
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = getattr(exc, "strerror", None) or "not ASCII hex"
+        raise SettingsError(f"{key_name}: cannot read key file {path}: {reason}") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise SettingsError(f"{key_name}: key file {path} is not a regular file")
+    if info.st_mode & 0o077:
+        raise SettingsError(
+            f"{key_name}: key file {path} is readable by others "
+            f"(mode {stat.S_IMODE(info.st_mode):04o}); chmod 600 it"
+        )
+    digits = text.strip()
+    try:
+        key = bytes.fromhex(digits)
+    except ValueError:
+        key = b""
+    if len(key) != KEY_BYTES or len(digits) != 2 * KEY_BYTES:
+        raise SettingsError(
+            f"{key_name}: key file {path} must hold {2 * KEY_BYTES} hex digits "
+            "(stickslip writer-key FILE makes one)"
+        )
+    return key
+
+
+def key_from_setting(value: str, key_name: str) -> bytes:
+    """The key a setting names: its file, or the bench's shared key (made if absent) when
+    the setting is empty."""
+    if value:
+        return read_key_file(Path(value), key_name)
+    path = bench_key_path()
+    if not path.exists():
+        try:
+            write_key_file(path)
+        except FileExistsError:
+            pass  # another service made it first
+        except OSError as exc:
+            raise SettingsError(
+                f"{key_name}: cannot make the bench key {path}: {exc.strerror}"
+            ) from None
+    return read_key_file(path, f"{key_name} (the bench key)")
+
+
+@dataclass(frozen=True)
+class WriterKeys:
+    """The keys the gateway checks commands against: one per writer id, or, on a bench
+    that names none, the shared key for every writer."""
+
+    by_writer: dict[int, bytes] = field(default_factory=dict)
+    shared: bytes | None = None
+
+    def key_for(self, writer: int) -> bytes | None:
+        return self.by_writer.get(writer, self.shared if not self.by_writer else None)
+
+
+def gateway_keys(writer_files: dict[int, str], key_name: str = "gateway.writer_keys") -> WriterKeys:
+    """The gateway's keys from ``[gateway] writer_keys`` (writer id: key file); empty:
+    the bench's shared key."""
+    if not writer_files:
+        return WriterKeys(shared=key_from_setting("", key_name))
+    return WriterKeys(
+        {w: read_key_file(Path(p), f"{key_name}.{w}") for w, p in writer_files.items()}
+    )
+
+
+__all__ = [
+    "KEY_BYTES",
+    "TAG_BYTES",
+    "WriterKeys",
+    "authentic",
+    "bench_key_path",
+    "gateway_keys",
+    "key_from_setting",
+    "read_key_file",
+    "signed",
+    "signed_payload",
+    "tag_of",
+    "write_key_file",
+]

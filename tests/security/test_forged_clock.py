@@ -1,0 +1,81 @@
+"""Forged tool-clock replies on the CAN bus, against the real services: a peer that
+answers every clock probe it sees, first and 255 ms off the tool's clock.  The tool
+answers too, so each forged reply is a second answer to its probe: both are dropped and
+said, the estimate stays the tool's, the bit's feedback is kept throughout, and nothing
+is left to recover from once the forger stops."""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from hil.harness.session import HilSession
+from hil.review.report import review
+from hil.scenarios.scenario import scenario_from_mapping
+from rigkit.transport.can import CanChannel, CanSettings
+from rigkit.wire import DecodedClock, WireError, decode_mwd_frame, encode_clock_frame
+
+pytestmark = [pytest.mark.process]
+
+FORGED_OFFSET_NS = -255_000_000
+
+
+def _forge_replies(bus: CanChannel, stop: threading.Event, sent: list[int]) -> None:
+    """Answer every probe on the bus at once, with a tool time 255 ms behind ours."""
+    while not stop.is_set():
+        frame = bus.recv(0.05)
+        if frame is None:
+            continue
+        try:
+            decoded = decode_mwd_frame(frame)
+        except WireError:
+            continue
+        if isinstance(decoded, DecodedClock) and decoded.controller:
+            now = time.monotonic_ns() + FORGED_OFFSET_NS
+            bus.send(encode_clock_frame(now, decoded.probe_id, controller=False))
+            sent.append(decoded.probe_id)
+
+
+def test_forged_clock_replies_are_dropped_and_the_feedback_kept(tmp_path):
+    scenario = scenario_from_mapping(
+        {
+            "scenario": {"omega0": 10.0, "duration_s": 22.0},
+            "law": {"mode": "product", "setpoint": 8.0},
+            "mwd": {"sample_rate_hz": 200.0, "latency_s": 0.03},
+            "loop": {"rate_hz": 100.0, "mode": "realtime"},
+        },
+        "forged-clock",
+    )
+    stop, sent = threading.Event(), []
+    with HilSession(scenario, "can", tmp_path) as run:
+        bus = CanChannel(CanSettings("remote", f"ws://127.0.0.1:{run.layout.can_port}/"))
+        run.wait_run_time(6.0)  # the estimate reliable, the loop settled
+        forger = threading.Thread(target=_forge_replies, args=(bus, stop, sent))
+        forger.start()
+        run.wait_run_time(14.0)
+        stop.set()
+        forger.join()
+        bus.close()
+        summary = run.finish()
+    stats = json.loads((tmp_path / "controller_stats.json").read_text())
+    clock = stats["tool_clock"]
+    # a probe a second for 8 s, besides the probes queued on the bus before the forger
+    # listened: those it answers too late to be anything but unmatched
+    assert clock["replies_conflicting"] >= 6 and clock["steps"] == 0
+    assert clock["replies_conflicting"] + clock["replies_unmatched"] >= len(sent)
+    assert clock["reliable"] and abs(clock["offset_estimate_s"]) < 0.01
+    assert stats["rejected"]["future"] == 0 and stats["rejected"]["too_old"] < 10
+    events = review(tmp_path)[0]["events"]
+    texts = [e["text"] for e in events]
+    assert sum("a forged reply on the MWD link" in t for t in texts) == 1
+    # the links' start-up alarms aside, nothing lost the bit's feedback or its clock
+    later = [e["text"] for e in events if e["t_s"] > 6.0]
+    assert not any("MWD link silent" in t or "clock is not yet known" in t for t in later)
+    data = np.load(tmp_path / "plant_trace.npz")
+    attacked = (data["t"] > 7.0) & (data["t"] < 20.0)
+    assert abs(np.mean(data["bit_speed"][attacked]) - 8.0) < 0.03 * 8.0
+    assert summary["stick_slip"] is False
