@@ -26,7 +26,7 @@ MESSAGE_HEADER_BYTES = 16  # an RRD message's kind and length, before its payloa
 _TORN = re.compile(r"start (\d+), length \d+\) exceeds file size")
 
 
-def _readable_copy(path: Path, folder: Path) -> tuple[Path, int]:
+def readable_copy(path: Path, folder: Path) -> tuple[Path, int]:
     """The longest prefix of a torn file (a crash, a full disk, a copy cut short) that
     the reader accepts, as a copy in ``folder`` (the evidence stays as it is), and its
     length.  The reader names where the first incomplete message starts."""
@@ -68,7 +68,7 @@ def read_rrd(path: str | Path, into: RrdContents | None = None) -> RrdContents:
         if _TORN.search(str(exc)) is None:
             raise
         with tempfile.TemporaryDirectory() as folder:
-            copy, length = _readable_copy(Path(path), Path(folder))
+            copy, length = readable_copy(Path(path), Path(folder))
             _read_into(copy, out)
         total = Path(path).stat().st_size
         out.damaged.append({"path": str(path), "bytes_read": length, "bytes_total": total})

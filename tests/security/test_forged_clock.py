@@ -12,10 +12,10 @@ import time
 
 import numpy as np
 import pytest
+from attacked_run import attacked_scenario
 
 from hil.harness.session import HilSession
 from hil.review.report import review
-from hil.scenarios.scenario import scenario_from_mapping
 from rigkit.transport.can import CanChannel, CanSettings
 from rigkit.wire import DecodedClock, WireError, decode_mwd_frame, encode_clock_frame
 
@@ -41,15 +41,7 @@ def _forge_replies(bus: CanChannel, stop: threading.Event, sent: list[int]) -> N
 
 
 def test_forged_clock_replies_are_dropped_and_the_feedback_kept(tmp_path):
-    scenario = scenario_from_mapping(
-        {
-            "scenario": {"omega0": 10.0, "duration_s": 22.0},
-            "law": {"mode": "product", "setpoint": 8.0},
-            "mwd": {"sample_rate_hz": 200.0, "latency_s": 0.03},
-            "loop": {"rate_hz": 100.0, "mode": "realtime"},
-        },
-        "forged-clock",
-    )
+    scenario = attacked_scenario("forged-clock", 22.0)
     stop, sent = threading.Event(), []
     with HilSession(scenario, "can", tmp_path) as run:
         bus = CanChannel(CanSettings("remote", f"ws://127.0.0.1:{run.layout.can_port}/"))

@@ -9,10 +9,10 @@ import time
 
 import numpy as np
 import pytest
+from attacked_run import attacked_scenario
 
 from hil.harness.session import HilSession
 from hil.review.report import review
-from hil.scenarios.scenario import scenario_from_mapping
 from rigkit.transport.can import CanChannel, CanSettings
 from rigkit.wire import BitMeasurement, encode_mwd_frames
 
@@ -20,15 +20,7 @@ pytestmark = [pytest.mark.process]
 
 
 def test_forged_downhole_data_is_detected_on_the_bus(tmp_path):
-    scenario = scenario_from_mapping(
-        {
-            "scenario": {"omega0": 10.0, "duration_s": 20.0},
-            "law": {"mode": "product", "setpoint": 8.0},
-            "mwd": {"sample_rate_hz": 200.0, "latency_s": 0.03},
-            "loop": {"rate_hz": 100.0, "mode": "realtime"},
-        },
-        "forged",
-    )
+    scenario = attacked_scenario("forged", 20.0)
     with HilSession(scenario, "can", tmp_path) as run:
         bus = CanChannel(CanSettings("remote", f"ws://127.0.0.1:{run.layout.can_port}/"))
         time.sleep(6.0)

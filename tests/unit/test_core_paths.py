@@ -141,20 +141,19 @@ def test_a_start_that_engages_in_time_says_nothing_of_it():
 
 
 def test_a_bit_exactly_at_the_stick_threshold_is_stuck():
-    core = _core()
-    threshold = core.settings.stick_threshold
-    events = _events(
-        _run(core, 0.0, 3_000.0, Script(mwd=lambda t: 5.0 if t < 1_000 else threshold))
-    )
+    """Threshold 0 and a bit at exactly 0 throughout (the delay line's fit of zeros is
+    exact, and never dips below): stuck."""
+    core = _core(law={"stick_threshold": 0.0})
+    events = _events(_run(core, 0.0, 2_000.0, Script(mwd=_steady(0.0))))
     assert ("stick detected", EventKind.STICK) in _kinds(e for _, e in events)
 
 
 @pytest.mark.parametrize(("lo", "hi"), [(0.0, 12.0), (-8.0, 0.0)], ids=["min", "max"])
-def test_a_bit_speed_exactly_at_a_plausible_limit_is_fed_back(lo, hi):
-    """A stuck bit, z = 0 exactly (the delay line's fit of zeros is exact), at either limit
-    of [bit_speed_min, bit_speed_max]: plausible, the law gets it."""
-    core = _core(bit_speed_min=lo, bit_speed_max=hi)
-    results = _run(core, 0.0, 2_000.0, Script(mwd=_steady(0.0)))
+def test_an_observed_bit_speed_exactly_at_a_plausible_limit_is_fed_back(lo, hi):
+    """The surface observer's bit, still: z = 0 exactly, at either limit of
+    [bit_speed_min, bit_speed_max]: plausible, the law gets it."""
+    core = _core(sensing="surface", bit_speed_min=lo, bit_speed_max=hi)
+    results = _run(core, 0.0, 3_000.0, Script(surface=_steady(0.0)))
     assert results[-1][1].source == CommandSource.FEEDBACK
     assert results[-1][1].z_delayed == 0.0
 
