@@ -25,7 +25,7 @@ from controller.hmi.board import StatusBoard
 from controller.hmi.thread import HmiError, HmiThread
 from controller.hmi.zenoh_operator import ZenohOperator
 from controller.runtime import ControllerRuntime
-from rigkit.command_auth import key_from_setting
+from rigkit.command_auth import ActionGate, WriterKeys, hmi_keys, key_from_setting
 from rigkit.process.clock import MonotonicClock
 from rigkit.process.entry import CONFIG_ERRORS, service_main
 from rigkit.process.fixed_rate import LoopTiming, run_fixed_rate
@@ -54,6 +54,7 @@ def run(config: ControllerConfig, stop: threading.Event) -> dict[str, Any]:
     runtime: ControllerRuntime | None = None
     loop = config.loop
     command_key = key_from_setting(config.command.key_file, "command.key_file")
+    operator_keys = hmi_keys(config.hmi.zenoh_keys)
     with ServiceResources(
         config.zenoh, config.trace, loop.cpu_affinity, loop.realtime_priority
     ) as res:
@@ -78,7 +79,7 @@ def run(config: ControllerConfig, stop: threading.Event) -> dict[str, Any]:
             lease=lease,
             command_key=command_key,
         )
-        hmi = _operator_interfaces(config, runtime, res)
+        hmi = _operator_interfaces(config, runtime, res, operator_keys)
         if hmi is not None:
             res.track(hmi)  # stopped with the channels
         if lockstep:
@@ -105,7 +106,10 @@ def run(config: ControllerConfig, stop: threading.Event) -> dict[str, Any]:
 
 
 def _operator_interfaces(
-    config: ControllerConfig, runtime: ControllerRuntime, res: ServiceResources
+    config: ControllerConfig,
+    runtime: ControllerRuntime,
+    res: ServiceResources,
+    hmi_keys_of: WriterKeys,
 ) -> HmiThread | None:
     """The status board, the operator keys on Zenoh, and the HMI servers ``[hmi]`` asks for."""
     board = StatusBoard(runtime.inbox, config.operator, config.law.mode)
@@ -114,6 +118,7 @@ def _operator_interfaces(
         res.channel(KEY_OPERATOR, publish=False, subscribe=True),
         res.channel(KEY_STATUS, publish=True, subscribe=False),
         board,
+        ActionGate(hmi_keys_of),
     )
     runtime.status_listeners.append(zenoh_operator.publish)
     runtime.operator_inputs.append(zenoh_operator.poll)

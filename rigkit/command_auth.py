@@ -1,4 +1,4 @@
-"""Authenticated top-drive commands: a writer signs each command with its own key.
+"""Authenticated top-drive commands and operator actions: each signed with its sender's key.
 
 A :class:`~rigkit.wire.TopDriveCommand` ends in a 16-byte tag, HMAC-SHA256 of every byte
 before it (magic, version, time, sequence, speed, source, writer, epoch, probes) under the
@@ -9,18 +9,25 @@ number copied off the wire is worth nothing without the key.
 A key file holds 32 random bytes as 64 hex digits (a trailing newline allowed), readable
 by its owner only (mode 0600 or 0400): ``stickslip writer-key FILE`` makes one.  A bench
 where nothing names a key shares one local secret, made on first use by whichever service
-starts first: ``bench-writer.key`` in systemd's ``STATE_DIRECTORY`` (the units share
+starts first: ``bench.key`` in systemd's ``STATE_DIRECTORY`` (the units share
 ``/var/lib/stickslip``), else ``$XDG_CONFIG_HOME/stickslip`` or ``~/.config/stickslip``;
 only the user the services run as can read it.
+
+An operator action on Zenoh (``stickslip/operator/action``) is signed the same way by the
+HMI that sends it (:func:`signed_action`, :class:`ActionGate`): the controller checks it
+against ``[hmi] zenoh_keys`` (HMI name: key file; empty: the bench's shared key), so a
+process that reaches the Zenoh port, on a bench too, cannot act without the key.
 """
 
 from __future__ import annotations
 
 import hmac
+import json
 import os
 import secrets
 import stat
 import tempfile
+import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -29,7 +36,7 @@ from rigkit.wire import TopDriveCommand
 
 KEY_BYTES = 32
 TAG_BYTES = 16
-BENCH_KEY_NAME = "bench-writer.key"
+BENCH_KEY_NAME = "bench.key"
 
 
 def tag_of(body: bytes, key: bytes) -> bytes:
@@ -128,9 +135,24 @@ class WriterKeys:
 
     by_writer: dict[int, bytes] = field(default_factory=dict)
     shared: bytes | None = None
+    by_name: dict[str, bytes] = field(default_factory=dict)
 
     def key_for(self, writer: int) -> bytes | None:
         return self.by_writer.get(writer, self.shared if not self.by_writer else None)
+
+    def key_for_name(self, name: str) -> bytes | None:
+        """An HMI's key, by its name (the shared key for any name when none is named)."""
+        return self.by_name.get(name, self.shared if not self.by_name else None)
+
+
+def hmi_keys(hmi_files: dict[str, str], key_name: str = "hmi.zenoh_keys") -> WriterKeys:
+    """The keys the operator actions on Zenoh are checked against, from ``[hmi]
+    zenoh_keys`` (HMI name: key file); empty: the bench's shared key."""
+    if not hmi_files:
+        return WriterKeys(shared=key_from_setting("", key_name))
+    return WriterKeys(
+        by_name={n: read_key_file(Path(p), f"{key_name}.{n}") for n, p in hmi_files.items()}
+    )
 
 
 def gateway_keys(writer_files: dict[int, str], key_name: str = "gateway.writer_keys") -> WriterKeys:
@@ -143,16 +165,78 @@ def gateway_keys(writer_files: dict[int, str], key_name: str = "gateway.writer_k
     )
 
 
+ACTION_SKEW_NS = 60 * 10**9  # a signed action's time this far from ours: refused
+
+
+class UnauthenticatedActionError(ValueError):
+    """A signed operator action that does not open: its one-line reason."""
+
+
+def signed_action(
+    action: dict[str, object], hmi: str, user: str, key: bytes, t_ns: int | None = None
+) -> bytes:
+    """An operator action as the Zenoh operator key takes it: ``{"body": TEXT, "mac":
+    HEX}``, TEXT the JSON of ``{"action", "hmi", "user", "t_ns"}`` (the sender's wall
+    clock, ns) and HEX its HMAC-SHA256 under the HMI's key."""
+    body = json.dumps({"action": action, "hmi": hmi, "user": user, "t_ns": t_ns or time.time_ns()})
+    mac = hmac.digest(key, body.encode(), "sha256").hex()
+    return json.dumps({"body": body, "mac": mac}).encode()
+
+
+@dataclass
+class ActionGate:
+    """Opens signed operator actions: the HMI's key must give the mac, its clock lie within
+    ``ACTION_SKEW_NS`` of ours and above the last it sent (a replay, or a recording of an
+    earlier run, is refused)."""
+
+    keys: WriterKeys
+    last_ns: dict[str, int] = field(default_factory=dict)
+
+    def open(self, envelope: object, now_ns: int | None = None) -> tuple[object, str, str]:
+        """(the action, the HMI's name, the user's) of a decoded envelope."""
+        if not isinstance(envelope, dict) or set(envelope) != {"body", "mac"}:
+            raise UnauthenticatedActionError("not a signed action ({body, mac}; docs/operator.md)")
+        body, mac = envelope["body"], envelope["mac"]
+        if not isinstance(body, str) or not isinstance(mac, str):
+            raise UnauthenticatedActionError("body and mac must be strings")
+        try:
+            fields = json.loads(body)
+        except ValueError:
+            raise UnauthenticatedActionError("its body is not JSON") from None
+        if not isinstance(fields, dict) or not {"action", "hmi", "user", "t_ns"} <= set(fields):
+            raise UnauthenticatedActionError("its body needs action, hmi, user and t_ns")
+        hmi, user, t_ns = fields["hmi"], fields["user"], fields["t_ns"]
+        if not isinstance(hmi, str) or not isinstance(user, str) or type(t_ns) is not int:
+            raise UnauthenticatedActionError("hmi and user must be strings, t_ns an integer")
+        key = self.keys.key_for_name(hmi)
+        if key is None:
+            raise UnauthenticatedActionError(f"no key for HMI {hmi!r}")
+        if not hmac.compare_digest(hmac.digest(key, body.encode(), "sha256").hex(), mac):
+            raise UnauthenticatedActionError(f"a bad signature for HMI {hmi!r}")
+        now = time.time_ns() if now_ns is None else now_ns
+        if abs(t_ns - now) > ACTION_SKEW_NS:
+            raise UnauthenticatedActionError(f"its time is {(t_ns - now) * 1e-9:+.0f} s from ours")
+        if t_ns <= self.last_ns.get(hmi, -1):
+            raise UnauthenticatedActionError(f"a replay (not newer than HMI {hmi!r}'s last)")
+        self.last_ns[hmi] = t_ns
+        return fields["action"], hmi, user
+
+
 __all__ = [
+    "ACTION_SKEW_NS",
     "KEY_BYTES",
     "TAG_BYTES",
+    "ActionGate",
+    "UnauthenticatedActionError",
     "WriterKeys",
     "authentic",
     "bench_key_path",
     "gateway_keys",
+    "hmi_keys",
     "key_from_setting",
     "read_key_file",
     "signed",
+    "signed_action",
     "signed_payload",
     "tag_of",
     "write_key_file",

@@ -11,6 +11,8 @@
   ``sign_encrypt``;
 * ``users_file``: the users who may write (:mod:`controller.hmi.users`); without one
   nobody can, and anonymous clients only ever read;
+* ``zenoh_keys``: the HMIs whose signed actions on Zenoh are taken, each with its key file
+  (:mod:`rigkit.command_auth`; empty: the bench's shared key);
 * ``units``: ``rad/s`` or ``rpm``, the unit the driller reads and writes speeds in;
 * ``web_certificate`` / ``web_private_key``: serve the web HMI over HTTPS (a tablet on the
   rig network); required with ``allow_remote``.
@@ -70,12 +72,20 @@ class HmiSettings(Settings):
     web_certificate: str = setting("", help="HTTPS certificate (a tablet on the rig network)")
     web_private_key: str = setting("", help="its private key")
     users_file: str = setting("", help="who may write (controller.hmi.users); empty: nobody")
+    zenoh_keys: dict[str, str] = setting(
+        help="HMI name = the key file its signed actions on stickslip/operator/action are "
+        "checked against (0600, stickslip writer-key FILE); empty: the bench's shared key",
+        factory=dict,
+    )
     units: str = setting(
         "rad/s", choices=tuple(UNITS), help="what the driller reads and writes speeds in"
     )
     allow_remote: bool = setting(False, help="listen beyond loopback (a rig's control network)")
 
     def validate(self) -> None:
+        for name, path in self.zenoh_keys.items():
+            require(bool(name.strip()), "hmi.zenoh_keys: an HMI name, got an empty one")
+            require(bool(path), f"hmi.zenoh_keys.{name}: a key file, got an empty path")
         url = urlparse(self.opcua_endpoint)
         require(
             url.scheme == "opc.tcp" and url.hostname is not None,

@@ -281,16 +281,19 @@ def _well_files(
 
 
 def _writer_key(run_dir: Path, plant: dict[str, Any], ctl: dict[str, Any]) -> None:
-    """The run's own command-signing key (``run_dir/writer.key``), named by the
-    controller's ``command.key_file`` and the plant's ``gateway.writer_keys``, unless the
-    scenario names keys of its own."""
+    """The run's own signing key (``run_dir/writer.key``), named by the controller's
+    ``command.key_file`` and the plant's ``gateway.writer_keys`` (unless the scenario
+    names keys of its own), and for the operator actions of an HMI called ``bench`` on
+    Zenoh (``hmi.zenoh_keys``)."""
     command = ctl.setdefault("command", {})
     gateway = plant.setdefault("gateway", {})
-    if command.get("key_file") or gateway.get("writer_keys"):
-        return
+    hmi = ctl.setdefault("hmi", {})
     path = run_dir / "writer.key"
     path.unlink(missing_ok=True)  # an earlier run's, in the same folder
     write_key_file(path)
+    hmi.setdefault("zenoh_keys", {"bench": str(path)})
+    if command.get("key_file") or gateway.get("writer_keys"):
+        return
     command["key_file"] = str(path)
     gateway["writer_keys"] = {str(command.get("writer_id", 1)): str(path)}
 

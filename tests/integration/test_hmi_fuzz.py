@@ -1,11 +1,13 @@
 """Live operator input fuzzed through the Zenoh operator key's JSON and the status board,
 as the HMIs send it (any JSON: wrong types, unknown keys, out of range, non-finite,
-bursts within one period, racing an engage): nothing raises, every refusal is an event,
-and every command stays finite, inside the limiter's range and within its rate."""
+bursts within one period, racing an engage), signed by the HMI's key or not signed at all:
+nothing raises, every refusal is an event, and every command stays finite, inside the
+limiter's range and within its rate."""
 
 from __future__ import annotations
 
 import json
+import time
 
 import numpy as np
 from hypothesis import given, settings
@@ -17,7 +19,10 @@ from controller.operator import OperatorSettings
 from controller.safety import SafetySettings
 from hil.engines.virtual_loop import run_virtual
 from hil.scenarios.scenario import load_scenario
+from rigkit.command_auth import ActionGate, WriterKeys, signed_action
 from rigkit.transport.channel import InMemoryChannel
+
+KEY = bytes(range(32))  # the bench HMI's key
 
 SCALARS = st.one_of(
     st.none(),
@@ -29,11 +34,17 @@ SCALARS = st.one_of(
     st.sampled_from(["product", "paper", "stiff", "all", "stick_slip"]),
 )
 KEYS = st.sampled_from(["setpoint", "engage", "law", "acknowledge", "at_s", "throttle"])
+SIGNED = st.builds(
+    lambda action, k: signed_action(action, "bench", "fuzz", KEY, time.time_ns() + k),
+    st.one_of(st.dictionaries(KEYS, SCALARS, max_size=3), st.lists(SCALARS, max_size=3)),
+    st.integers(0, 10**9),
+)
 PAYLOADS = st.one_of(
-    st.dictionaries(KEYS, SCALARS, max_size=3),
-    st.lists(SCALARS, max_size=3),
-    SCALARS,
-).map(lambda v: json.dumps(v).encode())
+    SIGNED,
+    SIGNED,  # twice as likely: most of what an HMI sends is signed
+    st.dictionaries(KEYS, SCALARS, max_size=3).map(lambda v: json.dumps(v).encode()),
+    SCALARS.map(lambda v: json.dumps(v).encode()),
+)
 GARBAGE = st.binary(max_size=64)
 
 
@@ -53,7 +64,8 @@ def test_any_live_input_keeps_the_command_within_its_limits(sends):
     def hmi(t_ns, inbox):
         if not zenoh_operator:
             board = StatusBoard(inbox, OperatorSettings(laws=["paper"]), "product")
-            zenoh_operator.append(ZenohOperator(actions, status, board))
+            gate = ActionGate(WriterKeys(by_name={"bench": KEY}))
+            zenoh_operator.append(ZenohOperator(actions, status, board, gate))
         for payload in by_tick.get(t_ns // 10**7, []):
             actions.send(payload)
         said.extend(zenoh_operator[0].poll())
@@ -71,7 +83,11 @@ def test_any_live_input_keeps_the_command_within_its_limits(sends):
     assert np.max(np.abs(np.diff(command))) <= safety.max_acceleration * 0.01 + 1e-9
     op = zenoh_operator[0]
     assert said == []  # the loop says them, as every interface's
-    refusals = [text for _, text in run.events if text.startswith("operator (zenoh): refused")]
+    refusals = [
+        text
+        for _, text in run.events
+        if text.startswith(("operator (zenoh): refused", "operator (zenoh:fuzz@bench): refused"))
+    ]
     # every refusal said once and counted: the interface's own, then the loop's
     assert len(refusals) >= op.malformed + op.refused
     assert run.controller.stats()["operator"]["refused"] == len(refusals)

@@ -13,6 +13,7 @@ import pytest
 
 from hil.harness.session import HilSession
 from hil.scenarios.scenario import scenario_from_mapping
+from rigkit.command_auth import read_key_file, signed_action
 from rigkit.settings import SettingsError
 from rigkit.transport.channel import TransportConfigError
 from rigkit.transport.zenoh import TlsSettings, ZenohSession, ZenohSettings
@@ -102,7 +103,8 @@ def test_only_the_hmi_identity_commands_the_operator_model_over_the_router(tmp_p
         time.sleep(0.5)
         theirs.send(json.dumps({"setpoint": 9.0}).encode())  # the router drops it
         theirs.send(json.dumps({"engage": False}).encode())
-        ours.send(json.dumps({"setpoint": 6.0}).encode())
+        key = read_key_file(run.layout.run_dir / "writer.key", "hmi")  # the bench HMI's
+        ours.send(signed_action({"setpoint": 6.0}, "bench", "driller", key))
         ours.send(b"{not json")  # reaches the controller: refused there, counted
         shown = None
         deadline = time.monotonic() + 5.0
@@ -121,7 +123,7 @@ def test_only_the_hmi_identity_commands_the_operator_model_over_the_router(tmp_p
     stats = json.loads((tmp_path / "controller_stats.json").read_text())
     assert stats["operator"]["taken"] == 1 and stats["operator"]["refused"] == 1  # the malformed
     log = (tmp_path / "controller.log").read_text()
-    assert "operator (zenoh): setpoint 6 rad/s" in log
+    assert "operator (zenoh:driller@bench): setpoint 6 rad/s" in log
     assert "refused a malformed action" in log
     assert "setpoint 9" not in log and "hand back" not in log
 

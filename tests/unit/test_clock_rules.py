@@ -588,3 +588,67 @@ def test_a_forged_reply_quicker_than_the_tool_purges_nothing_for_good():
         }
     assert _at(clock, 16 * S, 0, 60 * MS) == [] and clock.reliable
     assert clock.offset_at(16 * S) == 0.0 and clock.summary(16 * S)["min_rtt_ms"] == 60.0
+
+
+def test_a_reply_one_nanosecond_past_a_one_second_slack_is_queued():
+    clock = ToolClock(ClockSyncSettings(rtt_slack_s=1.0, tolerance_s=0.01))
+    for k in range(3):
+        _at(clock, k * S, 0, 4 * MS)
+    clock._next_probe_ns = 3 * S
+    probe = clock.due_probe(3 * S)
+    half = (4 * MS + S) // 2  # a round trip of 4 ms + 1 s + 1 ns: 1 ns past the slack
+    assert clock.on_reply(3 * S + half + 10 * MS, probe.probe_id, 3 * S + 2 * half + 1) == []
+    assert clock.offset_at(3 * S) == 0.0  # left out
+    _at(clock, 5 * S, 4 * MS, 4 * MS + S)  # exactly at the slack: kept
+    assert clock.offset_at(5 * S) == pytest.approx(1 * MS)
+
+
+def test_a_second_reply_one_nanosecond_past_a_one_second_tolerance_is_a_forgery():
+    clock = ToolClock(ClockSyncSettings(tolerance_s=1.0, step_s=5.0))
+    for k in range(3):
+        _at(clock, k * S, 0, 4 * MS)
+    _forged_first(clock, 3 * S, S)  # exactly the tolerance apart: a duplicate
+    assert clock.replies_conflicting == 0
+    _forged_first(clock, 4 * S, S + 1)
+    assert clock.replies_conflicting == 1
+
+
+def test_after_a_forgery_a_third_reply_to_the_probe_is_unmatched():
+    clock = ToolClock(ClockSyncSettings())
+    for k in range(3):
+        _at(clock, k * S, 0, 4 * MS)
+    _forged_first(clock, 3 * S, 255 * MS)
+    probe_id = clock.probes_sent - 1
+    assert clock.on_reply(3 * S + 2 * MS, probe_id, 3 * S + 5 * MS) == []
+    assert clock.replies_unmatched == 1 and clock.replies_conflicting == 1
+
+
+def _forged_then(clock: ToolClock, now_ns: int) -> None:
+    """A forged reply and the tool's own to one probe: the estimate put back."""
+    _forged_first(clock, now_ns, 255 * MS)
+    assert clock.replies_conflicting >= 1
+
+
+def test_an_estimate_put_back_keeps_its_window():
+    clock = ToolClock(ClockSyncSettings(window=3, tolerance_s=0.01))
+    for k in range(3):
+        _at(clock, k * S, 0, 4 * MS)
+    _forged_then(clock, 3 * S)
+    for k, offset in enumerate((0, 0, 3 * MS)):
+        _at(clock, (4 + k) * S, offset, 4 * MS)
+    assert clock.offset_at(6 * S) == pytest.approx(1 * MS)  # the newest three
+
+
+def test_an_estimate_put_back_keeps_its_shortest_round_trip_and_its_memory():
+    """2 ms round trips, a forgery put back, then the link slows to 6 ms: queued at first
+    (the 2 ms ones are remembered), taken once the last 20 round trips are all slow."""
+    clock = ToolClock(ClockSyncSettings(rtt_slack_s=0.003, tolerance_s=0.01))
+    for k in range(3):
+        _at(clock, k * S, 0, 2 * MS)
+    _forged_then(clock, 3 * S)
+    _at(clock, 4 * S, 1 * MS, 6 * MS)
+    assert clock.offset_at(4 * S) == 0.0  # queued: the 2 ms round trips are remembered
+    for k in range(5, 30):
+        _at(clock, k * S, 1 * MS, 6 * MS)
+    assert clock.summary(30 * S)["min_rtt_ms"] == 6.0
+    assert clock.offset_at(30 * S) == pytest.approx(1 * MS, abs=0.5 * MS)

@@ -12,13 +12,17 @@ import pytest
 
 from rigkit.command_auth import (
     TAG_BYTES,
+    ActionGate,
+    UnauthenticatedActionError,
     WriterKeys,
     authentic,
     bench_key_path,
     gateway_keys,
+    hmi_keys,
     key_from_setting,
     read_key_file,
     signed,
+    signed_action,
     write_key_file,
 )
 from rigkit.settings import SettingsError
@@ -71,12 +75,12 @@ def test_a_missing_key_file_or_a_folder_is_refused(tmp_path):
 def test_the_bench_key_is_made_once_where_the_service_keeps_its_state(tmp_path, monkeypatch):
     monkeypatch.delenv("STATE_DIRECTORY", raising=False)
     monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
-    assert bench_key_path() == tmp_path / "config" / "stickslip" / "bench-writer.key"
+    assert bench_key_path() == tmp_path / "config" / "stickslip" / "bench.key"
     first = key_from_setting("", "command.key_file")
     assert key_from_setting("", "gateway.writer_keys") == first  # the other service's read
     assert gateway_keys({}).key_for(12345) == first
     monkeypatch.setenv("STATE_DIRECTORY", f"{tmp_path / 'state'}:{tmp_path / 'other'}")
-    assert bench_key_path() == tmp_path / "state" / "bench-writer.key"
+    assert bench_key_path() == tmp_path / "state" / "bench.key"
     assert key_from_setting("", "command.key_file") != first
 
 
@@ -107,3 +111,83 @@ def test_a_tag_covers_every_field():
         assert not authentic(dataclasses.replace(cmd, **change), key), change
     assert not authentic(cmd, bytes([1]) + bytes(31))
     assert WriterKeys({1: key}).key_for(1) == key
+
+
+# --- signed operator actions ------------------------------------------------------------------
+
+HMI_KEY = bytes(range(1, 33))
+NOW = 1_800_000_000 * 10**9  # the controller's wall clock, ns
+
+
+def _gate():
+    return ActionGate(WriterKeys(by_name={"rig-hmi": HMI_KEY}))
+
+
+def _envelope(**kw):
+    import json
+
+    fields = {"action": {"setpoint": 6.0}, "hmi": "rig-hmi", "user": "driller", "key": HMI_KEY}
+    fields.update(kw)
+    payload = signed_action(
+        fields["action"], fields["hmi"], fields["user"], fields["key"], fields.get("t_ns", NOW)
+    )
+    return json.loads(payload)
+
+
+def test_a_signed_action_opens_with_its_hmi_and_user_once():
+    gate = _gate()
+    assert gate.open(_envelope(), NOW) == ({"setpoint": 6.0}, "rig-hmi", "driller")
+    with pytest.raises(UnauthenticatedActionError, match="a replay"):
+        gate.open(_envelope(), NOW)  # the same again
+    assert gate.open(_envelope(t_ns=NOW + 1), NOW)[0] == {"setpoint": 6.0}
+
+
+@pytest.mark.parametrize(
+    ("envelope", "why"),
+    [
+        ({"setpoint": 6.0}, r"not a signed action"),
+        ({"body": 5, "mac": "00"}, r"body and mac must be strings"),
+        ({"body": "{", "mac": "00"}, r"its body is not JSON"),
+        ({"body": '{"action": {}}', "mac": "00"}, r"needs action, hmi, user and t_ns"),
+    ],
+)
+def test_what_is_not_a_signed_action_is_refused_saying_why(envelope, why):
+    with pytest.raises(UnauthenticatedActionError, match=why):
+        _gate().open(envelope, NOW)
+
+
+def test_a_forged_altered_stale_or_unknown_action_is_refused():
+    gate = _gate()
+    with pytest.raises(UnauthenticatedActionError, match="a bad signature for HMI 'rig-hmi'"):
+        gate.open(_envelope(key=bytes(32)), NOW)
+    altered = _envelope()
+    altered["body"] = altered["body"].replace("6.0", "60.0")
+    with pytest.raises(UnauthenticatedActionError, match="a bad signature"):
+        gate.open(altered, NOW)
+    with pytest.raises(UnauthenticatedActionError, match=r"no key for HMI 'laptop'"):
+        gate.open(_envelope(hmi="laptop"), NOW)
+    with pytest.raises(UnauthenticatedActionError, match=r"its time is -61 s from ours"):
+        gate.open(_envelope(t_ns=NOW - 61 * 10**9), NOW)
+    assert gate.open(_envelope(t_ns=NOW - 60 * 10**9), NOW)[1] == "rig-hmi"  # at the edge
+    with pytest.raises(UnauthenticatedActionError, match="t_ns an integer"):
+        gate.open(_envelope(t_ns=True), NOW)
+
+
+def test_the_shared_key_opens_any_hmis_action(tmp_path, monkeypatch):
+    monkeypatch.delenv("STATE_DIRECTORY", raising=False)
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path))
+    keys = hmi_keys({})
+    local = key_from_setting("", "command.key_file")  # one local secret on a bench
+    assert keys.key_for_name("anything") == local
+    named = tmp_path / "hmi.key"
+    write_key_file(named)
+    assert hmi_keys({"rig-hmi": str(named)}).key_for_name("anything") is None
+
+
+def test_the_signing_example_of_docs_operator_md_runs_as_written(capsys):
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[2] / "docs" / "operator.md").read_text()
+    code = text.split("```python\n", 1)[1].split("```", 1)[0]
+    exec(code, {})
+    assert capsys.readouterr().out.strip() == "({'setpoint': 6.0}, 'rig-hmi', 'driller')"

@@ -29,12 +29,20 @@ from rigkit.wire import (
         SurfaceSample(5, 40.0, 39.5, 7000.0),
         TopDriveCommand(99, 3, 37.5, 0),
         TopDriveCommand(99, 2**64 - 1, 37.5, 5, 2**32 - 1, 2**64 - 1, 2**32 - 1),
+        TopDriveCommand(99, 3, 37.5, 0, 1, 7, 0, bytes(range(16))),  # with its tag
         TopDriveLease(7, 3, 1_700_000_000_000_000_000, 2, 12),
         ClockTick(10_000_000, 1, 42),
     ],
 )
 def test_round_trip(message):
     assert type(message).decode(message.encode()) == message
+
+
+def test_a_commands_signed_bytes_are_its_payload_before_the_tag():
+    cmd = TopDriveCommand(99, 3, 37.5, 0, 1, 7, 0, b"\xff" * 16)
+    payload = cmd.encode()
+    assert cmd.body() == payload[:-16] and len(payload) == 5 + 8 + 8 + 8 + 1 + 4 + 8 + 4 + 16
+    assert cmd.body() == TopDriveCommand(99, 3, 37.5, 0, 1, 7, 0).body()  # the tag left out
 
 
 def test_malformed_payloads_are_refused():
