@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from asyncua import Server, ua
+from asyncua.common.callback import CallbackType, ServerItemCallback
 from asyncua.crypto.permission_rules import USER_TYPES, PermissionRuleset, User, UserRole
 from asyncua.crypto.truststore import TrustStore
 from asyncua.crypto.validator import CertificateValidator, CertificateValidatorOptions
@@ -156,6 +157,7 @@ class OpcUaServer(BoardServer):
         self._task: asyncio.Task[None] | None = None
         self._alarm_seq = 0
         self.writes_refused = 0
+        self._writer: str | None = None  # the user of the write being served, for the audit
 
     @property
     def server(self) -> Server:
@@ -190,6 +192,8 @@ class OpcUaServer(BoardServer):
             policies = [ua.SecurityPolicyType.NoSecurity]
         server.set_security_policy(policies, permission_ruleset=ruleset)
         server.set_identity_tokens([ua.AnonymousIdentityToken, ua.UserNameIdentityToken])
+        server.subscribe_server_callback(CallbackType.PreWrite, self._writing)
+        server.subscribe_server_callback(CallbackType.PostWrite, self._written)
         idx = await server.register_namespace(NAMESPACE)
         await self._build(idx)
         await server.start()
@@ -253,6 +257,19 @@ class OpcUaServer(BoardServer):
             ua.ObjectIds.AlarmConditionType, obj
         )
 
+    def _writing(self, event: ServerItemCallback, _dispatcher: object) -> None:
+        """Before a session's write: whose it is (asyncua serves it without a pause from
+        here to :meth:`_on_write`, so no other session's write comes between)."""
+        self._writer = getattr(event.user, "name", None)
+
+    def _written(self, event: ServerItemCallback, _dispatcher: object) -> None:
+        self._writer = None
+
+    @property
+    def _origin(self) -> str:
+        """The interface and the user, as the audit trail names them: ``opcua:driller``."""
+        return f"opcua:{self._writer}" if self._writer else "opcua"
+
     def _on_write(self, node: NodeData, attr: ua.AttributeIds, value: ua.DataValue) -> None:
         """A client's write of Setpoint or Engaged: checked, then queued for the loop."""
         if self._updating:  # the board's own update of the shown value
@@ -268,7 +285,7 @@ class OpcUaServer(BoardServer):
             if not isinstance(raw, bool):
                 self._refuse_type(name, raw)
             action = OperatorAction(engage=raw)
-        why = self.board.submit(action, "opcua")
+        why = self.board.submit(action, self._origin)
         if why is not None:
             self.writes_refused += 1
             log.warning("OPC UA: refused %s: %s", action.describe(), why)
@@ -282,7 +299,7 @@ class OpcUaServer(BoardServer):
 
     def _refuse_type(self, name: str, raw: Any) -> NoReturn:
         self.writes_refused += 1
-        self.board.inbox.refuse(f"a {name} write of {raw!r}", "wrong type", "opcua")
+        self.board.inbox.refuse(f"a {name} write of {raw!r}", "wrong type", self._origin)
         raise ua.UaStatusCodeError(ua.StatusCodes.BadTypeMismatch)
 
     async def _acknowledge(self, parent: ua.NodeId, name: ua.Variant) -> list[ua.Variant]:

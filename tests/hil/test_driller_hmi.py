@@ -83,7 +83,7 @@ def test_an_opcua_setpoint_needs_credentials_and_takes_effect_within_two_periods
     # from the write's arrival in the controller to the period that took it (bounded at
     # the run's end, against the loop's own lateness)
     assert status["operator"]["delay_ms_max"] is not None
-    assert status["operator"]["last_event"] == "operator (opcua): setpoint 7 rad/s"
+    assert status["operator"]["last_event"] == f"operator (opcua:{hmi.user}): setpoint 7 rad/s"
 
 
 def _o6(hmi, user, value):
@@ -104,7 +104,7 @@ def test_an_independent_opcua_client_is_refused_anonymously_and_obeyed_with_cred
     driller = _o6(hmi, hmi.user, 7.5)
     assert driller == {"before": anonymous["before"], "write": "good"}
     status = _wait_status(hmi, lambda s: s["setpoint_request"] == 7.5)
-    assert status["operator"]["last_event"] == "operator (opcua): setpoint 7.5 rad/s"
+    assert status["operator"]["last_event"] == f"operator (opcua:{hmi.user}): setpoint 7.5 rad/s"
 
 
 def _text(driver, element_id):
@@ -159,7 +159,7 @@ def test_the_web_hmi_shows_a_new_setpoint_within_half_a_second_and_commands_the_
 
 
 def test_the_run_keeps_every_action_in_its_trace_and_no_command_jumps(rig):
-    session, _ = rig
+    session, hmi = rig
     summary = session.finish()
     stats = json.loads((session.out / "controller_stats.json").read_text())
     # opcua 7, o6 7.5, three from the browser test's writes, hand back, engage, 9; the 500
@@ -172,7 +172,7 @@ def test_the_run_keeps_every_action_in_its_trace_and_no_command_jumps(rig):
     assert stats["operator"]["delay_ms"]["max"] <= 2 * PERIOD_S * 1e3 + late_ms
     trace = read_rrd(session.out / "controller.rrd")
     texts = [text for _, path, _, text in trace.events if path.startswith("controller/events/")]
-    assert "operator (opcua): setpoint 7 rad/s" in texts
+    assert f"operator (opcua:{hmi.user}): setpoint 7 rad/s" in texts  # the audit names who
     refusal = "operator (web:driller): refused setpoint 500 rad/s: setpoint 500.0 outside"
     assert any(t.startswith(refusal) for t in texts)
     assert any(t.startswith("operator (web:driller): hand back") for t in texts)

@@ -115,10 +115,12 @@ def test_an_operator_writes_the_setpoint_and_engaged_and_bad_values_are_refused(
 
     asyncio.run(run())
     taken = [(s.action, s.origin) for s in bench.inbox.drain()]
-    assert taken == [
-        (OperatorAction(setpoint=6.0), "opcua"),
-        (OperatorAction(engage=False), "opcua"),
+    assert taken == [  # each write audited with the session's user
+        (OperatorAction(setpoint=6.0), "opcua:driller"),
+        (OperatorAction(engage=False), "opcua:driller"),
     ]
+    refusals = bench.inbox.drain_refusals()
+    assert refusals and all(origin == "opcua:driller" for _, origin in refusals)
 
 
 def test_units_are_unece_codes_and_the_setpoint_range_is_the_operator_range(bench):
