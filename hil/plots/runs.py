@@ -95,13 +95,28 @@ def plot_trace(
     events: Sequence[tuple[float, str]] = (),
     units: Units = SI,
 ) -> None:
-    """Bit and top-drive speed with the requested bit speed, torque on bit and surface
-    torque, axial y; stick phases shaded, events marked; in ``units``."""
+    """Bit speed and the string top's (what a rig's encoder reads), the drive's motor
+    variable Omega of (3) dashed, with the requested bit speed; torque on bit and surface
+    torque; axial y; stick phases shaded, events numbered and listed; in ``units``."""
     speed, torque = units.label("speed"), units.label("torque")
     k_speed, k_torque = units.speed[1], units.torque[1]
     fig, axes = plt.subplots(3, 1, figsize=(10, 8.5), sharex=True)
     ax = axes[0]
-    ax.plot(trace.t, trace.top_drive_speed * k_speed, lw=0.8, color="tab:gray", label="top drive")
+    ax.plot(
+        trace.t,
+        trace.top_drive_speed * k_speed,
+        lw=0.7,
+        color="0.65",
+        ls="--",
+        label="drive's motor variable Omega (3)",
+    )
+    ax.plot(
+        trace.t,
+        trace.surface_speed * k_speed,
+        lw=0.8,
+        color="tab:gray",
+        label="string top (the rig's encoder)",
+    )
     ax.plot(trace.t, trace.bit_speed * k_speed, lw=0.9, color="tab:blue", label="bit")
     if setpoint is not None:
         ax.axhline(setpoint * k_speed, color="tab:orange", ls="--", lw=1.0, label="requested bit")
