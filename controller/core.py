@@ -94,15 +94,20 @@ class PlausibilityCheck:
     ``tolerance`` of it.  The MWD is suspect while a fifth of the last
     ``PLAUSIBILITY_WINDOW_S`` of checks failed, of at least ``PLAUSIBILITY_MIN_CHECKS``
     (a tool slower than 10 Hz is not judged): forged frames mixed into a real stream,
-    or a tool that reports a bit turning that the string's top says is stuck.  During
-    stick-slip the observed bit is not steady and nothing is judged."""
+    or a tool that reports a bit turning that the string's top says is stuck; and while
+    the mean of those checks' differences is beyond ``bias`` (0: not judged): a shadow
+    stream a little above or below the real one, each sample within ``tolerance``, or a
+    tool whose calibration drifted.  During stick-slip the observed bit is not steady
+    and nothing is judged."""
 
-    def __init__(self, observer: SurfaceObserver, tolerance: float):
+    def __init__(self, observer: SurfaceObserver, tolerance: float, bias: float = 0.0):
         self.observer = observer
         self.tolerance = tolerance
+        self.bias = bias
         self._due: deque[tuple[int, float]] = deque(maxlen=10_000)
-        self._checks: deque[tuple[int, bool]] = deque()
+        self._checks: deque[tuple[int, bool, float]] = deque()
         self._bad_in_window = 0
+        self._sum_in_window = 0.0
         self.checked = 0
         self.failed = 0
 
@@ -118,8 +123,9 @@ class PlausibilityCheck:
             if level is None:
                 continue
             bad = abs(z - level) > self.tolerance
-            self._checks.append((t_ns, bad))
+            self._checks.append((t_ns, bad, z - level))
             self._bad_in_window += bad
+            self._sum_in_window += z - level
             self.checked += 1
             self.failed += bad
 
@@ -129,9 +135,18 @@ class PlausibilityCheck:
             return False
         horizon = self._checks[-1][0] - int(PLAUSIBILITY_WINDOW_S * 1e9)
         while self._checks and self._checks[0][0] < horizon:
-            self._bad_in_window -= self._checks.popleft()[1]
+            _, bad, difference = self._checks.popleft()
+            self._bad_in_window -= bad
+            self._sum_in_window -= difference
         n = len(self._checks)
-        return n >= PLAUSIBILITY_MIN_CHECKS and self._bad_in_window >= 0.2 * n
+        if n < PLAUSIBILITY_MIN_CHECKS:
+            return False
+        biased = self.bias > 0.0 and abs(self.mean_difference()) > self.bias
+        return self._bad_in_window >= 0.2 * n or biased
+
+    def mean_difference(self) -> float:
+        """The MWD minus the observed bit, on average over the window's checks."""
+        return self._sum_in_window / len(self._checks) if self._checks else 0.0
 
     def counts(self) -> dict[str, int]:
         return {"checked": self.checked, "failed": self.failed}
@@ -180,6 +195,7 @@ class ControllerCore:
                     smoothing_s=law.observer_smoothing_s,
                 ),
                 safety.mwd_plausibility_rad_s,
+                safety.mwd_bias_rad_s,
             )
         self.bias = 0.0  # fused: MWD minus observer, low-passed
         self.bias_samples = 0

@@ -109,6 +109,14 @@ class SafetySettings(Settings):
         le=100.0,
         help="MWD samples this far from the surface's steady bit are suspect; 0: no check",
     )
+    mwd_bias_rad_s: float = setting(
+        1.0,
+        unit="rad/s",
+        ge=0.0,
+        le=100.0,
+        help="MWD samples this far from the surface's steady bit on average over 2 s are "
+        "suspect (a shadow stream, a drifted tool); 0: no check",
+    )
     mwd_max_rate_hz: float = setting(
         1000.0, unit="Hz", ge=0.01, le=100_000.0, help="samples beyond this rate (1 s) refused"
     )

@@ -27,13 +27,20 @@ from typing import Any
 import numpy as np
 
 from controller.alarms import AlarmInputs, AlarmSettings, AlarmTable, holding
-from controller.core import ControllerCore, TickResult
+from controller.core import STARTUP_REPORT_S, ControllerCore, TickResult
 from controller.floor import max_wob_for_request, stick_slip_floor
 from rigkit.settings import Settings, setting
 from rigkit.wire import CommandSource
 
 SOURCES = {"mwd": "mwd", "surface": "observer", "fused": "fused"}
 DRILLING_SHARE = 0.8
+
+
+def _lost_or_overdue(core: ControllerCore, heard_ns: int | None) -> bool:
+    """A silent link is an alarm once it has been heard and went silent, or when it has
+    not been heard ``STARTUP_REPORT_S`` into the start: a service that starts before its
+    peers is waiting, not failing."""
+    return heard_ns is not None or core.startup_s >= STARTUP_REPORT_S
 
 
 @dataclass(frozen=True)
@@ -187,8 +194,12 @@ class StatusMonitor:
             stick_fraction=self.stick_fraction,
             stuck_s=self.stuck_s,
             window_s=self.settings.window_s,
-            mwd_stale=reads_mwd and core.gate.stale(now_ns),
-            surface_silent=core.needs_surface and core.surface_silent(now_ns),
+            mwd_stale=reads_mwd
+            and core.gate.stale(now_ns)
+            and _lost_or_overdue(core, core.gate.last_accept_ns),
+            surface_silent=core.needs_surface
+            and core.surface_silent(now_ns)
+            and _lost_or_overdue(core, core.last_surface_ns),
             waiting_for_clock=waiting,
         )
 

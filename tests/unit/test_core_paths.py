@@ -371,13 +371,32 @@ def test_an_mwd_far_from_what_the_surface_says_ends_feedback():
     assert _no_bit_speed(results[-1][1])
     counts = core.counters()["mwd_plausibility"]
     assert counts["failed"] == counts["checked"] > 20
-    near = _core(mwd_plausibility_rad_s=3.0)
+    near = _core(mwd_plausibility_rad_s=3.0, mwd_bias_rad_s=0.0)
     _run(near, 0.0, 6_000.0, Script(mwd=_steady(10.5), surface=_steady(8.0)))
     assert near.state == "active"
     assert near.counters()["mwd_plausibility"]["failed"] == 0
     off = _core(mwd_plausibility_rad_s=0.0)
     _run(off, 0.0, 6_000.0, Script(mwd=_steady(14.0), surface=_steady(8.0)))
     assert off.state == "active" and off.counters()["mwd_plausibility"] is None
+
+
+@pytest.mark.parametrize(
+    ("mwd", "bias", "lost"),
+    [(10.5, 1.0, True), (9.1, 1.0, True), (8.9, 1.0, False), (10.5, 2.6, False)],
+    ids=["2.5-off", "1.1-off", "0.9-off", "within-a-wider-bias"],
+)
+def test_an_mwd_steadily_off_the_surface_on_average_ends_feedback(mwd, bias, lost):
+    """A shadow stream, or a drifted tool: each sample within the 3 rad/s tolerance, but
+    on average over 2 s beyond ``mwd_bias_rad_s`` off the observed bit: suspect."""
+    core = _core(mwd_plausibility_rad_s=3.0, mwd_bias_rad_s=bias)
+    _run(core, 0.0, 6_000.0, Script(mwd=_steady(mwd), surface=_steady(8.0)))
+    assert core.counters()["mwd_plausibility"]["failed"] == 0
+    if lost:
+        reason = "the MWD contradicts the surface signals (forged or faulty samples)"
+        assert core.state == "fallback" and core.state_reason == reason
+    else:
+        assert core.state == "active"
+    assert core.plausibility.mean_difference() == pytest.approx(mwd - 8.0, abs=0.05)
 
 
 def test_an_observed_bit_speed_outside_the_plausible_range_ends_feedback():
@@ -469,7 +488,7 @@ def test_a_duplicate_sample_is_refused_as_such():
 
 
 def test_stick_and_slip_are_events_once_each_tau_after_the_bit():
-    core = _core()
+    core = _core(mwd_bias_rad_s=0.0)  # the surface here is a sketch, not a string's
     speeds = {0: 5.0, 1: 0.0, 2: 0.0, 3: 2.0}  # one a second
 
     def z(t):

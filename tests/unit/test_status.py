@@ -74,9 +74,10 @@ def _core(**changes):
         law=_law(),
         settings=SimpleNamespace(sensing="mwd"),
         observer=None,
-        gate=SimpleNamespace(stale=lambda now: False),
+        gate=SimpleNamespace(stale=lambda now: False, last_accept_ns=0),
         last_surface_ns=0,
         safety=SimpleNamespace(stale_timeout_s=0.5),
+        startup_s=0.0,
     )
     for key, value in changes.items():
         setattr(core, key, value)
@@ -129,22 +130,30 @@ def test_a_bit_stuck_a_whole_window_while_engaged_is_a_stall():
         ({"state": "fault"}, False, {"fault"}),
         ({"state": "fallback"}, False, {"feedback_lost"}),
         ({"state": "standby", "standby": True}, False, {"other_writer"}),
-        ({"gate": SimpleNamespace(stale=lambda now: True)}, False, {"mwd_link"}),
+        ({"gate": SimpleNamespace(stale=lambda now: True, last_accept_ns=0)}, False, {"mwd_link"}),
+        # never heard yet: waiting for a peer that starts later, until 5 s into the start
+        ({"gate": SimpleNamespace(stale=lambda now: True, last_accept_ns=None)}, False, set()),
+        (
+            {
+                "gate": SimpleNamespace(stale=lambda now: True, last_accept_ns=None),
+                "startup_s": 5.0,
+            },
+            False,
+            {"mwd_link"},
+        ),
         (
             {
                 "settings": SimpleNamespace(sensing="surface"),
                 "last_surface_ns": 10**9,
                 "observer": object(),
-                "gate": SimpleNamespace(stale=lambda now: True),
+                "gate": SimpleNamespace(stale=lambda now: True, last_accept_ns=0),
             },
             False,
             set(),
         ),
+        ({"law": _law(reads_surface=True), "last_surface_ns": None}, False, set()),
         (
-            {
-                "law": _law(reads_surface=True),
-                "last_surface_ns": None,
-            },
+            {"law": _law(reads_surface=True), "last_surface_ns": None, "startup_s": 5.0},
             False,
             {"surface_link"},
         ),
