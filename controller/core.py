@@ -95,7 +95,8 @@ class PlausibilityCheck:
     ``PLAUSIBILITY_WINDOW_S`` of checks failed, of at least ``PLAUSIBILITY_MIN_CHECKS``
     (a tool slower than 10 Hz is not judged): forged frames mixed into a real stream,
     or a tool that reports a bit turning that the string's top says is stuck; and while
-    the mean of those checks' differences is beyond ``bias`` (0: not judged): a shadow
+    the mean difference of the checks within ``tolerance`` is beyond ``bias`` (0: not
+    judged): a shadow
     stream a little above or below the real one, each sample within ``tolerance``, or a
     tool whose calibration drifted.  During stick-slip the observed bit is not steady
     and nothing is judged."""
@@ -125,7 +126,7 @@ class PlausibilityCheck:
             bad = abs(z - level) > self.tolerance
             self._checks.append((t_ns, bad, z - level))
             self._bad_in_window += bad
-            self._sum_in_window += z - level
+            self._sum_in_window += 0.0 if bad else z - level
             self.checked += 1
             self.failed += bad
 
@@ -137,7 +138,7 @@ class PlausibilityCheck:
         while self._checks and self._checks[0][0] < horizon:
             _, bad, difference = self._checks.popleft()
             self._bad_in_window -= bad
-            self._sum_in_window -= difference
+            self._sum_in_window -= 0.0 if bad else difference
         n = len(self._checks)
         if n < PLAUSIBILITY_MIN_CHECKS:
             return False
@@ -145,8 +146,11 @@ class PlausibilityCheck:
         return self._bad_in_window >= 0.2 * n or biased
 
     def mean_difference(self) -> float:
-        """The MWD minus the observed bit, on average over the window's checks."""
-        return self._sum_in_window / len(self._checks) if self._checks else 0.0
+        """The MWD minus the observed bit, on average over the window's checks within the
+        tolerance (those beyond it count in the fraction rule, and would keep a mean of a
+        transient's few wild ones high long after it)."""
+        good = len(self._checks) - self._bad_in_window
+        return self._sum_in_window / good if good > 0 else 0.0
 
     def counts(self) -> dict[str, int]:
         return {"checked": self.checked, "failed": self.failed}

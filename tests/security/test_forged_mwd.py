@@ -5,6 +5,8 @@ instead of being pulled off it."""
 
 from __future__ import annotations
 
+import json
+import threading
 import time
 
 import numpy as np
@@ -14,7 +16,13 @@ from attacked_run import attacked_scenario
 from hil.harness.session import HilSession
 from hil.review.report import review
 from rigkit.transport.can import CanChannel, CanSettings
-from rigkit.wire import BitMeasurement, encode_mwd_frames
+from rigkit.wire import (
+    BitMeasurement,
+    DecodedBitSpeed,
+    WireError,
+    decode_mwd_frame,
+    encode_mwd_frames,
+)
 
 pytestmark = [pytest.mark.process]
 
@@ -47,3 +55,58 @@ def test_forged_downhole_data_is_detected_on_the_bus(tmp_path):
     assert abs(np.mean(data["bit_speed"][attacked]) - 8.0) < 0.03 * 8.0
     assert np.max(data["top_drive_speed"]) < 20.0
     assert summary["controller"]["rejected"]["repeated_sequence"] > 0
+
+
+def _shadow(bus: CanChannel, stop: threading.Event, sent: list[int]) -> None:
+    """Each real bit-speed frame followed by a copy 2.5 rad/s faster, its sequence 128
+    ahead: within the per-sample tolerance, never a repeated number."""
+    ours: set[int] = set()
+    while not stop.is_set():
+        frame = bus.recv(0.05)
+        if frame is None:
+            continue
+        try:
+            real = decode_mwd_frame(frame)
+        except WireError:
+            continue
+        if not isinstance(real, DecodedBitSpeed) or real.timestamp_us in ours:
+            continue  # not a bit speed, or our own copy heard back
+        ours.add(real.timestamp_us + 1)
+        forged = BitMeasurement(
+            (real.timestamp_us + 1) * 1000, real.seq + 128, real.bit_speed + 2.5, 0, 0
+        )
+        bus.send(encode_mwd_frames(forged, with_loads=False)[0])
+        sent.append(real.seq)
+
+
+def test_a_shadow_stream_a_little_above_the_real_one_is_caught_against_the_surface(tmp_path):
+    """The security review's shadow: each sample within the 3 rad/s plausibility band, so
+    no single one is refused by it, yet the law would pull the bit 11.6 % off its setpoint.
+    On average the MWD is 1.25 rad/s above the surface's steady bit: suspect, feedback
+    ends with the reason, and the fallback holds the bit at its setpoint."""
+    stop, sent = threading.Event(), []
+    with HilSession(attacked_scenario("shadow", 20.0), "can", tmp_path) as run:
+        bus = CanChannel(CanSettings("remote", f"ws://127.0.0.1:{run.layout.can_port}/"))
+        run.wait_run_time(6.0)
+        forger = threading.Thread(target=_shadow, args=(bus, stop, sent))
+        forger.start()
+        run.wait_run_time(14.0)
+        stop.set()
+        forger.join()
+        bus.close()
+        summary = run.finish()
+    assert len(sent) > 500
+    texts = [e["text"] for e in review(tmp_path)[0]["events"]]
+    # caught by whichever check sees it first: the average against the surface, or the
+    # copies' 2.5 rad/s within a millisecond of the real samples (a jump no bit can make)
+    reasons = (
+        "the MWD contradicts the surface signals (forged or faulty samples)",
+        "the MWD jumps faster than a bit can turn (forged or faulty samples)",
+    )
+    assert any(t.startswith("fallback to") and t.endswith(reasons) for t in texts)
+    data = np.load(tmp_path / "plant_trace.npz")
+    attacked = (data["t"] > 8.0) & (data["t"] < 14.0)
+    assert abs(np.mean(data["bit_speed"][attacked]) - 8.0) < 0.03 * 8.0
+    assert np.max(data["top_drive_speed"]) < 20.0
+    stats = json.loads((tmp_path / "controller_stats.json").read_text())
+    assert stats["mwd_plausibility"]["checked"] > 100 and summary["stick_slip"] is False
