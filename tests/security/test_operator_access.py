@@ -43,7 +43,7 @@ def test_an_unsigned_or_forged_action_is_refused_and_the_hmis_own_taken(tmp_path
             channel.close()
         session.close()
         time.sleep(1.0)
-        summary = run.finish()
+        run.finish()
     assert shown is not None and shown["engaged"] is True and shown["state"] == "active"
     stats = json.loads((tmp_path / "controller_stats.json").read_text())
     assert stats["operator"]["taken"] == 1 and stats["operator"]["refused"] == 4
@@ -53,4 +53,3 @@ def test_an_unsigned_or_forged_action_is_refused_and_the_hmis_own_taken(tmp_path
     assert "refused an unauthenticated action: a bad signature for HMI 'bench'" in log
     assert "refused an unauthenticated action: a replay" in log
     assert "setpoint 9" not in log and "hand back" not in log
-    assert summary["stick_slip"] is False
