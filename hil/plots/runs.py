@@ -22,6 +22,10 @@ SIGNALS = {
 }
 
 
+MOTOR_LABEL = "drive's motor variable Omega (3)"
+STRING_TOP_LABEL = "string top (the rig's encoder)"
+
+
 def event_room(events: Sequence[tuple[float, str]], limit: int = 15) -> float:
     """The share of the figure's height the event list needs below the axes."""
     count = min(len(events), limit) + (len(events) > limit)
@@ -102,22 +106,12 @@ def plot_trace(
     k_speed, k_torque = units.speed[1], units.torque[1]
     fig, axes = plt.subplots(3, 1, figsize=(10, 8.5), sharex=True)
     ax = axes[0]
-    ax.plot(
-        trace.t,
-        trace.top_drive_speed * k_speed,
-        lw=0.7,
-        color="0.65",
-        ls="--",
-        label="drive's motor variable Omega (3)",
-    )
-    ax.plot(
-        trace.t,
-        trace.surface_speed * k_speed,
-        lw=0.8,
-        color="tab:gray",
-        label="string top (the rig's encoder)",
-    )
-    ax.plot(trace.t, trace.bit_speed * k_speed, lw=0.9, color="tab:blue", label="bit")
+    for values, style, label in (
+        (trace.top_drive_speed, {"lw": 0.7, "color": "0.65", "ls": "--"}, MOTOR_LABEL),
+        (trace.surface_speed, {"lw": 0.8, "color": "tab:gray"}, STRING_TOP_LABEL),
+        (trace.bit_speed, {"lw": 0.9, "color": "tab:blue"}, "bit"),
+    ):
+        ax.plot(trace.t, values * k_speed, label=label, **style)
     if setpoint is not None:
         ax.axhline(setpoint * k_speed, color="tab:orange", ls="--", lw=1.0, label="requested bit")
     shade_stuck(ax, trace.t, trace.stuck)

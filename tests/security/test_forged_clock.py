@@ -12,12 +12,12 @@ import time
 
 import numpy as np
 import pytest
-from attacked_run import attacked_scenario
+from attacked_run import attacked_scenario, bus_attack, frames_heard
 
 from hil.harness.session import HilSession
 from hil.review.report import review
-from rigkit.transport.can import CanChannel, CanSettings
-from rigkit.wire import DecodedClock, WireError, decode_mwd_frame, encode_clock_frame
+from rigkit.transport.can import CanChannel
+from rigkit.wire import DecodedClock, encode_clock_frame
 
 pytestmark = [pytest.mark.process]
 
@@ -26,14 +26,7 @@ FORGED_OFFSET_NS = -255_000_000
 
 def _forge_replies(bus: CanChannel, stop: threading.Event, sent: list[int]) -> None:
     """Answer every probe on the bus at once, with a tool time 255 ms behind ours."""
-    while not stop.is_set():
-        frame = bus.recv(0.05)
-        if frame is None:
-            continue
-        try:
-            decoded = decode_mwd_frame(frame)
-        except WireError:
-            continue
+    for decoded in frames_heard(bus, stop):
         if isinstance(decoded, DecodedClock) and decoded.controller:
             now = time.monotonic_ns() + FORGED_OFFSET_NS
             bus.send(encode_clock_frame(now, decoded.probe_id, controller=False))
@@ -42,16 +35,8 @@ def _forge_replies(bus: CanChannel, stop: threading.Event, sent: list[int]) -> N
 
 def test_forged_clock_replies_are_dropped_and_the_feedback_kept(tmp_path):
     scenario = attacked_scenario("forged-clock", 22.0)
-    stop, sent = threading.Event(), []
     with HilSession(scenario, "can", tmp_path) as run:
-        bus = CanChannel(CanSettings("remote", f"ws://127.0.0.1:{run.layout.can_port}/"))
-        run.wait_run_time(6.0)  # the estimate reliable, the loop settled
-        forger = threading.Thread(target=_forge_replies, args=(bus, stop, sent))
-        forger.start()
-        run.wait_run_time(14.0)
-        stop.set()
-        forger.join()
-        bus.close()
+        sent = bus_attack(run, _forge_replies)
         summary = run.finish()
     stats = json.loads((tmp_path / "controller_stats.json").read_text())
     clock = stats["tool_clock"]

@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 import pytest
-from attacked_run import attacked_scenario
+from attacked_run import attacked_scenario, bus_attack, frames_heard
 
 from hil.harness.session import HilSession
 from hil.review.report import review
@@ -19,8 +19,6 @@ from rigkit.transport.can import CanChannel, CanSettings
 from rigkit.wire import (
     BitMeasurement,
     DecodedBitSpeed,
-    WireError,
-    decode_mwd_frame,
     encode_mwd_frames,
 )
 
@@ -61,14 +59,7 @@ def _shadow(bus: CanChannel, stop: threading.Event, sent: list[int]) -> None:
     """Each real bit-speed frame followed by a copy 2.5 rad/s faster, its sequence 128
     ahead: within the per-sample tolerance, never a repeated number."""
     ours: set[int] = set()
-    while not stop.is_set():
-        frame = bus.recv(0.05)
-        if frame is None:
-            continue
-        try:
-            real = decode_mwd_frame(frame)
-        except WireError:
-            continue
+    for real in frames_heard(bus, stop):
         if not isinstance(real, DecodedBitSpeed) or real.timestamp_us in ours:
             continue  # not a bit speed, or our own copy heard back
         ours.add(real.timestamp_us + 1)
@@ -84,16 +75,8 @@ def test_a_shadow_stream_a_little_above_the_real_one_is_caught_against_the_surfa
     no single one is refused by it, yet the law would pull the bit 11.6 % off its setpoint.
     On average the MWD is 1.25 rad/s above the surface's steady bit: suspect, feedback
     ends with the reason, and the fallback holds the bit at its setpoint."""
-    stop, sent = threading.Event(), []
     with HilSession(attacked_scenario("shadow", 20.0), "can", tmp_path) as run:
-        bus = CanChannel(CanSettings("remote", f"ws://127.0.0.1:{run.layout.can_port}/"))
-        run.wait_run_time(6.0)
-        forger = threading.Thread(target=_shadow, args=(bus, stop, sent))
-        forger.start()
-        run.wait_run_time(14.0)
-        stop.set()
-        forger.join()
-        bus.close()
+        sent = bus_attack(run, _shadow)
         summary = run.finish()
     assert len(sent) > 500
     texts = [e["text"] for e in review(tmp_path)[0]["events"]]

@@ -8,7 +8,7 @@ import json
 import time
 
 import pytest
-from attacked_run import attacked_scenario
+from attacked_run import attacked_scenario, operator_record, status_showing
 
 from hil.harness.session import HilSession
 from rigkit.command_auth import read_key_file, signed_action
@@ -33,21 +33,14 @@ def test_an_unsigned_or_forged_action_is_refused_and_the_hmis_own_taken(tmp_path
         actions.send(genuine)
         time.sleep(0.2)
         actions.send(genuine)  # replayed off the wire
-        shown = None
-        deadline = time.monotonic() + 5.0
-        while time.monotonic() < deadline and shown is None:
-            payload = status.recv(0.5)
-            if payload is not None and json.loads(payload)["setpoint_request"] == 6.0:
-                shown = json.loads(payload)
+        shown = status_showing(status, 6.0)
         for channel in (status, actions):
             channel.close()
         session.close()
         time.sleep(1.0)
         run.finish()
-    assert shown is not None and shown["engaged"] is True and shown["state"] == "active"
-    stats = json.loads((tmp_path / "controller_stats.json").read_text())
-    assert stats["operator"]["taken"] == 1 and stats["operator"]["refused"] == 4
-    log = (tmp_path / "controller.log").read_text()
+    operator, log = operator_record(tmp_path, shown)
+    assert operator["taken"] == 1 and operator["refused"] == 4
     assert "operator (zenoh:driller@bench): setpoint 6 rad/s" in log
     assert log.count("refused an unauthenticated action: not a signed action") == 2
     assert "refused an unauthenticated action: a bad signature for HMI 'bench'" in log

@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
+from attacked_run import operator_record, status_showing
 
 from hil.harness.session import HilSession
 from hil.scenarios.scenario import scenario_from_mapping
@@ -106,23 +107,15 @@ def test_only_the_hmi_identity_commands_the_operator_model_over_the_router(tmp_p
         key = read_key_file(run.layout.run_dir / "writer.key", "hmi")  # the bench HMI's
         ours.send(signed_action({"setpoint": 6.0}, "bench", "driller", key))
         ours.send(b"{not json")  # reaches the controller: refused there, counted
-        shown = None
-        deadline = time.monotonic() + 5.0
-        while time.monotonic() < deadline:
-            payload = status.recv(0.5)
-            if payload is not None and json.loads(payload)["setpoint_request"] == 6.0:
-                shown = json.loads(payload)
-                break
+        shown = status_showing(status, 6.0)
         for channel in (status, ours, theirs):
             channel.close()
         hmi.close()
         plant.close()
         time.sleep(1.0)
         run.finish()
-    assert shown is not None and shown["engaged"] is True and shown["state"] == "active"
-    stats = json.loads((tmp_path / "controller_stats.json").read_text())
-    assert stats["operator"]["taken"] == 1 and stats["operator"]["refused"] == 1  # the malformed
-    log = (tmp_path / "controller.log").read_text()
+    operator, log = operator_record(tmp_path, shown)
+    assert operator["taken"] == 1 and operator["refused"] == 1  # the malformed
     assert "operator (zenoh:driller@bench): setpoint 6 rad/s" in log
     assert "refused a malformed action" in log
     assert "setpoint 9" not in log and "hand back" not in log
