@@ -124,9 +124,10 @@ class PlausibilityCheck:
             if level is None:
                 continue
             bad = abs(z - level) > self.tolerance
-            self._checks.append((t_ns, bad, z - level))
+            kept = 0.0 if bad else z - level  # the mean is of the checks within the band
+            self._checks.append((t_ns, bad, kept))
             self._bad_in_window += bad
-            self._sum_in_window += 0.0 if bad else z - level
+            self._sum_in_window += kept
             self.checked += 1
             self.failed += bad
 
@@ -136,9 +137,9 @@ class PlausibilityCheck:
             return False
         horizon = self._checks[-1][0] - int(PLAUSIBILITY_WINDOW_S * 1e9)
         while self._checks and self._checks[0][0] < horizon:
-            _, bad, difference = self._checks.popleft()
+            _, bad, kept = self._checks.popleft()
             self._bad_in_window -= bad
-            self._sum_in_window -= 0.0 if bad else difference
+            self._sum_in_window -= kept
         n = len(self._checks)
         if n < PLAUSIBILITY_MIN_CHECKS:
             return False

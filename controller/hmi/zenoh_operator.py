@@ -44,21 +44,17 @@ class ZenohOperator:
         """Take the waiting actions (the board queues them, or its inbox the refusals,
         which the loop counts and logs as every interface's); no events of its own."""
         while (payload := self.actions.recv(0.0)) is not None:
+            origin = "zenoh"  # until the signature names the HMI and its user
             try:
                 if len(payload) > MAX_ACTION_BYTES:
                     raise SettingsError(f"over {MAX_ACTION_BYTES} bytes")
                 fields, hmi, user = self.gate.open(json.loads(payload))
-            except UnauthenticatedActionError as exc:
-                self.refused += 1
-                self.board.inbox.refuse("an unauthenticated action", str(exc), "zenoh")
-                continue
-            except (ValueError, SettingsError, TypeError) as exc:
-                self.malformed += 1
-                self.board.inbox.refuse("a malformed action", str(exc), "zenoh")
-                continue
-            origin = f"zenoh:{user}@{hmi}"
-            try:
+                origin = f"zenoh:{user}@{hmi}"
                 action = action_from(fields)
+            except UnauthenticatedActionError as exc:  # a ValueError: caught first
+                self.refused += 1
+                self.board.inbox.refuse("an unauthenticated action", str(exc), origin)
+                continue
             except (ValueError, SettingsError, TypeError) as exc:
                 self.malformed += 1
                 self.board.inbox.refuse("a malformed action", str(exc), origin)
