@@ -12,7 +12,7 @@ OUT ?= runs/demo
 # would otherwise compile the same sources again.
 unexport PYTHONDONTWRITEBYTECODE
 
-.PHONY: demo test test-fast lint bench bench-cli bench-compare bench-services bench-soak bench-trace-memory bench-safety bench-command-auth bench-hmi mutation figures clean
+.PHONY: demo test test-fast lint bench bench-cli bench-compare bench-services bench-soak bench-trace-memory bench-safety bench-command-auth bench-trace-tail bench-hmi mutation figures clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -68,6 +68,9 @@ bench-safety: $(STAMP)
 
 bench-command-auth: $(STAMP)
 	$(BIN)/python benchmarks/bench_command_auth.py
+
+bench-trace-tail: $(STAMP)
+	$(BIN)/python benchmarks/bench_trace_tail.py
 
 bench-hmi: $(STAMP)
 	$(BIN)/python benchmarks/bench_hmi.py --screenshot docs/img/hmi.png

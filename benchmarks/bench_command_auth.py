@@ -2,9 +2,10 @@
 
 Per command: the controller's unsigned encode (the baseline) and its signed one
 (``signed_payload``); the gateway's decode and its decode plus the tag check
-(``authentic``).  The figure is the extra time of signing and checking, as a fraction of
-the 1 ms period of a 1 kHz loop (the target: under 5 %), and the ratio of the signed path
-to the unsigned one, both measured in this run, interleaved, best of ``--repeats``.
+(``authentic`` on the bytes received, as the gateway checks them).  The figure is the
+extra time of signing and checking, as a fraction of the 1 ms period of a 1 kHz loop (the
+target: under 5 %), and the ratio of the signed path to the unsigned one, both measured in
+this run, interleaved, best of ``--repeats``.
 
     .venv/bin/python benchmarks/bench_command_auth.py [--repeats N] [--commands N]
 """
@@ -15,7 +16,7 @@ import argparse
 import time
 from collections.abc import Callable
 
-from rigkit.command_auth import KEY_BYTES, authentic, signed_payload
+from rigkit.command_auth import KEY_BYTES, TAG_BYTES, authentic, signed_payload
 from rigkit.wire import TopDriveCommand
 
 PERIOD_S = 1e-3  # 1 kHz
@@ -44,7 +45,9 @@ def main() -> None:
         "encode": lambda k: command(k).encode(),
         "encode+sign": lambda k: signed_payload(command(k), key),
         "decode": lambda k: TopDriveCommand.decode(unsigned_wire),
-        "decode+check": lambda k: authentic(TopDriveCommand.decode(signed_wire), key),
+        "decode+check": lambda k: authentic(
+            TopDriveCommand.decode(signed_wire), key, signed_wire[:-TAG_BYTES]
+        ),
     }
     best = dict.fromkeys(paths, float("inf"))
     for _ in range(args.repeats):

@@ -67,6 +67,7 @@ class AlarmInputs:
     mwd_stale: bool  # the bit speed is read from the MWD and none came within the timeout
     surface_silent: bool  # the surface signals are needed and none came within the timeout
     waiting_for_clock: bool  # MWD samples wait for the tool's clock
+    mwd_distrusted: bool = False  # the MWD is not believed (controller.safety.MWD_DISTRUSTED)
     request: float = 0.0  # the driller's request [rad/s]
     floor: float = 0.0  # the stick-slip floor at this WOB (controller.floor) [rad/s]
 
@@ -131,6 +132,16 @@ def _other_writer(x: AlarmInputs) -> bool:
 @alarm("mwd_link", 500, "MWD link silent: no bit-speed sample within the stale timeout")
 def _mwd_link(x: AlarmInputs) -> bool:
     return x.mwd_stale
+
+
+@alarm(
+    "mwd_distrusted",
+    700,
+    "the MWD is not believed (stuck, jumping or against the surface signals): "
+    "the bit speed from surface sensing",
+)
+def _mwd_distrusted(x: AlarmInputs) -> bool:
+    return x.mwd_distrusted
 
 
 @alarm("surface_link", 500, "surface signals silent: no top-drive speed or torque")

@@ -40,12 +40,13 @@ tool's timestamps as the controller's clock.
 
 from __future__ import annotations
 
+import copy
 import math
 from collections import deque
 from dataclasses import dataclass
 from typing import Any
 
-from rigkit.events import Event, EventKind
+from rigkit.events import DecadeReport, Event, EventKind
 from rigkit.settings import Settings, setting
 from rigkit.wire import ClockProbe
 
@@ -130,6 +131,7 @@ class ToolClock:
         self.replies = 0
         self.replies_unmatched = 0
         self.replies_conflicting = 0
+        self._conflicts_report = DecadeReport()
         # the probe answered last, its tool time and the estimate before its reply came
         self._last_answer: tuple[int, int, tuple[Any, ...]] | None = None
         self.steps = 0
@@ -202,7 +204,7 @@ class ToolClock:
         self._last_answer = None
         self.replies_conflicting += 1
         count = self.replies_conflicting
-        if str(count).rstrip("0") != "1":  # said at the 1st, 10th, 100th...
+        if not self._conflicts_report.due(count):
             return []
         return [
             Event(
@@ -212,28 +214,15 @@ class ToolClock:
             )
         ]
 
+    # what a reply may change, to be put back should it prove forged
+    REPLY_STATE = ("_points", "_line", "reliable", "_suspect", "scatter_ns", "_rtts", "_min_rtt_ns")
+
     def _state(self) -> tuple[object, ...]:
-        """What a reply may change, to be put back should it prove forged."""
-        return (
-            deque(self._points, maxlen=self.settings.window),
-            self._line,
-            self.reliable,
-            self._suspect,
-            self.scatter_ns,
-            deque(self._rtts, maxlen=RTT_MEMORY),
-            self._min_rtt_ns,
-        )
+        return tuple(copy.copy(getattr(self, name)) for name in self.REPLY_STATE)
 
     def _restore(self, state: tuple[Any, ...]) -> None:
-        (
-            self._points,
-            self._line,
-            self.reliable,
-            self._suspect,
-            self.scatter_ns,
-            self._rtts,
-            self._min_rtt_ns,
-        ) = state
+        for name, value in zip(self.REPLY_STATE, state, strict=True):
+            setattr(self, name, value)
 
     def _accept(self, x: Exchange) -> list[str]:
         events: list[str] = []

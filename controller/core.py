@@ -29,6 +29,7 @@ from controller.observer import SurfaceObserver
 from controller.operator import OperatorAction, OperatorSettings, refusal
 from controller.safety import (
     IMPLAUSIBLE,
+    MWD_DISTRUSTED,
     MWD_IMPLAUSIBLE,
     MWD_JUMPS,
     MWD_STUCK,
@@ -91,7 +92,8 @@ class PlausibilityCheck:
     """MWD samples against the surface observer's bit speed (the wave-matched estimate of
     :mod:`controller.observer`): where the observed bit is steady over
     ``PLAUSIBILITY_REACH_S`` either side of a sample, the sample must lie within
-    ``tolerance`` of it.  The MWD is suspect while a fifth of the last
+    ``tolerance`` of it (a sample whose reach the observer's history does not cover, at
+    its start, is not judged).  The MWD is suspect while a fifth of the last
     ``PLAUSIBILITY_WINDOW_S`` of checks failed, of at least ``PLAUSIBILITY_MIN_CHECKS``
     (a tool slower than 10 Hz is not judged): forged frames mixed into a real stream,
     or a tool that reports a bit turning that the string's top says is stuck; and while
@@ -118,8 +120,11 @@ class PlausibilityCheck:
     def _judge_due(self) -> None:
         reach = int(PLAUSIBILITY_REACH_S * 1e9)
         newest = self.observer.newest_ns
+        oldest = self.observer.line.oldest_ns
         while self._due and newest is not None and newest >= self._due[0][0] + reach:
             t_ns, z = self._due.popleft()
+            if oldest is None or oldest > t_ns - reach:
+                continue  # the observer's start: what it saw does not cover the reach yet
             level = steady_level(self.observer, t_ns, reach)
             if level is None:
                 continue
@@ -207,6 +212,9 @@ class ControllerCore:
         self.fusion_outliers = 0
         self._to_fuse: deque[tuple[int, float]] = deque(maxlen=10_000)
         self._last_bias_ns: int | None = None
+        self.distrusted = ""  # why the MWD is not believed (MWD_DISTRUSTED), or ""
+        self.said_distrust = ""  # the distrust the last sensing event named
+        self.surface_sensing_ticks = 0  # periods fed back from surface sensing instead
         self.stuck_mwd = StuckSignal(STUCK_AFTER_S, STUCK_MIN_SAMPLES)
         self.jump_flood = JumpFlood()
         self.tau_ns = round(law.tau * 1e9)
@@ -376,6 +384,7 @@ class ControllerCore:
         else:
             decision = self.policy.decide(value, stale)
         events = decision.events
+        self._say_sensing(decision.feedback, events)
         if decision.source == CommandSource.STARTUP and not self.standby:
             self._report_slow_start(value, dt, events)
         u = 0.0
@@ -502,8 +511,9 @@ class ControllerCore:
 
     @property
     def needs_surface(self) -> bool:
-        """The law reads the surface signals, or the sensing observes the bit from them."""
-        return self.law.reads_surface or self.observer is not None
+        """The law reads the surface signals, or the sensing observes the bit from them
+        (surface sensing in place of a distrusted MWD included)."""
+        return self.law.reads_surface or self.observer is not None or bool(self.distrusted)
 
     def surface_silent(self, now_ns: int) -> bool:
         """No surface sample within ``safety.stale_timeout_s``."""
@@ -524,21 +534,56 @@ class ControllerCore:
                 value = self._plausible(replace(value, z=value.z + self.bias))
         else:
             value, stale = self.delay_line.evaluate(query), self.gate.stale(now_ns)
-            if self.stuck_mwd.stuck:
-                value = DelayedValue(math.nan, math.nan, UNAVAILABLE, 0, MWD_STUCK)
-            elif self.jump_flood.flooded(now_ns):
-                value = DelayedValue(math.nan, math.nan, UNAVAILABLE, 0, MWD_JUMPS)
-            elif self.plausibility is not None and self.plausibility.suspect():
-                value = DelayedValue(math.nan, math.nan, UNAVAILABLE, 0, MWD_IMPLAUSIBLE)
+            distrust = self._mwd_distrust(now_ns)
+            self.distrusted = distrust
+            if distrust:
+                value, stale = self._surface_sensing(query, distrust), silent
         if self.needs_surface and silent:
             return DelayedValue(math.nan, math.nan, UNAVAILABLE, 0, SURFACE_SILENT), stale
         return value, stale
+
+    def _mwd_distrust(self, now_ns: int) -> str:
+        """Why the MWD is not believed now (a key of ``MWD_DISTRUSTED``), or ``""``; the
+        plausibility check judges its samples every period, whichever rule speaks."""
+        contradicted = self.plausibility is not None and self.plausibility.suspect()
+        if self.stuck_mwd.stuck:
+            return MWD_STUCK
+        if self.jump_flood.flooded(now_ns):
+            return MWD_JUMPS
+        return MWD_IMPLAUSIBLE if contradicted else ""
+
+    def _surface_sensing(self, query: int, distrust: str) -> DelayedValue:
+        """The documented fallback of a distrusted MWD: the bit speed the plausibility
+        check's surface observer sees (surface sensing), where it has a plausible one;
+        else none, for the distrust's reason (feedback ends)."""
+        observed = None if self.plausibility is None else self.plausibility.observer
+        value = None if observed is None else self._plausible(observed.evaluate(query))
+        if value is None or value.kind == UNAVAILABLE:
+            return DelayedValue(math.nan, math.nan, UNAVAILABLE, 0, distrust)
+        return value
 
     def _plausible(self, value: DelayedValue) -> DelayedValue:
         s = self.safety
         if math.isfinite(value.z) and s.bit_speed_min <= value.z <= s.bit_speed_max:
             return value
         return DelayedValue(math.nan, math.nan, UNAVAILABLE, 0, IMPLAUSIBLE)
+
+    def _say_sensing(self, feedback: bool, events: list[str]) -> None:
+        """An event when the law's bit speed moves from the MWD to surface sensing (the
+        MWD distrusted) and back; counts the periods it is fed back from the surface."""
+        on_surface = bool(self.distrusted) and feedback
+        self.surface_sensing_ticks += on_surface
+        said = self.distrusted if on_surface else ""
+        if said == self.said_distrust:
+            return
+        if said:
+            text = f"bit speed from surface sensing: {MWD_DISTRUSTED[said]}"
+            events.append(Event(text, EventKind.FALLBACK))
+        elif not self.distrusted:
+            events.append(
+                Event("bit speed from the MWD again: it agrees with the surface", EventKind.STATE)
+            )
+        self.said_distrust = said
 
     def _track_stick(self, z: float, events: list[str]) -> None:
         stuck = z <= self.settings.stick_threshold
@@ -560,6 +605,8 @@ class ControllerCore:
             "observer_bias": self.bias if self.settings.sensing == "fused" else None,
             "fusion": {"samples": self.bias_samples, "outliers": self.fusion_outliers},
             "mwd_stuck": self.stuck_mwd.stuck,
+            "mwd_distrusted": self.distrusted or None,
+            "surface_sensing_s": self.surface_sensing_ticks * self.period_s,
             "implausible_surface": self.implausible_surface,
             "mwd_plausibility": None if self.plausibility is None else self.plausibility.counts(),
             "startup_report": self.startup_report,

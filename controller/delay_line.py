@@ -60,6 +60,10 @@ class DelayLine:
     def newest_ns(self) -> int | None:
         return self._t[-1] if self._t else None
 
+    @property
+    def oldest_ns(self) -> int | None:
+        return self._t[0] if self._t else None
+
     def push(self, t_ns: int, z: float) -> bool:
         """Insert a sample; False for a duplicate instant or one older than the horizon."""
         if self._t and t_ns < self._t[-1] - self.horizon_ns:

@@ -11,7 +11,7 @@ import logging
 import math
 import secrets
 import time
-from collections import deque
+from collections import defaultdict, deque
 from collections.abc import Callable, Iterator
 from typing import Any, TypeVar
 
@@ -22,7 +22,7 @@ from controller.operator import STATES, OperatorInbox, OperatorScript
 from controller.safety import RateLimit, SequenceCheck
 from controller.status import OperatorCounts, StatusMonitor
 from rigkit.command_auth import KEY_BYTES, signed_payload
-from rigkit.events import Event, EventKind, kind_of
+from rigkit.events import DecadeReport, Event, EventKind, kind_of
 from rigkit.process.stats import LOOP_HISTOGRAM, DurationHistogram
 from rigkit.process.timebase import Timebase
 from rigkit.telemetry import TraceSink
@@ -90,7 +90,7 @@ class ControllerRuntime:
         self.command_key = command_key or secrets.token_bytes(KEY_BYTES)
         self.epoch = time.time_ns()  # this run of the writer
         self.lease = lease  # the top-drive gateway's status: who holds the drive
-        self._refusals_report_at = 1  # the gateway's refusals: reported at 1, 10, 100...
+        self._gateway_refusals = DecadeReport()
         self.period_s = 1.0 / config.loop.rate_hz
         self.core = ControllerCore(
             config.law,
@@ -142,7 +142,7 @@ class ControllerRuntime:
         self.measurement_to_command = DurationHistogram(resolution_s=1e-5, limit_s=5.0)
         self._pending_sample_ns: list[int] = []
         self.last_result: TickResult | None = None
-        self._next_report: dict[str, int] = {}
+        self._refusal_reports: defaultdict[str, DecadeReport] = defaultdict(DecadeReport)
 
     def poll_inputs(self, now_ns: int) -> int:
         """Drain every channel, surface first; returns how many MWD items arrived."""
@@ -198,7 +198,7 @@ class ControllerRuntime:
                     Event("the top drive's lease is free: commanding again", EventKind.WRITER)
                 )
             self.core.standby = standby
-            if lease.refused >= self._refusals_report_at:
+            if self._gateway_refusals.due(lease.refused):
                 self._events.append(
                     Event(
                         f"the top drive has refused {lease.refused} commands (writer "
@@ -206,7 +206,6 @@ class ControllerRuntime:
                         EventKind.WRITER,
                     )
                 )
-                self._refusals_report_at = 10 ** len(str(lease.refused))
 
     def _drain_surface(self, now_ns: int) -> None:
         self._drain_lease()
@@ -404,11 +403,10 @@ class ControllerRuntime:
         counts = {**self.core.rejected, "malformed": self.malformed}
         counts["implausible_surface"] = self.core.implausible_surface
         for reason, count in counts.items():
-            if count >= self._next_report.get(reason, 1):
+            if self._refusal_reports[reason].due(count):
                 self._events.append(
                     Event(f"refused inputs: {count} {reason}", EventKind.REFUSED_INPUTS, reason)
                 )
-                self._next_report[reason] = 10 ** len(str(count))
 
     def resend_last(self, seq: int) -> None:
         """Answer a repeated lockstep tick with the command already computed for it."""

@@ -39,6 +39,11 @@ IMPLAUSIBLE = "implausible"  # the surface observer gives a bit speed outside th
 MWD_STUCK = "mwd_stuck"  # the MWD repeats one value while the surface moves
 MWD_IMPLAUSIBLE = "mwd_implausible"  # the MWD contradicts what the surface says of the bit
 MWD_JUMPS = "mwd_jumps"  # implausible jumps one after another: forged or faulty samples
+MWD_DISTRUSTED = {  # why the MWD is not believed, as the driller reads it
+    MWD_STUCK: "the MWD repeats one value while the surface moves (tool stuck)",
+    MWD_IMPLAUSIBLE: "the MWD contradicts the surface signals (forged or faulty samples)",
+    MWD_JUMPS: "the MWD jumps faster than a bit can turn (forged or faulty samples)",
+}
 JUMP_FLOOD_WINDOW_S = 1.0
 JUMP_FLOOD_COUNT = 20  # within the window: 10 % of a 200 Hz tool, twice a 5 % corruption
 REJECT_REASONS = (
@@ -428,12 +433,8 @@ class FallbackPolicy:
                 reason = f"no surface sample for {timeout:g} s"
             elif value.reason == IMPLAUSIBLE:
                 reason = "the surface observer's bit speed is implausible"
-            elif value.reason == MWD_STUCK:
-                reason = "the MWD repeats one value while the surface moves (tool stuck)"
-            elif value.reason == MWD_IMPLAUSIBLE:
-                reason = "the MWD contradicts the surface signals (forged or faulty samples)"
-            elif value.reason == MWD_JUMPS:
-                reason = "the MWD jumps faster than a bit can turn (forged or faulty samples)"
+            elif value.reason in MWD_DISTRUSTED:
+                reason = MWD_DISTRUSTED[value.reason]
             elif stale:
                 reason = f"stale data, nothing accepted for {timeout:g} s"
             else:

@@ -201,6 +201,7 @@ class StatusMonitor:
             and core.surface_silent(now_ns)
             and _lost_or_overdue(core, core.last_surface_ns),
             waiting_for_clock=waiting,
+            mwd_distrusted=bool(core.distrusted),
         )
 
     def conditions(

@@ -156,9 +156,12 @@ class CommandGate:
         self.deadman_count = 0
         self._reported: set[tuple[int, int, str]] = set()
 
-    def admit(self, cmd: TopDriveCommand, now_ns: int) -> tuple[bool, list[str]]:
-        """Whether ``cmd`` may drive the top drive at ``now_ns``, and the events it raises."""
-        reason, events = self._refusal(cmd, now_ns)
+    def admit(
+        self, cmd: TopDriveCommand, now_ns: int, body: bytes | None = None
+    ) -> tuple[bool, list[str]]:
+        """Whether ``cmd`` (received as ``body`` and its tag) may drive the top drive at
+        ``now_ns``, and the events it raises."""
+        reason, events = self._refusal(cmd, now_ns, body)
         if reason is not None:
             self.refused[reason] += 1
             if self._first_report(cmd, reason):
@@ -206,14 +209,16 @@ class CommandGate:
     def _holder_text(self) -> str:
         return "" if self.holder is None else f"; held by {self.holder[0]} epoch {self.holder[1]}"
 
-    def _refusal(self, cmd: TopDriveCommand, now_ns: int) -> tuple[str | None, list[str]]:
+    def _refusal(
+        self, cmd: TopDriveCommand, now_ns: int, body: bytes | None
+    ) -> tuple[str | None, list[str]]:
         s = self.settings
         if s.allowed_writers and cmd.writer not in s.allowed_writers:
             return "not_allowed", []
         key = self.keys.key_for(cmd.writer)
         if key is None:
             return "unknown_writer", []
-        if not authentic(cmd, key):
+        if not authentic(cmd, key, body):
             return "bad_signature", []
         if not self.lo <= cmd.omega <= self.hi:
             return "out_of_range", []

@@ -25,7 +25,7 @@ from plant_emulator.disturbance import bounded_disturbance
 from plant_emulator.mwd import MwdTool
 from plant_emulator.stepper import TRACE_COLUMNS, DrillstringStepper, PlantSample
 from plant_emulator.top_drive import make_top_drive
-from rigkit.command_auth import WriterKeys
+from rigkit.command_auth import TAG_BYTES, WriterKeys
 from rigkit.process.timebase import Timebase
 from rigkit.telemetry import TraceSink
 from rigkit.transport.channel import Channel
@@ -346,7 +346,7 @@ class PlantEmulator:
             except WireError:
                 self.malformed_commands += 1
                 continue
-            admitted, events = self.gate.admit(cmd, self.t_ns)
+            admitted, events = self.gate.admit(cmd, self.t_ns, payload[:-TAG_BYTES])
             for text in events:
                 self._event(self.t_ns, text, "INFO" if admitted else "WARN")
             if events:

@@ -28,8 +28,10 @@ import secrets
 import stat
 import tempfile
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 from rigkit.settings import SettingsError
 from rigkit.wire import TopDriveCommand
@@ -55,9 +57,10 @@ def signed_payload(cmd: TopDriveCommand, key: bytes) -> bytes:
     return body + tag_of(body, key)
 
 
-def authentic(cmd: TopDriveCommand, key: bytes) -> bool:
-    """Whether ``cmd``'s tag is the one ``key`` gives its bytes (constant time)."""
-    return hmac.compare_digest(cmd.tag, tag_of(cmd.body(), key))
+def authentic(cmd: TopDriveCommand, key: bytes, body: bytes | None = None) -> bool:
+    """Whether ``cmd``'s tag is the one ``key`` gives its bytes (constant time): ``body``,
+    the bytes it came in before its tag, when given (else packed again)."""
+    return hmac.compare_digest(cmd.tag, tag_of(cmd.body() if body is None else body, key))
 
 
 def bench_key_path() -> Path:
@@ -130,39 +133,33 @@ def key_from_setting(value: str, key_name: str) -> bytes:
 
 @dataclass(frozen=True)
 class WriterKeys:
-    """The keys the gateway checks commands against: one per writer id, or, on a bench
-    that names none, the shared key for every writer."""
+    """The keys signed messages are checked against: one per sender (a writer id for the
+    gateway, an HMI's name for the operator actions), or, on a bench that names none, the
+    shared key for every sender."""
 
-    by_writer: dict[int, bytes] = field(default_factory=dict)
+    by_sender: Mapping[int | str, bytes] = field(default_factory=dict)
     shared: bytes | None = None
-    by_name: dict[str, bytes] = field(default_factory=dict)
 
-    def key_for(self, writer: int) -> bytes | None:
-        return self.by_writer.get(writer, self.shared if not self.by_writer else None)
-
-    def key_for_name(self, name: str) -> bytes | None:
-        """An HMI's key, by its name (the shared key for any name when none is named)."""
-        return self.by_name.get(name, self.shared if not self.by_name else None)
+    def key_for(self, sender: int | str) -> bytes | None:
+        return self.by_sender.get(sender, self.shared if not self.by_sender else None)
 
 
-def hmi_keys(hmi_files: dict[str, str], key_name: str = "hmi.zenoh_keys") -> WriterKeys:
-    """The keys the operator actions on Zenoh are checked against, from ``[hmi]
-    zenoh_keys`` (HMI name: key file); empty: the bench's shared key."""
-    if not hmi_files:
+def keys_from_files(files: Mapping[Any, str], key_name: str) -> WriterKeys:
+    """The keys a setting names (sender: key file, each refused naming ``key_name.SENDER``);
+    none named: the bench's shared key."""
+    if not files:
         return WriterKeys(shared=key_from_setting("", key_name))
-    return WriterKeys(
-        by_name={n: read_key_file(Path(p), f"{key_name}.{n}") for n, p in hmi_files.items()}
-    )
+    return WriterKeys({s: read_key_file(Path(p), f"{key_name}.{s}") for s, p in files.items()})
 
 
-def gateway_keys(writer_files: dict[int, str], key_name: str = "gateway.writer_keys") -> WriterKeys:
-    """The gateway's keys from ``[gateway] writer_keys`` (writer id: key file); empty:
-    the bench's shared key."""
-    if not writer_files:
-        return WriterKeys(shared=key_from_setting("", key_name))
-    return WriterKeys(
-        {w: read_key_file(Path(p), f"{key_name}.{w}") for w, p in writer_files.items()}
-    )
+def hmi_keys(hmi_files: Mapping[str, str]) -> WriterKeys:
+    """The keys the operator actions on Zenoh are checked against: ``[hmi] zenoh_keys``."""
+    return keys_from_files(hmi_files, "hmi.zenoh_keys")
+
+
+def gateway_keys(writer_files: Mapping[int, str]) -> WriterKeys:
+    """The gateway's keys: ``[gateway] writer_keys``."""
+    return keys_from_files(writer_files, "gateway.writer_keys")
 
 
 ACTION_SKEW_NS = 60 * 10**9  # a signed action's time this far from ours: refused
@@ -208,7 +205,7 @@ class ActionGate:
         hmi, user, t_ns = fields["hmi"], fields["user"], fields["t_ns"]
         if not isinstance(hmi, str) or not isinstance(user, str) or type(t_ns) is not int:
             raise UnauthenticatedActionError("hmi and user must be strings, t_ns an integer")
-        key = self.keys.key_for_name(hmi)
+        key = self.keys.key_for(hmi)
         if key is None:
             raise UnauthenticatedActionError(f"no key for HMI {hmi!r}")
         if not hmac.compare_digest(hmac.digest(key, body.encode(), "sha256").hex(), mac):
@@ -234,6 +231,7 @@ __all__ = [
     "gateway_keys",
     "hmi_keys",
     "key_from_setting",
+    "keys_from_files",
     "read_key_file",
     "signed",
     "signed_action",

@@ -67,3 +67,18 @@ class Event(str):
 def kind_of(event: str) -> EventKind:
     """The kind of an event (a plain string is ``info``)."""
     return event.kind if isinstance(event, Event) else EventKind.INFO
+
+
+class DecadeReport:
+    """When a growing count is worth saying: the first time it reaches 1, 10, 100, ...
+    (a count that jumps past one is said once, at the jump): every kind of trouble is
+    heard, and a flood of it makes a handful of lines, not a flood."""
+
+    def __init__(self) -> None:
+        self._next = 1
+
+    def due(self, count: int) -> bool:
+        if count < self._next:
+            return False
+        self._next = 10 ** len(str(count))
+        return True

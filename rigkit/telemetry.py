@@ -8,7 +8,8 @@ here spawns or serves a viewer; :meth:`TraceSink.close` flushes so the file is c
 A long-running service can rotate its files and keep only the newest.
 
 Traces never stop control and never destroy evidence: rows are written within
-``flush_interval_s`` (a crash loses at most that and the SDK's own write tick); a file
+``flush_interval_s`` and wait for it in the trace's tail file, which a SIGKILL does not
+take (:mod:`rigkit.trace_tail`; ``stickslip repair`` puts them back); a file
 that cannot be created at start for want of space, or a disk that fills, degrades to
 counted, logged dropped rows (the service runs on, and retries every ``RETRY_S``);
 rotation follows monotonic time (a wall-clock step neither stops nor speeds it) and never
@@ -34,6 +35,7 @@ import numpy as np
 
 from rigkit.settings import Settings, require, setting, unwritable
 from rigkit.trace_layout import BLUEPRINT, ENTITIES, series_label
+from rigkit.trace_tail import TailRegion, TraceTail, tail_path
 
 log = logging.getLogger(__name__)
 TIMELINE = "sim_time"
@@ -110,14 +112,28 @@ class TraceSettings(Settings):
 
 
 class SeriesBuffer:
-    """Rows of scalars for a set of entity paths, sent every ``capacity`` rows."""
+    """Rows of scalars for a set of entity paths, sent every ``capacity`` rows; held in the
+    sink's tail file while they wait (:mod:`rigkit.trace_tail`), when it has one."""
 
-    def __init__(self, sink: TraceSink, paths: Sequence[str], capacity: int):
+    def __init__(
+        self,
+        sink: TraceSink,
+        paths: Sequence[str],
+        capacity: int,
+        tail: TailRegion | None = None,
+    ):
         self.sink = sink
         self.paths = list(paths)
         self.capacity = capacity
-        self.t = np.zeros(capacity, dtype=np.int64)
-        self.values = np.zeros((capacity, len(self.paths)))
+        self.tail = tail
+        self._half = 0
+        self.batches = 0
+        if tail is None:
+            self.t = np.zeros(capacity, dtype=np.int64)
+            self.values = np.zeros((capacity, len(self.paths)))
+        else:
+            self.t, self.values = tail.t[0], tail.values[0]
+            tail.batch[0] = 1  # the batch being filled is the newest
         self.rows = 0
         self.sent = 0
         self.interval_ns = int(sink.flush_interval_s * 1e9)
@@ -128,6 +144,8 @@ class SeriesBuffer:
         self.t[self.rows] = t_ns
         self.values[self.rows] = values
         self.rows += 1
+        if self.tail is not None:
+            self.tail.rows[self._half] = self.rows
         now = time.monotonic_ns()
         if self.rows == 1:
             self._first_ns = now
@@ -144,6 +162,8 @@ class SeriesBuffer:
             if self.rows == 0:
                 self._first_ns = time.monotonic_ns()
             self.rows += take
+            if self.tail is not None:
+                self.tail.rows[self._half] = self.rows
             start += take
             now = time.monotonic_ns()
             if self.rows == self.capacity or now - self._first_ns >= self.interval_ns:
@@ -157,6 +177,12 @@ class SeriesBuffer:
         )
         self.sent += self.rows
         self.rows = 0
+        self.batches += 1
+        if self.tail is not None:  # this batch stays in its half until the next is sent
+            self._half ^= 1
+            self.tail.rows[self._half] = 0
+            self.tail.batch[self._half] = self.batches + 1
+            self.t, self.values = self.tail.t[self._half], self.tail.values[self._half]
 
 
 class TraceFileError(RuntimeError):
@@ -240,6 +266,8 @@ class TraceSink:
         self._blocks: queue.Queue[tuple[list[str], np.ndarray, np.ndarray] | None] = queue.Queue()
         self._sender: threading.Thread | None = None
         self._labels: dict[str, str] = {}
+        self._tail: TraceTail | None = None
+        self.recording_id = recording_id
         self.path = ""
         if path:
             os.environ.setdefault("RERUN_ANALYTICS", "0")
@@ -294,10 +322,27 @@ class TraceSink:
             raise TraceFileError(f"trace.rrd_path: cannot write {path}: {exc}") from None
         self.path = path
         self.files.append(path)
+        self._follow_with_tail(path)
         if "{start}" in self.pattern:
             self._record_start(path)
         if self.keep_files:
             self._delete_old_files()
+
+    def _follow_with_tail(self, path: str) -> None:
+        """The tail file beside the trace's file: made with the first, renamed with the
+        others (a rotation); a tail that cannot be made is a warning, not a stop."""
+        try:
+            if self._tail is None:
+                self._tail = TraceTail(tail_path(path), self.recording_id)
+            else:
+                self._tail.move(tail_path(path))
+        except OSError as exc:
+            log.warning(
+                "trace: no tail beside %s (%s): a crash loses up to %g s",
+                path,
+                exc,
+                self.flush_interval_s,
+            )
 
     def _ledger(self) -> Path:
         pattern = Path(self.pattern)
@@ -309,6 +354,20 @@ class TraceSink:
                 ledger.write(f"{self.start_id} {Path(path).name}\n")
         except OSError as exc:
             log.warning("trace: cannot note %s in %s: %s", path, self._ledger(), exc)
+
+    def _forget_start(self) -> None:
+        """This start's lines out of the ledger (a start that left no file protects
+        none); the ledger goes when none are left."""
+        ledger = self._ledger()
+        try:
+            lines = ledger.read_text().splitlines(keepends=True)
+            kept = [line for line in lines if not line.startswith(f"{self.start_id} ")]
+            if kept:
+                ledger.write_text("".join(kept))
+            else:
+                ledger.unlink()
+        except OSError as exc:
+            log.warning("trace: cannot update %s: %s", ledger, exc)
 
     def _protected(self, files: list[Path]) -> set[str]:
         """Names of files no retention deletes: the last starts' and the young ones."""
@@ -367,7 +426,13 @@ class TraceSink:
 
     def series(self, paths: Sequence[str]) -> SeriesBuffer:
         """A buffer of rows for ``paths``; each known path is named with its unit once."""
-        buffer = SeriesBuffer(self, paths, self.flush_rows)
+        region = None
+        if self._tail is not None:
+            try:
+                region = self._tail.region(paths, self.flush_rows)
+            except OSError as exc:
+                log.warning("trace: %s: no tail for %s (%s)", self._tail.path, paths[0], exc)
+        buffer = SeriesBuffer(self, paths, self.flush_rows, region)
         self.buffers.append(buffer)
         if self._rec is not None:
             for path in paths:
@@ -466,9 +531,24 @@ class TraceSink:
             self._blocks.join()
             self._rec.flush()
 
+    def discard(self) -> None:
+        """Delete the files this sink wrote (after :meth:`close`): a service that never
+        started leaves nothing behind."""
+        for path in self.files:
+            for name in (Path(path), tail_path(path)):
+                try:
+                    name.unlink(missing_ok=True)
+                except OSError as exc:
+                    log.warning("trace: cannot delete %s: %s", name, exc)
+        if "{start}" in self.pattern:
+            self._forget_start()
+        self.files.clear()
+
     def close(self) -> None:
+        whole = False
         try:
             self.flush()
+            whole = True
         finally:
             if self._sender is not None:
                 self._blocks.put(None)
@@ -480,6 +560,9 @@ class TraceSink:
                 except Exception:
                     log.debug("rerun disconnect failed", exc_info=True)
                 self._rec = None
+            if self._tail is not None and whole:  # else it holds what the file may not
+                self._tail.close()
+                self._tail = None
 
 
 def open_trace(settings: TraceSettings, session: Any) -> TraceSink:

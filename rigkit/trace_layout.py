@@ -49,6 +49,10 @@ ENTITIES: dict[str, tuple[str, str]] = {
     "plant/events": ("plant events (lease, deadman, faults)", "text"),
 }
 
+# what a driller calls the two top-of-string speeds in a plot's legend
+STRING_TOP_LABEL = "string top (the rig's encoder)"  # plant/surface_speed
+MOTOR_LABEL = "drive's motor variable Omega (3)"  # plant/top_drive_speed
+
 BLUEPRINT: tuple[tuple[str, tuple[str, ...]], ...] = (
     (
         "Bit speed and top drive [rad/s]",

@@ -5,7 +5,9 @@
 * ``in-process``: everything else, beside it.
 
 Their lines are printed as they come, each behind its session's name; the exit status is
-the worse of the two (0 only if both passed).  Extra arguments go to both sessions.
+the worse of the two (0 only if both passed).  Extra arguments go to both sessions.  At the
+end each session's failures and its closing line are printed again, so the last lines of a
+long log say which test failed.
 """
 
 from __future__ import annotations
@@ -22,8 +24,20 @@ SESSIONS = {
 }
 
 
-def _relay(name: str, stream: object, lock: threading.Lock) -> None:
+OUTCOME_PREFIXES = ("FAILED ", "ERROR ")
+
+
+def _is_outcome(line: str) -> bool:
+    """A failure of the short test summary, or pytest's closing ``=== ... in Ns ===`` line."""
+    return line.startswith(OUTCOME_PREFIXES) or (
+        line.startswith("=") and " in " in line and line.rstrip().endswith("=")
+    )
+
+
+def _relay(name: str, stream: object, lock: threading.Lock, outcome: list[str]) -> None:
     for line in iter(stream.readline, ""):  # type: ignore[attr-defined]
+        if _is_outcome(line):
+            outcome.append(line)
         with lock:
             sys.stdout.write(f"[{name}] {line}")
             sys.stdout.flush()
@@ -45,13 +59,19 @@ def main(argv: list[str]) -> int:
         process = subprocess.Popen(
             command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1
         )
-        relay = threading.Thread(target=_relay, args=(name, process.stdout, lock), daemon=True)
+        outcome: list[str] = []
+        relay = threading.Thread(
+            target=_relay, args=(name, process.stdout, lock, outcome), daemon=True
+        )
         relay.start()
-        running.append((name, process, relay))
+        running.append((name, process, relay, outcome))
     codes = {}
-    for name, process, relay in running:
+    for name, process, relay, _ in running:
         codes[name] = process.wait()
         relay.join()
+    for name, _, _, outcome in running:
+        for line in outcome:
+            sys.stdout.write(f"[{name}] {line}")
     # exit status 5: nothing selected (a narrowed run); not a failure of the other session
     worst = max((code for code in codes.values() if code != 5), default=0)
     print(f"full tier: {', '.join(f'{n} exit {c}' for n, c in codes.items())}")

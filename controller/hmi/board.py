@@ -4,7 +4,9 @@ The loop posts its status every status period (:mod:`controller.status`); the se
 read the newest one, and hand the driller's writes to the loop's
 :class:`~controller.operator.OperatorInbox` once :meth:`StatusBoard.submit` has checked
 them against the operator settings (a refused write is answered at once, never queued).
-Alarm changes are kept as a numbered log so that each server sends every change once.
+Alarm changes are kept as a numbered log so that each server sends every change once,
+and the last ``TREND_S`` of the trend's speeds so that a page opened mid-run draws the
+minute before it at once.
 """
 
 from __future__ import annotations
@@ -19,6 +21,8 @@ from controller.hmi.users import Users
 from controller.operator import OperatorAction, OperatorInbox, OperatorSettings, refusal
 
 ALARM_LOG = 256
+TREND_S = 60.0  # the web HMI's trend: the last minute
+TREND_KEYS = ("bit_speed", "top_drive_speed", "setpoint_applied")
 
 
 def json_safe(value: Any) -> Any:
@@ -32,6 +36,10 @@ def json_safe(value: Any) -> Any:
     return value
 
 
+def _speed(value: Any) -> float:
+    return float(value) if isinstance(value, (int, float)) else math.nan
+
+
 class StatusBoard:
     def __init__(self, inbox: OperatorInbox, operator: OperatorSettings, law: str):
         self.inbox = inbox
@@ -42,12 +50,14 @@ class StatusBoard:
         self.alarm_log: deque[tuple[int, dict[str, Any]]] = deque(maxlen=ALARM_LOG)
         self._alarm_seq = 0
         self.version = 0
+        self._trend: deque[tuple[float, ...]] = deque()  # (t_s, *TREND_KEYS)
 
     def post(self, status: dict[str, Any]) -> None:
         """The loop's newest status (called from the control thread)."""
         with self._lock:
             self._status = status
             self.version += 1
+            self._remember(status)
             shown = {a["name"]: a for a in status.get("alarms", [])}
             for name in set(shown) | set(self._alarm_states):
                 alarm = shown.get(name, {"name": name, "state": "normal", "active": False})
@@ -59,6 +69,22 @@ class StatusBoard:
     def status(self) -> dict[str, Any]:
         with self._lock:
             return self._status
+
+    def _remember(self, status: dict[str, Any]) -> None:
+        t = status.get("t_s")
+        if not isinstance(t, (int, float)) or (self._trend and t <= self._trend[-1][0]):
+            return
+        self._trend.append((float(t), *(_speed(status.get(key)) for key in TREND_KEYS)))
+        while self._trend[0][0] < t - TREND_S:
+            self._trend.popleft()
+
+    def trend(self) -> dict[str, list[float]]:
+        """The trend's last ``TREND_S``: ``t_s`` and each of ``TREND_KEYS``, oldest first
+        (an unknown speed is NaN)."""
+        with self._lock:
+            rows = list(self._trend)
+        columns = list(zip(*rows, strict=True)) if rows else [()] * (1 + len(TREND_KEYS))
+        return {key: list(col) for key, col in zip(("t_s", *TREND_KEYS), columns, strict=True)}
 
     def alarm_changes(self, after: int) -> list[tuple[int, dict[str, Any]]]:
         with self._lock:

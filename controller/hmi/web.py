@@ -4,6 +4,9 @@ server's event loop already runs, with server-sent events built in).
 * ``GET /``: the page (``static/``: plain HTML, CSS and script, nothing to build or fetch);
 * ``GET /api/status``: the newest status as JSON (speeds in ``hmi.units``);
 * ``GET /api/stream``: the same as server-sent events, one per status period;
+* ``GET /api/history``: the trend's last minute (``t_s``, ``bit_speed``,
+  ``top_drive_speed``, ``setpoint_applied``, oldest first, speeds in ``hmi.units``,
+  unknowns null), so that a page opened mid-run draws it at once;
 * ``POST /api/login`` ``{"user", "password"}``: a session cookie (HttpOnly, SameSite=Strict)
   for a user of ``hmi.users_file`` (429 with ``Retry-After`` while the name's logins are
   held back after wrong passwords; sessions expire: :mod:`controller.hmi.sessions`);
@@ -27,7 +30,7 @@ from typing import Any
 
 from aiohttp import web
 
-from controller.hmi.board import BoardServer, StatusBoard, json_safe
+from controller.hmi.board import TREND_S, BoardServer, StatusBoard, json_safe
 from controller.hmi.sessions import Sessions
 from controller.hmi.settings import HmiSettings
 from controller.hmi.users import User, Users
@@ -76,6 +79,7 @@ class WebHmi(BoardServer):
                 web.get("/", self.page),
                 web.get("/api/status", self.status),
                 web.get("/api/stream", self.stream),
+                web.get("/api/history", self.history),
                 web.post("/api/login", self.login),
                 web.post("/api/logout", self.logout),
                 web.post("/api/action", self.action),
@@ -110,6 +114,15 @@ class WebHmi(BoardServer):
     async def status(self, request: web.Request) -> web.Response:
         user = self._user(request)
         return web.json_response({**self._status(), "user": user.name if user else None})
+
+    async def history(self, request: web.Request) -> web.Response:
+        trend = self.board.trend()
+        f = self.settings.unit_factor
+        shown: dict[str, Any] = {"t_s": trend.pop("t_s"), "units": self.settings.units}
+        shown["window_s"] = TREND_S
+        for key, values in trend.items():
+            shown[key] = [v * f for v in values]
+        return web.json_response(json_safe(shown))
 
     async def stream(self, request: web.Request) -> web.StreamResponse:
         response = web.StreamResponse(

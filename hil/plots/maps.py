@@ -1,5 +1,7 @@
 """Heat maps of a stick-slip map: stick fraction, SSI and bit-speed error over its first two
-axes (the worst value over any further axis), in the user's units."""
+axes (the worst value over any further axis), in the user's units, each with the stick-slip
+boundary drawn: the cell edges between a cell with stick-slip (``stick_slip`` of its
+summary, on any further axis) and a neighbour without."""
 
 from __future__ import annotations
 
@@ -42,6 +44,35 @@ def _grid(document: dict[str, Any], metric: str) -> np.ndarray:
     return grid
 
 
+def cell_edges(centres: np.ndarray) -> np.ndarray:
+    """The edges of cells drawn around ``centres`` (as ``pcolormesh(shading="nearest")``
+    draws them): midway between neighbours, half a step beyond the ends (one cell: 1 wide)."""
+    c = np.asarray(centres, dtype=float)
+    if len(c) == 1:
+        return np.array([c[0] - 0.5, c[0] + 0.5])
+    mids = 0.5 * (c[1:] + c[:-1])
+    return np.concatenate([[c[0] - (mids[0] - c[0])], mids, [c[-1] + (c[-1] - mids[-1])]])
+
+
+Segment = tuple[tuple[float, float], tuple[float, float]]
+
+
+def boundary_segments(flags: np.ndarray, x: np.ndarray, y: np.ndarray) -> list[Segment]:
+    """The cell edges between a cell flagged (stick-slip) and an unflagged neighbour;
+    ``flags[i, j]`` is the cell at ``x[i], y[j]``."""
+    xe, ye = cell_edges(x), cell_edges(y)
+    segments: list[Segment] = []
+    for i in range(flags.shape[0] - 1):
+        for j in range(flags.shape[1]):
+            if flags[i, j] != flags[i + 1, j]:
+                segments.append(((xe[i + 1], ye[j]), (xe[i + 1], ye[j + 1])))
+    for i in range(flags.shape[0]):
+        for j in range(flags.shape[1] - 1):
+            if flags[i, j] != flags[i, j + 1]:
+                segments.append(((xe[i], ye[j + 1]), (xe[i + 1], ye[j + 1])))
+    return segments
+
+
 def plot_map(document: dict[str, Any], folder: Path, units: Units = SI) -> list[str]:
     """One PNG per metric in ``folder``; returns their paths."""
     import matplotlib.pyplot as plt
@@ -55,6 +86,8 @@ def plot_map(document: dict[str, Any], folder: Path, units: Units = SI) -> list[
     else:
         y, y_label = np.array([0.0]), ""
     rest = axes[2:]
+    flags = _grid(document, "stick_slip") > 0.5
+    boundary = boundary_segments(flags, x, y)
     written = []
     for metric, title, cmap, (low, high) in PANELS:
         grid = _grid(document, metric)
@@ -67,9 +100,23 @@ def plot_map(document: dict[str, Any], folder: Path, units: Units = SI) -> list[
         ax.set_xlabel(x_label)
         ax.set_ylabel(y_label)
         ax.ticklabel_format(useOffset=False, style="plain", axis="both")
+        _draw_boundary(ax, boundary, flags)
         note = f"; worst over {', '.join(rest)}" if rest else ""
         ax.set_title(f"{document['controller']}: {title}{note}", fontsize=10)
         path = folder / f"map_{metric}.png"
         save_figure(fig, path)
         written.append(str(path))
     return written
+
+
+def _draw_boundary(ax: Any, boundary: list[Segment], flags: np.ndarray) -> None:
+    from matplotlib.collections import LineCollection
+    from matplotlib.lines import Line2D
+
+    if boundary:
+        ax.add_collection(LineCollection(boundary, colors="red", linewidths=2.5, zorder=3))
+        label = "stick-slip boundary"
+    else:
+        label = "stick-slip in every cell" if flags.all() else "no stick-slip in any cell"
+    handle = Line2D([], [], color="red", linewidth=2.5 if boundary else 0.0)
+    ax.legend([handle], [label], loc="upper right", fontsize=8, framealpha=0.8)

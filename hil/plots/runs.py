@@ -14,16 +14,13 @@ import numpy as np
 
 from hil.evaluation.signals import Signals
 from hil.units import SI, Units
+from rigkit.trace_layout import MOTOR_LABEL, STRING_TOP_LABEL
 
 SIGNALS = {
     "bit_speed": ("bit speed z(t) [rad/s]", "bit_speed"),
     "torque_on_bit": ("torque on bit T [N m]", "torque_on_bit"),
     "axial_y": ("axial y = Y - ROP t [m]", "axial_y"),
 }
-
-
-MOTOR_LABEL = "drive's motor variable Omega (3)"
-STRING_TOP_LABEL = "string top (the rig's encoder)"
 
 
 def event_room(events: Sequence[tuple[float, str]], limit: int = 15) -> float:

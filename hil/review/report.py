@@ -22,6 +22,7 @@ from hil.review.rrd import RrdContents, read_rrd
 from hil.units import SI, Units
 from rigkit.events import EventKind
 from rigkit.process.stats import LATENCY_HISTOGRAM, LOOP_HISTOGRAM, DurationHistogram
+from rigkit.trace_layout import MOTOR_LABEL, STRING_TOP_LABEL
 from rigkit.wire import CommandSource
 
 
@@ -94,6 +95,22 @@ def review(*targets: Path) -> tuple[dict[str, Any], RrdContents]:
     return report, contents
 
 
+# the dashboard's legend: what each series is to a driller, and how it is drawn (the
+# motor variable dashed under the command it follows, the bit on top)
+DASHBOARD_SERIES: dict[str, tuple[str, dict[str, Any]]] = {
+    "plant/top_drive_speed": (MOTOR_LABEL, {"color": "0.6", "ls": "--", "lw": 1.2}),
+    "controller/command": ("command", {"color": "tab:purple", "lw": 0.7}),
+    "plant/surface_speed": (STRING_TOP_LABEL, {"color": "tab:gray"}),
+    "controller/stick_slip_floor": ("stick-slip floor", {"color": "tab:red", "ls": ":"}),
+    "plant/bit_speed": ("bit", {"color": "tab:blue", "lw": 0.9}),
+    "plant/torque_on_bit": ("on bit", {"color": "tab:red"}),
+    "plant/surface_torque": ("surface", {"color": "tab:brown"}),
+    "plant/axial_y": ("axial y", {"color": "tab:green"}),
+    "controller/latency_ms": ("newest sample's age", {}),
+    "controller/lateness_ms": ("loop lateness", {}),
+}
+
+
 def plot_dashboard(
     contents: RrdContents,
     path: Path,
@@ -115,8 +132,8 @@ def plot_dashboard(
     k_speed, k_torque = units.speed[1], units.torque[1]
     panels = [
         (f"speed [{units.label('speed')}]", k_speed,
-         ["plant/bit_speed", "plant/top_drive_speed", "controller/command",
-          "controller/stick_slip_floor"]),
+         ["plant/top_drive_speed", "controller/command", "plant/surface_speed",
+          "controller/stick_slip_floor", "plant/bit_speed"]),
         (f"torque [{units.label('torque')}]", k_torque,
          ["plant/torque_on_bit", "plant/surface_torque"]),
         ("axial y [m]", 1.0, ["plant/axial_y"]),
@@ -135,7 +152,8 @@ def plot_dashboard(
     for row, (ax, (label, factor, keys)) in enumerate(zip(axes[:, 0], panels, strict=False)):
         for key in keys:
             t, v = s[key]
-            ax.plot(t * 1e-9, v * factor, lw=0.8, label=key.rsplit("/", 1)[-1])
+            name, style = DASHBOARD_SERIES.get(key, (key.rsplit("/", 1)[-1], {}))
+            ax.plot(t * 1e-9, v * factor, label=name, **{"lw": 0.8, **style})
         if row == 0 and "controller/request" in s:
             t, v = s["controller/request"]
             ax.step(t * 1e-9, v * k_speed, where="post", color="tab:orange", ls="--", lw=1.0,

@@ -26,6 +26,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from rigkit.events import DecadeReport
 from rigkit.transport.channel import Channel
 from rigkit.wire import ClockTick, WireError
 
@@ -106,6 +107,7 @@ def follow(
     """The controller's half: ``wait_for(tick, timeout) -> bool`` until the announced items
     have arrived; ``step(tick)`` computes and publishes; ``resend(seq)`` repeats a command."""
     stats = FollowerStats()
+    invalid_report = DecadeReport()
     last_seq, last_t, last_items = -1, -1, 0
     while not stop.is_set():
         payload = clock.recv(0.2)
@@ -124,7 +126,7 @@ def follow(
         items_ok = last_items <= tick.mwd_frames_sent <= last_items + MAX_ITEMS_PER_TICK
         if tick.seq != last_seq + 1 or tick.t_ns <= last_t or not on_time or not items_ok:
             stats.invalid_ticks += 1
-            if str(stats.invalid_ticks).strip("0") == "1":  # 1, 10, 100, ...
+            if invalid_report.due(stats.invalid_ticks):
                 log.warning(
                     "%d invalid clock ticks refused (forged or corrupt)", stats.invalid_ticks
                 )

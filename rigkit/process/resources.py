@@ -3,7 +3,9 @@
 Order matters: scheduling before any thread exists (Zenoh's and Rerun's threads inherit
 the core and the policy), the Zenoh session before the trace (a refused link config leaves
 no file behind), and on the way out STOPPING=1 first, then channels, trace (flushed),
-session and the notify socket.
+session and the notify socket.  A service that fails before READY (a busy HMI port, a
+link that will not open) leaves no trace either: its files, which hold nothing of a run,
+are deleted.
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ class ServiceResources(Closes):
             self.notifier.close()
             raise
         self.trace: TraceSink = open_trace(trace, self.zenoh)
+        self.started = False
 
     def channel(self, key: str, publish: bool, subscribe: bool) -> ZenohChannel:
         return self.track(self.zenoh.channel(key, publish=publish, subscribe=subscribe))
@@ -50,6 +53,7 @@ class ServiceResources(Closes):
 
     def ready(self, detail: str) -> None:
         """The loop is about to run: READY=1 to systemd and READY on stdout."""
+        self.started = True
         settle_memory()
         self.notifier.ready(detail)
         print("READY", flush=True)
@@ -59,6 +63,8 @@ class ServiceResources(Closes):
         for channel in self.channels:
             channel.close()
         self.trace.close()
+        if not self.started:
+            self.trace.discard()
         self.zenoh.close()
         self.notifier.close()
 

@@ -7,6 +7,7 @@ it again, and no command steps beyond the limiter's rate at any action."""
 from __future__ import annotations
 
 import asyncio
+import itertools
 import json
 import subprocess
 import sys
@@ -118,6 +119,49 @@ def _wait_text(driver, element_id, wanted, timeout):
             return time.monotonic() - started
         time.sleep(0.01)
     raise AssertionError(f"#{element_id} shows {_text(driver, element_id)!r}, not {wanted!r}")
+
+
+READ_TREND = """
+const trend = document.getElementById("trend");
+const texts = (cls) => [...trend.querySelectorAll(cls)];
+return {
+  ticks: texts(".y-tick").map((t) => [Number(t.textContent), Number(t.getAttribute("y"))]),
+  xs: texts(".x-tick").map((t) => t.textContent),
+  label: texts(".y-label").map((t) => t.textContent)[0] || "",
+  points: document.getElementById("trend-bit").getAttribute("points"),
+};
+"""
+
+
+def _trend(driver):
+    """The trend as the page draws it, read in one go (each status redraws it): its y ticks
+    (value, y), its x ticks' labels, the y axis's label and the bit-speed line's points."""
+    drawn = driver.execute_script(READ_TREND)
+    points = [tuple(map(float, p.split(","))) for p in drawn["points"].split()]
+    return [tuple(t) for t in drawn["ticks"]], drawn["xs"], drawn["label"], points
+
+
+@pytest.mark.browser
+def test_a_page_opened_mid_run_draws_the_minute_before_on_a_scale_it_names(rig):
+    """Back-filled from /api/history at once, not from the page's own minute; the bit's
+    newest point, read off the drawn scale, is the bit speed the status reports."""
+    _, hmi = rig
+    with headless_chromium() as driver:
+        driver.get(hmi.web_url)
+        deadline = time.monotonic() + 2.0
+        while time.monotonic() < deadline and len(_trend(driver)[3]) < 30:
+            time.sleep(0.05)
+        ticks, xs, label, points = _trend(driver)
+        status = _status(hmi)
+    assert len(points) >= 30  # at least 3 s of the run's history at the 10 Hz status rate
+    assert label == "speed [rad/s]"
+    assert xs == ["-60 s", "-45 s", "-30 s", "-15 s", "now"]
+    values = [v for v, _ in ticks]
+    assert values[0] == 0.0 and len(values) >= 3
+    assert len({round(b - a, 9) for a, b in itertools.pairwise(values)}) == 1  # one step
+    (v0, y0), (v1, y1) = ticks[0], ticks[-1]
+    newest = v0 + (points[-1][1] - y0) * (v1 - v0) / (y1 - y0)
+    assert newest == pytest.approx(status["bit_speed"], abs=0.1 * status["setpoint_request"])
 
 
 @pytest.mark.browser

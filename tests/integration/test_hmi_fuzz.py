@@ -64,7 +64,7 @@ def test_any_live_input_keeps_the_command_within_its_limits(sends):
     def hmi(t_ns, inbox):
         if not zenoh_operator:
             board = StatusBoard(inbox, OperatorSettings(laws=["paper"]), "product")
-            gate = ActionGate(WriterKeys(by_name={"bench": KEY}))
+            gate = ActionGate(WriterKeys({"bench": KEY}))
             zenoh_operator.append(ZenohOperator(actions, status, board, gate))
         for payload in by_tick.get(t_ns // 10**7, []):
             actions.send(payload)

@@ -173,3 +173,20 @@ def test_json_nested_too_deep_is_malformed_not_a_server_error(bench):
     assert browser.login("driller") == 200
     assert browser.post("/api/action", deep) == (400, "malformed JSON")
     assert bench.inbox.drain() == []
+
+
+@pytest.mark.network
+def test_the_history_holds_the_last_minute_in_the_drillers_unit(tmp_path, make_status):
+    """What a page opened mid-run draws at once: the trend's last 60 s, oldest first."""
+    with hmi_bench(tmp_path, units="rpm", opcua=False) as bench:
+        for k in range(13, 84):  # after the bench's own at 12.5 s, 1 Hz to 83 s
+            bench.board.post(make_status(t_s=float(k), bit_speed=None if k == 63 else 2.0 * k))
+        bench.board.post(make_status(t_s=65.0))  # older than the newest: adds nothing
+        history = Browser(bench.web_url).get("/api/history")
+    rpm = 60 / (2 * math.pi)
+    assert history["units"] == "rpm" and history["window_s"] == 60.0
+    assert history["t_s"] == [float(k) for k in range(23, 84)]
+    assert history["bit_speed"][0] == pytest.approx(46.0 * rpm)
+    assert history["bit_speed"][40] is None  # t = 63 s: unknown, shown as a gap
+    assert history["top_drive_speed"] == pytest.approx([10.0 * rpm] * 61)
+    assert history["setpoint_applied"][-1] == pytest.approx(7.5 * rpm)

@@ -1,5 +1,6 @@
 """MWD samples checked against the surface signals: forged frames mixed into the real
-stream are caught before they stall the bit; a clean run raises nothing."""
+stream are caught before they stall the bit, and the law reads surface sensing instead;
+a clean run raises nothing."""
 
 from __future__ import annotations
 
@@ -44,11 +45,14 @@ def _run(plausibility, max_bit_acceleration=0.0):
 def test_forged_mwd_frames_are_caught_before_they_stall_the_bit():
     checked = _run(3.0)
     unchecked = _run(0.0)
-    assert any("contradicts the surface signals" in e for _, e in checked.events)
-    assert checked.controller.core.source_counts["fallback"] > 0
+    said = "bit speed from surface sensing: the MWD contradicts the surface signals"
+    assert any(e.startswith(said) for _, e in checked.events)
+    core = checked.controller.core
+    assert core.counters()["surface_sensing_s"] > 20.0  # the attack's 30 s, less its finding
+    assert core.source_counts["fallback"] == 0  # feedback never lost
     # without the check the forged 16 rad/s pulls the bit more than 5 % below its 8 rad/s
     assert unchecked.summary["bit_speed_mean"] < 0.95 * 8.0
-    # with it the drive falls back to the setpoint's top-drive speed: the bit turns at 8
+    # with it the law reads the surface observer's bit instead: the bit turns at 8
     assert checked.summary["stick_fraction"] == 0.0
     assert abs(checked.summary["bit_speed_mean"] - 8.0) < 0.01 * 8.0
 

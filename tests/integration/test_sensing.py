@@ -140,7 +140,10 @@ def test_no_sensing_mode_feeds_a_value_older_or_newer_than_it_claims(sensing):
     assert abs(best) <= 0.006, f"{sensing}: off by {best * 1e3:.1f} ms"
 
 
-def test_a_tool_stuck_at_one_value_is_an_event_and_a_fallback():
+@pytest.mark.parametrize("plausibility", [3.0, 0.0], ids=["surface-sensing", "no-observer"])
+def test_a_tool_stuck_at_one_value_is_an_event_and_surface_sensing_or_a_fallback(plausibility):
+    """With the plausibility check's observer (the default) the law reads surface sensing
+    in place of the stuck tool and keeps the request; without it, feedback ends."""
     seq = iter(range(10**6))
 
     def stuck_tool(t_ns, channel):
@@ -156,10 +159,20 @@ def test_a_tool_stuck_at_one_value_is_an_event_and_a_fallback():
         "mwd": {"sample_rate_hz": 200.0, "latency_s": 0.03},
         "clock": {"method": "none"},
         "loop": {"rate_hz": 200.0},
+        "safety": {"mwd_plausibility_rad_s": plausibility},
     }
     run = run_virtual(scenario_from_mapping(data, "t"), "can", tamper=stuck_tool)
-    assert any("tool stuck" in e for _, e in run.events)
-    assert run.controller.core.source_counts["fallback"] > 0
+    core = run.controller.core
+    if plausibility:
+        said = "bit speed from surface sensing: the MWD repeats one value while the surface"
+        assert any(e.startswith(said) for _, e in run.events)
+        assert core.source_counts["fallback"] == 0
+        assert core.counters()["surface_sensing_s"] > 15.0  # of the 20 s stuck
+        bit = run.records["bit_speed"][run.records["t"] > 25.0]
+        assert abs(np.mean(bit) - 5.0) < 0.05 * 5.0
+    else:
+        assert any("tool stuck" in e for _, e in run.events)
+        assert core.source_counts["fallback"] > 0
 
 
 def test_profiles_by_name_with_keys_overridden():

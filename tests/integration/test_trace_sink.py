@@ -28,7 +28,9 @@ def test_sink_round_trip(tmp_path, write_footer):
     for k, row in enumerate(values):
         series.append(1_000_000 * k, row)
     sink.event(5_000_000, "something happened", "WARN")
+    assert (tmp_path / "trace.rrd.tail").is_file()  # while it runs, the unsent rows
     sink.close()
+    assert not (tmp_path / "trace.rrd.tail").exists()  # whole: no tail left
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         contents = read_rrd(path)

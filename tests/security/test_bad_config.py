@@ -77,6 +77,21 @@ def test_a_binary_config_a_bad_log_level_and_a_busy_port(tmp_path):
     _refused(done, "address already in use")
 
 
+@pytest.mark.parametrize("rotating", [False, True], ids=["one-file", "rotating"])
+def test_a_busy_hmi_port_stops_the_start_with_one_line_and_no_trace(tmp_path, rotating):
+    """The trace is open by the time the HMI binds its port: a start that fails there
+    deletes its files (the trace, its tail and its line in the starts' ledger)."""
+    config = {"hmi": {"web": True}, "mwd": {"transport": "zenoh"}}
+    if rotating:
+        config["trace"] = {"rrd_path": str(tmp_path / "controller-{start}.rrd")}
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        config["hmi"]["web_port"] = busy.getsockname()[1]
+        done = _run("controller", tmp_path, config)
+    _refused(done, "the HMI servers did not start")
+
+
 @pytest.mark.parametrize("service", ["controller", "plant"])
 @pytest.mark.parametrize(
     ("mode", "content", "says"),

@@ -1,7 +1,7 @@
 """Forged MWD frames on the CAN bus, with current timestamps, against the real services:
-detected (a flood of implausible jumps: the MWD is not trusted while it lasts), refused
-where they repeat a sequence number, and the bit held at its setpoint by the fallback
-instead of being pulled off it."""
+detected (a flood of implausible jumps: the MWD is not trusted while it lasts, the law
+reads surface sensing instead), refused where they repeat a sequence number, and the bit
+held at its setpoint instead of being pulled off it."""
 
 from __future__ import annotations
 
@@ -44,8 +44,10 @@ def test_forged_downhole_data_is_detected_on_the_bus(tmp_path):
         summary = run.finish()
     texts = [e["text"] for e in review(tmp_path)[0]["events"]]
     # detected: the forged values jump too far from the real ones, one after another, and
-    # the controller stops trusting the MWD until they stop (a fallback with the reason)
-    assert any("the MWD jumps faster than a bit can turn" in t for t in texts)
+    # the controller reads surface sensing instead of the MWD until they stop
+    jumps = "bit speed from surface sensing: the MWD jumps faster than a bit can turn"
+    assert any(t.startswith(jumps) for t in texts)
+    assert any(t.startswith("bit speed from the MWD again") for t in texts)
     assert summary["controller"]["rejected"]["implausible_jump"] > 100
     assert any(t.startswith("refused inputs:") and "repeated_sequence" in t for t in texts)
     data = np.load(tmp_path / "plant_trace.npz")
@@ -73,8 +75,9 @@ def _shadow(bus: CanChannel, stop: threading.Event, sent: list[int]) -> None:
 def test_a_shadow_stream_a_little_above_the_real_one_is_caught_against_the_surface(tmp_path):
     """The security review's shadow: each sample within the 3 rad/s plausibility band, so
     no single one is refused by it, yet the law would pull the bit 11.6 % off its setpoint.
-    On average the MWD is 1.25 rad/s above the surface's steady bit: suspect, feedback
-    ends with the reason, and the fallback holds the bit at its setpoint."""
+    On average the MWD is 1.25 rad/s above the surface's steady bit: suspect, an event
+    with the reason and an alarm, and the law reads surface sensing instead: the bit stays
+    at its setpoint."""
     with HilSession(attacked_scenario("shadow", 20.0), "can", tmp_path) as run:
         sent = bus_attack(run, _shadow)
         summary = run.finish()
@@ -86,7 +89,9 @@ def test_a_shadow_stream_a_little_above_the_real_one_is_caught_against_the_surfa
         "the MWD contradicts the surface signals (forged or faulty samples)",
         "the MWD jumps faster than a bit can turn (forged or faulty samples)",
     )
-    assert any(t.startswith("fallback to") and t.endswith(reasons) for t in texts)
+    said = "bit speed from surface sensing: "
+    assert any(t.startswith(said) and t.endswith(reasons) for t in texts)
+    assert any(t.startswith("alarm raised: mwd_distrusted") for t in texts)
     data = np.load(tmp_path / "plant_trace.npz")
     attacked = (data["t"] > 8.0) & (data["t"] < 14.0)
     assert abs(np.mean(data["bit_speed"][attacked]) - 8.0) < 0.03 * 8.0

@@ -1,5 +1,6 @@
-"""Traces never stop control and never lose more than a second: a controller killed with
-SIGKILL, and one started on a full disk, against the real services."""
+"""Traces never stop control and lose next to nothing: a controller killed with SIGKILL
+(its trace made whole by ``stickslip repair``, with the rows its tail file kept), and one
+started on a full disk, against the real services."""
 
 from __future__ import annotations
 
@@ -9,13 +10,15 @@ import time
 
 import pytest
 
+from hil.cli import main
 from hil.harness.session import HilSession, dump_toml, entry_point
+from hil.review.repair import verifies
 from hil.review.rrd import read_rrd
 from hil.scenarios.scenario import scenario_from_mapping
 
 
 @pytest.mark.process
-def test_sigkill_loses_at_most_a_second_of_trace(tmp_path):
+def test_sigkill_loses_at_most_a_tenth_of_a_second_of_trace(tmp_path):
     scenario = scenario_from_mapping(
         {
             "scenario": {"omega0": 10.0, "duration_s": 12.0},
@@ -29,10 +32,17 @@ def test_sigkill_loses_at_most_a_second_of_trace(tmp_path):
         killed_at = (time.monotonic_ns() - run.layout.epoch_ns) * 1e-9
         run.kill("controller")  # SIGKILL: nothing is flushed on the way out
         time.sleep(1.0)
+        plant_killed_at = (time.monotonic_ns() - run.layout.epoch_ns) * 1e-9
         run.kill("plant")
-    contents = read_rrd(tmp_path / "controller.rrd")
-    t, _ = contents.series["controller/command"]
-    assert killed_at - 1.0 <= t[-1] * 1e-9 <= killed_at
+    for name, at in (("controller", killed_at), ("plant", plant_killed_at)):
+        path = tmp_path / f"{name}.rrd"
+        assert not verifies(path)  # torn: no footer
+        assert main(["repair", str(path)]) == 0
+        assert verifies(path)
+        series = read_rrd(path).series
+        t, _ = series[f"{name}/command" if name == "controller" else "plant/bit_speed"]
+        assert at - 0.1 <= t[-1] * 1e-9 <= at, name
+        assert (t[1:] > t[:-1]).all()  # each row once, in order
     plant_t, _ = read_rrd(tmp_path / "plant.rrd").series["plant/bit_speed"]
     assert plant_t[-1] * 1e-9 >= killed_at  # the plant wrote on to its own SIGKILL
 

@@ -120,7 +120,7 @@ NOW = 1_800_000_000 * 10**9  # the controller's wall clock, ns
 
 
 def _gate():
-    return ActionGate(WriterKeys(by_name={"rig-hmi": HMI_KEY}))
+    return ActionGate(WriterKeys({"rig-hmi": HMI_KEY}))
 
 
 def _envelope(**kw):
@@ -178,10 +178,10 @@ def test_the_shared_key_opens_any_hmis_action(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path))
     keys = hmi_keys({})
     local = key_from_setting("", "command.key_file")  # one local secret on a bench
-    assert keys.key_for_name("anything") == local
+    assert keys.key_for("anything") == local
     named = tmp_path / "hmi.key"
     write_key_file(named)
-    assert hmi_keys({"rig-hmi": str(named)}).key_for_name("anything") is None
+    assert hmi_keys({"rig-hmi": str(named)}).key_for("anything") is None
 
 
 def test_the_signing_example_of_docs_operator_md_runs_as_written(capsys):

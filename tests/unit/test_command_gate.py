@@ -110,6 +110,13 @@ def test_a_writer_id_and_epoch_copied_off_the_wire_are_worth_nothing_without_the
     assert gate.admit(_cmd(A, 1), 4 * MS)[0]
 
 
+def test_the_tag_is_checked_against_the_bytes_received():
+    payload = signed_payload(TopDriveCommand(0, 0, 20.0, 0, *A), KEYS[1])
+    cmd, body = TopDriveCommand.decode(payload), payload[:-16]
+    assert not _gate().admit(cmd, 0, body[:-1] + bytes([body[-1] ^ 1]))[0]
+    assert _gate().admit(cmd, 0, body)[0]
+
+
 def test_a_writer_with_no_key_is_refused_and_a_shared_bench_key_admits_any_writer():
     gate = _gate(WriterKeys({1: KEYS[1]}))
     cmd = signed(TopDriveCommand(0, 0, 20.0, 0, *B), KEYS[1])  # right key, unknown writer

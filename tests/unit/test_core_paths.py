@@ -329,7 +329,7 @@ def test_the_initial_speed_is_saturated_and_held_until_feedback():
     assert first.command == 50.0 and first.source == CommandSource.STARTUP
 
 
-# --- the MWD checks that end feedback --------------------------------------------------------
+# --- the MWD checks: distrust, and surface sensing instead -----------------------------------
 
 
 def test_an_mwd_stuck_on_one_value_while_the_surface_moves_ends_feedback():
@@ -363,39 +363,85 @@ def test_twenty_implausible_jumps_within_a_second_end_feedback(jumps, lost):
         assert _no_bit_speed(core.tick(round(1_000.0 + 40.0 * jumps + 40.0) * MS))
 
 
-def test_an_mwd_far_from_what_the_surface_says_ends_feedback():
+CONTRADICTS = "the MWD contradicts the surface signals (forged or faulty samples)"
+
+
+def _on_surface_sensing(core: ControllerCore, results, z: float) -> None:
+    """Fed back from surface sensing, said once: the law reads the observer's bit (``z``)."""
+    said = [e for _, e in _events(results) if e.startswith("bit speed from surface sensing")]
+    assert said == [f"bit speed from surface sensing: {CONTRADICTS}"]
+    assert kind_of(said[0]) == EventKind.FALLBACK
+    assert core.state == "active" and core.counters()["mwd_distrusted"] == "mwd_implausible"
+    assert results[-1][1].source == CommandSource.FEEDBACK
+    assert results[-1][1].z_delayed == pytest.approx(z, abs=0.05)
+
+
+def test_a_flood_of_jumps_gives_way_to_surface_sensing_with_the_check_on():
+    core = _core(mwd_plausibility_rad_s=3.0)
+    live = Script(mwd=_steady(8.0), surface=_steady(8.0))
+    _run(core, 0.0, 2_000.0, live)
+    results = []
+    for k in range(20):  # forged samples 40 rad/s off, between the real ones
+        t = 2_000.0 + 40.0 * k
+        core.ingest(round((t - 17.0) * MS), 48.0, round(t * MS))
+        results += _run(core, t, t + 40.0, live)
+    jumps = "the MWD jumps faster than a bit can turn (forged or faulty samples)"
+    said = [e for _, e in _events(results) if e.startswith("bit speed from surface sensing")]
+    assert said == [f"bit speed from surface sensing: {jumps}"]
+    assert core.state == "active" and core.counters()["mwd_distrusted"] == "mwd_jumps"
+    assert results[-1][1].z_delayed == pytest.approx(8.0, abs=0.05)
+
+
+def test_an_mwd_far_from_what_the_surface_says_gives_way_to_surface_sensing():
     core = _core(mwd_plausibility_rad_s=3.0)
     results = _run(core, 0.0, 6_000.0, Script(mwd=_steady(14.0), surface=_steady(8.0)))
-    reason = "the MWD contradicts the surface signals (forged or faulty samples)"
-    assert core.state == "fallback" and core.state_reason == reason
-    assert _no_bit_speed(results[-1][1])
+    _on_surface_sensing(core, results, 8.0)
     counts = core.counters()["mwd_plausibility"]
     assert counts["failed"] == counts["checked"] > 20
+    assert 0.0 < core.counters()["surface_sensing_s"] < 6.0
     near = _core(mwd_plausibility_rad_s=3.0, mwd_bias_rad_s=0.0)
-    _run(near, 0.0, 6_000.0, Script(mwd=_steady(10.5), surface=_steady(8.0)))
-    assert near.state == "active"
+    kept = _run(near, 0.0, 6_000.0, Script(mwd=_steady(10.5), surface=_steady(8.0)))
+    assert near.state == "active" and near.counters()["mwd_distrusted"] is None
     assert near.counters()["mwd_plausibility"]["failed"] == 0
+    assert kept[-1][1].z_delayed == pytest.approx(10.5)  # the MWD, believed
+    assert near.counters()["surface_sensing_s"] == 0.0
     off = _core(mwd_plausibility_rad_s=0.0)
     _run(off, 0.0, 6_000.0, Script(mwd=_steady(14.0), surface=_steady(8.0)))
     assert off.state == "active" and off.counters()["mwd_plausibility"] is None
 
 
+def test_an_mwd_that_agrees_again_is_believed_again_and_says_so():
+    core = _core(mwd_plausibility_rad_s=3.0)
+    _run(core, 0.0, 6_000.0, Script(mwd=_steady(14.0), surface=_steady(8.0)))
+    results = _run(core, 6_000.0, 12_000.0, Script(mwd=_steady(8.0), surface=_steady(8.0)))
+    again = [t for t, e in _events(results) if e.startswith("bit speed from the MWD again")]
+    assert len(again) == 1 and again[0] <= 8_500.0  # the 2 s window, and the reach
+    assert core.counters()["mwd_distrusted"] is None and core.state == "active"
+
+
+def test_a_distrusted_mwd_with_the_surface_silent_ends_feedback_for_the_mwd():
+    core = _core(mwd_plausibility_rad_s=3.0)
+    _run(core, 0.0, 6_000.0, Script(mwd=_steady(14.0), surface=_steady(8.0)))
+    results = _run(core, 6_000.0, 8_000.0, Script(mwd=_steady(14.0)))
+    assert core.state == "fallback"
+    assert all(_no_bit_speed(r) for t, r in results if t >= 7_000.0)
+
+
 @pytest.mark.parametrize(
-    ("mwd", "bias", "lost"),
+    ("mwd", "bias", "distrusted"),
     [(10.5, 1.0, True), (9.1, 1.0, True), (8.9, 1.0, False), (10.5, 2.6, False)],
     ids=["2.5-off", "1.1-off", "0.9-off", "within-a-wider-bias"],
 )
-def test_an_mwd_steadily_off_the_surface_on_average_ends_feedback(mwd, bias, lost):
+def test_an_mwd_steadily_off_the_surface_on_average_is_distrusted(mwd, bias, distrusted):
     """A shadow stream, or a drifted tool: each sample within the 3 rad/s tolerance, but
     on average over 2 s beyond ``mwd_bias_rad_s`` off the observed bit: suspect."""
     core = _core(mwd_plausibility_rad_s=3.0, mwd_bias_rad_s=bias)
-    _run(core, 0.0, 6_000.0, Script(mwd=_steady(mwd), surface=_steady(8.0)))
+    results = _run(core, 0.0, 6_000.0, Script(mwd=_steady(mwd), surface=_steady(8.0)))
     assert core.counters()["mwd_plausibility"]["failed"] == 0
-    if lost:
-        reason = "the MWD contradicts the surface signals (forged or faulty samples)"
-        assert core.state == "fallback" and core.state_reason == reason
+    if distrusted:
+        _on_surface_sensing(core, results, 8.0)
     else:
-        assert core.state == "active"
+        assert core.state == "active" and core.counters()["mwd_distrusted"] is None
     assert core.plausibility.mean_difference() == pytest.approx(mwd - 8.0, abs=0.05)
 
 
@@ -488,7 +534,7 @@ def test_a_duplicate_sample_is_refused_as_such():
 
 
 def test_stick_and_slip_are_events_once_each_tau_after_the_bit():
-    core = _core(mwd_bias_rad_s=0.0)  # the surface here is a sketch, not a string's
+    core = _core(mwd_plausibility_rad_s=0.0)  # the surface here is a sketch, not a string's
     speeds = {0: 5.0, 1: 0.0, 2: 0.0, 3: 2.0}  # one a second
 
     def z(t):

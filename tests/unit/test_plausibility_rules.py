@@ -1,8 +1,8 @@
 """The MWD plausibility check and the steady-level rule it and fusion share, on an observed
 bit speed set by hand: where the observed bit is steady (range within 2 % of the level, or
 of 1 rad/s below it, from 3 samples) over 0.25 s either side of an MWD sample, the sample
-must lie within the tolerance; the MWD is suspect once a fifth of at least 20 checks in the
-last 2 s failed."""
+must lie within the tolerance (once the observer's history covers the quarter second before
+the sample); the MWD is suspect once a fifth of at least 20 checks in the last 2 s failed."""
 
 from __future__ import annotations
 
@@ -133,6 +133,18 @@ def test_a_sample_waits_until_the_observer_covers_a_quarter_second_past_it():
     assert check.counts()["checked"] == 24  # the last one needs 1.49 s
     bit.fill(S + 490 * MS, S + 495 * MS, lambda t: 8.0)
     assert check.suspect() and check.counts()["checked"] == 25
+
+
+@pytest.mark.parametrize(("first_ms", "judged"), [(750, True), (751, False)])
+def test_a_sample_is_judged_only_once_the_observer_saw_its_reach_before_it(first_ms, judged):
+    """The observer's first stretch (a start in a transient) holds no verdict on samples
+    whose quarter second before it the observer did not see."""
+    bit = ObservedBit()
+    check = PlausibilityCheck(bit, 3.0)
+    check.add(S, 20.0)  # 12 rad/s off the observed bit
+    bit.fill(first_ms * MS, S + 300 * MS, lambda t: 8.0)
+    check.suspect()
+    assert check.counts() == {"checked": int(judged), "failed": int(judged)}
 
 
 def test_during_stick_slip_nothing_is_judged():

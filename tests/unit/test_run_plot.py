@@ -51,3 +51,38 @@ def test_in_field_units_every_speed_is_in_rpm(tmp_path):
     rpm = 60.0 / (2.0 * np.pi)
     assert np.allclose(lines["string top (the rig's encoder)"], _signals().surface_speed * rpm)
     assert np.allclose(lines["bit"], 8.0 * rpm)
+
+
+def _dashboard_lines(tmp_path) -> dict[str, np.ndarray]:
+    """The review dashboard's speed panel, from traces of the five speeds a run writes."""
+    from hil.review import report
+    from hil.review.rrd import RrdContents
+
+    t_ns = np.arange(0, 10_000_000_000, 100_000_000)
+    flat = {"plant/bit_speed": 8.0, "plant/top_drive_speed": 11.8, "controller/command": 11.8}
+    flat |= {"plant/surface_speed": 8.1, "controller/stick_slip_floor": 3.0}
+    contents = RrdContents(series={k: (t_ns, np.full(len(t_ns), v)) for k, v in flat.items()})
+    captured = {}
+
+    def keep(fig, path, bottom=0.0):
+        captured["fig"] = fig
+
+    with mock.patch.object(runs, "save_figure", keep):
+        report.plot_dashboard(contents, tmp_path / "dashboard.png", "t", UNITS["si"])
+    top = captured["fig"].axes[0]
+    return {line.get_label(): line for line in top.get_lines()}
+
+
+def test_the_review_dashboard_names_each_speed_and_hides_none(tmp_path):
+    lines = _dashboard_lines(tmp_path)
+    assert set(lines) == {
+        "bit",
+        "string top (the rig's encoder)",
+        "drive's motor variable Omega (3)",
+        "command",
+        "stick-slip floor",
+    }
+    # the motor variable follows the command it is given: dashed and wider, so both show
+    motor, command = lines["drive's motor variable Omega (3)"], lines["command"]
+    assert motor.get_linestyle() == "--" and motor.get_linewidth() > command.get_linewidth()
+    assert np.array_equal(motor.get_ydata(), command.get_ydata())

@@ -192,8 +192,9 @@ def test_stick_slip_and_the_stall_guard_leave_their_events_and_counts():
 
 def test_a_flood_of_implausible_jumps_stops_trusting_the_mwd_until_it_ends():
     """19 refused jumps within a second are faults and forgotten; the 20th makes the MWD
-    untrusted (fallback, with the reason) until a second has passed without 20."""
-    core = _core(mode="paper")
+    untrusted (fallback, with the reason: no surface observer here to fall back on) until
+    a second has passed without 20."""
+    core = _core(mode="paper", mwd_plausibility_rad_s=0.0)
     _run(core, 0, 2000, ramp)
 
     def jumps(t_ms, count):

@@ -35,11 +35,12 @@ def test_severity_agrees_with_the_study_metrics_on_a_stick_slip_cycle():
 
 class _FakeCore(SimpleNamespace):
     """The core's fields the status reads, and its surface rule written out here: the
-    law or an observer reads the surface, silent past the stale timeout."""
+    law, an observer or surface sensing for a distrusted MWD reads the surface, silent
+    past the stale timeout."""
 
     @property
     def needs_surface(self):
-        return self.law.reads_surface or self.observer is not None
+        return self.law.reads_surface or self.observer is not None or bool(self.distrusted)
 
     def surface_silent(self, now_ns):
         heard = self.last_surface_ns
@@ -78,6 +79,7 @@ def _core(**changes):
         last_surface_ns=0,
         safety=SimpleNamespace(stale_timeout_s=0.5),
         startup_s=0.0,
+        distrusted="",
     )
     for key, value in changes.items():
         setattr(core, key, value)
@@ -158,6 +160,13 @@ def test_a_bit_stuck_a_whole_window_while_engaged_is_a_stall():
             {"surface_link"},
         ),
         ({}, True, {"tool_clock"}),
+        ({"distrusted": "mwd_implausible", "last_surface_ns": 10**9}, False, {"mwd_distrusted"}),
+        ({"distrusted": "mwd_stuck", "last_surface_ns": None}, False, {"mwd_distrusted"}),
+        (
+            {"distrusted": "mwd_jumps", "last_surface_ns": None, "startup_s": 5.0},
+            False,
+            {"mwd_distrusted", "surface_link"},
+        ),
         ({"setpoint_target": 2.5}, False, {"below_floor"}),  # the paper's floor: 2.90 rad/s
         ({"setpoint_target": 2.5, "state": "standby"}, False, set()),  # not while handed back
     ],

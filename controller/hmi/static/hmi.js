@@ -54,26 +54,81 @@ function show(status) {
 }
 
 function remember(status) {
-  if (status.t_s === undefined) return;
+  if (status.t_s === undefined || status.t_s === null) return;
+  if (trend.t.length && status.t_s <= trend.t[trend.t.length - 1]) return;
   trend.t.push(status.t_s); trend.bit.push(status.bit_speed);
   trend.top.push(status.top_drive_speed); trend.set.push(status.setpoint_applied);
   while (trend.t.length && trend.t[0] < status.t_s - TREND_S) {
     for (const key of Object.keys(trend)) trend[key].shift();
   }
-  draw();
+  draw(status.units);
 }
 
-function draw() {
-  const canvas = $("trend"), ctx = canvas.getContext("2d");
-  ctx.clearRect(0, 0, canvas.width, canvas.height);
+// 1, 2 or 5 times a power of ten: about five steps from 0 to hi
+function niceStep(hi) {
+  const rough = hi / 5, power = Math.pow(10, Math.floor(Math.log10(rough)));
+  for (const m of [1, 2, 5, 10]) if (m * power >= rough) return m * power;
+  return 10 * power;
+}
+
+const SVG = "http://www.w3.org/2000/svg";
+const PLOT = { left: 56, right: 890, top: 10, bottom: 205 };
+
+function svgText(parent, x, y, text, cls, anchor) {
+  const el = document.createElementNS(SVG, "text");
+  el.setAttribute("x", x); el.setAttribute("y", y); el.setAttribute("class", cls);
+  el.setAttribute("text-anchor", anchor);
+  el.textContent = text;
+  parent.appendChild(el);
+}
+
+function draw(units) {
   const values = [...trend.bit, ...trend.top, ...trend.set].filter((v) => v !== null && v !== undefined);
   if (!values.length) return;
-  const hi = Math.max(...values) * 1.1 + 1e-9, t1 = trend.t[trend.t.length - 1], t0 = t1 - TREND_S;
-  const x = (t) => (t - t0) / TREND_S * canvas.width, y = (v) => canvas.height * (1 - v / hi);
-  for (const [key, colour] of [["set", "#888"], ["top", "#fc6"], ["bit", "#6cf"]]) {
-    ctx.strokeStyle = colour; ctx.beginPath();
-    trend[key].forEach((v, i) => { if (v !== null && v !== undefined) ctx.lineTo(x(trend.t[i]), y(v)); });
-    ctx.stroke();
+  const step = niceStep(Math.max(...values, 1e-9) * 1.1);
+  const hi = step * Math.ceil(Math.max(...values, 1e-9) * 1.1 / step);
+  const t1 = trend.t[trend.t.length - 1], t0 = t1 - TREND_S;
+  const x = (t) => PLOT.left + (t - t0) / TREND_S * (PLOT.right - PLOT.left);
+  const y = (v) => PLOT.bottom - v / hi * (PLOT.bottom - PLOT.top);
+  const axes = $("trend-axes");
+  axes.replaceChildren();
+  const digits = step < 1 ? Math.ceil(-Math.log10(step)) : 0;
+  for (let v = 0; v <= hi + step / 2; v += step) {
+    const grid = document.createElementNS(SVG, "line");
+    grid.setAttribute("x1", PLOT.left); grid.setAttribute("x2", PLOT.right);
+    grid.setAttribute("y1", y(v)); grid.setAttribute("y2", y(v)); grid.setAttribute("class", "grid");
+    axes.appendChild(grid);
+    svgText(axes, PLOT.left - 6, y(v) + 4, v.toFixed(digits), "y-tick", "end");
+  }
+  for (let s = 0; s <= TREND_S; s += 15) {
+    const last = s === TREND_S;
+    svgText(axes, x(t0 + s), PLOT.bottom + 16, last ? "now" : (s - TREND_S) + " s", "x-tick", last ? "end" : "middle");
+  }
+  const label = document.createElementNS(SVG, "text");
+  label.setAttribute("class", "y-label");
+  label.setAttribute("transform", `translate(14 ${(PLOT.top + PLOT.bottom) / 2}) rotate(-90)`);
+  label.setAttribute("text-anchor", "middle");
+  label.textContent = "speed [" + (units || "") + "]";
+  axes.appendChild(label);
+  for (const key of ["set", "top", "bit"]) {
+    const points = [];
+    trend[key].forEach((v, i) => { if (v !== null && v !== undefined) points.push(x(trend.t[i]).toFixed(1) + "," + y(v).toFixed(1)); });
+    $("trend-" + key).setAttribute("points", points.join(" "));
+  }
+}
+
+// the minute before the page opened, then the live stream on top of it
+async function backfill() {
+  try {
+    const response = await fetch("/api/history");
+    if (!response.ok) return;
+    const history = await response.json();
+    history.t_s.forEach((t, i) => remember({
+      t_s: t, bit_speed: history.bit_speed[i], top_drive_speed: history.top_drive_speed[i],
+      setpoint_applied: history.setpoint_applied[i], units: history.units,
+    }));
+  } catch (error) {
+    // no history: the trend starts with the stream
   }
 }
 
@@ -99,6 +154,8 @@ $("engage").addEventListener("click", () => post("/api/action", { engage: true }
 $("hand-back").addEventListener("click", () => post("/api/action", { engage: false }));
 $("acknowledge-all").addEventListener("click", () => post("/api/action", { acknowledge: "all" }));
 
-const source = new EventSource("/api/stream");
-source.onmessage = (event) => show(JSON.parse(event.data));
-source.onerror = () => { $("link").textContent = "no connection to the controller"; };
+backfill().then(() => {
+  const source = new EventSource("/api/stream");
+  source.onmessage = (event) => show(JSON.parse(event.data));
+  source.onerror = () => { $("link").textContent = "no connection to the controller"; };
+});

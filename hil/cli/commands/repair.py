@@ -27,9 +27,12 @@ def run(args: argparse.Namespace, well: Well) -> None:
         if done["status"] == "whole":
             print(f"{path}: verifies already, left as it is")
         else:
+            tail = done["rows_from_tail"]
             print(
                 f"{path}: repaired, {done['bytes_kept']} of {done['bytes_torn']} bytes kept "
-                f"(every complete message); the torn file is {done['torn_kept_as']}"
+                f"(every complete message)"
+                + (f", {tail} rows added from its tail" if tail else "")
+                + f"; the torn file is {done['torn_kept_as']}"
             )
 
 
