@@ -2,7 +2,9 @@
 
 * ``services``: every test that starts processes (``-m process``), one after another: a
   service pair of one test never shares the machine with another test's;
-* ``in-process``: everything else, beside it.
+* ``in-process``: everything else, beside it, with the process tests marked ``lockstep``
+  (their services run in virtual time and measure nothing: as CPU-bound as an in-process
+  study, and as harmless beside a realtime test).
 
 Their lines are printed as they come, each behind its session's name; the exit status is
 the worse of the two (0 only if both passed).  Extra arguments go to both sessions.  At the
@@ -19,8 +21,8 @@ import threading
 from pathlib import Path
 
 SESSIONS = {
-    "services": ["-m", "process"],
-    "in-process": ["-m", "not process"],
+    "services": ["-m", "process and not lockstep"],
+    "in-process": ["-m", "not process or lockstep"],
 }
 
 

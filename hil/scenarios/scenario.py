@@ -166,8 +166,8 @@ def _resolve_wells(data: dict[str, Any], folder: Path) -> None:
         body = data.get(section)
         if isinstance(body, dict) and isinstance(body.get("well"), str) and body["well"]:
             well = Path(body["well"])
-            if not well.is_absolute():
-                body["well"] = str(folder / well)
+            if not well.is_absolute():  # absolute: the services run in another folder
+                body["well"] = str((folder / well).absolute())
 
 
 def _split(data: Mapping[str, Any], name: str) -> tuple[dict[str, Any], dict[str, Any], Any, bool]:

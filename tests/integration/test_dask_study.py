@@ -18,6 +18,21 @@ pytestmark = [pytest.mark.network, pytest.mark.process]
 
 DASK = str(Path(sys.executable).with_name("dask"))
 LOOPBACK_ONLY = ["--host", "127.0.0.1", "--no-dashboard", "--dashboard-address", "127.0.0.1:0"]
+STUDIES = Path(__file__).resolve().parents[2] / "docs" / "studies.md"
+
+
+def test_the_cluster_docs_studies_md_shows_is_the_one_run_here():
+    """docs/studies.md's loopback-only scheduler and workers, flag for flag (its ports
+    chosen free here, the map pointed at them)."""
+    block = STUDIES.read_text().split('LOOPBACK="', 1)[1].split("```", 1)[0]
+    flags, commands = block.split('"\n', 1)
+    assert flags.split() == LOOPBACK_ONLY
+    lines = [line.rstrip(" &") for line in commands.strip().splitlines()]
+    assert lines[0] == ".venv/bin/dask scheduler --port 8786 $LOOPBACK"
+    assert lines[1] == (
+        ".venv/bin/dask worker tcp://127.0.0.1:8786 --nworkers 2 --nthreads 1 $LOOPBACK"
+    )
+    assert lines[2].startswith(".venv/bin/stickslip map --controller product --scheduler ")
 
 
 def free_port() -> int:

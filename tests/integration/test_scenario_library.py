@@ -49,3 +49,13 @@ def test_a_relative_well_is_read_beside_the_scenario(tmp_path):
     config = scenario.controller
     # tau = L sqrt(I / (G J)) of the doubled string
     assert config.law.tau == pytest.approx(2344.0 * (0.095 / (79.3e9 * 1.19e-5)) ** 0.5)
+
+
+def test_a_scenario_named_from_its_own_folder_names_its_well_absolutely(tmp_path, monkeypatch):
+    """``--scenario myscenario.toml`` in the scenario's folder, as the README runs it: the
+    services, which run in the run folder, get a well path that holds from anywhere."""
+    (tmp_path / "mywell.toml").write_text((REPO / "rigkit" / "default_well.toml").read_text())
+    (tmp_path / "myscenario.toml").write_text('[scenario]\nwell = "mywell.toml"\n')
+    monkeypatch.chdir(tmp_path)
+    named = load_scenario("myscenario.toml").plant_tables["scenario"]["well"]
+    assert named == str(tmp_path / "mywell.toml")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import re
 
 from hil.cli import build_parser
 
@@ -50,3 +51,48 @@ def test_the_help_names_only_flags_its_command_has_and_prints_no_escapes():
             if named not in own and named.rstrip("-") not in own:
                 wrong.append(f"{' '.join(path)}: names {named}, which it lacks")
     assert not wrong, wrong
+
+
+def test_every_command_and_flag_of_the_synopsis_in_docs_cli_md_exists():
+    """docs/cli.md's synopsis names only commands the tool has and, for each, only its
+    own flags; every command the tool has is in it."""
+    import re
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "cli.md").read_text()
+    block = doc.split("```sh\n", 1)[1].split("```", 1)[0]
+    parsers = {path: parser for path, parser in _parsers(build_parser())}
+    synopsis: dict[tuple[str, ...], str] = {}
+    current: tuple[str, ...] = ()
+    for line in block.splitlines():
+        if line.startswith("$S "):
+            words = line.split("#", 1)[0].split()[1:]
+            current = tuple(w for w in _command_words(words))
+            synopsis[current] = synopsis.get(current, "") + " " + " ".join(words)
+        elif line.startswith(" ") and current:
+            synopsis[current] += " " + line.split("#", 1)[0]
+    wrong = []
+    for path, text in synopsis.items():
+        if path not in parsers:
+            wrong.append(f"{' '.join(path)}: no such command")
+            continue
+        own = {flag for action in parsers[path]._actions for flag in action.option_strings}
+        wrong += [
+            f"{' '.join(path)}: {flag}, which it lacks"
+            for flag in set(re.findall(r"(?<![\w-])--[a-z][a-z0-9-]*", text))
+            if flag not in own
+        ]
+    leaves = {p for p, parser in parsers.items() if p and not _has_subcommands(parser)}
+    wrong += [f"{' '.join(p)}: not in the synopsis" for p in sorted(leaves - set(synopsis))]
+    assert not wrong, wrong
+
+
+def _command_words(words):
+    for word in words:
+        if not re.fullmatch(r"[a-z][a-z-]*", word):
+            return
+        yield word
+
+
+def _has_subcommands(parser) -> bool:
+    return any(isinstance(a, argparse._SubParsersAction) for a in parser._actions)
