@@ -5,7 +5,10 @@ group's modules and the tests that exercise them; ``mutmut run`` mutates every f
 (operators, constants, comparisons, arguments, returns) and runs, for each mutant, the
 selected tests that call the mutated function.  A mutant the tests do not notice
 "survives".  The score of a module is killed / (mutants - equivalent), the equivalent
-mutants being those listed in ``benchmarks/mutation_equivalent.toml`` with a reason.
+mutants being those listed in ``benchmarks/mutation_equivalent.toml`` with a reason: by
+their change (``[equivalent_changes]``, :mod:`mutant_changes`: it survives the function's
+other edits) or, for the modules not yet moved to that, by mutmut's name (``[equivalent]``,
+which a change to the function renumbers).  Each survivor is printed with its change.
 
 Numba: mutmut leaves decorated functions alone, and numba cannot compile its
 trampolines, so every group runs with ``NUMBA_DISABLE_JIT=1`` (``njit`` is then the
@@ -33,6 +36,8 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from mutant_changes import mutant_changes
 
 ROOT = Path(__file__).resolve().parents[1]
 EQUIVALENT = Path(__file__).with_name("mutation_equivalent.toml")
@@ -199,9 +204,14 @@ class Result:
     group: str
     module: str
     statuses: dict[str, str] = field(default_factory=dict)
+    changes: dict[str, str] = field(default_factory=dict)  # mutant: its change
 
-    def score(self, equivalent: dict[str, str]) -> dict[str, Any]:
-        counted = {n: s for n, s in self.statuses.items() if n not in equivalent}
+    def score(self, equivalent: dict[str, str], by_change: dict[str, str]) -> dict[str, Any]:
+        counted = {
+            n: s
+            for n, s in self.statuses.items()
+            if n not in equivalent and self.changes.get(n) not in by_change
+        }
         killed = sum(s in ("killed", "timeout") for s in counted.values())
         total = len(counted)
         return {
@@ -211,6 +221,7 @@ class Result:
             "killed": killed,
             "score": killed / total if total else None,
             "survived": sorted(n for n, s in counted.items() if s not in ("killed", "timeout")),
+            "changes": {n: self.changes.get(n, "") for n, s in counted.items() if s == "survived"},
         }
 
 
@@ -243,6 +254,8 @@ def run_group(
         module = mutant.split(".x")[0].replace(".", "/") + ".py"
         if module in results and (not chosen or mutant in chosen):
             results[module].statuses[mutant] = status
+    for module, result in results.items():
+        result.changes = mutant_changes(work, module)
     return list(results.values())
 
 
@@ -254,14 +267,16 @@ def main() -> None:
     parser.add_argument("--json", type=Path, default=None)
     parser.add_argument("--out", type=Path, default=ROOT / "runs" / "mutation")
     args = parser.parse_args()
-    equivalent = tomllib.loads(EQUIVALENT.read_text()).get("equivalent", {})
+    declared = tomllib.loads(EQUIVALENT.read_text())
+    equivalent = declared.get("equivalent", {})
+    by_change = declared.get("equivalent_changes", {})
     report = []
     for name in args.groups:
         group = GROUPS[name]
         started = time.monotonic()
         sample = args.kernel_sample if group.sample is not None else None
         for result in run_group(name, group, args.children, sample, args.out):
-            row = result.score(equivalent)
+            row = result.score(equivalent, by_change)
             row.update(group=name, target=group.target, seconds=time.monotonic() - started)
             row["sampled"] = sample
             report.append(row)
@@ -272,10 +287,10 @@ def main() -> None:
                 f"  target {group.target:.0%}" + (f"  sample {sample}" if sample else ""),
                 flush=True,
             )
-    print("\nsurviving mutants (mutmut show NAME in a run's copy shows the diff):")
+    print("\nsurviving mutants, each with its change (mutmut show NAME in a run's copy):")
     for row in report:
         for mutant in row["survived"]:
-            print(f"  {mutant}")
+            print(f"  {mutant}\n      {row['changes'].get(mutant, '')}")
     if args.json is not None:
         args.json.write_text(json.dumps(report, indent=2) + "\n")
 

@@ -398,7 +398,9 @@ def test_an_mwd_far_from_what_the_surface_says_gives_way_to_surface_sensing():
     _on_surface_sensing(core, results, 8.0)
     counts = core.counters()["mwd_plausibility"]
     assert counts["failed"] == counts["checked"] > 20
-    assert 0.0 < core.counters()["surface_sensing_s"] < 6.0
+    (since,) = [t for t, e in _events(results) if e.startswith("bit speed from surface")]
+    # every period from the event on, the last included
+    assert core.counters()["surface_sensing_s"] == pytest.approx((6_000.0 - since) * 1e-3)
     near = _core(mwd_plausibility_rad_s=3.0, mwd_bias_rad_s=0.0)
     kept = _run(near, 0.0, 6_000.0, Script(mwd=_steady(10.5), surface=_steady(8.0)))
     assert near.state == "active" and near.counters()["mwd_distrusted"] is None
@@ -414,8 +416,9 @@ def test_an_mwd_that_agrees_again_is_believed_again_and_says_so():
     core = _core(mwd_plausibility_rad_s=3.0)
     _run(core, 0.0, 6_000.0, Script(mwd=_steady(14.0), surface=_steady(8.0)))
     results = _run(core, 6_000.0, 12_000.0, Script(mwd=_steady(8.0), surface=_steady(8.0)))
-    again = [t for t, e in _events(results) if e.startswith("bit speed from the MWD again")]
-    assert len(again) == 1 and again[0] <= 8_500.0  # the 2 s window, and the reach
+    again = [(t, e) for t, e in _events(results) if e.startswith("bit speed from the MWD again")]
+    assert len(again) == 1 and again[0][0] <= 8_500.0  # the 2 s window, and the reach
+    assert kind_of(again[0][1]) == EventKind.STATE
     assert core.counters()["mwd_distrusted"] is None and core.state == "active"
 
 
@@ -425,6 +428,34 @@ def test_a_distrusted_mwd_with_the_surface_silent_ends_feedback_for_the_mwd():
     results = _run(core, 6_000.0, 8_000.0, Script(mwd=_steady(14.0)))
     assert core.state == "fallback"
     assert all(_no_bit_speed(r) for t, r in results if t >= 7_000.0)
+    # still distrusted: the MWD is not said to be back
+    assert not [e for _, e in _events(results) if e.startswith("bit speed from the MWD")]
+    assert core.counters()["mwd_distrusted"] == "mwd_implausible"
+
+
+def test_surface_sensing_lost_and_found_while_the_mwd_stays_distrusted_is_said_again():
+    """The observed bit implausible for half a second (feedback ends), then plausible
+    again with the MWD still 6 rad/s off it: surface sensing again, said again.  (The
+    string here is a sketch: its surface steps echo in the observer 2 tau later.)"""
+    core = _core(mwd_plausibility_rad_s=3.0, bit_speed_max=20.0)
+    off = Script(mwd=lambda t: 14.0 + 0.01 * ((t // 5) % 2))  # not one repeated value
+    _run(core, 0.0, 6_000.0, Script(mwd=off.mwd, surface=_steady(8.0)))
+    results = _run(core, 6_000.0, 6_500.0, Script(mwd=off.mwd, surface=_steady(40.0)))
+    results += _run(core, 6_500.0, 6_700.0, Script(mwd=off.mwd, surface=_steady(8.0)))
+    texts = [e for _, e in _events(results)]  # before the surface step's echo, 2 tau on
+    assert texts[0].startswith("fallback to") and texts[0].endswith(CONTRADICTS)
+    said = [e for e in texts if e.startswith("bit speed from")]
+    assert said == [f"bit speed from surface sensing: {CONTRADICTS}"]
+    assert core.state == "active" and core.counters()["mwd_distrusted"] == "mwd_implausible"
+
+
+def test_a_distrusted_mwd_with_an_implausible_observer_ends_feedback_for_the_mwd():
+    """Surface sensing is the fallback only where the observer's bit is plausible."""
+    core = _core(mwd_plausibility_rad_s=3.0, bit_speed_max=20.0)
+    results = _run(core, 0.0, 6_000.0, Script(mwd=_steady(14.0), surface=_steady(25.0)))
+    assert core.state == "fallback" and core.state_reason == CONTRADICTS
+    assert _no_bit_speed(results[-1][1])
+    assert core.counters()["surface_sensing_s"] == 0.0
 
 
 @pytest.mark.parametrize(
@@ -754,3 +785,88 @@ def test_a_law_on_surface_signals_alone_traces_no_bit_speed():
     results = _run(core, 0.0, 500.0, Script(surface=_steady()))
     assert results[-1][1].source == CommandSource.FEEDBACK
     assert _no_bit_speed(results[-1][1])
+
+
+def test_a_new_core_stands_by_for_nothing_distrusts_nothing_and_has_reported_nothing():
+    core = _core()
+    assert core.standby is False and core.startup_reported is False
+    assert core.distrusted == "" and core.counters()["mwd_distrusted"] is None
+
+
+def test_the_samples_waiting_to_be_fused_are_at_most_ten_thousand():
+    core = _core(sensing="fused")
+    for k in range(10_001):  # no surface yet: the observer covers none of them
+        assert core.ingest(k * 5 * MS, 8.0, k * 5 * MS + 20 * MS)
+    assert len(core._to_fuse) == 10_000 and core._to_fuse[0] == (5 * MS, 8.0)
+
+
+def _fused_against(observed, mwd: float, until_ms: float = 20_000.0) -> ControllerCore:
+    """A fused core whose observer saw ``observed(t_ms)`` every 10 ms up to ``until_ms``,
+    given one MWD sample of ``mwd`` taken at 10 s."""
+    core = _core(sensing="fused")
+    for t in range(0, round(until_ms) + 1, 10):
+        core.observer.line.push(t * MS, observed(t))
+    core.ingest(10_000 * MS, mwd, 10_020 * MS)
+    return core
+
+
+def test_fusion_judges_the_observed_range_against_the_mwd_samples_own_speed():
+    """Observed 10 rad/s give or take 0.19 (steady to within 2 % of 10, not of 5): an MWD
+    sample of 5 rad/s is not set against it, so it is no outlier either."""
+    core = _fused_against(lambda t: (10.0, 10.19)[(t // 10) % 2], 5.0)
+    assert core.fusion_outliers == 0 and core.bias_samples == 0
+
+
+def test_a_residual_of_exactly_the_largest_bias_is_fused():
+    core = _fused_against(lambda t: 8.0, 9.0)  # fusion_max_bias_rad_s = 1.0
+    assert core.bias_samples == 1 and core.fusion_outliers == 0
+    assert core.bias == pytest.approx(1.0 - math.exp(-1.0))  # one time constant's spacing
+
+
+def test_a_sample_is_fused_as_soon_as_the_observer_reaches_its_window_end():
+    core = _fused_against(lambda t: 8.0, 8.5, until_ms=15_000.0)  # 10 s + fusion_window_s
+    assert core.bias_samples == 1
+
+
+def test_the_ramp_lands_on_the_request_itself_on_its_last_step():
+    """10 + (0.6 - 10) is not 0.6 in floating point: the last step is the request."""
+    core = _core(operator=OperatorSettings(setpoint_rate_rad_s2=1.0))
+    core.setpoint_target = 0.6
+    core._ramp_setpoint(abs(0.6 - SETPOINT))  # exactly the gap's worth of ramp
+    assert core.setpoint == 0.6
+
+
+def test_the_slow_start_is_reported_at_exactly_five_seconds():
+    core = _core()
+    core.startup_s = 4.0
+    events: list[str] = []
+    core._report_slow_start(core._law_inputs(0)[0], 1.0, events)
+    assert core.startup_s == 5.0 and core.startup_reported and len(events) == 1
+
+
+def test_engaged_and_disengaged_are_booleans_through_every_change_of_hands():
+    """The status publishes them as JSON: false, never null."""
+    core = _core(operator=OperatorSettings(laws=["product"]))
+    live = Script(mwd=_steady(), surface=_steady())
+    _run(core, 0.0, 1_000.0, live)
+    assert core.engaged is True
+    core.apply(OperatorAction(law="product"))
+    assert core.engaged is False  # until the next period starts the new law
+    core.apply(OperatorAction(engage=False))
+    _run(core, 1_000.0, 1_100.0, live)
+    assert core.disengaged is True and core.engaged is False
+    core.apply(OperatorAction(engage=True))
+    assert core.disengaged is False
+    core.standby = True
+    _run(core, 1_100.0, 1_200.0, live)
+    assert core.engaged is False
+
+
+@pytest.mark.parametrize("tau", [TAU_MS * 1e-3, 1.5], ids=["paper", "a-4-km-string"])
+def test_the_plausibility_observer_is_the_laws_observer_with_the_checks_horizon(tau):
+    """Its smoothing is the law's; its horizon 2 tau + 1 s and the quarter second reach,
+    on a short string as on a long one."""
+    core = _core(law={"observer_smoothing_s": 0.2, "tau": tau})
+    observer = core.plausibility.observer
+    assert observer.smoothing_ns == pytest.approx(0.2e9)
+    assert observer.line.horizon_ns == int((2.0 * tau + 1.0 + 0.25) * 1e9)

@@ -184,3 +184,58 @@ def test_a_check_exactly_two_seconds_before_the_newest_still_counts():
         check.add(S + 50 * MS + k * round(1.95e9 / 15), 8.0)  # good ones up to 3 s
     bit.fill(0, 4 * S, lambda t: 8.0)
     assert check.suspect()  # 4 of 20 within [1 s, 3 s]: a fifth
+
+
+def test_a_range_of_exactly_two_percent_of_the_scale_is_steady():
+    bit = ObservedBit()
+    bit.fill(0, S, lambda t: (10.0, 11.0)[(t // (5 * MS)) % 2])
+    assert steady_level(bit, 500 * MS, 250 * MS, scale=50.0) == 10.5  # 1.0 = 2 % of 50
+    assert steady_level(bit, 500 * MS, 250 * MS, scale=49.0) is None
+
+
+def test_the_samples_awaiting_a_verdict_are_at_most_ten_thousand():
+    check = PlausibilityCheck(ObservedBit(), 3.0)
+    for k in range(10_001):
+        check.add(k * MS, 8.0)
+    assert len(check._due) == 10_000 and check._due[0] == (MS, 8.0)  # the oldest dropped
+
+
+def _judged(pairs, bias=0.0):
+    """MWD samples 50 ms apart from 1 s (value, observed there), judged at once."""
+    bit = ObservedBit()
+    check = PlausibilityCheck(bit, 3.0, bias)
+    for k, (z, _) in enumerate(pairs):
+        check.add(S + k * 50 * MS, z)
+    observed = [o for _, o in pairs]
+    bit.fill(0, S + len(pairs) * 50 * MS + 300 * MS, lambda t: observed[0])
+    return check
+
+
+@pytest.mark.parametrize(
+    ("pairs", "mean"),
+    [
+        ([(9.0, 8.0)] * 16 + [(12.0, 8.0)] * 4, 1.0),  # the four beyond the band left out
+        ([(9.0, 8.0)], 1.0),  # one check within the band: its own difference
+        ([(12.0, 8.0)] * 3, 0.0),  # none within the band: no mean
+    ],
+    ids=["sixteen-and-four-beyond", "one", "none-within"],
+)
+def test_the_mean_difference_is_of_the_checks_within_the_band_exactly(pairs, mean):
+    check = _judged(pairs)
+    check.suspect()
+    assert check.mean_difference() == mean
+
+
+def test_a_mean_exactly_at_the_bias_is_not_yet_suspect():
+    assert not _judged([(9.0, 8.0)] * 20, bias=1.0).suspect()
+    assert _judged([(9.0, 8.0)] * 20, bias=0.999).suspect()
+
+
+def test_a_sample_the_observer_has_not_covered_does_not_hold_up_the_next():
+    bit = ObservedBit()
+    check = PlausibilityCheck(bit, 3.0)
+    check.add(S, 8.0)  # its quarter second before: not yet observed
+    check.add(S + 100 * MS, 8.0)  # from 850 ms: observed
+    bit.fill(800 * MS, S + 400 * MS, lambda t: 8.0)
+    check.suspect()
+    assert check.counts()["checked"] == 1
