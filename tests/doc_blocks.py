@@ -21,6 +21,7 @@ DOCS = (ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")))
 RUNNABLE = ("sh", "python")
 _BLOCK = re.compile(r"^```(\w*)\n(.*?)^```", re.S | re.M)
 _MARK = re.compile(r"<!-- doc-test: (.+?) -->\s*$")
+_HEADING = re.compile(r"^## (.+)$", re.M)
 
 
 @dataclass(frozen=True)
@@ -30,6 +31,7 @@ class Block:
     language: str
     text: str
     mark: str  # what the comment before it says, "" if none
+    section: str = ""  # the ``## `` heading it stands under
 
     @property
     def name(self) -> str:
@@ -43,6 +45,7 @@ def blocks(doc: Path) -> list[Block]:
     for match in _BLOCK.finditer(text):
         before = text[: match.start()].rstrip("\n").rsplit("\n", 1)[-1]
         mark = _MARK.search(before)
+        headings = _HEADING.findall(text[: match.start()])
         found.append(
             Block(
                 doc,
@@ -50,6 +53,7 @@ def blocks(doc: Path) -> list[Block]:
                 match.group(1),
                 match.group(2),
                 mark.group(1) if mark else "",
+                headings[-1] if headings else "",
             )
         )
     return found

@@ -8,7 +8,7 @@ other line (``cp``, ``.venv/bin/rerun rrd verify``) in ``bash``.  A page whose b
 need a run of the main job (``runs/demo``) gets it as ``make demo`` makes it, once.
 A ``<!-- doc-test: save FILE -->`` block is written to FILE for the blocks after it.
 A page's blocks that start services (or run anything but ``stickslip``) run in the process
-tier, in their order; its others here, in theirs.
+tier, section by section (``## `` headings), in their order; its others here, in theirs.
 """
 
 from __future__ import annotations
@@ -61,6 +61,21 @@ def _page(doc: Path, starting: bool) -> list[Block]:
 
 def _pages(starting: bool) -> list[Path]:
     return [doc for doc in DOCS if any(b.mark == "run" for b in _page(doc, starting))]
+
+
+def _sections() -> list[object]:
+    """Each page's sections whose blocks start processes, as test parameters: every other
+    one marked ``lockstep`` (run beside the process session), so that the two sessions of
+    the full tier take about as long."""
+    found = [
+        (doc, section)
+        for doc in DOCS
+        for section in dict.fromkeys(b.section for b in _page(doc, True) if b.mark == "run")
+    ]
+    return [
+        pytest.param(doc, section, marks=[] if i % 2 else [pytest.mark.lockstep])
+        for i, (doc, section) in enumerate(found)
+    ]
 
 
 def _scratch(tmp_path: Path) -> Path:
@@ -129,7 +144,7 @@ def test_a_pages_offline_blocks_run_as_written(doc, tmp_path, monkeypatch):
 
 
 @pytest.mark.process
-@pytest.mark.lockstep
-@pytest.mark.parametrize("doc", _pages(starting=True), ids=lambda d: d.name)
-def test_a_pages_blocks_with_the_services_run_as_written(doc, tmp_path, monkeypatch):
-    assert _run_page(_page(doc, True), _scratch(tmp_path), monkeypatch, _any)
+@pytest.mark.parametrize(("doc", "section"), _sections(), ids=lambda x: getattr(x, "name", x))
+def test_a_sections_blocks_with_the_services_run_as_written(doc, section, tmp_path, monkeypatch):
+    blocks = [b for b in _page(doc, True) if b.section == section]
+    assert _run_page(blocks, _scratch(tmp_path), monkeypatch, _any)
