@@ -88,6 +88,10 @@ def main() -> None:
         help="safety.mwd_plausibility_rad_s of both runs (default 0: off; see above)",
     )
     args = parser.parse_args()
+    print(
+        "law: product at 30 rad/s, told the plant's well (the paper's table: a rig knows its "
+        "string), fed back from the MWD; the same in both trees"
+    )
     trees = {"baseline": args.baseline.resolve(), "this": HERE}
     runs: dict[str, list[dict[str, float]]] = {name: [] for name in trees}
     for k in range(args.rounds):

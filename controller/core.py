@@ -556,11 +556,11 @@ class ControllerCore:
         """The documented fallback of a distrusted MWD: the bit speed the plausibility
         check's surface observer sees (surface sensing), where it has a plausible one;
         else none, for the distrust's reason (feedback ends)."""
-        observed = None if self.plausibility is None else self.plausibility.observer
-        value = None if observed is None else self._plausible(observed.evaluate(query))
-        if value is None or value.kind == UNAVAILABLE:
-            return DelayedValue(math.nan, math.nan, UNAVAILABLE, 0, distrust)
-        return value
+        if self.plausibility is not None:
+            value = self._plausible(self.plausibility.observer.evaluate(query))
+            if value.kind != UNAVAILABLE:
+                return value
+        return DelayedValue(math.nan, math.nan, UNAVAILABLE, 0, distrust)
 
     def _plausible(self, value: DelayedValue) -> DelayedValue:
         s = self.safety

@@ -54,6 +54,12 @@ function show(status) {
 }
 
 function remember(status) {
+  keep(status);
+  draw(status.units);
+}
+
+// one status into the trend's last minute (a repeated or older one is left out)
+function keep(status) {
   if (status.t_s === undefined || status.t_s === null) return;
   if (trend.t.length && status.t_s <= trend.t[trend.t.length - 1]) return;
   trend.t.push(status.t_s); trend.bit.push(status.bit_speed);
@@ -61,7 +67,6 @@ function remember(status) {
   while (trend.t.length && trend.t[0] < status.t_s - TREND_S) {
     for (const key of Object.keys(trend)) trend[key].shift();
   }
-  draw(status.units);
 }
 
 // 1, 2 or 5 times a power of ten: about five steps from 0 to hi
@@ -85,8 +90,8 @@ function svgText(parent, x, y, text, cls, anchor) {
 function draw(units) {
   const values = [...trend.bit, ...trend.top, ...trend.set].filter((v) => v !== null && v !== undefined);
   if (!values.length) return;
-  const step = niceStep(Math.max(...values, 1e-9) * 1.1);
-  const hi = step * Math.ceil(Math.max(...values, 1e-9) * 1.1 / step);
+  const top = Math.max(...values, 1e-9) * 1.1, step = niceStep(top);
+  const hi = step * Math.ceil(top / step);
   const t1 = trend.t[trend.t.length - 1], t0 = t1 - TREND_S;
   const x = (t) => PLOT.left + (t - t0) / TREND_S * (PLOT.right - PLOT.left);
   const y = (v) => PLOT.bottom - v / hi * (PLOT.bottom - PLOT.top);
@@ -123,10 +128,11 @@ async function backfill() {
     const response = await fetch("/api/history");
     if (!response.ok) return;
     const history = await response.json();
-    history.t_s.forEach((t, i) => remember({
+    history.t_s.forEach((t, i) => keep({
       t_s: t, bit_speed: history.bit_speed[i], top_drive_speed: history.top_drive_speed[i],
-      setpoint_applied: history.setpoint_applied[i], units: history.units,
+      setpoint_applied: history.setpoint_applied[i],
     }));
+    draw(history.units);  // once, the whole minute
   } catch (error) {
     // no history: the trend starts with the stream
   }
