@@ -49,6 +49,11 @@ class AccessSettings(Settings):
     SECTION = "access"
 
     enabled: bool = setting(True, help="enforce the roles (needs [zenoh.tls])")
+    audit: bool = setting(
+        True,
+        help="log every refused put, and every refusal and change of writer at the top "
+        "drive, with the certificate identity behind it (when the roles are enforced)",
+    )
     controllers: list[str] = setting(
         help="common names that may command the top drive", factory=lambda: ["controller"]
     )

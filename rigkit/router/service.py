@@ -3,6 +3,8 @@
 Every service of a rig deployment is a client of this router over mutual TLS (see
 ``deploy/config/*-rig.toml`` and ``deploy/bench-ca.sh``); the router admits each by its
 certificate and applies the ``[access]`` roles of :mod:`rigkit.router.access`.
+Every put the roles refuse, and every refusal and change of writer at the top drive, is
+a line of its log naming the certificate identity behind it (:mod:`rigkit.router.audit`).
 READY on stdout / READY=1 once listening; SIGTERM stops it.
 """
 
@@ -16,6 +18,7 @@ from typing import Any
 from rigkit.process.entry import service_main
 from rigkit.process.notify import Notifier
 from rigkit.router.access import AccessSettings, access_control
+from rigkit.router.audit_log import AuditLog
 from rigkit.settings import Settings, require
 from rigkit.transport.zenoh import ZenohSession, ZenohSettings
 
@@ -40,7 +43,15 @@ class RouterConfig(Settings):
 
 def run(config: RouterConfig, stop: threading.Event) -> dict[str, Any]:
     access = access_control(config.access) if config.access.enabled else None
-    session = ZenohSession(config.zenoh, access)
+    audit = AuditLog() if access is not None and config.access.audit else None
+    try:
+        session = ZenohSession(config.zenoh, access)
+    except BaseException:
+        if audit is not None:
+            audit.close()
+        raise
+    if audit is not None:
+        audit.watch_lease(session.session)
     notifier = Notifier()
     try:
         notifier.ready(f"routing on {', '.join(config.zenoh.listen)}")
@@ -50,6 +61,8 @@ def run(config: RouterConfig, stop: threading.Event) -> dict[str, Any]:
     finally:
         notifier.stopping()
         session.close()
+        if audit is not None:
+            audit.close()
         notifier.close()
     return {}
 

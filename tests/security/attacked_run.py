@@ -14,7 +14,7 @@ from hil.harness.session import HilSession
 from hil.scenarios.scenario import Scenario, scenario_from_mapping
 from rigkit.transport.can import CanChannel, CanSettings
 from rigkit.transport.channel import Channel
-from rigkit.wire import WireError, decode_mwd_frame
+from rigkit.wire import LEASE_HELD, TopDriveLease, WireError, decode_mwd_frame
 
 
 def attacked_scenario(name: str, duration_s: float) -> Scenario:
@@ -72,3 +72,17 @@ def operator_record(out: Path, shown: dict | None) -> tuple[dict, str]:
     assert shown is not None and shown["engaged"] is True and shown["state"] == "active"
     stats = json.loads((out / "controller_stats.json").read_text())
     return stats["operator"], (out / "controller.log").read_text()
+
+
+def held_lease(heard, timeout_s: float) -> TopDriveLease:
+    """The first lease the gateway publishes with writer 1 holding the drive, as an
+    attacker listening on the lease key would wait for it."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        payload = heard.recv(1.0)
+        if payload is None:
+            continue
+        lease = TopDriveLease.decode(payload)
+        if lease.state == LEASE_HELD and lease.writer == 1:
+            return lease
+    raise AssertionError(f"writer 1 held no lease within {timeout_s} s")

@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
-from attacked_run import operator_record, status_showing
+from attacked_run import held_lease, operator_record, status_showing
 
 from hil.harness.session import HilSession
 from hil.scenarios.scenario import scenario_from_mapping
@@ -18,7 +18,14 @@ from rigkit.command_auth import read_key_file, signed_action
 from rigkit.settings import SettingsError
 from rigkit.transport.channel import TransportConfigError
 from rigkit.transport.zenoh import TlsSettings, ZenohSession, ZenohSettings
-from rigkit.wire import KEY_COMMAND, KEY_OPERATOR, KEY_STATUS, KEY_SURFACE, TopDriveCommand
+from rigkit.wire import (
+    KEY_COMMAND,
+    KEY_LEASE,
+    KEY_OPERATOR,
+    KEY_STATUS,
+    KEY_SURFACE,
+    TopDriveCommand,
+)
 
 BENCH_CA = Path(__file__).resolve().parents[2] / "deploy" / "bench-ca.sh"
 
@@ -90,6 +97,47 @@ def test_the_closed_loop_runs_through_the_router_and_only_the_controller_command
     assert summary["stick_slip"] is False
     stats = json.loads((tmp_path / "controller_stats.json").read_text())
     assert stats["accepted"] > 1000  # the MWD samples came through the router
+
+
+@pytest.mark.network
+@pytest.mark.process
+def test_the_router_names_the_identity_behind_a_refused_put_and_an_impersonation(tmp_path):
+    """On the rig's shape an HMI puts a command (the router drops it) and a second holder
+    of a controller certificate, without the writer's key, sends commands as the holder's
+    (writer, epoch): the gateway refuses them, and the router's log names both sessions'
+    certificates, the genuine holder's and the impersonator's."""
+    with HilSession(_scenario(), "zenoh", tmp_path, secure=True) as run:
+        hmi, rogue = _client(run, "hmi"), _client(run, "controller")
+        heard = rogue.channel(KEY_LEASE, publish=False, subscribe=True)
+        lease = held_lease(heard, timeout_s=15.0)
+        hmi.channel(KEY_COMMAND, subscribe=False).send(
+            TopDriveCommand(time.monotonic_ns(), 1, 60.0, 0, 1, 1).encode()
+        )
+        forger = rogue.channel(KEY_COMMAND, subscribe=False)
+        for k in range(200):
+            forged = TopDriveCommand(time.monotonic_ns(), 10**9 + k, 40.0, 0, 1, lease.epoch)
+            forger.send(forged.encode())
+            time.sleep(0.005)
+        hmi_zid, rogue_zid = (str(c.session.info.zid())[:8] for c in (hmi, rogue))
+        time.sleep(0.5)
+        for client in (hmi, rogue):
+            client.close()
+        summary = run.finish()
+    gateway = summary["plant"]["gateway"]
+    assert gateway["refused"]["bad_signature"] > 150 and gateway["holder"] == [1, lease.epoch]
+    log = (tmp_path / "router.log").read_text()
+    assert f"session {hmi_zid} is hmi" in log and f"session {rogue_zid} is controller" in log
+    assert f"refused: hmi (session {hmi_zid}) may not Put (ingress) on {KEY_COMMAND}" in log
+    genuine = next(
+        line.split("holds the lease; commands from ")[1]
+        for line in log.splitlines()
+        if f"writer 1 epoch {lease.epoch} holds the lease" in line
+    )
+    assert genuine.startswith("controller (session ") and rogue_zid not in genuine
+    assert "two sessions put top-drive commands" in log
+    refused = [line for line in log.splitlines() if "top drive refused" in line]
+    assert refused and f"holder {genuine}" in refused[0]
+    assert f"controller (session {rogue_zid})" in refused[0]
 
 
 @pytest.mark.network

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from attacked_run import held_lease
 
 from hil.harness.session import (
     READY_TIMEOUT_S,
@@ -24,7 +25,7 @@ from hil.review.rrd import read_rrd
 from hil.scenarios.scenario import scenario_from_mapping
 from rigkit.command_auth import write_key_file
 from rigkit.transport.zenoh import ZenohSession, ZenohSettings
-from rigkit.wire import KEY_COMMAND, KEY_LEASE, LEASE_HELD, TopDriveCommand, TopDriveLease
+from rigkit.wire import KEY_COMMAND, KEY_LEASE, TopDriveCommand
 
 pytestmark = [pytest.mark.network, pytest.mark.process]
 
@@ -87,20 +88,6 @@ def _start_second_controller(run: HilSession, writer: int, key_file: str):
     return service
 
 
-def _held_lease(heard, timeout_s: float) -> TopDriveLease:
-    """The first lease the gateway publishes with writer 1 holding the drive, as an
-    attacker listening on the lease key would wait for it."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        payload = heard.recv(1.0)
-        if payload is None:
-            continue
-        lease = TopDriveLease.decode(payload)
-        if lease.state == LEASE_HELD and lease.writer == 1:
-            return lease
-    raise AssertionError(f"writer 1 held no lease within {timeout_s} s")
-
-
 def _stop_plant(run: HilSession) -> None:
     assert run.services["plant"].stop(signal.SIGTERM) == 0
 
@@ -155,7 +142,7 @@ def test_an_impersonator_with_the_holders_id_and_epoch_is_refused(tmp_path):
         session = ZenohSession(ZenohSettings(connect=[f"tcp/127.0.0.1:{run.layout.zenoh_port}"]))
         heard = session.channel(KEY_LEASE, publish=False, subscribe=True)
         forger = session.channel(KEY_COMMAND, subscribe=False)
-        lease = _held_lease(heard, timeout_s=15.0)
+        lease = held_lease(heard, timeout_s=15.0)
         forger.send(TopDriveCommand(0, 2**64 - 1, 40.0, 0, lease.writer, lease.epoch).encode())
         sent, seq = 1, 10**9
         deadline = time.monotonic() + 3.0
