@@ -95,7 +95,9 @@ class PlausibilityCheck:
     ``tolerance`` of it (a sample whose reach the observer's history does not cover, at
     its start, is not judged).  The MWD is suspect while a fifth of the last
     ``PLAUSIBILITY_WINDOW_S`` of checks failed, of at least ``PLAUSIBILITY_MIN_CHECKS``
-    (a tool slower than 10 Hz is not judged): forged frames mixed into a real stream,
+    (a tool slower than 10 Hz is not judged; while fewer, after a gap in the surface
+    signals or a stretch of stick-slip, the last verdict stands, so a distrusted MWD is not
+    believed again before enough checks clear it): forged frames mixed into a real stream,
     or a tool that reports a bit turning that the string's top says is stuck; and while
     the mean difference of the checks within ``tolerance`` is beyond ``bias`` (0: not
     judged): a shadow
@@ -113,6 +115,7 @@ class PlausibilityCheck:
         self._sum_in_window = 0.0
         self.checked = 0
         self.failed = 0
+        self.verdict = False  # suspect, as last judged on enough checks
 
     def add(self, t_ns: int, z: float) -> None:
         self._due.append((t_ns, z))
@@ -147,9 +150,10 @@ class PlausibilityCheck:
             self._sum_in_window -= kept
         n = len(self._checks)
         if n < PLAUSIBILITY_MIN_CHECKS:
-            return False
+            return self.verdict  # too few checks for a new one: the last stands
         biased = self.bias > 0.0 and abs(self.mean_difference()) > self.bias
-        return self._bad_in_window >= 0.2 * n or biased
+        self.verdict = self._bad_in_window >= 0.2 * n or biased
+        return self.verdict
 
     def mean_difference(self) -> float:
         """The MWD minus the observed bit, on average over the window's checks within the

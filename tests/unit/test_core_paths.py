@@ -449,6 +449,21 @@ def test_surface_sensing_lost_and_found_while_the_mwd_stays_distrusted_is_said_a
     assert core.state == "active" and core.counters()["mwd_distrusted"] == "mwd_implausible"
 
 
+def test_a_distrusted_mwd_is_not_believed_again_across_a_gap_in_the_checks():
+    """The same outage run on past the surface step's echo: the observer is not steady
+    long enough for checks, the window's old checks expire, and the few new ones are no
+    verdict; the last verdict stands, so the MWD, still 6 rad/s off, never steers again."""
+    core = _core(mwd_plausibility_rad_s=3.0, bit_speed_max=20.0)
+    off = Script(mwd=lambda t: 14.0 + 0.01 * ((t // 5) % 2))
+    _run(core, 0.0, 6_000.0, Script(mwd=off.mwd, surface=_steady(8.0)))
+    results = _run(core, 6_000.0, 6_500.0, Script(mwd=off.mwd, surface=_steady(40.0)))
+    results += _run(core, 6_500.0, 12_000.0, Script(mwd=off.mwd, surface=_steady(8.0)))
+    assert not [e for _, e in _events(results) if e.startswith("bit speed from the MWD")]
+    assert core.counters()["mwd_distrusted"] == "mwd_implausible"
+    settled = [r for t, r in results if t >= 7_500.0 and r.source == CommandSource.FEEDBACK]
+    assert settled and all(abs(r.z_delayed - 8.0) < 1.0 for r in settled)  # the surface's
+
+
 def test_a_distrusted_mwd_with_an_implausible_observer_ends_feedback_for_the_mwd():
     """Surface sensing is the fallback only where the observer's bit is plausible."""
     core = _core(mwd_plausibility_rad_s=3.0, bit_speed_max=20.0)
