@@ -34,7 +34,14 @@ estimate goes on from the tool's own replies.  A reply to an older probe is unma
 A link that never answers (a replayed log, a one-way telemetry channel): after
 ``one_way_after_s`` without a reply, the offset is the largest t_tool - arrival seen over
 the last minute plus the link's assumed minimum latency ``link_latency_s`` (method
-``one_way``); its residual is the error of that assumption.  ``method = "none"`` trusts the
+``one_way``); its residual is the error of that assumption, and the amount by which the
+least delayed sample of the minute was itself later than the link's floor.  The second
+is seen in the data: the estimate is ``reliable`` only while the two least delayed samples
+of the minute lie within ``one_way_tolerance_s`` of each other (a fast link's do, by
+microseconds; a mud-pulse link's, a value every few seconds 3-20 s late, lie seconds
+apart, and its one-way offset is shown as the unreliable estimate it is).  Until then the
+samples wait, except for fused sensing, which places them on the estimate and tolerates
+its error over ``law.fusion_window_s``.  ``method = "none"`` trusts the
 tool's timestamps as the controller's clock.
 """
 
@@ -91,6 +98,13 @@ class ClockSyncSettings(Settings):
     link_latency_s: float = setting(
         0.02, unit="s", ge=0.0, le=60.0, help="one_way: the link's assumed minimum latency"
     )
+    one_way_tolerance_s: float = setting(
+        0.1,
+        unit="s",
+        gt=0.0,
+        le=60.0,
+        help="one_way: reliable once the two least delayed samples of a minute are this close",
+    )
     max_pending: int = setting(
         20_000, ge=1, le=10_000_000, help="samples held while the clock is not yet known"
     )
@@ -144,6 +158,7 @@ class ToolClock:
         self.method = settings.method
         self.reliable = settings.method == "none"
         self.scatter_ns = 0.0
+        self.one_way_spacing_ns: int | None = None
 
     # probes
     def due_probe(self, now_ns: int) -> ClockProbe | None:
@@ -296,17 +311,46 @@ class ToolClock:
         waited = (arrival_ns - self.start_ns) * 1e-9
         if s.method == "two_way" and waited < s.one_way_after_s:
             return []
-        first = self.method != "one_way" or not self.reliable
+        placed = self.method == "one_way" and self._line is not None
+        was = self.reliable
         self.method = "one_way"
-        self.reliable = True
-        offset = max(d for _, d in self._one_way) + int(s.link_latency_s * 1e9)
+        least = sorted((d for _, d in self._one_way), reverse=True)[:2]
+        self.one_way_spacing_ns = least[0] - least[1] if len(least) == 2 else None
+        self.reliable = (
+            self.one_way_spacing_ns is not None
+            and self.one_way_spacing_ns <= s.one_way_tolerance_s * 1e9
+        )
+        offset = least[0] + int(s.link_latency_s * 1e9)
         self._line = (float(offset), 0.0, arrival_ns)
-        if first:
+        assumes = f"(assumes a link latency of {s.link_latency_s * 1e3:g} ms)"
+        if not placed:
             return [
-                f"tool clock: no clock reply, one-way offset {offset * 1e-6:+.1f} ms "
-                f"(assumes a link latency of {s.link_latency_s * 1e3:g} ms)"
+                f"tool clock: no clock reply, one-way offset {offset * 1e-6:+.1f} ms {assumes}"
+                + ("" if self.reliable else f", not reliable until {self._floor_text()}")
             ]
+        if self.reliable and not was:
+            return [
+                f"tool clock: one-way offset {offset * 1e-6:+.1f} ms reliable: {self._floor_text()}"
+            ]
+        if was and not self.reliable:
+            return [f"tool clock: one-way estimate unreliable: {self._floor_text()}"]
         return []
+
+    def _floor_text(self) -> str:
+        """What the one-way estimate's reliability rests on, in words."""
+        if self.one_way_spacing_ns is None:
+            return "a second sample shows the floor of the link's delay"
+        return (
+            f"the two least delayed samples of the last minute are "
+            f"{self.one_way_spacing_ns * 1e-6:.1f} ms apart (at most "
+            f"{self.settings.one_way_tolerance_s * 1e3:g} ms: the floor of the link's delay)"
+        )
+
+    @property
+    def placed(self) -> bool:
+        """The offset has an estimate, reliable or not (a one-way one may be seconds off:
+        fused sensing, which tolerates ``fusion_window_s``, may use it)."""
+        return self._line is not None or self.settings.method == "none"
 
     # estimate
     def offset_at(self, now_ns: int) -> float | None:
@@ -322,8 +366,10 @@ class ToolClock:
     def drift_ppm(self) -> float:
         return 0.0 if self._line is None else self._line[1] * 1e-3
 
-    def to_controller(self, tool_ns: int, now_ns: int) -> int | None:
-        offset = self.offset_at(now_ns) if self.reliable else None
+    def to_controller(self, tool_ns: int, now_ns: int, rough: bool = False) -> int | None:
+        """``tool_ns`` on the controller's clock while the estimate is reliable (``rough``:
+        while there is one)."""
+        offset = self.offset_at(now_ns) if self.reliable or rough else None
         return None if offset is None else tool_ns - round(offset)
 
     def summary(self, now_ns: int) -> dict[str, object]:
@@ -339,5 +385,8 @@ class ToolClock:
             "replies_unmatched": self.replies_unmatched,
             "replies_conflicting": self.replies_conflicting,
             "min_rtt_ms": None if self._min_rtt_ns is None else self._min_rtt_ns * 1e-6,
+            "one_way_spacing_ms": (
+                None if self.one_way_spacing_ns is None else self.one_way_spacing_ns * 1e-6
+            ),
             "steps": self.steps,
         }

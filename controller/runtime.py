@@ -258,25 +258,27 @@ class ControllerRuntime:
             if not self.rate.allow(now_ns):
                 self.core.reject("over_rate")
                 return
-            usable = self.core.gate.usable_value(reading.bit_speed, reading.status)
-            # a value the gate refuses anyway is not let take a sequence number
-            if usable and reading.seq >= 0:
-                refusal = self.sequence.refusal(reading.seq, now_ns)
-                if refusal is not None:
-                    self.core.reject(refusal)
-                    return
-            if usable:
-                self._events.extend(self.clock.on_sample(reading.t_ns, now_ns))
+            # a value refused whatever its instant is refused at once: it takes no sequence
+            # number and does not wait for the clock
+            refused = self.core.gate.value_refusal(reading.bit_speed, reading.status)
+            if refused is None and reading.seq >= 0:
+                refused = self.sequence.refusal(reading.seq, now_ns)
+            if refused is not None:
+                self.core.reject(refused)
+                return
+            self._events.extend(self.clock.on_sample(reading.t_ns, now_ns))
             if len(self._waiting) == self._waiting.maxlen:
                 self.core.reject("clock_unknown")  # the oldest waiting sample goes
             self._waiting.append((reading, now_ns))
-        if self.clock.reliable:
+        rough = not self.clock.reliable  # fused sensing tolerates a rough clock
+        if not rough or (self.core.settings.sensing == "fused" and self.clock.placed):
             while self._waiting:
-                self._take(*self._waiting.popleft(), now_ns)
+                self._take(*self._waiting.popleft(), now_ns, rough)
 
-    def _take(self, reading: BitReading, arrival_ns: int, now_ns: int) -> None:
-        """A sample on the controller's clock, through the core's checks."""
-        t_ns = self.clock.to_controller(reading.t_ns, now_ns)
+    def _take(self, reading: BitReading, arrival_ns: int, now_ns: int, rough: bool) -> None:
+        """A sample on the controller's clock (``rough``: on an estimate not yet reliable),
+        through the core's checks."""
+        t_ns = self.clock.to_controller(reading.t_ns, now_ns, rough)
         assert t_ns is not None
         if self.core.ingest(t_ns, reading.bit_speed, arrival_ns, reading.status):
             self.last_latency_ms = (arrival_ns - t_ns) * 1e-6

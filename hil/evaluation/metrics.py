@@ -153,4 +153,5 @@ def sensing_summary(controller: dict[str, Any], plant: dict[str, Any]) -> dict[s
         "mwd_profile": plant.get("mwd_profile"),
         "mwd_clock_offset_estimate_s": clock.get("offset_estimate_s") if heard else None,
         "mwd_clock_method": clock.get("method"),
+        "mwd_clock_reliable": clock.get("reliable") if heard else None,
     }

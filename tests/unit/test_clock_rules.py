@@ -148,6 +148,7 @@ def test_the_summary_in_its_units():
         "replies_unmatched": 0,
         "replies_conflicting": 0,
         "min_rtt_ms": 6.0,
+        "one_way_spacing_ms": None,
         "steps": 0,
     }
     assert summary["probes_sent"] == 12  # ten at 10 Hz (0 to 0.9 s), then 1 Hz: 1 s, 2 s
@@ -283,8 +284,45 @@ def test_one_way_waits_for_the_reply_time_then_places_the_clock_once():
         "(assumes a link latency of 20 ms)"
     )
     assert clock.offset_at(3 * S) == pytest.approx(-979 * MS, abs=1)
-    assert clock.on_sample(4 * S, 4 * S + 100 * MS) == []  # said once
+    assert clock.on_sample(4 * S, 5 * S + 100 * MS) == []  # said once
     assert clock.summary(4 * S)["method"] == "one_way"
+    assert clock.reliable and clock.summary(4 * S)["one_way_spacing_ms"] == 0.0
+
+
+def test_a_one_way_estimate_whose_floor_is_not_seen_is_placed_but_not_reliable():
+    """Mud pulse: a value every 6 s, 3-20 s late.  The least delayed samples of the minute
+    lie seconds apart, so the floor of the link's delay is not seen: the offset is placed
+    (fused sensing may use it) and said to be unreliable, with the reason."""
+    clock = ToolClock(ClockSyncSettings(method="one_way", link_latency_s=3.0), start_ns=0)
+    latencies = (12.0, 5.5, 17.0, 9.0, 14.0, 6.8, 19.0, 11.0, 8.0, 15.0)
+    said = []
+    for k, latency in enumerate(latencies):
+        taken = 6 * k * S
+        said += clock.on_sample(taken, taken + round(latency * S))
+    assert said == [
+        "tool clock: no clock reply, one-way offset -9000.0 ms (assumes a link latency of "
+        "3000 ms), not reliable until a second sample shows the floor of the link's delay"
+    ]
+    assert clock.placed and not clock.reliable
+    summary = clock.summary(60 * S)
+    assert summary["reliable"] is False and summary["method"] == "one_way"
+    assert summary["one_way_spacing_ms"] == pytest.approx(1_300.0)  # 5.5 s and 6.8 s
+    assert summary["offset_estimate_s"] == pytest.approx(-2.5)  # the truth is 0
+    assert clock.to_controller(10 * S, 60 * S) is None
+    assert clock.to_controller(10 * S, 60 * S, rough=True) == 12_500 * MS
+
+
+def test_a_one_way_floor_seen_makes_the_estimate_reliable_and_says_so():
+    clock = ToolClock(ClockSyncSettings(method="one_way", link_latency_s=0.0), start_ns=0)
+    clock.on_sample(0, 5 * S)
+    clock.on_sample(6 * S, 9 * S)  # 3 s late
+    assert not clock.reliable
+    (said,) = clock.on_sample(12 * S, 15 * S + 40 * MS)  # 3.04 s: the floor, twice
+    assert said == (
+        "tool clock: one-way offset -3000.0 ms reliable: the two least delayed samples of "
+        "the last minute are 40.0 ms apart (at most 100 ms: the floor of the link's delay)"
+    )
+    assert clock.reliable
 
 
 def test_one_way_configured_places_at_once_and_keeps_the_least_delayed_minute():

@@ -135,17 +135,19 @@ def test_run_metrics_is_summarize_and_tracking_over_the_same_window():
 def test_sensing_summary_reads_the_services_statistics():
     from hil.evaluation.metrics import sensing_summary
 
-    clock = {"replies": 3, "offset_estimate_s": 1.25, "method": "two_way"}
+    clock = {"replies": 3, "offset_estimate_s": 1.25, "method": "two_way", "reliable": True}
     got = sensing_summary({"sensing": "fused", "tool_clock": clock}, {"mwd_profile": "mud_pulse"})
     assert got == {
         "sensing": "fused",
         "mwd_profile": "mud_pulse",
         "mwd_clock_offset_estimate_s": 1.25,
         "mwd_clock_method": "two_way",
+        "mwd_clock_reliable": True,
     }
     # no reply and no accepted sample: no MWD data, so no estimate, whatever the filter says
     silent = sensing_summary({"tool_clock": {**clock, "replies": 0}, "accepted": 0}, {})
     assert silent["mwd_clock_offset_estimate_s"] is None and silent["sensing"] is None
+    assert silent["mwd_clock_reliable"] is None
     heard = sensing_summary({"tool_clock": {**clock, "replies": 0}, "accepted": 5}, {})
     assert heard["mwd_clock_offset_estimate_s"] == 1.25
     assert sensing_summary({}, {})["mwd_clock_method"] is None
