@@ -29,7 +29,14 @@ back as it was before the first came (its exchanges, its shortest round trip);
 counted (``replies_conflicting``) and reported at the 1st, 10th, 100th...  A forger that
 answers first therefore moves nothing while the tool answers too, and once it stops the
 estimate goes on from the tool's own replies.  A reply to an older probe is unmatched
-(an answer to a stale probe removes nothing).
+(an answer to a stale probe removes nothing).  A reply is also held against the MWD's own
+stream: every sample was taken before it arrived, so the offset is at least t_tool -
+arrival of the samples of the last 2 s (at the 90th percentile of them: a tenth forged
+moves nothing); a reply that would put them more than ``causal_margin_s`` in the future
+is forged (or the tool's clock stepped back: followed 2 s late), not used, counted
+(``replies_acausal``) and said at the 1st, 10th, 100th, and its probe still awaits the
+tool's answer.  A forger that answers alone with a tool time behind the tool's therefore
+moves nothing either; one ahead of it is caught only by the tool's own answer.
 
 A link that never answers (a replayed log, a one-way telemetry channel): after
 ``one_way_after_s`` without a reply, the offset is the largest t_tool - arrival seen over
@@ -66,6 +73,8 @@ OUTLIER_SIGMAS = 4.0  # an exchange this many robust sigmas off the line is drop
 MAD_TO_SIGMA = 1.4826  # a drift is fitted over at least this much of the probes' history
 ONE_WAY_WINDOW_NS = 60_000_000_000  # the least delayed sample of the last minute
 MAX_ONE_WAY_NS = 1_800_000_000_000  # half an hour: the CAN stamps' unwrap range
+CAUSAL_WINDOW_NS = 2_000_000_000  # the samples a reply is held against
+CAUSAL_QUANTILE = 0.9  # of their t_tool - arrival: a tenth of them forged moves nothing
 
 
 @dataclass(frozen=True)
@@ -104,6 +113,13 @@ class ClockSyncSettings(Settings):
         gt=0.0,
         le=60.0,
         help="one_way: reliable once the two least delayed samples of a minute are this close",
+    )
+    causal_margin_s: float = setting(
+        0.02,
+        unit="s",
+        ge=0.0,
+        le=10.0,
+        help="a reply that puts the MWD's recent samples this far in the future: refused",
     )
     max_pending: int = setting(
         20_000, ge=1, le=10_000_000, help="samples held while the clock is not yet known"
@@ -145,6 +161,9 @@ class ToolClock:
         self.replies = 0
         self.replies_unmatched = 0
         self.replies_conflicting = 0
+        self.replies_acausal = 0
+        self._acausal_report = DecadeReport()
+        self._recent_stamps: deque[tuple[int, int]] = deque()  # arrival, t_tool - arrival
         self._conflicts_report = DecadeReport()
         # the probe answered last, its tool time and the estimate before its reply came
         self._last_answer: tuple[int, int, tuple[Any, ...]] | None = None
@@ -182,12 +201,16 @@ class ToolClock:
                 return self._second_reply(tool_ns, last)
             self.replies_unmatched += 1
             return []
-        self.replies += 1
-        if self.method == "one_way":
-            self.method = "two_way"
         x = Exchange(
             (sent + arrival_ns) // 2, tool_ns - (sent + arrival_ns) // 2, arrival_ns - sent
         )
+        ahead = self._ahead_of_samples(x.offset_ns)
+        if ahead is not None:
+            self._sent[probe_id] = sent  # the tool's own answer may still come
+            return self._acausal(probe_id, ahead)
+        self.replies += 1
+        if self.method == "one_way":
+            self.method = "two_way"
         self._last_answer = (probe_id, tool_ns, self._state())
         # the shortest round trip of the recent replies: a lucky early one must not shut out
         # all that follow
@@ -225,6 +248,32 @@ class ToolClock:
             Event(
                 f"tool clock: two replies to probe {probe_id}, {apart * 1e-6:+.1f} ms apart: "
                 f"a forged reply on the MWD link, both dropped ({count} so far)",
+                EventKind.CLOCK,
+            )
+        ]
+
+    def _ahead_of_samples(self, offset_ns: int) -> int | None:
+        """How far ``offset_ns`` would put the MWD's samples of the last
+        ``CAUSAL_WINDOW_NS`` in the future (each was taken before it arrived, so the offset
+        is at least their t_tool - arrival: at its ``CAUSAL_QUANTILE``, so that a few forged
+        stamps move nothing), when beyond ``causal_margin_s``; else None."""
+        if not self._recent_stamps:
+            return None
+        stamps = sorted(d for _, d in self._recent_stamps)
+        floor = stamps[min(int(CAUSAL_QUANTILE * len(stamps)), len(stamps) - 1)]
+        ahead = floor - offset_ns
+        return ahead if ahead > self.settings.causal_margin_s * 1e9 else None
+
+    def _acausal(self, probe_id: int, ahead_ns: int) -> list[str]:
+        self.replies_acausal += 1
+        count = self.replies_acausal
+        if not self._acausal_report.due(count):
+            return []
+        return [
+            Event(
+                f"tool clock: a reply to probe {probe_id} would put the MWD's samples "
+                f"{ahead_ns * 1e-6:.1f} ms in the future: a forged reply (or the tool's clock "
+                f"stepped back), not used ({count} so far)",
                 EventKind.CLOCK,
             )
         ]
@@ -299,12 +348,16 @@ class ToolClock:
 
     # one-way fallback
     def on_sample(self, tool_ns: int, arrival_ns: int) -> list[str]:
-        """Every sample; used for the offset only when the tool never answers."""
+        """Every sample: the floor replies are held against, and the offset when the tool
+        never answers."""
         s = self.settings
-        if s.method == "none" or (s.method == "two_way" and self.replies > 0):
-            return []
         if abs(tool_ns - arrival_ns) > MAX_ONE_WAY_NS:
             return []  # no tool clock is that far off: a forged or corrupted stamp
+        self._recent_stamps.append((arrival_ns, tool_ns - arrival_ns))
+        while self._recent_stamps[0][0] < arrival_ns - CAUSAL_WINDOW_NS:
+            self._recent_stamps.popleft()
+        if s.method == "none" or (s.method == "two_way" and self.replies > 0):
+            return []
         self._one_way.append((arrival_ns, tool_ns - arrival_ns))
         while self._one_way and self._one_way[0][0] < arrival_ns - ONE_WAY_WINDOW_NS:
             self._one_way.popleft()
@@ -384,6 +437,7 @@ class ToolClock:
             "replies": self.replies,
             "replies_unmatched": self.replies_unmatched,
             "replies_conflicting": self.replies_conflicting,
+            "replies_acausal": self.replies_acausal,
             "min_rtt_ms": None if self._min_rtt_ns is None else self._min_rtt_ns * 1e-6,
             "one_way_spacing_ms": (
                 None if self.one_way_spacing_ns is None else self.one_way_spacing_ns * 1e-6

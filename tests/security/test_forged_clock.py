@@ -1,8 +1,9 @@
 """Forged tool-clock replies on the CAN bus, against the real services: a peer that
-answers every clock probe it sees, first and 255 ms off the tool's clock.  The tool
-answers too, so each forged reply is a second answer to its probe: both are dropped and
-said, the estimate stays the tool's, the bit's feedback is kept throughout, and nothing
-is left to recover from once the forger stops."""
+answers every clock probe it sees, first and 255 ms behind the tool's clock.  Each forged
+reply would put the MWD's samples in the future: refused and said, the probe left to the
+tool's own answer (a forged reply that got past that would be a second answer to its
+probe, and both would go); the estimate stays the tool's, the bit's feedback is kept
+throughout, and nothing is left to recover from once the forger stops."""
 
 from __future__ import annotations
 
@@ -42,13 +43,14 @@ def test_forged_clock_replies_are_dropped_and_the_feedback_kept(tmp_path):
     clock = stats["tool_clock"]
     # a probe a second for 8 s, besides the probes queued on the bus before the forger
     # listened: those it answers too late to be anything but unmatched
-    assert clock["replies_conflicting"] >= 6 and clock["steps"] == 0
-    assert clock["replies_conflicting"] + clock["replies_unmatched"] >= len(sent)
+    refused = clock["replies_acausal"] + clock["replies_conflicting"]
+    assert clock["replies_acausal"] >= 6 and clock["steps"] == 0
+    assert refused + clock["replies_unmatched"] >= len(sent)
     assert clock["reliable"] and abs(clock["offset_estimate_s"]) < 0.01
     assert stats["rejected"]["future"] == 0 and stats["rejected"]["too_old"] < 10
     events = review(tmp_path)[0]["events"]
     texts = [e["text"] for e in events]
-    assert sum("a forged reply on the MWD link" in t for t in texts) == 1
+    assert sum("in the future: a forged reply" in t for t in texts) == 1
     # the links' start-up alarms aside, nothing lost the bit's feedback or its clock
     later = [e["text"] for e in events if e["t_s"] > 6.0]
     assert not any("MWD link silent" in t or "clock is not yet known" in t for t in later)

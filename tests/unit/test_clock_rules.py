@@ -125,9 +125,64 @@ def test_a_one_way_estimate_gives_way_to_the_first_reply():
         clock.on_sample(k * 10 * MS + 2 * S, k * 10 * MS + 30 * MS)
     assert clock.method == "one_way"
     probe = clock.due_probe(2 * S)
-    clock.on_reply(2 * S + 2 * MS + 500 * MS, probe.probe_id, 2 * S + 4 * MS)
+    clock.on_reply(2 * S + 2 * MS + 1_990 * MS, probe.probe_id, 2 * S + 4 * MS)
     assert clock.method == "two_way"
     assert clock.on_sample(3 * S, 3 * S) == []  # samples no longer place the clock
+
+
+def _stamped(clock, start_ns, seconds, offset_ns, latency_ns, every_ns=10 * MS):
+    """MWD samples every ``every_ns`` from ``start_ns``, the tool ``offset_ns`` ahead, each
+    ``latency_ns`` late."""
+    for t in range(start_ns, start_ns + round(seconds * S), every_ns):
+        clock.on_sample(t + offset_ns, t + latency_ns)
+
+
+def test_a_reply_that_puts_the_samples_in_the_future_is_refused_and_the_tool_heard():
+    """A forger alone on the probe, 255 ms behind the tool: its reply would put the MWD's
+    samples (30 ms late) 225 ms in the future.  Refused and said; the probe still waits
+    for the tool's own answer, which is taken."""
+    clock = ToolClock(ClockSyncSettings(), start_ns=0)
+    _stamped(clock, 0, 2.0, 0, 30 * MS)
+    probe = clock.due_probe(2 * S)
+    arrival = 2 * S + 6 * MS
+    (said,) = clock.on_reply(2 * S + 3 * MS - 255 * MS, probe.probe_id, arrival)
+    assert said == (
+        f"tool clock: a reply to probe {probe.probe_id} would put the MWD's samples 225.0 ms "
+        "in the future: a forged reply (or the tool's clock stepped back), not used (1 so far)"
+    )
+    assert kind_of(said) == EventKind.CLOCK
+    assert clock.replies == 0 and clock.summary(arrival)["replies_acausal"] == 1
+    assert clock.on_reply(2 * S + 3 * MS, probe.probe_id, arrival + MS) == []  # the tool's
+    assert clock.replies == 1 and clock.offset_at(arrival) == pytest.approx(0.0, abs=2 * MS)
+
+
+def test_a_reply_within_the_margin_of_the_samples_floor_is_taken():
+    clock = ToolClock(ClockSyncSettings(causal_margin_s=0.02), start_ns=0)
+    _stamped(clock, 0, 2.0, 0, 0)  # no latency: the floor is the offset itself
+    probe = clock.due_probe(2 * S)
+    assert clock.on_reply(2 * S + 2 * MS - 19 * MS, probe.probe_id, 2 * S + 4 * MS) == []
+    assert clock.replies == 1 and clock.replies_acausal == 0
+
+
+def test_a_tenth_of_forged_future_stamps_does_not_lift_the_floor():
+    """Forged samples stamped an hour ahead, one in twelve: the floor is the genuine
+    samples', and the tool's reply is taken."""
+    clock = ToolClock(ClockSyncSettings(), start_ns=0)
+    for k, t in enumerate(range(0, 2 * S, 10 * MS)):
+        forged = k % 12 == 0
+        clock.on_sample(t + (1_000 * S if forged else 0), t + 30 * MS)
+    probe = clock.due_probe(2 * S)
+    assert clock.on_reply(2 * S + 2 * MS, probe.probe_id, 2 * S + 4 * MS) == []
+    assert clock.replies == 1 and clock.replies_acausal == 0
+
+
+def test_only_the_last_two_seconds_of_samples_hold_a_reply():
+    clock = ToolClock(ClockSyncSettings(), start_ns=0)
+    _stamped(clock, 0, 1.0, 500 * MS, 30 * MS)  # the tool 0.5 s ahead, then stepped back
+    _stamped(clock, 3 * S, 0.5, 0, 30 * MS)
+    probe = clock.due_probe(3_500 * MS)
+    assert clock.on_reply(3_502 * MS, probe.probe_id, 3_504 * MS) == []
+    assert clock.replies == 1
 
 
 # --- the report -------------------------------------------------------------------------------
@@ -149,6 +204,7 @@ def test_the_summary_in_its_units():
         "replies_conflicting": 0,
         "min_rtt_ms": 6.0,
         "one_way_spacing_ms": None,
+        "replies_acausal": 0,
         "steps": 0,
     }
     assert summary["probes_sent"] == 12  # ten at 10 Hz (0 to 0.9 s), then 1 Hz: 1 s, 2 s
