@@ -21,7 +21,9 @@ one, the told well's for the other laws), never on the plant's.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+
+CURVE_FRACTIONS = tuple(0.25 + 0.125 * k for k in range(15))  # of the WOB: 0.25 to 2
 
 
 @dataclass(frozen=True)
@@ -54,3 +56,27 @@ def max_wob_for_request(friction: FrictionEstimate, impedance: float, request: f
     damping = impedance + friction.viscous_n_m_s
     exponent = min(friction.decay_s_per_rad * request, 700.0)  # exp stays finite
     return friction.weight_on_bit_n * damping * math.exp(exponent) / pull
+
+
+def at_weight_on_bit(friction: FrictionEstimate, weight_on_bit_n: float) -> FrictionEstimate:
+    """The same friction at another weight on bit: T_c and T_w scale with it (4)-(5)."""
+    scale = weight_on_bit_n / friction.weight_on_bit_n
+    return replace(
+        friction,
+        coulomb_n_m=friction.coulomb_n_m * scale,
+        weakening_n_m=friction.weakening_n_m * scale,
+        weight_on_bit_n=weight_on_bit_n,
+    )
+
+
+def floor_curve(
+    friction: FrictionEstimate, impedance: float, fractions: tuple[float, ...] = CURVE_FRACTIONS
+) -> list[list[float]]:
+    """The stick-slip boundary on the operating map: [WOB [N], floor [rad/s]] at each of
+    ``fractions`` of the WOB the friction was read at (below the floor, or above the WOB,
+    the bit stick-slips)."""
+    points = []
+    for fraction in fractions:
+        wob = friction.weight_on_bit_n * fraction
+        points.append([wob, stick_slip_floor(at_weight_on_bit(friction, wob), impedance)])
+    return points

@@ -28,7 +28,7 @@ import numpy as np
 
 from controller.alarms import AlarmInputs, AlarmSettings, AlarmTable, holding
 from controller.core import STARTUP_REPORT_S, ControllerCore, TickResult
-from controller.floor import max_wob_for_request, stick_slip_floor
+from controller.floor import floor_curve, max_wob_for_request, stick_slip_floor
 from rigkit.settings import Settings, setting
 from rigkit.wire import CommandSource
 
@@ -94,6 +94,10 @@ class Status:
     max_wob_for_request_n: float | None = setting(
         unit="N", help="the highest WOB at which the request is above the floor (None: any)"
     )
+    weight_on_bit_n: float = setting(unit="N", help="the WOB the law's friction is read at")
+    floor_curve: list[list[float]] = setting(
+        help="the stick-slip boundary: [WOB [N], floor [rad/s]] from 0.25 to 2 times the WOB"
+    )
     window_s: float = setting(unit="s", help="the window the severity covers so far")
     mwd_age_s: float | None = setting(unit="s", help="age of the newest accepted MWD sample")
     surface_age_s: float | None = setting(unit="s", help="age of the newest surface sample")
@@ -131,6 +135,13 @@ def floor_of(core: ControllerCore) -> tuple[float, float]:
         stick_slip_floor(friction, impedance),
         max_wob_for_request(friction, impedance, core.setpoint_target),
     )
+
+
+def operating_map(core: ControllerCore) -> tuple[float, list[list[float]]]:
+    """The WOB [N] the law's friction is read at, and the stick-slip boundary around it."""
+    friction = core.law.friction_estimate()
+    impedance = core.law.context.well.constants().impedance
+    return friction.weight_on_bit_n, floor_curve(friction, impedance)
 
 
 def _age_s(now_ns: int, last_ns: int | None) -> float | None:
@@ -230,6 +241,7 @@ class StatusMonitor:
             np.fromiter(self.window, float, len(self.window)), self.stick_threshold
         )
         floor, max_wob = floor_of(core)
+        weight_on_bit, curve = operating_map(core)
         events = self.alarms.update(t_s, self.conditions(core, now_ns, waiting > 0, floor))
         z = result.z_delayed
         known = math.isfinite(z)
@@ -253,6 +265,8 @@ class StatusMonitor:
             stick_fraction=self.stick_fraction,
             stick_slip_floor_rad_s=floor,
             max_wob_for_request_n=max_wob if math.isfinite(max_wob) else None,
+            weight_on_bit_n=weight_on_bit,
+            floor_curve=curve,
             window_s=len(self.window) * core.period_s,
             mwd_age_s=_age_s(now_ns, core.gate.last_accept_ns),
             surface_age_s=_age_s(now_ns, core.last_surface_ns),

@@ -58,6 +58,8 @@ def in_units(status: dict[str, Any], settings: HmiSettings) -> dict[str, Any]:
             out[key] = out[key] * f
     if "setpoint_range" in out:
         out["setpoint_range"] = [v * f for v in out["setpoint_range"]]
+    if "floor_curve" in out:
+        out["floor_curve"] = [[wob, z * f] for wob, z in out["floor_curve"]]
     out["units"] = settings.units
     return out
 

@@ -164,6 +164,61 @@ def test_a_page_opened_mid_run_draws_the_minute_before_on_a_scale_it_names(rig):
     assert newest == pytest.approx(status["bit_speed"], abs=0.1 * status["setpoint_request"])
 
 
+READ_MAP = """
+const map = document.getElementById("map");
+const texts = (cls) => [...map.querySelectorAll(cls)];
+const point = document.getElementById("map-point");
+return {
+  // a y tick's text stands 4 px below its grid line, which is the value's place
+  yTicks: texts(".y-tick").map((t) => [Number(t.textContent), Number(t.getAttribute("y")) - 4]),
+  xTicks: texts(".x-tick").map((t) => [Number(t.textContent), Number(t.getAttribute("x"))]),
+  labels: texts(".y-label, .x-label").map((t) => t.textContent),
+  boundary: document.getElementById("map-boundary").getAttribute("points"),
+  point: [Number(point.getAttribute("cx")), Number(point.getAttribute("cy"))],
+  request: Number(document.getElementById("map-request").getAttribute("x1")),
+};
+"""
+
+
+def _scale(ticks):
+    """The drawn scale: value at a drawn coordinate, from the first and last tick."""
+    (v0, p0), (v1, p1) = ticks[0], ticks[-1]
+    return lambda p: v0 + (p - p0) * (v1 - v0) / (p1 - p0)
+
+
+@pytest.mark.browser
+def test_the_operating_map_draws_the_boundary_and_the_point_the_rig_is_at(rig):
+    """Read off the drawn scales: the point is the status's bit speed and the law's WOB,
+    the boundary crosses that WOB at the status's floor, the request line is the
+    request, and the boundary rises with the WOB (a heavier bit sticks at higher speeds)."""
+    _, hmi = rig
+    with headless_chromium() as driver:
+        driver.get(hmi.web_url)
+        _wait_text(driver, "state", "active", 10.0)
+        drawn = driver.execute_script(READ_MAP)
+        status = _status(hmi)
+    assert sorted(drawn["labels"]) == ["WOB [kN]", "bit speed [rad/s]"]
+    speed, wob_kn = _scale(drawn["xTicks"]), _scale(drawn["yTicks"])
+    boundary = [tuple(map(float, p.split(","))) for p in drawn["boundary"].split()]
+    assert len(boundary) == len(status["floor_curve"]) == 15
+    floors = [speed(x) for x, _ in boundary]
+    wobs = [wob_kn(y) for _, y in boundary]
+    assert all(b >= a for a, b in itertools.pairwise(floors)) and floors[-1] > floors[0]
+    for (wob, floor), (drawn_floor, drawn_wob) in zip(
+        status["floor_curve"], zip(floors, wobs, strict=True), strict=True
+    ):
+        assert drawn_wob == pytest.approx(wob / 1000, rel=0.02)
+        assert drawn_floor == pytest.approx(floor, abs=0.02 * max(floors))
+    at = status["weight_on_bit_n"] / 1000
+    assert wob_kn(drawn["point"][1]) == pytest.approx(at, rel=0.02)
+    assert speed(drawn["point"][0]) == pytest.approx(
+        status["bit_speed"], abs=0.1 * status["setpoint_request"]
+    )
+    assert speed(drawn["request"]) == pytest.approx(status["setpoint_request"], rel=0.02)
+    here = [f for (w, f) in status["floor_curve"] if w == pytest.approx(status["weight_on_bit_n"])]
+    assert here == [pytest.approx(status["stick_slip_floor_rad_s"])]
+
+
 @pytest.mark.browser
 def test_the_web_hmi_shows_a_new_setpoint_within_half_a_second_and_commands_the_drive(rig):
     session, hmi = rig

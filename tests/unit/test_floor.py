@@ -3,11 +3,19 @@ bit's damping zeta + T'(z) = zeta + c_b - d T_w exp(-d z) changes sign at the fl
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import pytest
 
-from controller.floor import FrictionEstimate, max_wob_for_request, stick_slip_floor
+from controller.floor import (
+    CURVE_FRACTIONS,
+    FrictionEstimate,
+    at_weight_on_bit,
+    floor_curve,
+    max_wob_for_request,
+    stick_slip_floor,
+)
 from controller.laws import LawContext
 from controller.laws.paper import PaperLaw, PaperTuning
 from controller.laws.product import ProductLaw, ProductTuning
@@ -47,6 +55,31 @@ def test_the_highest_wob_for_a_request_puts_its_floor_at_the_request(request_rad
     assert stick_slip_floor(_friction(wob / WELL.weight_on_bit_n), ZETA) == pytest.approx(
         request_rad_s, rel=1e-9
     )
+
+
+@pytest.mark.parametrize("wob_scale", [0.7, 1.3])
+def test_the_friction_read_at_another_weight_on_bit_is_that_weights(wob_scale):
+    moved = at_weight_on_bit(_friction(), wob_scale * WELL.weight_on_bit_n)
+    for field in ("coulomb_n_m", "weakening_n_m", "weight_on_bit_n"):
+        assert getattr(moved, field) == pytest.approx(getattr(_friction(wob_scale), field))
+    assert moved.decay_s_per_rad == _friction().decay_s_per_rad
+    assert moved.viscous_n_m_s == _friction().viscous_n_m_s
+
+
+def test_the_operating_maps_boundary_is_the_floor_at_each_weight_on_bit():
+    curve = floor_curve(_friction(), ZETA)
+    assert [wob for wob, _ in curve] == pytest.approx(
+        [f * WELL.weight_on_bit_n for f in CURVE_FRACTIONS]
+    )
+    assert CURVE_FRACTIONS[0] == 0.25 and CURVE_FRACTIONS[-1] == 2.0 and 1.0 in CURVE_FRACTIONS
+    at_one = curve[CURVE_FRACTIONS.index(1.0)][1]
+    assert at_one == pytest.approx(2.905, abs=1e-3)
+    floors = [floor for _, floor in curve]
+    assert all(b > a for a, b in itertools.pairwise(floors))
+    for wob, floor in curve:
+        assert floor == pytest.approx(
+            stick_slip_floor(_friction(wob / WELL.weight_on_bit_n), ZETA), rel=1e-12
+        )
 
 
 def test_a_friction_without_enough_weakening_has_no_floor():

@@ -51,6 +51,7 @@ function show(status) {
   }));
   if (status.operator && status.operator.last_event) $("last-event").textContent = status.operator.last_event;
   remember(status);
+  drawMap(status);
 }
 
 function remember(status) {
@@ -120,6 +121,63 @@ function draw(units) {
     trend[key].forEach((v, i) => { if (v !== null && v !== undefined) points.push(x(trend.t[i]).toFixed(1) + "," + y(v).toFixed(1)); });
     $("trend-" + key).setAttribute("points", points.join(" "));
   }
+}
+
+// one axis of ticks and grid lines, from 0 to hi in steps of step
+function ticks(axes, hi, step, place) {
+  const digits = step < 1 ? Math.ceil(-Math.log10(step)) : 0;
+  for (let v = 0; v <= hi + step / 2; v += step) place(v, v.toFixed(digits));
+}
+
+function gridLine(axes, x1, y1, x2, y2) {
+  const line = document.createElementNS(SVG, "line");
+  line.setAttribute("x1", x1); line.setAttribute("y1", y1);
+  line.setAttribute("x2", x2); line.setAttribute("y2", y2); line.setAttribute("class", "grid");
+  axes.appendChild(line);
+}
+
+// weight on bit [kN] against bit speed: the stick-slip boundary (the floor at each WOB),
+// the side where the bit stick-slips shaded, the request and the point the rig is at
+function drawMap(status) {
+  const curve = status.floor_curve || [];
+  if (!curve.length || !status.weight_on_bit_n) return;
+  const speeds = [status.bit_speed, status.setpoint_request, ...curve.map((p) => p[1])]
+    .filter((v) => v !== null && v !== undefined);
+  const right = Math.max(...speeds, 1e-9) * 1.25, xStep = niceStep(right);
+  const xHi = xStep * Math.ceil(right / xStep);
+  const top = Math.max(...curve.map((p) => p[0])) / 1000, yStep = niceStep(top);
+  const yHi = yStep * Math.ceil(top / yStep);
+  const x = (v) => PLOT.left + v / xHi * (PLOT.right - PLOT.left);
+  const y = (kn) => PLOT.bottom - kn / yHi * (PLOT.bottom - PLOT.top);
+  const axes = $("map-axes");
+  axes.replaceChildren();
+  ticks(axes, yHi, yStep, (v, text) => {
+    gridLine(axes, PLOT.left, y(v), PLOT.right, y(v));
+    svgText(axes, PLOT.left - 6, y(v) + 4, text, "y-tick", "end");
+  });
+  ticks(axes, xHi, xStep, (v, text) => svgText(axes, x(v), PLOT.bottom + 16, text, "x-tick", "middle"));
+  svgText(axes, PLOT.right, PLOT.bottom - 6, "bit speed [" + (status.units || "") + "]", "x-label", "end");
+  const label = document.createElementNS(SVG, "text");
+  label.setAttribute("class", "y-label");
+  label.setAttribute("transform", `translate(14 ${(PLOT.top + PLOT.bottom) / 2}) rotate(-90)`);
+  label.setAttribute("text-anchor", "middle");
+  label.textContent = "WOB [kN]";
+  axes.appendChild(label);
+  const points = curve.map((p) => x(p[1]).toFixed(1) + "," + y(p[0] / 1000).toFixed(1));
+  $("map-boundary").setAttribute("points", points.join(" "));
+  const last = curve[curve.length - 1], first = curve[0];
+  $("map-region").setAttribute("points", [
+    x(0).toFixed(1) + "," + y(first[0] / 1000).toFixed(1), ...points,
+    x(0).toFixed(1) + "," + y(last[0] / 1000).toFixed(1),
+  ].join(" "));
+  const request = $("map-request");
+  request.setAttribute("x1", x(status.setpoint_request)); request.setAttribute("x2", x(status.setpoint_request));
+  request.setAttribute("y1", PLOT.top); request.setAttribute("y2", PLOT.bottom);
+  const point = $("map-point");
+  const here = status.bit_speed === null || status.bit_speed === undefined ? null : status.bit_speed;
+  point.setAttribute("cx", here === null ? -10 : x(here));
+  point.setAttribute("cy", y(status.weight_on_bit_n / 1000));
+  point.dataset.xHi = xHi; point.dataset.yHi = yHi;
 }
 
 // the minute before the page opened, then the live stream on top of it
