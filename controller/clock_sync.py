@@ -260,7 +260,7 @@ class ToolClock:
         if not self._recent_stamps:
             return None
         stamps = sorted(d for _, d in self._recent_stamps)
-        floor = stamps[min(int(CAUSAL_QUANTILE * len(stamps)), len(stamps) - 1)]
+        floor = stamps[int(CAUSAL_QUANTILE * len(stamps))]  # below len: the quantile is < 1
         ahead = floor - offset_ns
         return ahead if ahead > self.settings.causal_margin_s * 1e9 else None
 

@@ -176,6 +176,46 @@ def test_a_tenth_of_forged_future_stamps_does_not_lift_the_floor():
     assert clock.replies == 1 and clock.replies_acausal == 0
 
 
+def test_a_reply_is_held_against_the_samples_ninetieth_percentile():
+    """Ten samples 0 to 90 ms late: the floor is the least delayed one's (the 90th
+    percentile of ten is the largest t_tool - arrival), and a reply 50 ms behind it is
+    refused as 50 ms ahead; two such replies are counted as two."""
+    clock = ToolClock(ClockSyncSettings(causal_margin_s=0.02), start_ns=0)
+    for k in range(10):
+        clock.on_sample(k * 100 * MS, k * 100 * MS + (9 - k) * 10 * MS)
+    said, probes = [], []
+    for t in (S, S + 200 * MS):
+        probes.append(clock.due_probe(t).probe_id)
+        said += clock.on_reply(t + 2 * MS - 50 * MS, probes[-1], t + 4 * MS)
+    assert said[0].startswith(f"tool clock: a reply to probe {probes[0]} would put")
+    assert "samples 50.0 ms in the future" in said[0]
+    assert clock.replies_acausal == 2 and clock.replies == 0
+
+
+@pytest.mark.parametrize(
+    ("margin_s", "behind_ns", "refused"),
+    [
+        (0.02, 20 * MS, False),  # exactly the margin ahead: taken
+        (1.0, S + 1, True),  # a nanosecond beyond a margin of a second: refused
+    ],
+)
+def test_the_causal_margin_is_the_last_offset_taken(margin_s, behind_ns, refused):
+    clock = ToolClock(ClockSyncSettings(causal_margin_s=margin_s, rtt_slack_s=10.0), start_ns=0)
+    _stamped(clock, 0, 2.0, 0, 0)
+    probe = clock.due_probe(2 * S)
+    clock.on_reply(2 * S + 2 * MS - behind_ns, probe.probe_id, 2 * S + 4 * MS)
+    assert clock.replies_acausal == int(refused) and clock.replies == int(not refused)
+
+
+def test_a_sample_exactly_two_seconds_old_still_holds_a_reply():
+    clock = ToolClock(ClockSyncSettings(), start_ns=0)
+    clock.on_sample(500 * MS, 0)  # the tool 0.5 s ahead, exactly 2 s before the next
+    clock.on_sample(2 * S, 2 * S)
+    probe = clock.due_probe(2 * S)
+    clock.on_reply(2 * S + 2 * MS, probe.probe_id, 2 * S + 4 * MS)  # the tool on time
+    assert clock.replies_acausal == 1  # the sample at 0 s still counts: 0.5 s in the future
+
+
 def test_only_the_last_two_seconds_of_samples_hold_a_reply():
     clock = ToolClock(ClockSyncSettings(), start_ns=0)
     _stamped(clock, 0, 1.0, 500 * MS, 30 * MS)  # the tool 0.5 s ahead, then stepped back
@@ -366,6 +406,15 @@ def test_a_one_way_estimate_whose_floor_is_not_seen_is_placed_but_not_reliable()
     assert summary["offset_estimate_s"] == pytest.approx(-2.5)  # the truth is 0
     assert clock.to_controller(10 * S, 60 * S) is None
     assert clock.to_controller(10 * S, 60 * S, rough=True) == 12_500 * MS
+
+
+@pytest.mark.parametrize(("apart_ns", "reliable"), [(S, True), (S + 1, False)])
+def test_a_one_way_floor_is_seen_up_to_the_tolerance_itself(apart_ns, reliable):
+    clock = ToolClock(ClockSyncSettings(method="one_way", one_way_tolerance_s=1.0), start_ns=0)
+    clock.on_sample(0, 3 * S)
+    clock.on_sample(6 * S, 9 * S + apart_ns)
+    assert clock.reliable is reliable
+    assert clock.summary(10 * S)["one_way_spacing_ms"] == apart_ns * 1e-6
 
 
 def test_a_one_way_floor_seen_makes_the_estimate_reliable_and_says_so():
