@@ -55,6 +55,7 @@ tool's timestamps as the controller's clock.
 from __future__ import annotations
 
 import copy
+import heapq
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -367,7 +368,7 @@ class ToolClock:
         placed = self.method == "one_way" and self._line is not None
         was = self.reliable
         self.method = "one_way"
-        least = sorted((d for _, d in self._one_way), reverse=True)[:2]
+        least = heapq.nlargest(2, (d for _, d in self._one_way))  # the least delayed two
         self.one_way_spacing_ns = least[0] - least[1] if len(least) == 2 else None
         self.reliable = (
             self.one_way_spacing_ns is not None
