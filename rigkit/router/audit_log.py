@@ -7,6 +7,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import re
 import time
 from typing import Any
 
@@ -17,6 +18,7 @@ from rigkit.wire import KEY_LEASE, TopDriveLease, WireError
 log = logging.getLogger("stickslip.router.audit")
 
 _LEASE_MARK = f"{ACL_TARGET}: gateway lease "
+ZENOH_LOG_LINE = re.compile(rb"\bzenoh[a-z_]*::")  # a line of Zenoh's log: its target
 _MAX_LEASE_BYTES = 256  # a lease is 37 bytes; anything longer is malformed anyway
 
 
@@ -39,7 +41,9 @@ class AuditLog:
         self.reader = DecisionReader()
         self._subscriber: Any = None
         self.malformed = 0
-        self._tap = StdoutTap(ACL_TARGET.encode(), self._on_trace, self.reader.wanted)
+        self._tap = StdoutTap(
+            ACL_TARGET.encode(), self._on_trace, self.reader.wanted, ZENOH_LOG_LINE
+        )
         trace_access_decisions()
 
     def watch_lease(self, session: Any) -> None:

@@ -2,9 +2,11 @@
 
 Zenoh's Rust core writes its log to the process's standard output (file descriptor 1),
 out of Python's reach.  :class:`StdoutTap` puts a pipe in its place: a thread reads it,
-hands every line of one log target to a callback and passes every other line (the
-service's own ``READY``, Zenoh's warnings) on to the real standard output unchanged.
-The pipe is made large, so that a slow moment of the thread does not hold up the writer.
+hands every line of one log target to a callback, sends the lines of the rest of Zenoh's
+log to standard error (the service's log: a supervisor that reads standard output only
+for ``READY`` would otherwise stop reading a pipe that fills) and passes every other line
+(the service's own ``READY``) on to the real standard output unchanged.  The pipe is made
+large, so that a slow moment of the thread does not hold up the writer.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ import contextlib
 import fcntl
 import logging
 import os
+import re
 import threading
 import time
 from collections.abc import Callable
@@ -33,10 +36,12 @@ class StdoutTap:
         marker: bytes,
         on_line: Callable[[str], None],
         wanted: Callable[[bytes], bool] = lambda line: True,
+        to_stderr: re.Pattern[bytes] | None = None,
     ):
         self.marker = marker
         self.on_line = on_line
         self.wanted = wanted
+        self.to_stderr = to_stderr
         self.passed = os.dup(1)
         read, write = os.pipe()
         with contextlib.suppress(OSError):  # a smaller pipe still works, only sooner full
@@ -53,16 +58,23 @@ class StdoutTap:
             lines = (rest + chunk).split(b"\n")
             rest = lines.pop()
             passed = [line for line in lines if not self._taken(line)]
+            diverted = [line for line in passed if self._diverted(line)]
+            if diverted:
+                self._pass(b"\n".join(diverted) + b"\n", 2)
+                passed = [line for line in passed if not self._diverted(line)]
             if passed:
                 self._pass(b"\n".join(passed) + b"\n")
             time.sleep(BATCH_S)
         if rest and not self._taken(rest):
-            self._pass(rest)
+            self._pass(rest, 2 if self._diverted(rest) else None)
         os.close(self._read)
 
-    def _pass(self, data: bytes) -> None:
-        with contextlib.suppress(OSError):  # standard output closed: nobody reads it
-            os.write(self.passed, data)
+    def _diverted(self, line: bytes) -> bool:
+        return self.to_stderr is not None and self.to_stderr.search(line) is not None
+
+    def _pass(self, data: bytes, fd: int | None = None) -> None:
+        with contextlib.suppress(OSError):  # the stream closed: nobody reads it
+            os.write(self.passed if fd is None else fd, data)
 
     def _taken(self, line: bytes) -> bool:
         if self.marker not in line:

@@ -140,6 +140,21 @@ def test_the_tap_takes_the_marked_lines_and_passes_the_rest(capfd):
     assert capfd.readouterr().out == "READY\nno mark\nlast, unended"
 
 
+def test_the_rest_of_zenohs_log_goes_to_standard_error(capfd):
+    import re
+
+    taken: list[str] = []
+    tap = StdoutTap(b"MARK", taken.append, to_stderr=re.compile(rb"\bzenoh[a-z_]*::"))
+    os.write(1, b"READY\nWARN zenoh_transport::unicast: a peer left\nMARK x\n")
+    os.write(1, b"WARN zenoh::net: last, unended")
+    tap.close()
+    captured = capfd.readouterr()
+    assert captured.out == "READY\n" and taken == ["MARK x"]
+    assert captured.err == (
+        "WARN zenoh_transport::unicast: a peer left\nWARN zenoh::net: last, unended"
+    )
+
+
 def test_a_failing_reader_does_not_stop_the_tap(capfd):
     def fails(line: str) -> None:
         raise ValueError(line)
