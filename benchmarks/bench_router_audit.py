@@ -1,8 +1,9 @@
 """What the router's audit costs: the router's CPU time per second of a secured closed
 loop (the rig's shape: router, plant and controller over mutual TLS), with
 ``access.audit`` on against off, run in pairs in this run, and whether each loop stayed
-stick-free.  The law is the product's on its own estimate of the paper's well, told the
-MWD bit speed (200 Hz, 50 ms late) and the surface signals a rig has.
+stick-free.  The law is the product's, told the paper's well that the plant plays too (a
+rig knows its string), the MWD bit speed (200 Hz, 50 ms late) and the surface signals a
+rig has; the output says so.
 
     .venv/bin/python benchmarks/bench_router_audit.py [--pairs N] [--seconds S] [--rate HZ]
 """
@@ -57,6 +58,11 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=15.0, help="measured per run")
     parser.add_argument("--rate", type=float, default=1000.0, help="control rate, Hz")
     args = parser.parse_args()
+    print(
+        "law: product at 8 rad/s, told the plant's well (the paper's table: a rig knows its "
+        "string), fed back from the MWD (200 Hz, 50 ms late) through the router; the same "
+        "in every run"
+    )
     figures: dict[bool, list[float]] = {True: [], False: []}
     with tempfile.TemporaryDirectory() as scratch:
         for k in range(args.pairs):

@@ -404,7 +404,7 @@ class ToolClock:
     def placed(self) -> bool:
         """The offset has an estimate, reliable or not (a one-way one may be seconds off:
         fused sensing, which tolerates ``fusion_window_s``, may use it)."""
-        return self._line is not None or self.settings.method == "none"
+        return self._line is not None
 
     # estimate
     def offset_at(self, now_ns: int) -> float | None:

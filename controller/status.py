@@ -22,7 +22,7 @@ import dataclasses
 import math
 from collections import deque
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -126,22 +126,27 @@ def severity(z: np.ndarray, stick_threshold: float) -> tuple[float | None, float
     return ssi, float(np.mean(z <= stick_threshold))
 
 
-def floor_of(core: ControllerCore) -> tuple[float, float]:
-    """The stick-slip floor [rad/s] and the highest WOB [N] for the driller's request, on
-    the friction the law knows and the impedance of the well it was told."""
+class FloorView(NamedTuple):
+    """The stick-slip floor as the status shows it, worked on one friction estimate."""
+
+    floor: float  # the lowest bit speed held at this WOB [rad/s]
+    max_wob: float  # the highest WOB for the driller's request [N]
+    weight_on_bit: float  # the WOB the friction is read at [N]
+    curve: list[list[float]]  # the boundary: [WOB [N], floor [rad/s]]
+
+
+def floor_of(core: ControllerCore) -> FloorView:
+    """The stick-slip floor, the highest WOB for the driller's request and the boundary
+    around the WOB, on the friction the law knows and the impedance of the well it was
+    told."""
     friction = core.law.friction_estimate()
     impedance = core.law.context.well.constants().impedance
-    return (
+    return FloorView(
         stick_slip_floor(friction, impedance),
         max_wob_for_request(friction, impedance, core.setpoint_target),
+        friction.weight_on_bit_n,
+        floor_curve(friction, impedance),
     )
-
-
-def operating_map(core: ControllerCore) -> tuple[float, list[list[float]]]:
-    """The WOB [N] the law's friction is read at, and the stick-slip boundary around it."""
-    friction = core.law.friction_estimate()
-    impedance = core.law.context.well.constants().impedance
-    return friction.weight_on_bit_n, floor_curve(friction, impedance)
 
 
 def _age_s(now_ns: int, last_ns: int | None) -> float | None:
@@ -195,7 +200,7 @@ class StatusMonitor:
         reads_mwd = core.law.reads_bit_speed and core.settings.sensing != "surface"
         return AlarmInputs(
             request=core.setpoint_target,
-            floor=floor_of(core)[0] if floor is None else floor,
+            floor=floor_of(core).floor if floor is None else floor,
             settings=self.alarms.settings,
             state=core.state,
             standby=core.standby,
@@ -240,8 +245,7 @@ class StatusMonitor:
         self.ssi, self.stick_fraction = severity(
             np.fromiter(self.window, float, len(self.window)), self.stick_threshold
         )
-        floor, max_wob = floor_of(core)
-        weight_on_bit, curve = operating_map(core)
+        floor, max_wob, weight_on_bit, curve = floor_of(core)
         events = self.alarms.update(t_s, self.conditions(core, now_ns, waiting > 0, floor))
         z = result.z_delayed
         known = math.isfinite(z)

@@ -171,7 +171,7 @@ class Audit:
         for seen in self.refusals.values():
             seen.count = 0
         if self._unlogged:
-            lines.append(self._gateway_refusals(", ".join(self._recent(now_s).values()) or "none"))
+            lines.append(self._gateway_refusals(self._senders(self._recent(now_s))))
         return lines
 
     def _gateway_refusals(self, senders: str) -> tuple[str, str]:
@@ -182,6 +182,10 @@ class Audit:
         )
         return "WARNING", text
 
+    @staticmethod
+    def _senders(recent: dict[str, str]) -> str:
+        return ", ".join(recent.values()) or "no session"
+
     def _recent(self, now_s: float) -> dict[str, str]:
         return {
             zid: who for zid, (who, last) in self.commanders.items() if now_s - last <= WINDOW_S
@@ -191,7 +195,7 @@ class Audit:
         """The (level, line) pairs to log for the gateway's ``lease``, seen at ``now_s``."""
         lines: list[tuple[str, str]] = []
         recent = self._recent(now_s)
-        senders = ", ".join(recent.values()) or "no session"
+        senders = self._senders(recent)
         holder = (lease.writer, lease.epoch)
         if lease.writer != 0 and holder != self.holder:
             taken = ""

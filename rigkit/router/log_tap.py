@@ -16,6 +16,7 @@ import fcntl
 import logging
 import os
 import re
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -57,17 +58,21 @@ class StdoutTap:
         while chunk := os.read(self._read, PIPE_BYTES):
             lines = (rest + chunk).split(b"\n")
             rest = lines.pop()
-            passed = [line for line in lines if not self._taken(line)]
-            diverted = [line for line in passed if self._diverted(line)]
-            if diverted:
-                self._pass(b"\n".join(diverted) + b"\n", 2)
-                passed = [line for line in passed if not self._diverted(line)]
-            if passed:
-                self._pass(b"\n".join(passed) + b"\n")
+            self._route(lines, b"\n")
             time.sleep(BATCH_S)
-        if rest and not self._taken(rest):
-            self._pass(rest, 2 if self._diverted(rest) else None)
+        self._route([rest] if rest else [], b"")
         os.close(self._read)
+
+    def _route(self, lines: list[bytes], end: bytes) -> None:
+        """Each line taken, to standard error (Zenoh's other lines) or passed on; ``end``
+        after the last of each stream's (a last line the writer never ended stays so)."""
+        out: dict[int | None, list[bytes]] = {None: [], 2: []}
+        for line in lines:
+            if not self._taken(line):
+                out[2 if self._diverted(line) else None].append(line)
+        for fd, kept in out.items():
+            if kept:
+                self._pass(b"\n".join(kept) + end, fd)
 
     def _diverted(self, line: bytes) -> bool:
         return self.to_stderr is not None and self.to_stderr.search(line) is not None
@@ -89,8 +94,6 @@ class StdoutTap:
 
     def close(self) -> None:
         """Standard output back to where it was, once every line written has been read."""
-        import sys
-
         sys.stdout.flush()
         os.dup2(self.passed, 1)  # the pipe's last writer closed: the thread reads to its end
         self._thread.join(timeout=5.0)

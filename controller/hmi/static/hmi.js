@@ -88,52 +88,54 @@ function svgText(parent, x, y, text, cls, anchor) {
   parent.appendChild(el);
 }
 
+// 0 to a round top above top, and its step
+function niceScale(top) {
+  const step = niceStep(top);
+  return [step * Math.ceil(top / step), step];
+}
+
+// 0 to hi in steps of step: place(value, its text) for each tick
+function ticks(hi, step, place) {
+  const digits = step < 1 ? Math.ceil(-Math.log10(step)) : 0;
+  for (let v = 0; v <= hi + step / 2; v += step) place(v, v.toFixed(digits));
+}
+
+// the y axis of a plot: a grid line and a tick at each step, and its label turned upright
+function yAxis(axes, hi, step, y, text) {
+  ticks(hi, step, (v, tick) => {
+    const grid = document.createElementNS(SVG, "line");
+    grid.setAttribute("x1", PLOT.left); grid.setAttribute("x2", PLOT.right);
+    grid.setAttribute("y1", y(v)); grid.setAttribute("y2", y(v)); grid.setAttribute("class", "grid");
+    axes.appendChild(grid);
+    svgText(axes, PLOT.left - 6, y(v) + 4, tick, "y-tick", "end");
+  });
+  const label = document.createElementNS(SVG, "text");
+  label.setAttribute("class", "y-label");
+  label.setAttribute("transform", `translate(14 ${(PLOT.top + PLOT.bottom) / 2}) rotate(-90)`);
+  label.setAttribute("text-anchor", "middle");
+  label.textContent = text;
+  axes.appendChild(label);
+}
+
 function draw(units) {
   const values = [...trend.bit, ...trend.top, ...trend.set].filter((v) => v !== null && v !== undefined);
   if (!values.length) return;
-  const top = Math.max(...values, 1e-9) * 1.1, step = niceStep(top);
-  const hi = step * Math.ceil(top / step);
+  const [hi, step] = niceScale(Math.max(...values, 1e-9) * 1.1);
   const t1 = trend.t[trend.t.length - 1], t0 = t1 - TREND_S;
   const x = (t) => PLOT.left + (t - t0) / TREND_S * (PLOT.right - PLOT.left);
   const y = (v) => PLOT.bottom - v / hi * (PLOT.bottom - PLOT.top);
   const axes = $("trend-axes");
   axes.replaceChildren();
-  const digits = step < 1 ? Math.ceil(-Math.log10(step)) : 0;
-  for (let v = 0; v <= hi + step / 2; v += step) {
-    const grid = document.createElementNS(SVG, "line");
-    grid.setAttribute("x1", PLOT.left); grid.setAttribute("x2", PLOT.right);
-    grid.setAttribute("y1", y(v)); grid.setAttribute("y2", y(v)); grid.setAttribute("class", "grid");
-    axes.appendChild(grid);
-    svgText(axes, PLOT.left - 6, y(v) + 4, v.toFixed(digits), "y-tick", "end");
-  }
+  yAxis(axes, hi, step, y, "speed [" + (units || "") + "]");
   for (let s = 0; s <= TREND_S; s += 15) {
     const last = s === TREND_S;
     svgText(axes, x(t0 + s), PLOT.bottom + 16, last ? "now" : (s - TREND_S) + " s", "x-tick", last ? "end" : "middle");
   }
-  const label = document.createElementNS(SVG, "text");
-  label.setAttribute("class", "y-label");
-  label.setAttribute("transform", `translate(14 ${(PLOT.top + PLOT.bottom) / 2}) rotate(-90)`);
-  label.setAttribute("text-anchor", "middle");
-  label.textContent = "speed [" + (units || "") + "]";
-  axes.appendChild(label);
   for (const key of ["set", "top", "bit"]) {
     const points = [];
     trend[key].forEach((v, i) => { if (v !== null && v !== undefined) points.push(x(trend.t[i]).toFixed(1) + "," + y(v).toFixed(1)); });
     $("trend-" + key).setAttribute("points", points.join(" "));
   }
-}
-
-// one axis of ticks and grid lines, from 0 to hi in steps of step
-function ticks(axes, hi, step, place) {
-  const digits = step < 1 ? Math.ceil(-Math.log10(step)) : 0;
-  for (let v = 0; v <= hi + step / 2; v += step) place(v, v.toFixed(digits));
-}
-
-function gridLine(axes, x1, y1, x2, y2) {
-  const line = document.createElementNS(SVG, "line");
-  line.setAttribute("x1", x1); line.setAttribute("y1", y1);
-  line.setAttribute("x2", x2); line.setAttribute("y2", y2); line.setAttribute("class", "grid");
-  axes.appendChild(line);
 }
 
 // weight on bit [kN] against bit speed: the stick-slip boundary (the floor at each WOB),
@@ -143,26 +145,15 @@ function drawMap(status) {
   if (!curve.length || !status.weight_on_bit_n) return;
   const speeds = [status.bit_speed, status.setpoint_request, ...curve.map((p) => p[1])]
     .filter((v) => v !== null && v !== undefined);
-  const right = Math.max(...speeds, 1e-9) * 1.25, xStep = niceStep(right);
-  const xHi = xStep * Math.ceil(right / xStep);
-  const top = Math.max(...curve.map((p) => p[0])) / 1000, yStep = niceStep(top);
-  const yHi = yStep * Math.ceil(top / yStep);
+  const [xHi, xStep] = niceScale(Math.max(...speeds, 1e-9) * 1.25);
+  const [yHi, yStep] = niceScale(Math.max(...curve.map((p) => p[0])) / 1000);
   const x = (v) => PLOT.left + v / xHi * (PLOT.right - PLOT.left);
   const y = (kn) => PLOT.bottom - kn / yHi * (PLOT.bottom - PLOT.top);
   const axes = $("map-axes");
   axes.replaceChildren();
-  ticks(axes, yHi, yStep, (v, text) => {
-    gridLine(axes, PLOT.left, y(v), PLOT.right, y(v));
-    svgText(axes, PLOT.left - 6, y(v) + 4, text, "y-tick", "end");
-  });
-  ticks(axes, xHi, xStep, (v, text) => svgText(axes, x(v), PLOT.bottom + 16, text, "x-tick", "middle"));
+  yAxis(axes, yHi, yStep, y, "WOB [kN]");
+  ticks(xHi, xStep, (v, text) => svgText(axes, x(v), PLOT.bottom + 16, text, "x-tick", "middle"));
   svgText(axes, PLOT.right, PLOT.bottom - 6, "bit speed [" + (status.units || "") + "]", "x-label", "end");
-  const label = document.createElementNS(SVG, "text");
-  label.setAttribute("class", "y-label");
-  label.setAttribute("transform", `translate(14 ${(PLOT.top + PLOT.bottom) / 2}) rotate(-90)`);
-  label.setAttribute("text-anchor", "middle");
-  label.textContent = "WOB [kN]";
-  axes.appendChild(label);
   const points = curve.map((p) => x(p[1]).toFixed(1) + "," + y(p[0] / 1000).toFixed(1));
   $("map-boundary").setAttribute("points", points.join(" "));
   const last = curve[curve.length - 1], first = curve[0];
@@ -177,7 +168,6 @@ function drawMap(status) {
   const here = status.bit_speed === null || status.bit_speed === undefined ? null : status.bit_speed;
   point.setAttribute("cx", here === null ? -10 : x(here));
   point.setAttribute("cy", y(status.weight_on_bit_n / 1000));
-  point.dataset.xHi = xHi; point.dataset.yHi = yHi;
 }
 
 // the minute before the page opened, then the live stream on top of it
