@@ -3,7 +3,7 @@
 ``[loop]`` and ``[command]`` (:mod:`controller.service_settings`), ``[zenoh]``, ``[mwd]``
 and each MWD link's own table such as ``[can]`` (:mod:`rigkit.transport`), ``[trace]``
 (:mod:`rigkit.telemetry`), ``[clock]``, ``[operator]``, ``[status]``, ``[alarms]`` and
-``[hmi]``.
+``[hmi]`` and ``[wob]`` (:mod:`controller.wob`).
 
 See ``deploy/config/controller.toml`` for a commented example and :mod:`rigkit.settings`
 for the precedence (defaults < file < ``--set`` overrides).
@@ -23,6 +23,7 @@ from controller.operator import OperatorSettings
 from controller.safety import SafetySettings
 from controller.service_settings import CommandSettings, LoopSettings
 from controller.status import StatusSettings
+from controller.wob import WobSettings
 from rigkit.settings import Settings
 from rigkit.telemetry import TraceSettings
 from rigkit.transport.links import LinkTables, MwdLinkSettings
@@ -43,6 +44,7 @@ class ControllerConfig(LinkTables, Settings):
     status: StatusSettings = field(default_factory=StatusSettings)
     alarms: AlarmSettings = field(default_factory=AlarmSettings)
     hmi: HmiSettings = field(default_factory=HmiSettings)
+    wob: WobSettings = field(default_factory=WobSettings)
     links: dict[str, Any] = field(default_factory=dict)  # [can], ...: rigkit.transport.links
 
     def validate(self) -> None:

@@ -23,6 +23,8 @@ from collections import deque
 from dataclasses import dataclass, field, replace
 
 from controller.delay_line import INTERPOLATED, LATE, UNAVAILABLE, DelayedValue, DelayLine
+from controller.floor import FrictionEstimate, approach_share, stick_slip_floor, told_friction
+from controller.friction_map import FrictionMap
 from controller.laws import LawInputs
 from controller.laws.settings import LawSettings
 from controller.observer import SurfaceObserver
@@ -184,6 +186,16 @@ class ControllerCore:
         self.law = law.build(safety, well)
         self.operator = operator or OperatorSettings()
         self.setpoint_target = law.setpoint  # the operator's request
+        self.request_floor = 0.0  # no lower request is given the law ([wob] command)
+        told = self.law.context.well
+        self.weight_on_bit = told.weight_on_bit_n  # as the rig reads it (the told well's)
+        self._wob_history: deque[tuple[int, float]] = deque(maxlen=4096)  # (t_ns, WOB)
+        self.friction_map = FrictionMap(
+            told_friction(told),
+            told.constants().impedance,
+            told.bha_inertia_kg_m2,
+            safety.max_speed,
+        )
         self.disengaged = False  # handed back: the drive at the operator's speed
         self.disengaged_target = 0.0
         self.state = "engaging"
@@ -399,6 +411,14 @@ class ControllerCore:
             if decision.engage:
                 self.law.start(self.command, x)
             step = self.law.step(x)
+            self.friction_map.add(
+                value.z,
+                value.zdot,
+                self.surface_speed,
+                self.surface_torque,
+                self._weight_on_bit_at(value.t_ns),
+                dt,
+            )
             target, u = step.target, step.u
             events.extend(step.events)
             if step.guarded:
@@ -446,6 +466,7 @@ class ControllerCore:
             setpoint = self.setpoint
             self.settings = dataclasses.replace(self.settings, mode=action.law)
             self.law = self.settings.build(self.safety, self.well)
+            self.law.weight_on_bit_n = self.weight_on_bit
             self.law.retarget(setpoint)
             self.law.hold(self.limiter.command)
             self.policy.engaged = False  # the new law engages bumplessly from the drive's speed
@@ -464,15 +485,45 @@ class ControllerCore:
             ]
         return [Event(f"operator: {action.describe()}: already so", EventKind.OPERATOR)]
 
+    @property
+    def ramp_done(self) -> bool:
+        """The request the law works to has reached the operator's (or the floor's)."""
+        return self.setpoint == max(self.setpoint_target, self.request_floor)
+
+    def read_weight_on_bit(self, wob_n: float, at_ns: int) -> None:
+        """The WOB the rig reads at ``at_ns`` (the drawworks' hook load): the friction map
+        and the law's friction are read per unit of it."""
+        self.weight_on_bit = wob_n
+        self.law.weight_on_bit_n = wob_n
+        if not self._wob_history or self._wob_history[-1][1] != wob_n:
+            self._wob_history.append((at_ns, wob_n))
+
+    def _weight_on_bit_at(self, t_ns: int | None) -> float:
+        """The WOB read at ``t_ns`` (the instant of the bit speed: tau ago), the bit's
+        friction then being per unit of it."""
+        if t_ns is not None:
+            for at_ns, wob in reversed(self._wob_history):
+                if at_ns <= t_ns:
+                    return wob
+        return self.weight_on_bit
+
+    def friction(self) -> FrictionEstimate:
+        """The bit's friction as the controller has measured it, at the WOB read now."""
+        return self.friction_map.estimate(self.weight_on_bit)
+
     def _ramp_setpoint(self, dt: float) -> None:
-        """The request moves toward the operator's at ``operator.setpoint_rate_rad_s2``."""
-        gap = self.setpoint_target - self.setpoint
+        """The request moves toward the operator's at ``operator.setpoint_rate_rad_s2``,
+        never below ``request_floor``, and coming down slower near the stick-slip floor
+        (:func:`~controller.floor.approach_share`)."""
+        goal = max(self.setpoint_target, self.request_floor)
+        gap = goal - self.setpoint
         if gap == 0.0:
             return
         step = self.operator.setpoint_rate_rad_s2 * dt
-        self.law.retarget(
-            self.setpoint_target if abs(gap) <= step else self.setpoint + math.copysign(step, gap)
-        )
+        if gap < 0.0:
+            impedance = self.law.context.well.constants().impedance
+            step *= approach_share(self.setpoint, stick_slip_floor(self.friction(), impedance))
+        self.law.retarget(goal if abs(gap) <= step else self.setpoint + math.copysign(step, gap))
 
     def _track_state(self, source: int, fell_back: str, events: list[str]) -> None:
         """The driller's state of this period; a change is an event with its reason."""

@@ -14,14 +14,17 @@ highest WOB at which a request z_r can still be held:
     W_max = W_ob (zeta + c_b) exp(d z_r) / (d T_w).
 
 On the paper's well the floor is 2.90 rad/s (2.51 at 0.7 W_ob, 3.20 at 1.3 W_ob).  The
-controller evaluates both on its own estimate of the friction (the product's identified
-one, the told well's for the other laws), never on the plant's.
+controller evaluates both on its own estimate of the friction (the curve it has measured,
+:mod:`controller.friction_map`, on the told well's shape until the bit has shown its
+slope), never on the plant's.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+
+from rigkit.well import Well
 
 CURVE_FRACTIONS = tuple(0.25 + 0.125 * k for k in range(15))  # of the WOB: 0.25 to 2
 
@@ -36,6 +39,18 @@ class FrictionEstimate:
     decay_s_per_rad: float  # d = gamma_b / v_f
     viscous_n_m_s: float  # c_b
     weight_on_bit_n: float
+
+
+def told_friction(well: Well) -> FrictionEstimate:
+    """The friction (4)-(5) of ``well`` as it is written."""
+    terms = well.constants()
+    return FrictionEstimate(
+        terms.coulomb_torque,
+        terms.static_torque - terms.coulomb_torque,
+        well.stribeck_decay / well.stribeck_velocity_rad_s,
+        well.bit_viscous_damping_n_m_s,
+        well.weight_on_bit_n,
+    )
 
 
 def stick_slip_floor(friction: FrictionEstimate, impedance: float) -> float:
@@ -80,3 +95,16 @@ def floor_curve(
         wob = friction.weight_on_bit_n * fraction
         points.append([wob, stick_slip_floor(at_weight_on_bit(friction, wob), impedance)])
     return points
+
+
+NEAR_FLOOR_RAD_S = 2.0
+SLOWEST_SHARE = 0.2
+
+
+def approach_share(speed: float, floor: float) -> float:
+    """The share of the operator's ramp rate a request comes down at near the floor: all
+    of it ``NEAR_FLOOR_RAD_S`` or more above, down to ``SLOWEST_SHARE`` at the floor.  A
+    bit brought down fast to a request near the floor undershoots it (on the paper's well
+    a 0.5 rad/s^2 ramp from 10 to 3.5 rad/s took the bit to 2.6 rad/s and stuck it for
+    3 s; at 0.2 rad/s^2 it did not stick), for there the bit's own damping is nearly nil."""
+    return min(max((speed - floor) / NEAR_FLOOR_RAD_S, SLOWEST_SHARE), 1.0)

@@ -5,7 +5,8 @@ of change), engage and hand back, the law in use, and a state a driller understa
 most this fast), ``min_setpoint_rad_s``/``max_setpoint_rad_s``, ``laws`` (the laws the
 operator may switch to; the configured one always), and ``script``: actions at given
 times (scenarios write them as ``[[operator]]`` tables), each with ``at_s`` and exactly one
-of ``setpoint``, ``engage``, ``law`` or ``acknowledge`` (an alarm's name, or ``all``).
+of ``setpoint``, ``engage``, ``law``, ``acknowledge`` (an alarm's name, or ``all``) or
+``wob_n`` (the driller's weight-on-bit setpoint, for ``[wob]``: :mod:`controller.wob`).
 The same actions come one by one from the live operator interfaces (OPC UA, Zenoh, the
 web HMI) through an :class:`OperatorInbox`, which the control loop drains every period.
 
@@ -45,6 +46,7 @@ class OperatorAction(Settings):
     engage: bool | None = setting(None, help="engage (true) or hand back (false)")
     law: str | None = setting(None, help="switch to this law")
     acknowledge: str | None = setting(None, help="acknowledge this alarm, or all")
+    wob_n: float | None = setting(None, unit="N", help="the driller's weight-on-bit setpoint")
 
     def validate(self) -> None:
         given = [k for k in ACTION_KEYS if getattr(self, k) is not None]
@@ -58,10 +60,11 @@ class OperatorAction(Settings):
             "engage": bool,
             "law": str,
             "acknowledge": str,
+            "wob_n": (int, float),
         }
         for key in given:
             value = getattr(self, key)
-            boolean_as_number = key == "setpoint" and isinstance(value, bool)
+            boolean_as_number = key in ("setpoint", "wob_n") and isinstance(value, bool)
             require(
                 isinstance(value, kinds[key]) and not boolean_as_number,
                 f"operator.{key}: a {_KIND_NAMES[key]}, got {value!r}",
@@ -74,11 +77,19 @@ class OperatorAction(Settings):
             return "engage" if self.engage else "hand back"
         if self.acknowledge is not None:
             return f"acknowledge {self.acknowledge}"
+        if self.wob_n is not None:
+            return f"WOB {self.wob_n:g} N"
         return f"law {self.law}"
 
 
-ACTION_KEYS = ("setpoint", "engage", "law", "acknowledge")
-_KIND_NAMES = {"setpoint": "number", "engage": "boolean", "law": "string", "acknowledge": "string"}
+ACTION_KEYS = ("setpoint", "engage", "law", "acknowledge", "wob_n")
+_KIND_NAMES = {
+    "setpoint": "number",
+    "engage": "boolean",
+    "law": "string",
+    "acknowledge": "string",
+    "wob_n": "number",
+}
 
 
 @dataclass(frozen=True)

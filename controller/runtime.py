@@ -21,6 +21,7 @@ from controller.core import ControllerCore, TickResult
 from controller.operator import STATES, OperatorInbox, OperatorScript
 from controller.safety import RateLimit, SequenceCheck
 from controller.status import OperatorCounts, StatusMonitor
+from controller.wob import WobAssist
 from rigkit.command_auth import KEY_BYTES, signed_payload
 from rigkit.events import DecadeReport, Event, EventKind, kind_of
 from rigkit.process.stats import LOOP_HISTOGRAM, DurationHistogram
@@ -34,14 +35,16 @@ from rigkit.wire import (
     BitReading,
     CommandSource,
     DecodedLoads,
+    DrawworksStatus,
     SurfaceSample,
     TopDriveCommand,
     TopDriveLease,
     WireError,
+    WobCommand,
 )
 
 log = logging.getLogger(__name__)
-M = TypeVar("M", SurfaceSample, TopDriveLease)
+M = TypeVar("M", SurfaceSample, TopDriveLease, DrawworksStatus)
 
 TRACE_PATHS = (
     "controller/command",
@@ -54,6 +57,7 @@ TRACE_PATHS = (
     "controller/compute_ms",
     "controller/request",
 )
+WOB_PATHS = ("controller/wob_command", "controller/wob_driller", "controller/request_floor")
 SAMPLE_LATENCY_PATH = "controller/sample_latency_ms"
 STATUS_PATHS = (
     "controller/ssi",
@@ -83,6 +87,8 @@ class ControllerRuntime:
         downlink: Channel[Any] | None = None,
         lease: Channel[bytes] | None = None,
         command_key: bytes | None = None,
+        wob_command: Channel[bytes] | None = None,
+        drawworks: Channel[bytes] | None = None,
     ):
         self.config = config
         self.writer = config.command.writer_id
@@ -100,6 +106,9 @@ class ControllerRuntime:
             well=well,
             operator=config.operator,
         )
+        self.wob = WobAssist(config.wob, self.core.law.context.well.weight_on_bit_n)
+        self.wob_channel = wob_command  # the WOB command to the drawworks
+        self.drawworks = drawworks  # the drawworks' status: the hook-load WOB
         self.script = OperatorScript(config.operator.script)
         self.inbox = OperatorInbox()  # actions from the live interfaces
         self.monitor = StatusMonitor(
@@ -129,6 +138,7 @@ class ControllerRuntime:
         self.trace = trace
         self.timebase = timebase or Timebase()
         self.series = trace.series(TRACE_PATHS)
+        self.wob_series = trace.series(WOB_PATHS) if config.wob.mode != "off" else None
         self.status_series = trace.series(STATUS_PATHS)
         # per accepted sample: its latency, so that a review counts what the summary counts
         self.sample_series = trace.series((SAMPLE_LATENCY_PATH,))
@@ -209,6 +219,9 @@ class ControllerRuntime:
 
     def _drain_surface(self, now_ns: int) -> None:
         self._drain_lease()
+        for status in self._decoded(self.drawworks, DrawworksStatus):
+            if self.wob.mode != "off":
+                self.wob.observe(status.weight_on_bit, now_ns)
         for sample in self._decoded(self.surface, SurfaceSample):
             self.last_surface_ns = max(self.last_surface_ns, sample.t_ns)
             self.core.observe_surface(
@@ -291,12 +304,14 @@ class ControllerRuntime:
         started = time.perf_counter()
         self.probe_clock(now_ns)
         self._take_operator_actions(now_ns)
+        self._events += self._assist_with_wob(now_ns)
         result = self.core.tick(now_ns)
         self._report_refusals()
         if self._events:
             result.events[:0] = self._events
             self._events = []
         if result.published:
+            self._send_wob_command(seq, result)
             self._send_command(seq, result)
         published = now_ns if self.config.loop.mode == "lockstep" else time.monotonic_ns()
         for t_sample in self._pending_sample_ns:
@@ -348,8 +363,44 @@ class ControllerRuntime:
             self.last_operator_event = event
             self._events.append(event)
 
+    def _assist_with_wob(self, now_ns: int) -> list[str]:
+        """``[wob]``: the law's friction at the WOB the rig reads, the WOB command of this
+        period and the lowest request the law is given (:mod:`controller.wob`)."""
+        if self.wob.mode == "off":
+            return []
+        self.core.read_weight_on_bit(self.wob.weight_on_bit(), now_ns)
+        friction = self.core.friction()
+        impedance = self.core.law.context.well.constants().impedance
+        last = self.core.last_tick_ns
+        dt = self.period_s if last is None else max((now_ns - last) * 1e-9, 0.0)
+        z = self.last_result.z_delayed if self.last_result is not None else math.nan
+        settled = self.wob.settled(now_ns, z, self.core.setpoint) and self.core.ramp_done
+        request = self.core.setpoint_target
+        events = self.wob.update(
+            now_ns, dt, friction, impedance, request, settled, self.core.setpoint
+        )
+        self.core.request_floor = self.wob.lowest_request(friction, impedance)
+        if self.wob_series is not None:
+            self.wob_series.append(
+                self.timebase.trace(now_ns),
+                (self.wob.command, self.wob.driller, self.core.request_floor),
+            )
+        return events
+
+    def _send_wob_command(self, seq: int, result: TickResult) -> None:
+        """The WOB command of ``result``'s tick (``[wob]`` advise or command), signed."""
+        if self.wob.mode == "off" or self.wob_channel is None:
+            return
+        command = WobCommand(
+            result.t_ns, seq, self.wob.command, self.wob.driller, self.writer, self.epoch
+        )
+        self.wob_channel.send(signed_payload(command, self.command_key))
+        self.wob.commands_sent += 1
+
     def _apply(self, action: Any, origin: str, t_s: float) -> list[str]:
-        if action.acknowledge is not None:
+        if action.wob_n is not None:
+            events = self.wob.set_driller(action.wob_n)
+        elif action.acknowledge is not None:
             events = self.monitor.alarms.acknowledge(t_s, action.acknowledge, origin)
         else:
             events = self.core.apply(action)
@@ -371,7 +422,15 @@ class ControllerRuntime:
             delay_ms_max=self.operator_delay.maximum * 1e3 if self.operator_delay.count else None,
         )
         status, events = self.monitor.report(
-            t_s, now_ns, self.core, result, clock, self.waiting_for_clock, operator, self.ticks
+            t_s,
+            now_ns,
+            self.core,
+            result,
+            clock,
+            self.waiting_for_clock,
+            operator,
+            self.ticks,
+            self.wob,
         )
         nan = math.nan
         self.status_series.append(
@@ -449,4 +508,6 @@ class ControllerRuntime:
                 for a in self.monitor.alarms.alarms.values()
             },
             "state": self.core.state,
+            "wob": self.wob.stats(),
+            "stick_slip_floor_rad_s": self.monitor.last_floor,
         }

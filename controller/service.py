@@ -36,10 +36,12 @@ from rigkit.transport.links import mwd_link
 from rigkit.wire import (
     KEY_CLOCK,
     KEY_COMMAND,
+    KEY_DRAWWORKS,
     KEY_LEASE,
     KEY_OPERATOR,
     KEY_STATUS,
     KEY_SURFACE,
+    KEY_WOB_COMMAND,
     ClockTick,
 )
 
@@ -62,6 +64,11 @@ def run(config: ControllerConfig, stop: threading.Event) -> dict[str, Any]:
         command = res.channel(KEY_COMMAND, publish=True, subscribe=False)
         surface = res.channel(KEY_SURFACE, publish=False, subscribe=True)
         lease = res.channel(KEY_LEASE, publish=False, subscribe=True)
+        wob_on = config.wob.mode != "off"
+        wob_command = (
+            res.channel(KEY_WOB_COMMAND, publish=True, subscribe=False) if wob_on else None
+        )
+        drawworks = res.channel(KEY_DRAWWORKS, publish=False, subscribe=True) if wob_on else None
         link = mwd_link(config.mwd.transport)
         ends = config.link_ends(res.zenoh)
         mwd = res.track(link.open(ends, False))
@@ -78,6 +85,8 @@ def run(config: ControllerConfig, stop: threading.Event) -> dict[str, Any]:
             downlink=probes,
             lease=lease,
             command_key=command_key,
+            wob_command=wob_command,
+            drawworks=drawworks,
         )
         hmi = _operator_interfaces(config, runtime, res, operator_keys)
         if hmi is not None:

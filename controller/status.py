@@ -28,7 +28,8 @@ import numpy as np
 
 from controller.alarms import AlarmInputs, AlarmSettings, AlarmTable, holding
 from controller.core import STARTUP_REPORT_S, ControllerCore, TickResult
-from controller.floor import floor_curve, max_wob_for_request, stick_slip_floor
+from controller.floor import at_weight_on_bit, floor_curve, max_wob_for_request, stick_slip_floor
+from controller.wob import WobAssist
 from rigkit.settings import Settings, setting
 from rigkit.wire import CommandSource
 
@@ -94,7 +95,18 @@ class Status:
     max_wob_for_request_n: float | None = setting(
         unit="N", help="the highest WOB at which the request is above the floor (None: any)"
     )
-    weight_on_bit_n: float = setting(unit="N", help="the WOB the law's friction is read at")
+    weight_on_bit_n: float = setting(
+        unit="N", help="the WOB the law's friction is read at (the drawworks' with [wob])"
+    )
+    wob_mode: str = setting(help="[wob] mode: off, advise or command")
+    wob_setpoint_n: float = setting(unit="N", help="the driller's WOB setpoint")
+    wob_command_n: float | None = setting(
+        unit="N", help="the WOB commanded to the drawworks (None: [wob] off)"
+    )
+    request_floor_rad_s: float = setting(
+        unit="rad/s",
+        help="[wob] command: no lower request is given the law while the WOB comes off",
+    )
     floor_curve: list[list[float]] = setting(
         help="the stick-slip boundary: [WOB [N], floor [rad/s]] from 0.25 to 2 times the WOB"
     )
@@ -137,9 +149,9 @@ class FloorView(NamedTuple):
 
 def floor_of(core: ControllerCore) -> FloorView:
     """The stick-slip floor, the highest WOB for the driller's request and the boundary
-    around the WOB, on the friction the law knows and the impedance of the well it was
-    told."""
-    friction = core.law.friction_estimate()
+    around the WOB, on the friction the controller has measured (:mod:`controller.friction_map`)
+    and the impedance of the well it was told."""
+    friction = core.friction()
     impedance = core.law.context.well.constants().impedance
     return FloorView(
         stick_slip_floor(friction, impedance),
@@ -173,6 +185,7 @@ class StatusMonitor:
         self.drilling = False  # the bit has reached the request since the engagement
         self.stuck_s = 0.0  # how long the bit has been stuck without a break, engaged
         self.period_s = period_s
+        self.last_floor: float | None = None  # the floor the last status showed
         self._state = ""
 
     def observe(self, z: float, state: str, setpoint: float) -> None:
@@ -240,13 +253,20 @@ class StatusMonitor:
         waiting: int,
         operator: OperatorCounts,
         ticks: int,
+        wob: WobAssist,
     ) -> tuple[Status, list[str]]:
         """The status now, and the alarm events it brings."""
         self.ssi, self.stick_fraction = severity(
             np.fromiter(self.window, float, len(self.window)), self.stick_threshold
         )
         floor, max_wob, weight_on_bit, curve = floor_of(core)
-        events = self.alarms.update(t_s, self.conditions(core, now_ns, waiting > 0, floor))
+        self.last_floor = floor
+        reachable = floor  # the alarm: below the floor at the lowest WOB the law may command
+        if wob.commanding:
+            lowest = wob.settings.min_fraction * wob.driller
+            friction = at_weight_on_bit(core.friction(), lowest)
+            reachable = stick_slip_floor(friction, core.law.context.well.constants().impedance)
+        events = self.alarms.update(t_s, self.conditions(core, now_ns, waiting > 0, reachable))
         z = result.z_delayed
         known = math.isfinite(z)
         status = Status(
@@ -270,6 +290,10 @@ class StatusMonitor:
             stick_slip_floor_rad_s=floor,
             max_wob_for_request_n=max_wob if math.isfinite(max_wob) else None,
             weight_on_bit_n=weight_on_bit,
+            wob_mode=wob.mode,
+            wob_setpoint_n=wob.driller,
+            wob_command_n=None if wob.mode == "off" else wob.command,
+            request_floor_rad_s=core.request_floor,
             floor_curve=curve,
             window_s=len(self.window) * core.period_s,
             mwd_age_s=_age_s(now_ns, core.gate.last_accept_ns),

@@ -24,6 +24,12 @@ event says who took it from whom).  Once commands have started, a silence of
 ``safe_speed`` (the speed the drive's own control held before the controller engaged,
 by default) and stays there until the holder, or the next writer, commands again.
 
+A :class:`~rigkit.wire.WobCommand` to the drawworks passes the same checks, except that it
+never takes the lease: only the writer and epoch that hold the top drive command the WOB
+(``lease_held`` otherwise, and while the deadman runs), both its WOBs within the
+drawworks' range (``out_of_range``), its own ``seq`` increasing (``replayed``,
+``seq_jump``).  Its refusals are counted apart (``wob_refused``).
+
 What it admits, it hands on rate-limited as the controller's own limiter does: at most
 ``max_command_rate_rad_s2`` times the time since the last command it applied (one
 control period at least, and exactly one for a writer's first), from the drive's present
@@ -34,11 +40,19 @@ limited here.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from rigkit.command_auth import WriterKeys, authentic
 from rigkit.settings import MAX_ACCELERATION, Settings, Spec, require, setting
-from rigkit.wire import LEASE_DEADMAN, LEASE_FREE, LEASE_HELD, TopDriveCommand, TopDriveLease
+from rigkit.wire import (
+    LEASE_DEADMAN,
+    LEASE_FREE,
+    LEASE_HELD,
+    TopDriveCommand,
+    TopDriveLease,
+    WobCommand,
+)
 
 REFUSALS = (
     "not_allowed",
@@ -151,6 +165,8 @@ class CommandGate:
         self.last_seq = -1
         self.last_admit_ns: int | None = None
         self.refused = dict.fromkeys(REFUSALS, 0)
+        self.wob_refused = dict.fromkeys(REFUSALS, 0)
+        self.last_wob_seq: tuple[tuple[int, int], int] | None = None  # the holder's, its seq
         self.takeovers = 0
         self.deadman_active = False
         self.deadman_count = 0
@@ -177,6 +193,52 @@ class CommandGate:
             events.append(f"deadman released by writer {cmd.writer}")
         return True, events
 
+    def admit_wob(
+        self, cmd: WobCommand, now_ns: int, body: bytes | None, in_range: Callable[[float], bool]
+    ) -> tuple[bool, list[str]]:
+        """Whether the WOB command ``cmd`` may set the drawworks at ``now_ns``
+        (``in_range``: whether the drawworks holds a WOB), and the events it raises."""
+        reason = self._wob_refusal(cmd, now_ns, body, in_range)
+        if reason is None:
+            self.last_wob_seq = ((cmd.writer, cmd.epoch), cmd.seq)
+            return True, []
+        self.wob_refused[reason] += 1
+        if not self._first_report(cmd, f"wob {reason}"):
+            return False, []
+        return False, [
+            f"WOB command refused ({reason}) from writer {cmd.writer} epoch {cmd.epoch}"
+            + self._holder_text()
+        ]
+
+    def _wob_refusal(
+        self, cmd: WobCommand, now_ns: int, body: bytes | None, in_range: Callable[[float], bool]
+    ) -> str | None:
+        s = self.settings
+        if s.allowed_writers and cmd.writer not in s.allowed_writers:
+            return "not_allowed"
+        key = self.keys.key_for(cmd.writer)
+        if key is None:
+            return "unknown_writer"
+        if not authentic(cmd, key, body):
+            return "bad_signature"
+        if not (in_range(cmd.weight_on_bit) and in_range(cmd.driller_weight_on_bit)):
+            return "out_of_range"
+        me = (cmd.writer, cmd.epoch)
+        if self.holder != me or self.deadman_active or self._expired(now_ns):
+            return "lease_held"
+        if self.last_wob_seq is not None and self.last_wob_seq[0] == me:
+            last = self.last_wob_seq[1]
+            if cmd.seq <= last:
+                return "replayed"
+            if cmd.seq - last > s.seq_window:
+                return "seq_jump"
+        return None
+
+    def wob_writer_silent(self, now_ns: int) -> bool:
+        """The writer of the drawworks has sent nothing admitted for ``deadman_s``, or has
+        lost the top drive."""
+        return self.deadman_active or self._expired(now_ns)
+
     def limited(self, cmd: TopDriveCommand, target: float, now_ns: int) -> tuple[float, list[str]]:
         """The admitted ``cmd``'s speed as the drive takes it, moved from its present
         ``target`` at most ``max_command_rate_rad_s2`` over the time since the last
@@ -199,7 +261,7 @@ class CommandGate:
             f"{self.settings.max_command_rate_rad_s2:g} rad/s^2"
         ]
 
-    def _first_report(self, cmd: TopDriveCommand, what: str) -> bool:
+    def _first_report(self, cmd: TopDriveCommand | WobCommand, what: str) -> bool:
         """Whether this is the first ``what`` of the writer's run (one event each)."""
         key = (cmd.writer, cmd.epoch, what)
         first = key not in self._reported
@@ -279,4 +341,5 @@ class CommandGate:
             "deadman_events": self.deadman_count,
             "deadman_active": self.deadman_active,
             "rate_limited": self.rate_limited,
+            "wob_refused": dict(self.wob_refused),
         }

@@ -8,6 +8,7 @@ from typing import Any, ClassVar
 
 from plant_emulator.actuator import ActuatorSettings
 from plant_emulator.command_gate import GatewaySettings
+from plant_emulator.drawworks import DrawworksSettings
 from plant_emulator.formation import FormationChange
 from plant_emulator.mwd import MwdSettings
 from plant_emulator.top_drive import TopDriveSettings
@@ -133,6 +134,7 @@ class PlantConfig(LinkTables, Settings):
     actuator: ActuatorSettings = field(default_factory=ActuatorSettings)
     top_drive: TopDriveSettings = field(default_factory=TopDriveSettings)
     gateway: GatewaySettings = field(default_factory=GatewaySettings)
+    drawworks: DrawworksSettings = field(default_factory=DrawworksSettings)
     surface: SurfaceSensorSettings = field(default_factory=SurfaceSensorSettings)
     mwd: MwdSettings = field(default_factory=MwdSettings)
     faults: FaultSettings = field(default_factory=FaultSettings)

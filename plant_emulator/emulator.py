@@ -22,6 +22,7 @@ from plant_emulator import kernel
 from plant_emulator.command_gate import CommandGate
 from plant_emulator.config import PlantConfig
 from plant_emulator.disturbance import bounded_disturbance
+from plant_emulator.drawworks import Drawworks
 from plant_emulator.mwd import MwdTool
 from plant_emulator.stepper import TRACE_COLUMNS, DrillstringStepper, PlantSample
 from plant_emulator.top_drive import make_top_drive
@@ -31,7 +32,14 @@ from rigkit.telemetry import TraceSink
 from rigkit.transport.channel import Channel
 from rigkit.transport.links import mwd_link
 from rigkit.well import Well
-from rigkit.wire import ClockReply, SurfaceSample, TopDriveCommand, WireError
+from rigkit.wire import (
+    ClockReply,
+    DrawworksStatus,
+    SurfaceSample,
+    TopDriveCommand,
+    WireError,
+    WobCommand,
+)
 
 
 def _signals(sample: PlantSample) -> tuple[float, ...]:
@@ -50,6 +58,7 @@ TRACE_PATHS = (
     "plant/surface_torque",
     "plant/command",
 )
+DRAWWORKS_PATHS = ("plant/weight_on_bit", "plant/wob_target", "plant/rop")
 RECORD_COLUMNS = TRACE_COLUMNS
 DISTURBANCE_CHUNK_S = 60.0
 BLOCK_STEPS = 4096  # plant steps one compiled call advances between two looks at the gate
@@ -79,6 +88,8 @@ class PlantEmulator:
         lease: Channel[bytes] | None = None,
         *,
         keys: WriterKeys,
+        wob_commands: Channel[bytes] | None = None,
+        drawworks_status: Channel[bytes] | None = None,
     ):
         self.config = config
         self.well = well
@@ -108,6 +119,16 @@ class PlantEmulator:
             1.0 / config.loop.control_rate_hz,
         )
         self._next_lease_ns = 0
+        self.drawworks = Drawworks(config.drawworks, well) if config.drawworks.enabled else None
+        self.wob_commands = wob_commands
+        self.drawworks_status = drawworks_status
+        self.drawworks_series = trace.series(DRAWWORKS_PATHS)
+        self.wob_stats = WobStats(well.weight_on_bit_n, well.rate_of_penetration_m_s)
+        self._drawworks_ns = 0  # the drawworks has been advanced to this instant
+        self._last_wob_admit_ns: int | None = None
+        self._next_drawworks_ns = 0
+        self.wob_commands_applied = 0
+        self.wob_ignored = 0
         self.malformed_commands = 0
         self.last_command: TopDriveCommand | None = None
         self.commands_applied = 0
@@ -173,6 +194,7 @@ class PlantEmulator:
         same run as step by step (the gate's deadman, a formation change and the
         disturbance's chunks end a block where they fall)."""
         self._take_probes()
+        self._advance_drawworks(t_ns)
         last = self._last_step_by(t_ns)
         while self.stepper.step_index < last:
             k = self.stepper.step_index
@@ -190,7 +212,7 @@ class PlantEmulator:
         omega = self.top_drive.advance(self.step_s, self.stepper.upgoing_next())
         sample = self.stepper.step(omega, self._disturbance_at(self.stepper.step_index + 1))
         step_ns = self.t_ns
-        self.mwd.observe(step_ns, sample.bit_speed, sample.torque_on_bit, self.well.weight_on_bit_n)
+        self.mwd.observe(step_ns, sample.bit_speed, sample.torque_on_bit, self.weight_on_bit)
         self._record(sample)
         self._trace(step_ns, sample)
 
@@ -201,9 +223,7 @@ class PlantEmulator:
         self.stepper.drive_block(self.top_drive, disturbance, rows)
         steps = np.arange(k + 1, k + n + 1)
         t_ns = np.rint(steps * self.step_s * 1e9).astype(np.int64)
-        self.mwd.observe_block(
-            t_ns, rows[:, kernel.O_Z], rows[:, kernel.O_TOB], self.well.weight_on_bit_n
-        )
+        self.mwd.observe_block(t_ns, rows[:, kernel.O_Z], rows[:, kernel.O_TOB], self.weight_on_bit)
         signals = rows[:, _SIGNAL_COLUMNS]
         if self.keep_records:
             self._records.append(np.column_stack([steps * self.step_s, signals]))
@@ -252,12 +272,91 @@ class PlantEmulator:
             change = self._formation.pop(0)
             self.well = change.apply(self.well)
             self.stepper.change_bit(self.well)
+            if self.drawworks is not None:
+                if change.weight_on_bit_n is not None:
+                    self.drawworks.jump(change.weight_on_bit_n)
+                self.stepper.set_weight_on_bit(self.drawworks.wob, self.drawworks.rop)
             self.formation_changes += 1
             self._event(
                 self._step_ns(k),
                 "formation: "
                 + ", ".join(f"{key} {value:g}" for key, value in change.changes().items()),
             )
+
+    @property
+    def weight_on_bit(self) -> float:
+        """The weight on bit now: the drawworks' state, or the well's constant."""
+        return self.well.weight_on_bit_n if self.drawworks is None else self.drawworks.wob
+
+    def _advance_drawworks(self, t_ns: int) -> None:
+        """The drawworks to ``t_ns`` (its setpoint back to the driller's if the writer of
+        the WOB is silent), its WOB and ROP into the model until the next call."""
+        dt = max(t_ns - self._drawworks_ns, 0) * 1e-9
+        self._drawworks_ns = max(self._drawworks_ns, t_ns)
+        dw = self.drawworks
+        if dw is None:
+            self.wob_stats.add(dt, self.well.weight_on_bit_n, self.well.rate_of_penetration_m_s)
+            return
+        if dw.commanded and self._wob_writer_silent(t_ns) and dw.release():
+            self._event(
+                t_ns,
+                f"drawworks: the WOB writer is silent, back to the driller's {dw.driller:g} N",
+                "WARN",
+            )
+        dw.advance(dt)
+        self.stepper.set_weight_on_bit(dw.wob, dw.rop)
+        self.wob_stats.add(dt, dw.wob, dw.rop)
+        self.drawworks_series.append(
+            self.timebase.trace(self.timebase.absolute(t_ns)), (dw.wob, dw.target, dw.rop)
+        )
+
+    def _wob_writer_silent(self, now_ns: int) -> bool:
+        last = self._last_wob_admit_ns
+        deadman_ns = self.config.gateway.deadman_s * 1e9
+        return self.gate.deadman_active or last is None or now_ns - last > deadman_ns
+
+    def poll_wob_commands(self) -> None:
+        """Apply every valid WOB command waiting (the last admitted sets the drawworks)."""
+        if self.wob_commands is None:
+            return
+        while (payload := self.wob_commands.recv(0.0)) is not None:
+            try:
+                cmd = WobCommand.decode(payload)
+            except WireError:
+                self.malformed_commands += 1
+                continue
+            if self.drawworks is None:
+                self.wob_ignored += 1
+                if self.wob_ignored == 1:
+                    self._event(self.t_ns, "WOB command ignored: this rig has no drawworks", "WARN")
+                continue
+            dw = self.drawworks
+            admitted, events = self.gate.admit_wob(
+                cmd, self.t_ns, payload[:-TAG_BYTES], dw.settings.holds
+            )
+            for text in events:
+                self._event(self.t_ns, text, "WARN")
+            if not admitted:
+                continue
+            if not dw.commanded:
+                self._event(
+                    self.t_ns, f"drawworks: WOB commanded by writer {cmd.writer} epoch {cmd.epoch}"
+                )
+            dw.command(cmd.weight_on_bit, cmd.driller_weight_on_bit)
+            self._last_wob_admit_ns = self.t_ns
+            self.wob_commands_applied += 1
+
+    def publish_drawworks(self, every_ns: int = 0) -> None:
+        """The drawworks' status (the hook-load WOB), every ``every_ns`` of plant time
+        (default: with every surface sample)."""
+        dw = self.drawworks
+        if dw is None or self.drawworks_status is None or self.t_ns < self._next_drawworks_ns:
+            return
+        self._next_drawworks_ns = self.t_ns + every_ns
+        refused = sum(self.gate.wob_refused.values())
+        self.drawworks_status.send(
+            DrawworksStatus(self.timebase.absolute(self.t_ns), dw.wob, dw.target, refused).encode()
+        )
 
     def _deadman(self, step_ns: int) -> None:
         for text in self.gate.deadman(step_ns):
@@ -383,4 +482,36 @@ class PlantEmulator:
             "mwd_lost": self.mwd.lost,
             "gateway": self.gate.stats(),
             "formation_changes": self.formation_changes,
+            "drawworks": {
+                "enabled": self.drawworks is not None,
+                "commands_applied": self.wob_commands_applied,
+                "ignored": self.wob_ignored,
+                **self.wob_stats.summary(),
+            },
+        }
+
+
+class WobStats:
+    """The weight on bit and the ROP over the run, time-weighted (the summary's
+    ``wob_mean_n``, ``wob_min_n``, ``rop_mean_m_s``)."""
+
+    def __init__(self, wob: float, rop: float):
+        self.time = self.wob_time = self.rop_time = 0.0
+        self.wob_min = self.wob_max = wob
+        self.rop_now = rop
+
+    def add(self, dt: float, wob: float, rop: float) -> None:
+        self.time += dt
+        self.wob_time += wob * dt
+        self.rop_time += rop * dt
+        self.wob_min, self.wob_max = min(self.wob_min, wob), max(self.wob_max, wob)
+
+    def summary(self) -> dict[str, float | None]:
+        if self.time <= 0.0:
+            return {"wob_mean_n": None, "wob_min_n": None, "wob_max_n": None, "rop_mean_m_s": None}
+        return {
+            "wob_mean_n": self.wob_time / self.time,
+            "wob_min_n": self.wob_min,
+            "wob_max_n": self.wob_max,
+            "rop_mean_m_s": self.rop_time / self.time,
         }

@@ -36,7 +36,14 @@ from rigkit.transport.channel import Channel, CountingChannel
 from rigkit.transport.faults import FaultInjector
 from rigkit.transport.links import mwd_link
 from rigkit.well import WellError, load_well
-from rigkit.wire import KEY_CLOCK, KEY_COMMAND, KEY_LEASE, KEY_SURFACE
+from rigkit.wire import (
+    KEY_CLOCK,
+    KEY_COMMAND,
+    KEY_DRAWWORKS,
+    KEY_LEASE,
+    KEY_SURFACE,
+    KEY_WOB_COMMAND,
+)
 
 
 def run(config: PlantConfig, stop: threading.Event) -> dict[str, Any]:
@@ -51,6 +58,8 @@ def run(config: PlantConfig, stop: threading.Event) -> dict[str, Any]:
         surface = res.channel(KEY_SURFACE, publish=True, subscribe=False)
         commands = res.channel(KEY_COMMAND, publish=False, subscribe=True)
         lease = res.channel(KEY_LEASE, publish=True, subscribe=False)
+        wob_commands = res.channel(KEY_WOB_COMMAND, publish=False, subscribe=True)
+        drawworks = res.channel(KEY_DRAWWORKS, publish=True, subscribe=False)
         link = mwd_link(config.mwd.transport)
         ends = config.link_ends(res.zenoh)
         uplink = link.open(ends, True)
@@ -75,6 +84,8 @@ def run(config: PlantConfig, stop: threading.Event) -> dict[str, Any]:
             downlink=probes,
             lease=lease,
             keys=keys,
+            wob_commands=wob_commands,
+            drawworks_status=drawworks,
         )
         try:
             if lockstep:
@@ -117,12 +128,14 @@ def _lockstep(
     def advance(t_ns: int) -> int:
         emulator.advance_to(t_ns)
         emulator.publish_surface()
+        emulator.publish_drawworks()
         emulator.publish_lease()
         return wire.sent
 
     def answered(seq: int, timeout: float) -> bool:
         if not emulator.poll_commands(seq, timeout=timeout):
             return False
+        emulator.poll_wob_commands()
         emulator.take_announced_probes(config.loop.command_timeout_s)
         return True
 
@@ -159,11 +172,13 @@ def _realtime(
         nonlocal last_surface
         now_rel = wake - timebase.origin_ns
         emulator.poll_commands()
+        emulator.poll_wob_commands()
         emulator.advance_to(now_rel)
         emulator.publish_lease()
         index = emulator.stepper.step_index // surface_every
         if index != last_surface:
             emulator.publish_surface()
+            emulator.publish_drawworks()
             last_surface = index
         res.notifier.watchdog_if_due()
         return end_ns is None or now_rel < end_ns

@@ -254,6 +254,12 @@ class DrillstringStepper:
             self.params[slot] = fresh[slot]
         self.well = well
 
+    def set_weight_on_bit(self, weight_on_bit_n: float, rate_of_penetration_m_s: float) -> None:
+        """The drawworks' WOB and the ROP it gives, from the next step on: W_ob R_b of
+        (4)-(5) and the forcing c_0 ROP of (9)."""
+        self.params[kernel.P_WR] = weight_on_bit_n * self.well.bit_radius_m
+        self.params[kernel.P_ROP] = rate_of_penetration_m_s
+
     def note_row(self, row: np.ndarray) -> None:
         """The outputs of the last step, advanced by a loop outside :meth:`run`."""
         self._row[:] = row

@@ -2,7 +2,8 @@
 
 A :class:`~rigkit.wire.TopDriveCommand` ends in a 16-byte tag, HMAC-SHA256 of every byte
 before it (magic, version, time, sequence, speed, source, writer, epoch, probes) under the
-writer's secret key, cut to 16 bytes.  The top-drive gateway checks the tag against the key
+writer's secret key, cut to 16 bytes; a :class:`~rigkit.wire.WobCommand` to the drawworks
+is signed alike, with the same writer's key.  The top-drive gateway checks the tag against the key
 it was given for that writer (``[gateway] writer_keys``), so a writer id, epoch or sequence
 number copied off the wire is worth nothing without the key.
 
@@ -31,10 +32,12 @@ import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from rigkit.settings import SettingsError
-from rigkit.wire import TopDriveCommand
+from rigkit.wire import TopDriveCommand, WobCommand
+
+Signed = TypeVar("Signed", TopDriveCommand, WobCommand)
 
 KEY_BYTES = 32
 TAG_BYTES = 16
@@ -46,18 +49,18 @@ def tag_of(body: bytes, key: bytes) -> bytes:
     return hmac.digest(key, body, "sha256")[:TAG_BYTES]
 
 
-def signed(cmd: TopDriveCommand, key: bytes) -> TopDriveCommand:
+def signed(cmd: Signed, key: bytes) -> Signed:
     """``cmd`` with its tag under ``key``."""
     return replace(cmd, tag=tag_of(cmd.body(), key))
 
 
-def signed_payload(cmd: TopDriveCommand, key: bytes) -> bytes:
+def signed_payload(cmd: TopDriveCommand | WobCommand, key: bytes) -> bytes:
     """``signed(cmd, key).encode()``, the body packed once."""
     body = cmd.body()
     return body + tag_of(body, key)
 
 
-def authentic(cmd: TopDriveCommand, key: bytes, body: bytes | None = None) -> bool:
+def authentic(cmd: TopDriveCommand | WobCommand, key: bytes, body: bytes | None = None) -> bool:
     """Whether ``cmd``'s tag is the one ``key`` gives its bytes (constant time): ``body``,
     the bytes it came in before its tag, when given (else packed again)."""
     return hmac.compare_digest(cmd.tag, tag_of(cmd.body() if body is None else body, key))

@@ -24,6 +24,8 @@ KEY_MWD_PROBE = f"{KEY_PREFIX}/mwd/probe"  # ClockProbe, controller to tool
 KEY_SURFACE = f"{KEY_PREFIX}/rig/surface"  # SurfaceSample
 KEY_COMMAND = f"{KEY_PREFIX}/rig/top_drive/command"  # TopDriveCommand
 KEY_LEASE = f"{KEY_PREFIX}/rig/top_drive/lease"  # TopDriveLease, the drive's writer
+KEY_WOB_COMMAND = f"{KEY_PREFIX}/rig/drawworks/command"  # WobCommand, under the drive's lease
+KEY_DRAWWORKS = f"{KEY_PREFIX}/rig/drawworks/status"  # DrawworksStatus: the hook-load WOB
 KEY_CLOCK = f"{KEY_PREFIX}/sim/clock"  # ClockTick (lockstep only)
 KEY_OPERATOR = f"{KEY_PREFIX}/operator/action"  # an HMI's action, JSON (controller.operator)
 KEY_STATUS = f"{KEY_PREFIX}/operator/status"  # the controller's status, JSON (controller.status)
@@ -32,6 +34,7 @@ CAN_ID_BIT_SPEED = 0x101
 CAN_ID_LOADS = 0x102
 CAN_ID_CLOCK_PROBE = 0x103
 CAN_ID_CLOCK_REPLY = 0x104
+CAN_ID_WOB_COMMAND = 0x105
 DBC_RESOURCE = "mwd.dbc"
 MWD_STATUS_OK = 0
 SEQUENCE_MODULO_CAN = 256
@@ -185,6 +188,59 @@ class TopDriveCommand(_Packed):
         return cls(t_ns, seq, omega, source, writer, epoch, probes, tag)
 
 
+@dataclass(frozen=True)
+class WobCommand(_Packed):
+    """The controller's weight-on-bit command to the drawworks (its auto-driller's
+    setpoint) for tick ``seq``: ``weight_on_bit`` the WOB to hold, ``driller_weight_on_bit``
+    the driller's own setpoint, which the drawworks goes back to when the writer falls
+    silent.  Admitted only from the writer and epoch that hold the top drive's lease,
+    signed like :class:`TopDriveCommand` (``tag``)."""
+
+    MAGIC: ClassVar[bytes] = b"SSWB"
+    FORMAT: ClassVar[str] = "qQddIQ16s"
+    TAG_BYTES: ClassVar[int] = 16
+
+    t_ns: int
+    seq: int
+    weight_on_bit: float
+    driller_weight_on_bit: float
+    writer: int = 0
+    epoch: int = 0
+    tag: bytes = bytes(16)
+
+    def body(self) -> bytes:
+        """The bytes the tag signs: the payload before its tag."""
+        return self.encode()[: -self.TAG_BYTES]
+
+    @classmethod
+    def decode(cls, payload: bytes) -> WobCommand:
+        command = cls(*cls._unpack(payload))
+        _finite("WobCommand", command.weight_on_bit, command.driller_weight_on_bit)
+        if command.weight_on_bit < 0.0 or command.driller_weight_on_bit < 0.0:
+            raise WireError("WobCommand: a negative weight on bit")
+        return command
+
+
+@dataclass(frozen=True)
+class DrawworksStatus(_Packed):
+    """The drawworks as the rig measures it: the weight on bit from the hook load, the
+    WOB it is driving to, and the commands its gateway has refused."""
+
+    MAGIC: ClassVar[bytes] = b"SSDW"
+    FORMAT: ClassVar[str] = "qddQ"
+
+    t_ns: int
+    weight_on_bit: float
+    target: float
+    refused: int
+
+    @classmethod
+    def decode(cls, payload: bytes) -> DrawworksStatus:
+        status = cls(*cls._unpack(payload))
+        _finite("DrawworksStatus", status.weight_on_bit, status.target)
+        return status
+
+
 LEASE_FREE, LEASE_HELD, LEASE_DEADMAN = 0, 1, 2
 LEASE_STATES = {LEASE_FREE: "free", LEASE_HELD: "held", LEASE_DEADMAN: "deadman"}
 
@@ -335,6 +391,37 @@ def encode_clock_frame(time_ns: int, probe_id: int, controller: bool) -> CanFram
         "Reserved": 0,
     }
     return CanFrame(frame_id, message.encode(values))
+
+
+def encode_wob_frame(command: WobCommand) -> CanFrame:
+    """A WOB command as the DBC's ``Drawworks_WobCommand`` frame, for a drawworks on the
+    CAN bus: the values clipped into their signals' ranges; a frame carries no signature
+    (8 bytes), so the services send the signed Zenoh message instead."""
+    message = mwd_database().get_message_by_frame_id(CAN_ID_WOB_COMMAND)
+    values = {
+        "WeightOnBit": _clipped(message, "WeightOnBit", command.weight_on_bit),
+        "DrillerWeightOnBit": _clipped(
+            message, "DrillerWeightOnBit", command.driller_weight_on_bit
+        ),
+        "Sequence": command.seq % SEQUENCE_MODULO_CAN,
+        "Reserved": 0,
+    }
+    return CanFrame(CAN_ID_WOB_COMMAND, message.encode(values, strict=False))
+
+
+def decode_wob_frame(frame: CanFrame) -> tuple[float, float, int]:
+    """A ``Drawworks_WobCommand`` frame as (WOB, the driller's WOB [N], sequence)."""
+    if frame.arbitration_id != CAN_ID_WOB_COMMAND:
+        raise WireError(f"not a WOB command: CAN id 0x{frame.arbitration_id:x}")
+    message = mwd_database().get_message_by_frame_id(CAN_ID_WOB_COMMAND)
+    if len(frame.data) != message.length:
+        raise WireError(f"{message.name}: DLC {len(frame.data)}, expected {message.length}")
+    values = message.decode(bytes(frame.data), decode_choices=False, scaling=True)
+    return (
+        float(values["WeightOnBit"]),
+        float(values["DrillerWeightOnBit"]),
+        int(values["Sequence"]),
+    )
 
 
 def decode_mwd_frame(frame: CanFrame) -> DecodedBitSpeed | DecodedLoads | DecodedClock:

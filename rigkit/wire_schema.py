@@ -31,6 +31,12 @@ MESSAGES: tuple[tuple[str, type[Any], str], ...] = (
     ),
     (wire.KEY_COMMAND, wire.TopDriveCommand, "the controller's top-drive speed command"),
     (wire.KEY_LEASE, wire.TopDriveLease, "the top-drive gateway: who holds the drive"),
+    (
+        wire.KEY_WOB_COMMAND,
+        wire.WobCommand,
+        "the controller's weight-on-bit command to the drawworks, under the drive's lease",
+    ),
+    (wire.KEY_DRAWWORKS, wire.DrawworksStatus, "the drawworks: the hook-load WOB and its target"),
     (wire.KEY_CLOCK, wire.ClockTick, "lockstep: the plant's tick"),
 )
 
@@ -44,6 +50,8 @@ UNITS = {
     "surface_speed": "rad/s",
     "surface_torque": "N m",
     "omega": "rad/s",
+    "driller_weight_on_bit": "N",
+    "target": "N",
 }
 ENUMS = {
     "source": {str(k): v for k, v in wire.CommandSource.NAMES.items()},
@@ -98,7 +106,7 @@ def wire_schema() -> dict[str, Any]:
         "byte_order": "little-endian, packed (Python struct '<')",
         "times": "integer ns of the run's clock (CLOCK_MONOTONIC in realtime)",
         "messages": messages,
-        "can": "the MWD's CAN frames: mwd.dbc",
+        "can": "the MWD's and the drawworks' CAN frames: mwd.dbc",
     }
 
 

@@ -31,7 +31,6 @@ from typing import Any, ClassVar, NamedTuple, TypeVar
 
 import numpy as np
 
-from controller.floor import FrictionEstimate
 from rigkit.events import Event, EventKind
 from rigkit.well import Well, default_well
 
@@ -104,6 +103,7 @@ class KernelLaw:
         self.context = context
         self.params = np.asarray(self.pack(tuning, context), dtype=float)
         self.state = np.zeros(self.STATE_SIZE)
+        self._weight_on_bit_n = context.well.weight_on_bit_n  # the rig's reading, as told
 
     @staticmethod
     def pack(tuning: Any, context: LawContext) -> Sequence[float]:
@@ -148,17 +148,21 @@ class KernelLaw:
         """The operator's speed when feedback is lost: by default the requested speed."""
         return self.context.setpoint
 
-    def friction_estimate(self) -> FrictionEstimate:
-        """The bit's friction as the law knows it: by default the told well's (4)-(5)."""
-        well = self.context.well
-        terms = well.constants()
-        return FrictionEstimate(
-            terms.coulomb_torque,
-            terms.static_torque - terms.coulomb_torque,
-            well.stribeck_decay / well.stribeck_velocity_rad_s,
-            well.bit_viscous_damping_n_m_s,
-            well.weight_on_bit_n,
-        )
+    @property
+    def weight_on_bit_n(self) -> float:
+        """The weight on bit the rig reads (the drawworks' hook load; the told well's
+        until one is read)."""
+        return self._weight_on_bit_n
+
+    @weight_on_bit_n.setter
+    def weight_on_bit_n(self, wob_n: float) -> None:
+        if wob_n > 0.0 and wob_n != self._weight_on_bit_n:
+            self.rescale_friction(wob_n / self._weight_on_bit_n)
+            self._weight_on_bit_n = wob_n
+
+    def rescale_friction(self, ratio: float) -> None:
+        """The WOB read changed by ``ratio``: the bit's friction (4)-(5) scales with it;
+        a law that measures friction rescales what it measured (by default: nothing)."""
 
 
 L = TypeVar("L", bound=type[KernelLaw])

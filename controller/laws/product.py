@@ -59,7 +59,6 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from controller.floor import FrictionEstimate
 from controller.laws.base import S_GUARD, S_U, KernelLaw, LawContext, Vec, register
 from rigkit.settings import Settings, SettingsError, setting
 from rigkit.well import Well, sliding_bit_torque
@@ -131,6 +130,7 @@ ID_ERROR_TIME_S = 2.0
 NOMINAL_DECAY = 2  # DECAY_FACTORS[2] is the nominal well's own
 ID_PREFERENCE = 0.5  # another decay is taken when its error is below this share of the best
 LAMBDA_MIN, LAMBDA_MAX = 0.3, 3.0  # friction scale: what a WOB change can do
+MIN_BAND_RAD_S = 0.5  # the band never narrower: near the floor a bit 0.3 rad/s short stalls
 STALLED_SHARE = 0.1  # |z'| below this share of the band per s for 2 tau: not coming in
 SLIP_MARGIN_S = 0.15
 # on an observed bit speed (surface, fused) a stuck bit has slipped once z stays above half
@@ -337,7 +337,7 @@ class ProductLaw(KernelLaw):
     @staticmethod
     def update(p: Vec, s: Vec, z: float, zdot: float, v: float, tq: float, dt: float) -> float:
         s[S_UP] += (0.5 * (v - tq / p[P_ZETA]) - s[S_UP]) * dt / (p[P_LP] + dt)
-        band = p[P_BAND] * p[P_SETPOINT]
+        band = max(p[P_BAND] * p[P_SETPOINT], MIN_BAND_RAD_S)
         stuck = z <= p[P_STICK]
         if s[S_GUARD] > 0.5 and not stuck:  # observed: a slip must clear P_SLIP for a while
             s[S_SLIP_T] = s[S_SLIP_T] + dt if z > p[P_SLIP] else 0.0
@@ -478,18 +478,16 @@ class ProductLaw(KernelLaw):
     def guard_event(self) -> str:
         return "break-away: bit stuck, ramping the string torque until it slips"
 
-    def friction_estimate(self) -> FrictionEstimate:
-        """The identified friction: the decay whose model explains the torque balance best,
-        its Coulomb level and weakening (the told well's until the bit has slid)."""
-        p, s, well = self.params, self.state, self.context.well
-        best = int(s[S_ID_BEST])
-        return FrictionEstimate(
-            float(p[P_TSCALE] * s[best]),
-            float(p[P_TSCALE] * s[best + 1]),
-            float(p[P_DECAYS + (best - S_ID) // ID_BLOCK]),
-            well.bit_viscous_damping_n_m_s,
-            well.weight_on_bit_n,
-        )
+    def rescale_friction(self, ratio: float) -> None:
+        """The WOB read changed by ``ratio``: the friction scale lambda and every decay's
+        identified levels theta0, theta1 scale with it (friction is W_ob R_b mu), so the
+        identifier keeps fitting one rock, not a WOB ramp mistaken for a Stribeck curve."""
+        s = self.state
+        s[S_LAMBDA] = min(max(s[S_LAMBDA] * ratio, LAMBDA_MIN), LAMBDA_MAX)
+        for k in range(N_DECAYS):
+            block = S_ID + k * ID_BLOCK
+            s[block] *= ratio
+            s[block + 1] *= ratio
 
     def fallback_speed(self) -> float:
         """The top-drive speed that holds the request in steady state, on the friction

@@ -109,6 +109,11 @@ def simulate_blocks(
     options = options or EngineOptions()
     if options.ideal_actuator:
         scenario = with_safety(scenario, ideal_actuator())
+    if scenario.plant.drawworks.enabled:
+        raise ValueError(
+            "drawworks.enabled: the compiled engine holds the weight on bit constant; "
+            "run this scenario on the runtime engine (--engine runtime)"
+        )
     if stepper is None:
         stepper = DrillstringStepper(scenario.well, scenario.omega0, scenario.plant.loop.max_step_s)
     step = stepper.grid.step

@@ -16,7 +16,7 @@ import numpy as np
 
 from controller.config import ControllerConfig
 from controller.runtime import ControllerRuntime
-from hil.evaluation.metrics import request_in_force, run_metrics, sensing_summary
+from hil.evaluation.metrics import drawworks_summary, request_in_force, run_metrics, sensing_summary
 from hil.evaluation.segments import segments
 from hil.scenarios.scenario import Scenario
 from plant_emulator.config import PlantConfig
@@ -85,6 +85,8 @@ def run_in_process(
     commands: InMemoryChannel[bytes] = InMemoryChannel()
     downlink: InMemoryChannel[Any] = InMemoryChannel()
     lease: InMemoryChannel[bytes] = InMemoryChannel()
+    wob_commands: InMemoryChannel[bytes] = InMemoryChannel()
+    drawworks: InMemoryChannel[bytes] = InMemoryChannel()
     counting: CountingChannel[Any] = CountingChannel(mwd_wire)
     mwd_out: Any = FaultInjector(counting, plant_cfg.faults) if plant_cfg.faults.any() else counting
     off = TraceSink("", "virtual")
@@ -99,6 +101,8 @@ def run_in_process(
         downlink=downlink,
         lease=lease,
         keys=WriterKeys(shared=key),
+        wob_commands=wob_commands,
+        drawworks_status=drawworks,
     )
     runtime = ControllerRuntime(
         ctl_cfg,
@@ -110,6 +114,8 @@ def run_in_process(
         downlink=downlink,
         lease=lease,
         command_key=key,
+        wob_command=wob_commands,
+        drawworks=drawworks,
     )
     statuses: list[dict[str, Any]] = []
     runtime.status_listeners.append(statuses.append)
@@ -123,6 +129,7 @@ def run_in_process(
         plant.advance_to(t_ns)
         plant.publish_surface()
         plant.publish_lease()
+        plant.publish_drawworks()
         if tamper is not None:
             tamper(t_ns, mwd_wire)
         if operator is not None:
@@ -142,6 +149,7 @@ def run_in_process(
             )
         )
         plant.poll_commands(seq)
+        plant.poll_wob_commands()
         seq += 1
     records = plant.records()
     ticks_array = np.array(ticks, dtype=float).reshape(-1, 7)
@@ -157,6 +165,7 @@ def run_in_process(
     )
     controller_stats, plant_stats = runtime.stats(), plant.stats()
     summary.update(sensing_summary(controller_stats, plant_stats))
+    summary.update(drawworks_summary(controller_stats, plant_stats))
     summary.update(controller=controller_stats, plant=plant_stats)
     if ctl_cfg.operator.script or plant_cfg.formation:
         summary["segments"] = segments(

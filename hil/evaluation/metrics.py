@@ -143,6 +143,19 @@ def run_metrics(
 SENSING_KEYS = ("sensing", "mwd_profile", "mwd_clock_offset_estimate_s")
 
 
+def drawworks_summary(controller: dict[str, Any], plant: dict[str, Any]) -> dict[str, Any]:
+    """The weight on bit over the run (time-weighted, the plant's: the well's constant
+    without a drawworks), the ROP it gave, and the stick-slip floor the controller showed
+    last."""
+    drawworks = plant.get("drawworks") or {}
+    return {
+        "stick_slip_floor_rad_s": controller.get("stick_slip_floor_rad_s"),
+        "wob_mean_n": drawworks.get("wob_mean_n"),
+        "wob_min_n": drawworks.get("wob_min_n"),
+        "rop_mean_m_s": drawworks.get("rop_mean_m_s"),
+    }
+
+
 def sensing_summary(controller: dict[str, Any], plant: dict[str, Any]) -> dict[str, Any]:
     """Where the run's bit speed came from, from the services' statistics: the sensing
     mode, the MWD profile and the tool clock's offset estimate [s] (None: no MWD data)."""

@@ -29,7 +29,13 @@ from typing import Any
 import numpy as np
 
 from controller.operator import OperatorAction
-from hil.evaluation.metrics import METRIC_KEYS, request_in_force, run_metrics, sensing_summary
+from hil.evaluation.metrics import (
+    METRIC_KEYS,
+    drawworks_summary,
+    request_in_force,
+    run_metrics,
+    sensing_summary,
+)
 from hil.harness.can_capture import CanCapture, check_capture_path
 from hil.scenarios.scenario import Scenario
 from rigkit.command_auth import write_key_file
@@ -623,4 +629,5 @@ def summarize_run(
     }
     summary["plant"] = plant
     summary.update(sensing_summary(controller, plant))
+    summary.update(drawworks_summary(controller, plant))
     return summary

@@ -11,17 +11,18 @@ virtual time (:mod:`hil.engines`), the services as processes (:mod:`hil.harness`
 
 TOML sections: ``[scenario]`` (omega0, duration_s, disturbance, seed, well), ``[mwd]``
 (with its ``profile``), ``[faults]``, ``[actuator]``, ``[top_drive]``, ``[surface]``,
-``[gateway]`` and ``[[formation]]`` go to the plant; ``[law]`` (with ``sensing``,
-``well`` and the laws' ``[law.NAME]`` tables), ``[safety]``, ``[clock]``, ``[status]`` and
-``[alarms]`` to the controller, and ``[[operator]]`` tables (the driller's actions) to its
-``operator.script``; ``[loop]`` holds ``rate_hz`` (both sides' control period) and
-``mode``; ``[expect]`` what the run must show.  Ports, paths and the transport are the
-harness's to fill in.  A relative ``well`` is read beside the scenario's file.  Without
-``[law] well`` the law is told the plant's well (a rig knows the string it drilled);
-``well = ""`` in ``[law]`` tells it the paper's table.  ``[law] mode = "none"`` is the
-open loop (the top drive holds ``omega0``; offline only).  Built-in scenarios live in
-``hil/scenarios/builtin/`` and are named by file stem; the first line of each, a
-comment, says what it shows (``stickslip hil scenarios`` lists them).
+``[gateway]``, ``[drawworks]`` and ``[[formation]]`` go to the plant; ``[law]`` (with
+``sensing``, ``well`` and the laws' ``[law.NAME]`` tables), ``[safety]``, ``[clock]``,
+``[status]``, ``[alarms]`` and ``[wob]`` to the controller, and ``[[operator]]`` tables
+(the driller's actions) to its ``operator.script``; ``[loop]`` holds ``rate_hz`` (both
+sides' control period) and ``mode``; ``[expect]`` what the run must show.  Ports, paths
+and the transport are the harness's to fill in.  A relative ``well`` is read beside the
+scenario's file.  Without ``[law] well`` the law is told the plant's well (a rig knows
+the string it drilled); ``well = ""`` in ``[law]`` tells it the paper's table.  ``[law]
+mode = "none"`` is the open loop (the top drive holds ``omega0``; offline only).
+Built-in scenarios live in ``hil/scenarios/builtin/`` and are named by file stem; the
+first line of each, a comment, says what it shows (``stickslip hil scenarios`` lists
+them).
 """
 
 from __future__ import annotations
@@ -51,9 +52,10 @@ PLANT_SECTIONS = (
     "top_drive",
     "surface",
     "gateway",
+    "drawworks",
     "formation",
 )
-CONTROLLER_SECTIONS = ("law", "safety", "clock", "status", "alarms", "operator")
+CONTROLLER_SECTIONS = ("law", "safety", "clock", "status", "alarms", "operator", "wob")
 LOOP_KEYS = ("rate_hz", "mode", "max_step_s")
 OPEN_LOOP = "none"
 DEFAULT_RATE_HZ = 100.0
@@ -215,6 +217,30 @@ def _split(data: Mapping[str, Any], name: str) -> tuple[dict[str, Any], dict[str
     return plant, controller, data.get("expect", {}), open_loop
 
 
+def check_wob(controller: ControllerConfig, plant: PlantConfig, well: Well) -> None:
+    """A ``[wob]`` mode needs a drawworks, and every WOB the driller or the controller
+    may ask for must lie within the drawworks' range."""
+    wob, drawworks = controller.wob, plant.drawworks
+    require(
+        wob.mode == "off" or drawworks.enabled,
+        f"wob.mode: {wob.mode!r} needs a drawworks ([drawworks] enabled = true)",
+    )
+    if wob.mode == "off":
+        return
+    driller = wob.driller_wob_n if wob.driller_wob_n >= 0 else well.weight_on_bit_n
+    asked = [("wob.driller_wob_n", driller)]
+    asked += [("operator.wob_n", a.wob_n) for a in controller.operator.script if a.wob_n]
+    lo, hi = drawworks.min_wob_n, drawworks.max_wob_n
+    lowest = wob.min_fraction if wob.mode == "command" else 1.0
+    for key, value in asked:
+        span = f"{value:g} N" if lowest == 1.0 else f"{lowest * value:g} to {value:g} N"
+        require(
+            lo <= lowest * value and value <= hi,
+            f"{key}: {span} (commanded) outside [drawworks.min_wob_n, drawworks.max_wob_n] "
+            f"= [{lo:g}, {hi:g}] N",
+        )
+
+
 def scenario_from_mapping(
     data: Mapping[str, Any],
     name: str,
@@ -240,7 +266,9 @@ def scenario_from_mapping(
         law_table["tau"] = law_well.constants().tau  # the law's delay: its own well's
     plant = from_mapping(PlantConfig, plant_tables)
     check_schedule(plant.formation, plant_well)
+    plant.drawworks.check_well(plant_well)
     controller = from_mapping(ControllerConfig, ctl_tables)
+    check_wob(controller, plant, plant_well)
     expect = from_mapping(Expectation, expect_table, "expect")
     scenario = Scenario(
         name,

@@ -4,12 +4,13 @@ into the router's access-control policy (Zenoh 1.x ``access_control``).
 Default deny.  The router admits, from a client whose certificate (signed by the rig's
 CA, checked by mutual TLS) carries one of the role's common names:
 
-* ``controllers``: put the top-drive command, the MWD clock probes and the operator
-  status;
+* ``controllers``: put the top-drive command, the WOB command to the drawworks, the MWD
+  clock probes and the operator status;
 * ``operators`` (the rig's HMI): put operator actions (setpoint, engage, law,
   acknowledge), which only the controller reads;
-* ``plants`` (the plant emulator, or the top-drive and MWD gateway on a rig): put the
-  measurements, the surface signals, the drive's lease and the lockstep clock;
+* ``plants`` (the plant emulator, or the top-drive, drawworks and MWD gateway on a rig):
+  put the measurements, the surface signals, the drive's lease, the drawworks' status and
+  the lockstep clock;
 * every role, ``readers`` too (an HMI, a review station): subscribe to ``stickslip/**``
   and receive what is published there.
 
@@ -27,6 +28,7 @@ from rigkit.settings import Settings, require, setting
 from rigkit.wire import (
     KEY_CLOCK,
     KEY_COMMAND,
+    KEY_DRAWWORKS,
     KEY_LEASE,
     KEY_MWD,
     KEY_MWD_PROBE,
@@ -34,11 +36,12 @@ from rigkit.wire import (
     KEY_PREFIX,
     KEY_STATUS,
     KEY_SURFACE,
+    KEY_WOB_COMMAND,
 )
 
-CONTROLLER_KEYS = (KEY_COMMAND, KEY_MWD_PROBE, KEY_STATUS)
+CONTROLLER_KEYS = (KEY_COMMAND, KEY_WOB_COMMAND, KEY_MWD_PROBE, KEY_STATUS)
 OPERATOR_KEYS = (KEY_OPERATOR,)
-PLANT_KEYS = (KEY_MWD, KEY_SURFACE, KEY_LEASE, KEY_CLOCK)
+PLANT_KEYS = (KEY_MWD, KEY_SURFACE, KEY_LEASE, KEY_DRAWWORKS, KEY_CLOCK)
 EVERYTHING = f"{KEY_PREFIX}/**"
 
 

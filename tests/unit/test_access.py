@@ -29,12 +29,14 @@ def test_only_the_controller_may_put_the_command_the_plant_the_measurements_the_
     puts = {(n, k) for n, m, f, k in _grants(policy) if m == "put" and f == "ingress"}
     assert puts == {
         ("controller", "stickslip/rig/top_drive/command"),
+        ("controller", "stickslip/rig/drawworks/command"),
         ("controller", "stickslip/mwd/probe"),
         ("controller", "stickslip/operator/status"),
         ("hmi", "stickslip/operator/action"),
         ("plant", "stickslip/mwd/bit"),
         ("plant", "stickslip/rig/surface"),
         ("plant", "stickslip/rig/top_drive/lease"),
+        ("plant", "stickslip/rig/drawworks/status"),
         ("plant", "stickslip/sim/clock"),
     }
     readers = {(n, m, f) for n, m, f, k in _grants(policy) if n == "review"}

@@ -15,10 +15,8 @@ from controller.floor import (
     floor_curve,
     max_wob_for_request,
     stick_slip_floor,
+    told_friction,
 )
-from controller.laws import LawContext
-from controller.laws.paper import PaperLaw, PaperTuning
-from controller.laws.product import ProductLaw, ProductTuning
 from rigkit.well import default_well
 
 WELL = default_well()
@@ -89,27 +87,11 @@ def test_a_friction_without_enough_weakening_has_no_floor():
     assert max_wob_for_request(flat, ZETA, 3.0) == math.inf
 
 
-def test_the_product_reports_the_friction_it_has_identified():
-    law = ProductLaw(ProductTuning(), LawContext(8.0, 0.5, 0.0, 120.0, WELL))
-    told = law.friction_estimate()  # before any slide: the told well's
-    assert stick_slip_floor(told, ZETA) == pytest.approx(2.905, abs=1e-3)
-    expected = _friction()
-    for name in (
-        "coulomb_n_m",
-        "weakening_n_m",
-        "decay_s_per_rad",
-        "viscous_n_m_s",
-        "weight_on_bit_n",
-    ):
-        assert getattr(told, name) == pytest.approx(getattr(expected, name), rel=1e-12), name
-
-
-def test_a_law_without_an_identifier_reports_the_told_wells_friction():
+def test_the_told_friction_is_the_wells_own():
     heavier = WELL.with_changes(
         weight_on_bit_n=1.3 * WELL.weight_on_bit_n, stribeck_decay=0.9, stribeck_velocity_rad_s=2.0
     )
-    law = PaperLaw(PaperTuning(), LawContext(8.0, 0.5, 0.0, 120.0, heavier))
-    told = law.friction_estimate()
+    told = told_friction(heavier)
     level = heavier.weight_on_bit_n * heavier.bit_radius_m
     assert told == FrictionEstimate(
         pytest.approx(level * heavier.mu_coulomb, rel=1e-12),

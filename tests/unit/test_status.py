@@ -36,7 +36,10 @@ def test_severity_agrees_with_the_study_metrics_on_a_stick_slip_cycle():
 class _FakeCore(SimpleNamespace):
     """The core's fields the status reads, and its surface rule written out here: the
     law, an observer or surface sensing for a distrusted MWD reads the surface, silent
-    past the stale timeout."""
+    past the stale timeout; the friction it has measured is the told well's."""
+
+    def friction(self):
+        return self.law.friction
 
     @property
     def needs_surface(self):
@@ -62,7 +65,7 @@ def _law(reads_surface=False, well=None):
         reads_bit_speed=True,
         reads_surface=reads_surface,
         context=SimpleNamespace(well=told),
-        friction_estimate=lambda: friction,
+        friction=friction,
     )
 
 
