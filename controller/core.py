@@ -416,7 +416,7 @@ class ControllerCore:
                 value.zdot,
                 self.surface_speed,
                 self.surface_torque,
-                self._weight_on_bit_at(value.t_ns),
+                self._weight_on_bit_at(self._instant_of(value, now_ns)),
                 dt,
             )
             target, u = step.target, step.u
@@ -449,7 +449,7 @@ class ControllerCore:
         self.limiter.commit(command, published)
         self.source_counts[CommandSource.NAMES[source]] += 1
         self._track_state(source, decision.fell_back, events)
-        z_t = value.t_ns if value.t_ns is not None else now_ns - self.tau_ns + self.lead_ns
+        z_t = self._instant_of(value, now_ns)
         return TickResult(now_ns, command, u, value.z, value.zdot, source, events, published, z_t)
 
     def apply(self, action: OperatorAction) -> list[str]:
@@ -498,14 +498,17 @@ class ControllerCore:
         if not self._wob_history or self._wob_history[-1][1] != wob_n:
             self._wob_history.append((at_ns, wob_n))
 
-    def _weight_on_bit_at(self, t_ns: int | None) -> float:
+    def _instant_of(self, value: DelayedValue, now_ns: int) -> int:
+        """The instant the bit speed ``value`` describes: tau before the command lands."""
+        return value.t_ns if value.t_ns is not None else now_ns - self.tau_ns + self.lead_ns
+
+    def _weight_on_bit_at(self, t_ns: int) -> float:
         """The WOB read at ``t_ns`` (the instant of the bit speed: tau ago), the bit's
         friction then being per unit of it."""
-        if t_ns is not None:
-            for at_ns, wob in reversed(self._wob_history):
-                if at_ns <= t_ns:
-                    return wob
-        return self.weight_on_bit
+        for at_ns, wob in reversed(self._wob_history):
+            if at_ns <= t_ns:
+                return wob
+        return self._wob_history[0][1] if self._wob_history else self.weight_on_bit
 
     def friction(self) -> FrictionEstimate:
         """The bit's friction as the controller has measured it, at the WOB read now."""

@@ -97,8 +97,8 @@ def floor_curve(
     return points
 
 
-NEAR_FLOOR_RAD_S = 2.0
-SLOWEST_SHARE = 0.2
+NEAR_FLOOR_RAD_S = 4.0
+SLOWEST_SHARE = 0.1
 
 
 def approach_share(speed: float, floor: float) -> float:

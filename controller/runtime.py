@@ -374,8 +374,10 @@ class ControllerRuntime:
         last = self.core.last_tick_ns
         dt = self.period_s if last is None else max((now_ns - last) * 1e-9, 0.0)
         z = self.last_result.z_delayed if self.last_result is not None else math.nan
-        settled = self.wob.settled(now_ns, z, self.core.setpoint) and self.core.ramp_done
+        if self.core.engaged and self.monitor.drilling:
+            self.wob.observe_bit(now_ns, z)
         request = self.core.setpoint_target
+        settled = self.wob.settled(now_ns, z, request, self.core.ramp_done)
         events = self.wob.update(
             now_ns, dt, friction, impedance, request, settled, self.core.setpoint
         )

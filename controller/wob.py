@@ -18,11 +18,13 @@ it while W <= W_max(z_r) = W (zeta + c_b) exp(d z_r) / (d T_w).  ``[wob] mode``:
   its ramp when that is lower (the weight goes back on no faster than the speed allows).
 
   Dynamically, it gives the law no request below the floor at the WOB the drawworks holds
-  now, z_floor(W / (1 - margin)), so the bit is not taken below the floor before the
-  weight is off it (the request comes down slower near the floor in every mode:
-  :func:`controller.floor.approach_share`); and the WOB is held ``approach_margin`` below
-  W_max, not ``margin``, until the bit has stayed within 5 % of the request for
-  ``settle_s`` (and since then within 15 %), then let back up slowly: near the floor the
+  now, z_floor(W / (1 - m)) with m the margin in force, and 1 rad/s above that while the
+  WOB is still coming off (the weight first, then the speed), so the bit is not taken
+  below the floor before the weight is off it (the request comes down slower near the
+  floor in every mode: :func:`controller.floor.approach_share`); and the WOB is held
+  ``approach_margin`` below W_max, not ``margin``, until the bit has stayed within 5 % of
+  the request for ``settle_s`` (settled, until the request changes), then let back up
+  slowly: near the floor the
   bit's own damping zeta + T'(z) is nearly nil, and a weight put back fast stalls it.  The
   command rises at ``rate_n_s`` times the same share as the request's ramp, at the
   request the law works to (all of it 2 rad/s or more above the floor at the WOB held),
@@ -30,13 +32,14 @@ it while W <= W_max(z_r) = W (zeta + c_b) exp(d z_r) / (d T_w).  ``[wob] mode``:
 
 A drawworks that stops answering (no status for ``answer_timeout_s``, or its WOB more than
 ``answer_tolerance`` W_d away from the command for that long) is an event: the command goes
-back to the driller's setpoint and the speed law works on its own, until the drawworks
-follows again.
+back to the driller's setpoint and the speed law works on its own, until the driller sets
+the WOB again (a ``wob_n`` action: a person looks at the drawworks first).
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 from controller.floor import (
@@ -51,7 +54,8 @@ from rigkit.settings import Settings, setting
 
 WOB_MODES = ("off", "advise", "command")
 SETTLE_BAND = 0.05
-UNSETTLE_BAND = 0.15
+WOB_SETTLED = 0.02  # the WOB within this share of the driller's of where it goes
+WAIT_ABOVE_FLOOR_RAD_S = 1.0  # the request waits this far above the floor meanwhile
 MAX_WOB_N = 5e6
 
 
@@ -73,13 +77,16 @@ class WobSettings(Settings):
         5_000.0, unit="N/s", gt=0.0, le=1e6, help="the fastest the WOB command moves"
     )
     margin: float = setting(
-        0.05, ge=0.0, lt=0.5, help="the WOB is held this fraction below the highest WOB"
+        0.07, ge=0.0, lt=0.5, help="the WOB is held this fraction below the highest WOB"
     )
     approach_margin: float = setting(
         0.2,
         ge=0.0,
         lt=0.9,
         help="and this far below until the bit has settled on the request (it undershoots)",
+    )
+    memory_s: float = setting(
+        10.0, unit="s", ge=0.0, le=600.0, help="the WOB is held for the lowest bit speed this long"
     )
     settle_s: float = setting(
         5.0, unit="s", ge=0.0, le=600.0, help="settled: the bit within 5 % of the request this long"
@@ -121,7 +128,12 @@ class WobAssist:
         self._off_since_ns: int | None = None  # the drawworks not following since
         self.commands_sent = 0
         self.lowest_command = self.command
+        self.margin = settings.approach_margin  # in force: the deeper one until settled
+        self.target = self.command  # where the command is going
         self._settled_since_ns: int | None = None  # the bit within the band since
+        self._settled_request = math.nan  # the request the bit settles on
+        self._latched = False  # settled on it
+        self._lowest: deque[tuple[int, float]] = deque()  # (t, z): the sliding minimum
 
     @property
     def mode(self) -> str:
@@ -156,7 +168,11 @@ class WobAssist:
                 )
             ]
         self.driller = wob_n
-        return [Event(f"operator: WOB {wob_n:g} N", EventKind.OPERATOR)]
+        events: list[str] = [Event(f"operator: WOB {wob_n:g} N", EventKind.OPERATOR)]
+        if self.mode == "command" and not self.answering:
+            self.answering, self._off_since_ns = True, None
+            events.append(Event("the WOB commanded again", EventKind.FALLBACK))
+        return events
 
     def update(
         self,
@@ -178,9 +194,16 @@ class WobAssist:
         target = self.driller
         if self.commanding:
             margin = self.settings.margin if settled else self.settings.approach_margin
+            self.margin = margin
             speed = request if applied is None else min(request, applied)
+            if self._lowest and not settled:  # settled: the weight held still
+                speed = min(speed, self._lowest[0][1])
             allowed = (1.0 - margin) * max_wob_for_request(friction, impedance, speed)
             target = max(min(self.driller, allowed), self.settings.min_fraction * self.driller)
+        self.target = target
+        if not self.commanding:  # the driller's own, as the driller set it
+            self.command = target
+            return events
         step = self.settings.rate_n_s * dt
         if target > self.command:
             speed = request if applied is None else min(request, applied)
@@ -189,57 +212,73 @@ class WobAssist:
         self.lowest_command = min(self.lowest_command, self.command)
         return events
 
+    def observe_bit(self, now_ns: int, bit_speed: float) -> None:
+        """The bit speed the law has fed back: until the bit has settled, the lowest of the
+        last ``memory_s`` holds the WOB down (a bit that dips, undershoots or swings on the
+        way in is given more damping); settled, the weight is held still, for every change
+        of WOB moves the torque on bit, and (9) turns that into bit-bounce."""
+        if not math.isfinite(bit_speed):
+            return
+        lowest = self._lowest
+        while lowest and lowest[-1][1] >= bit_speed:
+            lowest.pop()
+        lowest.append((now_ns, bit_speed))
+        while now_ns - lowest[0][0] > self.settings.memory_s * 1e9:
+            lowest.popleft()
+
     def lowest_request(self, friction: FrictionEstimate, impedance: float) -> float:
         """The lowest request the law is given while the WOB is commanded: the floor at
-        the WOB held now, with the margin (0 when not commanding)."""
+        the WOB held now, with the margin in force (0 when not commanding)."""
         if not self.commanding:
             return 0.0
-        wob = self.weight_on_bit() / (1.0 - self.settings.margin)
-        return stick_slip_floor(at_weight_on_bit(friction, wob), impedance)
+        wob = self.weight_on_bit() / (1.0 - self.margin)
+        floor = stick_slip_floor(at_weight_on_bit(friction, wob), impedance)
+        coming_off = self.weight_on_bit() > self.target + WOB_SETTLED * self.driller
+        return floor + WAIT_ABOVE_FLOOR_RAD_S if coming_off and floor > 0.0 else floor
 
-    def settled(self, now_ns: int, bit_speed: float, request: float) -> bool:
-        """Whether the bit has settled on the request: within 5 % of it for ``settle_s``,
-        and since then never more than 15 % off (a weight put back moves it a little)."""
-        if not math.isfinite(bit_speed) or request <= 0.0:
-            self._settled_since_ns = None
-            return False
-        off = abs(bit_speed - request) / request
-        latched = self._settled_since_ns is not None and (
-            now_ns - self._settled_since_ns >= self.settings.settle_s * 1e9
-        )
-        if off > (UNSETTLE_BAND if latched else SETTLE_BAND):
+    def settled(self, now_ns: int, bit_speed: float, request: float, arrived: bool) -> bool:
+        """Whether the bit has settled on the driller's request: the law's request there
+        (``arrived``) and the bit within 5 % of it for ``settle_s``; once settled, it stays
+        so until the driller changes the request (the weight let back on moves the bit a
+        little, and must not take itself off again)."""
+        if request != self._settled_request:
+            self._settled_request, self._settled_since_ns, self._latched = request, None, False
+        if self._latched:
+            return True
+        inside = math.isfinite(bit_speed) and abs(bit_speed - request) <= SETTLE_BAND * request
+        inside = inside and arrived
+        if not inside:
             self._settled_since_ns = None
             return False
         if self._settled_since_ns is None:
             self._settled_since_ns = now_ns
-        return now_ns - self._settled_since_ns >= self.settings.settle_s * 1e9
+        self._latched = now_ns - self._settled_since_ns >= self.settings.settle_s * 1e9
+        return self._latched
 
     def _check_answer(self, now_ns: int) -> list[str]:
-        if self.mode != "command":
+        if self.mode != "command" or not self.answering:
             return []
         s = self.settings
         silent = self.measured_ns is None or now_ns - self.measured_ns > s.answer_timeout_s * 1e9
         off = silent or abs(self.weight_on_bit() - self.command) > s.answer_tolerance * self.driller
         if not off:
             self._off_since_ns = None
-            if not self.answering:
-                self.answering = True
-                return [Event("drawworks answering again: the WOB commanded", EventKind.FALLBACK)]
             return []
         if self._off_since_ns is None:
             self._off_since_ns = now_ns
-        if self.answering and now_ns - self._off_since_ns > s.answer_timeout_s * 1e9:
-            self.answering = False
-            self.command = self.driller
-            why = "no status" if silent else f"its WOB {self.weight_on_bit():g} N"
-            return [
-                Event(
-                    f"drawworks not answering ({why}): the WOB back to the driller's "
-                    f"{self.driller:g} N, the speed law on its own",
-                    EventKind.FALLBACK,
-                )
-            ]
-        return []
+        if now_ns - self._off_since_ns <= s.answer_timeout_s * 1e9:
+            return []
+        self.answering = False
+        self.command = self.target = self.driller
+        why = "no status" if silent else f"its WOB {self.weight_on_bit():g} N"
+        return [
+            Event(
+                f"drawworks not answering ({why}): the WOB back to the driller's "
+                f"{self.driller:g} N, the speed law on its own until the driller sets "
+                "the WOB again",
+                EventKind.FALLBACK,
+            )
+        ]
 
     def stats(self) -> dict[str, object]:
         return {

@@ -12,7 +12,10 @@ and through the rate of penetration, which follows the WOB above a threshold,
     ROP = ROP_0 max(W - W_th, 0) / (W_0 - W_th),     W_th = ``rop_threshold_fraction`` W_0,
 
 W_0 and ROP_0 the well's weight on bit and rate of penetration: a step of WOB is a step of
-the (9)'s forcing c_0 ROP, and excites the bit-bounce.
+the (9)'s forcing c_0 ROP, and excites the bit-bounce.  The steady penetration moves with
+the ROP (y = -c_0 ROP / k_0 at rest), so the plant's axial trace is y about the steady
+penetration of the ROP in force, y + c_0 (ROP - ROP_0) / k_0: the bounce, not the new
+equilibrium (the same y as (9) without a drawworks).
 
 The setpoint comes from the driller's own WOB until a :class:`~rigkit.wire.WobCommand`
 arrives from the writer that holds the top drive's lease (the command gate checks it as it

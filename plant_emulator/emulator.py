@@ -71,6 +71,7 @@ _SIGNAL_COLUMNS = [
     kernel.O_SURF_SPEED,
     kernel.O_SURF_TORQUE,
 ]
+_AXIAL = _SIGNAL_COLUMNS.index(kernel.O_Y)
 
 
 class PlantEmulator:
@@ -211,6 +212,8 @@ class PlantEmulator:
         self._deadman(self._step_ns(self.stepper.step_index + 1))
         omega = self.top_drive.advance(self.step_s, self.stepper.upgoing_next())
         sample = self.stepper.step(omega, self._disturbance_at(self.stepper.step_index + 1))
+        if self.drawworks is not None:
+            sample = dataclasses.replace(sample, axial_y=sample.axial_y + self._bounce_shift())
         step_ns = self.t_ns
         self.mwd.observe(step_ns, sample.bit_speed, sample.torque_on_bit, self.weight_on_bit)
         self._record(sample)
@@ -225,6 +228,8 @@ class PlantEmulator:
         t_ns = np.rint(steps * self.step_s * 1e9).astype(np.int64)
         self.mwd.observe_block(t_ns, rows[:, kernel.O_Z], rows[:, kernel.O_TOB], self.weight_on_bit)
         signals = rows[:, _SIGNAL_COLUMNS]
+        if self.drawworks is not None:
+            signals[:, _AXIAL] += self._bounce_shift()
         if self.keep_records:
             self._records.append(np.column_stack([steps * self.step_s, signals]))
         values = np.column_stack([signals, np.full(n, self.top_drive.target)])
@@ -282,6 +287,18 @@ class PlantEmulator:
                 "formation: "
                 + ", ".join(f"{key} {value:g}" for key, value in change.changes().items()),
             )
+
+    def _bounce_shift(self) -> float:
+        """What moves y of (9) to the bit's bounce about the steady penetration of the ROP
+        in force: the ROP's equilibrium -c_0 ROP / k_0 moves with the drawworks' WOB, and
+        the traces show y about the well's own (unchanged without a drawworks)."""
+        assert self.drawworks is not None
+        w = self.well
+        return (
+            w.axial_damping_kg_s
+            * (self.drawworks.rop - self.drawworks.nominal_rop)
+            / (w.axial_stiffness_kg_s2)
+        )
 
     @property
     def weight_on_bit(self) -> float:

@@ -625,6 +625,7 @@ def summarize_run(
             "alarms",
             "state",
             "startup_report",
+            "wob",
         )
     }
     summary["plant"] = plant

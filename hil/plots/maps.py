@@ -100,7 +100,7 @@ def plot_map(document: dict[str, Any], folder: Path, units: Units = SI) -> list[
         ax.set_xlabel(x_label)
         ax.set_ylabel(y_label)
         ax.ticklabel_format(useOffset=False, style="plain", axis="both")
-        _draw_boundary(ax, boundary, flags)
+        _draw_boundary(ax, boundary, flags, _estimated(document, axes, units))
         note = f"; worst over {', '.join(rest)}" if rest else ""
         ax.set_title(f"{document['controller']}: {title}{note}", fontsize=10)
         path = folder / f"map_{metric}.png"
@@ -109,7 +109,24 @@ def plot_map(document: dict[str, Any], folder: Path, units: Units = SI) -> list[
     return written
 
 
-def _draw_boundary(ax: Any, boundary: list[Segment], flags: np.ndarray) -> None:
+def _estimated(
+    document: dict[str, Any], axes: list[str], units: Units
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """The controller's boundary in the plot's x, y (an ``omega0`` x ``wob`` map only)."""
+    points = document.get("estimated_floor") or []
+    if set(axes[:2]) != {"omega0", "wob"} or len(points) < 2:
+        return None
+    wob, _ = _axis_values("wob", [p[0] for p in points], units)
+    floor, _ = _axis_values("omega0", [p[1] for p in points], units)
+    return (floor, wob) if axes[0] == "omega0" else (wob, floor)
+
+
+def _draw_boundary(
+    ax: Any,
+    boundary: list[Segment],
+    flags: np.ndarray,
+    estimated: tuple[np.ndarray, np.ndarray] | None = None,
+) -> None:
     from matplotlib.collections import LineCollection
     from matplotlib.lines import Line2D
 
@@ -118,5 +135,10 @@ def _draw_boundary(ax: Any, boundary: list[Segment], flags: np.ndarray) -> None:
         label = "stick-slip boundary"
     else:
         label = "stick-slip in every cell" if flags.all() else "no stick-slip in any cell"
-    handle = Line2D([], [], color="red", linewidth=2.5 if boundary else 0.0)
-    ax.legend([handle], [label], loc="upper right", fontsize=8, framealpha=0.8)
+    handles = [Line2D([], [], color="red", linewidth=2.5 if boundary else 0.0)]
+    labels = [label]
+    if estimated is not None:
+        ax.plot(*estimated, color="black", linestyle="--", linewidth=2.0, zorder=4)
+        handles.append(Line2D([], [], color="black", linestyle="--", linewidth=2.0))
+        labels.append("the controller's floor (its friction, at each WOB)")
+    ax.legend(handles, labels, loc="upper right", fontsize=8, framealpha=0.8)

@@ -8,9 +8,14 @@ Every controller runs on the same emulator from the same start: the bit engages 
 No law is told more than a rig can know.  Each reads its own estimate of the well (the
 case says which, :mod:`hil.studies.compare_cases`), and the signals a rig has: every law
 runs on the surface signals (``surface`` sensing: the top drive's speed and torque, and
-for a law on the bit speed, the surface observer's estimate of it) at ``SURFACE_RATE_HZ``;
-the laws of ``wired_pipe`` also run on a wired-pipe MWD link (``mwd`` sensing, 200 Hz), in
-rows of their own labelled so.  The compiled engine models the sensing path it is given
+for a law on the bit speed, the surface observer's estimate of it) at
+``SURFACE_RATE_HZ``; the laws of ``wired_pipe`` also run on a wired-pipe MWD link
+(``mwd`` sensing, 200 Hz), in rows of their own labelled so; the laws of ``wob_assist``
+also run with the weight on bit as their second input (``[wob] command`` on a plant with
+a drawworks, the WOB read off its hook load as a rig reads it) on the cases of
+:data:`WOB_ASSIST_CASES`, on the runtime engine (the compiled one holds the WOB
+constant) for :data:`WOB_ASSIST_DURATION_S`: the WOB comes off the bit first, and the
+speed follows.  The compiled engine models the sensing path it is given
 (:mod:`hil.engines.sensing`); a process pool runs the jobs side by side.
 """
 
@@ -38,6 +43,9 @@ SURFACE_RATE_HZ = 100.0
 MWD_RATE_HZ = 200.0
 TRACE_SETPOINT = 5.0
 WIRED_PIPE = ("product",)
+WOB_ASSIST = ("product",)
+WOB_ASSIST_CASES = ("nominal", "wob0.7", "wob1.3")
+WOB_ASSIST_DURATION_S = 120.0
 SURFACE, MWD = "surface", "mwd"
 ROW_KEYS = (
     "controller",
@@ -55,6 +63,7 @@ ROW_KEYS = (
     "settle_s",
     "stuck_s",
     "stick_free",
+    "wob_assist",
 )
 ROBUSTNESS_CASES = tuple(name for name in CASES if name not in ("nominal", "inertia"))
 
@@ -67,10 +76,14 @@ class Job:
     sensing: str = SURFACE
     keep_trace: bool = False
     engine: str = "compiled"
+    wob_assist: bool = False
 
     @property
     def label(self) -> str:
-        """The row's name: the law, and the link it reads when that is not the surface's."""
+        """The row's name: the law, and the link it reads when that is not the surface's,
+        or the WOB assist it has."""
+        if self.wob_assist:
+            return f"{self.controller} (WOB assist)"
         return self.controller if self.sensing == SURFACE else f"{self.controller} (wired pipe)"
 
 
@@ -98,11 +111,15 @@ def job_scenario(well: Well, job: Job) -> Scenario:
     tables["law"] = {**tables.get("law", {}), "sensing": job.sensing}
     if job.sensing == SURFACE:
         tables["mwd"] = {"profile": "none"}
+    duration = setup.duration_s or DURATION_S
+    if job.wob_assist:
+        tables.update(drawworks={"enabled": True}, wob={"mode": "command"})
+        duration = max(duration, WOB_ASSIST_DURATION_S)
     return engagement(
         ENGAGEMENT_SPEED,
         job.controller,
         setpoint=job.setpoint,
-        duration_s=setup.duration_s or DURATION_S,
+        duration_s=duration,
         well=setup.plant_well,
         law_well=setup.law_well,
         rate_hz=control_rate_hz(job.controller, job.sensing),
@@ -127,6 +144,7 @@ def row_of(job: Job, scenario: Scenario, trace: Signals) -> dict[str, Any]:
         "sensing": job.sensing,
         "setpoint": job.setpoint,
         "case": job.case,
+        "wob_assist": job.wob_assist,
         "plant_tau_s": scenario.well.constants().tau,
         "law_tau_s": scenario.law().context.delay,
     }
@@ -149,14 +167,18 @@ def run_compare(
     progress: Callable[[str], None] | None = None,
     engine: str = "compiled",
     wired_pipe: Sequence[str] = WIRED_PIPE,
+    wob_assist: Sequence[str] = WOB_ASSIST,
 ) -> tuple[list[dict[str, Any]], dict[str, Signals]]:
-    """Every controller x setpoint x case on surface sensing, then the ``wired_pipe`` laws
-    (among ``controllers``) on the MWD link; rows in that order, and the nominal traces at
-    :data:`TRACE_SETPOINT` by label (when that setpoint is asked for).  ``engine``
-    ``runtime`` runs the controller's own runtime and its links (about 2 s a run).  Every
-    case's scenario is built, and so checked, before anything runs."""
+    """Every controller x setpoint x case on surface sensing, then the ``wired_pipe``
+    laws (among ``controllers``) on the MWD link, then the ``wob_assist`` laws with the
+    WOB as their second input (on the cases of :data:`WOB_ASSIST_CASES`); rows in that
+    order, and the nominal traces at :data:`TRACE_SETPOINT` by label (when that setpoint
+    is asked for). ``engine`` ``runtime`` runs the controller's own runtime and its
+    links (about 2 s a run). Every case's scenario is built, and so checked, before
+    anything runs."""
     check_names(controllers, cases)
     check_names(wired_pipe, ())
+    check_names(wob_assist, ())
     for z in setpoints:
         if not (math.isfinite(z) and z > 0.0):
             raise ValueError(f"--setpoints: a requested bit speed must be > 0, got {z!r}")
@@ -168,7 +190,15 @@ def run_compare(
         for z in setpoints
         for k in cases
     ]
-    for job in {(j.controller, j.sensing, j.case): j for j in jobs}.values():
+    jobs += [
+        Job(c, z, k, engine="runtime", wob_assist=True)
+        for c in wob_assist
+        if c in controllers
+        for z in setpoints
+        for k in cases
+        if k in WOB_ASSIST_CASES
+    ]
+    for job in {(j.label, j.case): j for j in jobs}.values():
         try:  # a tuning the well refuses, an estimate too far off: before any run
             job_scenario(well, job).law()
         except ValueError as exc:

@@ -162,8 +162,8 @@ def passed(check: dict[str, Any]) -> bool:
 def comparison(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """``compare.json``: every row, and whether the product (on surface sensing) dominates
     the baselines (:func:`dominance`), with the exceptions where it does not; the same for
-    each wired-pipe row."""
-    exceptions = dominance(rows)
+    each wired-pipe row and each WOB-assist row (``wob_assist``)."""
+    exceptions = dominance([r for r in rows if not r.get("wob_assist")])
     out: dict[str, Any] = {
         "rows": [{k: r[k] for k in ROW_KEYS} for r in rows],
         "product_dominates": not exceptions,
@@ -172,6 +172,12 @@ def comparison(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     for label in dict.fromkeys(r["label"] for r in rows if r["sensing"] != "surface"):
         wired = dominance(rows, label)
         out.setdefault("wired_pipe", {})[label] = {"dominates": not wired, "exceptions": wired}
+    for label in dict.fromkeys(r["label"] for r in rows if r.get("wob_assist")):
+        assisted = dominance(rows, label)
+        out.setdefault("wob_assist", {})[label] = {
+            "dominates": not assisted,
+            "exceptions": assisted,
+        }
     return out
 
 

@@ -9,7 +9,9 @@ over the last half of ``duration_s``.  Runs on the compiled engine (laws on the 
 at 200 Hz, on surface signals every 10 ms, as in ``compare``).
 
 ``map.json``: ``{"axes": {name: [values]}, "cells": [{axis values..., "stick_fraction",
-"ssi", "bit_speed_mean", "bit_speed_error", ...}], ...}``, SI throughout; ``map.parquet``
+"ssi", "bit_speed_mean", "bit_speed_error", ...}], "estimated_floor": [[WOB, floor]...],
+...}``, SI throughout (``estimated_floor``: the boundary the controller shows, drawn
+dashed over the measured one on an ``omega0`` x ``wob`` map); ``map.parquet``
 the same cells as a table; heat maps of stick fraction, SSI and error as PNGs.
 """
 
@@ -176,7 +178,20 @@ def run_cell(well: Well, job: dict[str, Any]) -> dict[str, Any]:
     return row
 
 
-def map_document(spec: MapSpec, rows: list[dict[str, Any]], well_path: str) -> dict[str, Any]:
+def estimated_floor(well: Well, spec: MapSpec) -> list[list[float]]:
+    """The stick-slip boundary the controller shows over the map's WOB: [WOB [N], floor
+    [rad/s]] on the friction it knows, the told well's shape at the WOB the rig reads
+    (:mod:`controller.friction_map` measures the level, not the shape, at one speed)."""
+    from controller.floor import at_weight_on_bit, stick_slip_floor, told_friction
+
+    told, impedance = told_friction(well), well.constants().impedance
+    wobs = spec.axes.get("wob") or [well.weight_on_bit_n]
+    return [[w, stick_slip_floor(at_weight_on_bit(told, w), impedance)] for w in wobs]
+
+
+def map_document(
+    spec: MapSpec, rows: list[dict[str, Any]], well_path: str, well: Well
+) -> dict[str, Any]:
     """The ``map.json`` contract."""
     return {
         "axes": spec.axes,
@@ -188,6 +203,7 @@ def map_document(spec: MapSpec, rows: list[dict[str, Any]], well_path: str) -> d
         "well": well_path,
         "law_well": well_path,  # every cell's law is told the nominal well
         "sensing": SURFACE,
+        "estimated_floor": estimated_floor(well, spec),
         "cells": rows,
     }
 

@@ -87,7 +87,7 @@ def run_map_command(
     jobs = _checked_jobs(well, spec.as_dict(), spec.cells())
     identity = {**spec.as_dict(), "well": well_path}
     rows = run_study(StudyStore(out, "map", identity), jobs, run_cell, well, workers, scheduler)
-    document = map_document(spec, rows, well_path)
+    document = map_document(spec, rows, well_path, well)
     _write_tables(document, rows, out / "map")
     plots = plot_map(document, out, units)
     stick_free = sum(1 for row in rows if not row["stick_slip"])

@@ -46,3 +46,23 @@ def test_a_scripted_driller_through_the_services(tmp_path):
     assert segments[0]["stick_slip"] is False
     assert segments[0]["bit_speed_mean"] == pytest.approx(10.0, rel=0.01)
     assert summary["controller"]["sources"]["disengaged"] > 400  # 5 s handed back at 100 Hz
+
+
+def test_the_wob_is_commanded_through_the_services(tmp_path):
+    """The library's wob_assist over Zenoh: the WOB command under the top drive's lease,
+    the drawworks' status back; the run shortened (the WOB comes off, the speed follows)."""
+    library = load_scenario("wob_assist").tables
+    data = {
+        **library,
+        "scenario": {"omega0": 10.0, "duration_s": 60.0},
+        "operator": [{"at_s": 10.0, "setpoint": 2.5}],
+        "expect": {},
+    }
+    summary = run_hil(scenario_from_mapping(data, "short_wob"), "zenoh", tmp_path)
+    well_wob = 97347.0
+    plant, controller = summary["plant"], summary["controller"]
+    assert plant["drawworks"]["commands_applied"] > 1000  # one a period, once engaged
+    assert sum(plant["gateway"]["wob_refused"].values()) == 0
+    assert controller["wob"]["commands_sent"] >= plant["drawworks"]["commands_applied"]
+    assert summary["wob_min_n"] < 0.75 * well_wob  # the weight came off for 2.5 rad/s
+    assert summary["segments"][-1]["stuck_s"] == 0.0

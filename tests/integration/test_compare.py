@@ -160,6 +160,7 @@ def _row(law, setpoint, ssi, settle, peak, free=True, mean=None, case="nominal")
         "settle_s": settle,
         "peak_surface_torque": peak,
         "stuck_s": 0.0,
+        "wob_assist": False,
     }
 
 
@@ -223,7 +224,7 @@ def test_the_cli_writes_json_markdown_and_plots_with_progress(tmp_path):
         str(out),
     )
     assert done.returncode == 0, done.stderr
-    assert "compare: 6/6" in done.stderr
+    assert "compare: 8/8" in done.stderr
     report = json.loads((out / "compare.json").read_text())
     rows = report["rows"]
     assert {(r["label"], r["setpoint"]) for r in rows} == {
@@ -233,6 +234,8 @@ def test_the_cli_writes_json_markdown_and_plots_with_progress(tmp_path):
         ("product", 8.0),
         (WIRED, 5.0),
         (WIRED, 8.0),
+        ("product (WOB assist)", 5.0),
+        ("product (WOB assist)", 8.0),
     }
     contract = "stick_fraction ssi bit_speed_mean bit_speed_error peak_surface_torque settle_s"
     for key in [*contract.split(), "stuck_s", "sensing", "plant_tau_s", "law_tau_s"]:
@@ -280,3 +283,14 @@ def test_a_well_where_a_tuning_rule_is_undefined_names_the_field(tmp_path):
     assert done.returncode == 2
     assert "string.top_damping_n_m_s" in done.stderr
     assert len(done.stderr.strip().splitlines()) == 1
+
+
+def test_the_wob_assist_rows_hold_a_request_below_the_floor():
+    rows, _ = run_compare(WELL, ("softspeed", "product"), (2.5,), ("nominal",), wired_pipe=())
+    by = {r["label"]: r for r in rows}
+    assisted = by["product (WOB assist)"]
+    assert assisted["wob_assist"] and assisted["sensing"] == "surface"
+    assert assisted["stick_free"] and abs(assisted["bit_speed_error"]) <= 0.01
+    assert not by["product"]["stick_free"] and not by["softspeed"]["stick_free"]
+    verdict = comparison(rows)["wob_assist"]["product (WOB assist)"]
+    assert verdict == {"dominates": True, "exceptions": []}

@@ -66,3 +66,23 @@ def test_every_panel_draws_the_boundary_and_names_it(tmp_path, monkeypatch, stic
         lines = [c for c in ax.collections if isinstance(c, LineCollection)]
         assert sum(len(c.get_segments()) for c in lines) == count
         assert [t.get_text() for t in ax.get_legend().get_texts()] == [label]
+
+
+def test_the_controllers_floor_is_drawn_where_the_map_has_speed_and_wob():
+    from hil.plots.maps import _estimated
+    from hil.studies.stick_slip_map import MapSpec, estimated_floor
+    from hil.units import SI
+    from rigkit.well import default_well
+
+    well = default_well()
+    w0 = well.weight_on_bit_n
+    spec = MapSpec(controller="product", axes={"omega0": [2.0, 3.0], "wob": [0.7 * w0, w0]})
+    points = estimated_floor(well, spec)
+    assert [p[0] for p in points] == [0.7 * w0, w0]
+    assert [round(p[1], 3) for p in points] == [2.508, 2.905]  # the floor's own figures
+    document = {"axes": spec.axes, "estimated_floor": points}
+    x, y = _estimated(document, ["omega0", "wob"], SI)
+    assert list(x) == pytest.approx([2.508, 2.905], abs=1e-3) and list(y) == [0.7 * w0, w0]
+    x, y = _estimated(document, ["wob", "omega0"], SI)
+    assert list(x) == [0.7 * w0, w0]
+    assert _estimated(document, ["omega0", "disturbance"], SI) is None

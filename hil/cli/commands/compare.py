@@ -41,6 +41,14 @@ def arguments(p: argparse.ArgumentParser) -> None:
         metavar="LAW",
         help="laws that also run on a wired-pipe MWD, in rows of their own (default: product)",
     )
+    p.add_argument(
+        "--wob-assist",
+        nargs="*",
+        default=["product"],
+        metavar="LAW",
+        help="laws that also run with the WOB as a second input on the nominal and WOB "
+        "cases, 120 s on the runtime engine, in rows of their own (default: product)",
+    )
     p.add_argument("--engine", choices=ENGINES, default="compiled", help="see simulate --engine")
     p.add_argument("--workers", type=int, default=0, help="processes (default: one per core)")
     p.add_argument("--out", type=Path, required=True, help="report directory")
@@ -68,13 +76,16 @@ def run(args: argparse.Namespace, well: Well) -> None:
         progress=print_progress,
         engine=args.engine,
         wired_pipe=listed(args.wired_pipe),
+        wob_assist=listed(args.wob_assist),
     )
     header = (
         f"Well: {args.well or 'the paper table'}; engine {args.engine}; engagement at "
         f"{ENGAGEMENT_SPEED:g} rad/s, {DURATION_S:g} s runs (wob_step 90 s), metrics over "
         "the last half.  Every law is told its own estimate of the well (each case says "
         "which: the nominal well unless the rig would know better) and reads the surface "
-        "signals; the wired-pipe rows read a 200 Hz MWD link.  Reproduce: `stickslip "
+        "signals; the wired-pipe rows read a 200 Hz MWD link; the WOB-assist rows command the "
+        "WOB too ([wob] command, the drawworks' hook load read), 120 s on the runtime engine.  "
+        "Reproduce: `stickslip "
         "compare` with the same flags."
     )
     write_json(write_report(rows, traces, args.out, header), None)
