@@ -50,6 +50,7 @@ from controller.floor import (
     stick_slip_floor,
 )
 from rigkit.events import Event, EventKind
+from rigkit.ramp import toward
 from rigkit.settings import Settings, setting
 
 WOB_MODES = ("off", "advise", "command")
@@ -109,10 +110,6 @@ class WobSettings(Settings):
     answer_tolerance: float = setting(
         0.1, gt=0.0, le=1.0, help="following: within this fraction of the driller's WOB"
     )
-
-
-def toward(start: float, goal: float, step: float) -> float:
-    return min(max(goal, start - step), start + step)
 
 
 class WobAssist:

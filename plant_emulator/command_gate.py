@@ -44,6 +44,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from rigkit.command_auth import WriterKeys, authentic
+from rigkit.ramp import toward
 from rigkit.settings import MAX_ACCELERATION, Settings, Spec, require, setting
 from rigkit.wire import (
     LEASE_DEADMAN,
@@ -134,11 +135,6 @@ class GatewaySettings(Settings):
     def key_files(self) -> dict[int, str]:
         """``writer_keys`` by writer id."""
         return {int(w): p for w, p in self.writer_keys.items()}
-
-
-def toward(start: float, goal: float, step: float) -> float:
-    """``goal``, or ``start`` moved at most ``step`` towards it."""
-    return min(max(goal, start - step), start + step)
 
 
 class CommandGate:

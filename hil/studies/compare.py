@@ -212,9 +212,11 @@ def run_compare(
             results[job] = run_job(well, job)
             say(_progress_line(i, len(jobs), job, started))
     else:
-        # one batch per controller: a worker compiles each law it runs once (about 0.5 s)
-        batches = [[j for j in jobs if j.controller == c] for c in dict.fromkeys(controllers)]
-        batches = [b for b in batches if b]
+        # one batch per controller: a worker compiles each law it runs once (about 0.5 s);
+        # a run on the runtime engine compiles nothing, and goes alone
+        compiled = [j for j in jobs if j.engine == "compiled"]
+        batches = [[j for j in compiled if j.controller == c] for c in dict.fromkeys(controllers)]
+        batches = [b for b in batches if b] + [[j] for j in jobs if j.engine != "compiled"]
         done = 0
         with ProcessPoolExecutor(max_workers=workers) as pool:
             futures = {pool.submit(_run_jobs_in_worker, well, b): b for b in batches}
