@@ -37,14 +37,18 @@ DOMINATED_CASES = ("nominal", "len0.9", "len1.1", "len2", "len4", "tauhat0.9", "
 
 @pytest.fixture(scope="module")
 def nominal():
-    rows, traces = run_compare(WELL, (*BASELINES, "paper", "product"), SETPOINTS, ("nominal",))
+    rows, traces = run_compare(
+        WELL, (*BASELINES, "paper", "product"), SETPOINTS, ("nominal",), wob_assist=()
+    )
     return {(r["label"], r["setpoint"]): r for r in rows}, traces
 
 
 @pytest.fixture(scope="module")
 def robustness():
     cases = (*STICK_FREE_CASES, "dist_paper", *DOMINATED_CASES[1:])
-    rows, _ = run_compare(WELL, (*BASELINES, "product"), (3.5, 4.0, 5.0, 10.0, 30.0), cases)
+    rows, _ = run_compare(
+        WELL, (*BASELINES, "product"), (3.5, 4.0, 5.0, 10.0, 30.0), cases, wob_assist=()
+    )
     return rows
 
 
