@@ -13,9 +13,10 @@ for a law on the bit speed, the surface observer's estimate of it) at
 (``mwd`` sensing, 200 Hz), in rows of their own labelled so; the laws of ``wob_assist``
 also run with the weight on bit as their second input (``[wob] command`` on a plant with
 a drawworks, the WOB read off its hook load as a rig reads it) on the cases of
-:data:`WOB_ASSIST_CASES`, on the runtime engine (the compiled one holds the WOB
-constant) for :data:`WOB_ASSIST_DURATION_S`: the WOB comes off the bit first, and the
-speed follows.  The compiled engine models the sensing path it is given
+:data:`WOB_ASSIST_CASES` at the requests up to twice the well's floor (above, the WOB is
+left at the driller's), on the runtime engine (the compiled one holds the WOB constant)
+for :data:`WOB_ASSIST_DURATION_S`: the WOB comes off the bit first, and the speed
+follows.  The compiled engine models the sensing path it is given
 (:mod:`hil.engines.sensing`); a process pool runs the jobs side by side.
 """
 
@@ -30,6 +31,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Any
 
+from controller.floor import stick_slip_floor, told_friction
 from controller.laws import LAWS
 from hil.engines.simulate import EngineOptions, simulate
 from hil.evaluation.metrics import TRACKING_KEYS, run_metrics
@@ -46,6 +48,8 @@ WIRED_PIPE = ("product",)
 WOB_ASSIST = ("product",)
 WOB_ASSIST_CASES = ("nominal", "wob0.7", "wob1.3")
 WOB_ASSIST_DURATION_S = 120.0
+WOB_ASSIST_FLOORS = 2.0  # requests up to this many times the told well's floor: above, the
+# highest WOB for the request is far above the driller's, and the WOB is left alone
 SURFACE, MWD = "surface", "mwd"
 ROW_KEYS = (
     "controller",
@@ -190,11 +194,13 @@ def run_compare(
         for z in setpoints
         for k in cases
     ]
+    near = WOB_ASSIST_FLOORS * stick_slip_floor(told_friction(well), well.constants().impedance)
     jobs += [
         Job(c, z, k, engine="runtime", wob_assist=True)
         for c in wob_assist
         if c in controllers
         for z in setpoints
+        if z <= near
         for k in cases
         if k in WOB_ASSIST_CASES
     ]

@@ -228,7 +228,7 @@ def test_the_cli_writes_json_markdown_and_plots_with_progress(tmp_path):
         str(out),
     )
     assert done.returncode == 0, done.stderr
-    assert "compare: 8/8" in done.stderr
+    assert "compare: 7/7" in done.stderr
     report = json.loads((out / "compare.json").read_text())
     rows = report["rows"]
     assert {(r["label"], r["setpoint"]) for r in rows} == {
@@ -238,8 +238,7 @@ def test_the_cli_writes_json_markdown_and_plots_with_progress(tmp_path):
         ("product", 8.0),
         (WIRED, 5.0),
         (WIRED, 8.0),
-        ("product (WOB assist)", 5.0),
-        ("product (WOB assist)", 8.0),
+        ("product (WOB assist)", 5.0),  # up to twice the floor: not at 8 rad/s
     }
     contract = "stick_fraction ssi bit_speed_mean bit_speed_error peak_surface_torque settle_s"
     for key in [*contract.split(), "stuck_s", "sensing", "plant_tau_s", "law_tau_s"]:
