@@ -76,7 +76,10 @@ class FrictionMap:
         self.memory_s = memory_s
         n = max(MIN_BINS, math.ceil(max_speed / BIN_WIDTH_RAD_S))
         self.speeds = (np.arange(n) + 0.5) * BIN_WIDTH_RAD_S
-        self.weight = np.zeros(n)  # seconds of samples, decayed
+        # seconds of samples, decayed: stored grown by ``_grow`` = exp(t / memory_s), so a
+        # sample touches one bin, not every bin
+        self._grown = np.zeros(n)
+        self._grow = 1.0
         self.mean = np.zeros(n)  # friction per unit WOB, less the viscous part
         self.mean_speed = np.zeros(n)  # where in the bin the samples were
         self.samples = 0
@@ -109,9 +112,12 @@ class FrictionMap:
         upgoing = 0.5 * (surface_speed - surface_torque / self.impedance)
         torque = self.impedance * (z - 2.0 * upgoing) - self.inertia * zdot
         y = (torque - self.told.viscous_n_m_s * z) / wob
-        self.weight *= math.exp(-dt / self.memory_s)
-        self.weight[k] += dt
-        share = dt / self.weight[k]
+        self._grow *= math.exp(dt / self.memory_s)
+        if self._grow > 1e100:  # back to plain seconds now and then
+            self._grown /= self._grow
+            self._grow = 1.0
+        self._grown[k] += dt * self._grow
+        share = dt * self._grow / self._grown[k]
         self.mean[k] += (y - self.mean[k]) * share
         self.mean_speed[k] += (z - self.mean_speed[k]) * share
         self.samples += 1
@@ -122,6 +128,11 @@ class FrictionMap:
             self._contradicted = self._contradicted + 1 if fit.identified else 0
             if not fit.identified or self._contradicted >= PERSISTENCE or self._fit.identified:
                 self._fit = fit
+
+    @property
+    def weight(self) -> np.ndarray:
+        """Each bin's seconds of samples, decayed over ``memory_s``."""
+        return self._grown / self._grow
 
     def curve(self) -> CurveFit:
         """The curve fitted last (every ``FIT_EVERY_S`` of samples)."""
@@ -135,11 +146,12 @@ class FrictionMap:
         )
 
     def _fitted(self) -> CurveFit:
-        used = self.weight >= MIN_BIN_WEIGHT
+        weight = self.weight
+        used = weight >= MIN_BIN_WEIGHT
         if not used.any():
             return self._told_fit()
         z, y = self.mean_speed[used], self.mean[used]
-        w = np.sqrt(np.minimum(self.weight[used], MAX_BIN_WEIGHT))
+        w = np.sqrt(np.minimum(weight[used], MAX_BIN_WEIGHT))
         told = self._told_fit()
         shape = told.coulomb + told.weakening * np.exp(-told.decay * z)
         level = float(np.sum(w * w * y * shape) / np.sum(w * w * shape * shape))

@@ -4,7 +4,8 @@
   service pair of one test never shares the machine with another test's;
 * ``in-process``: everything else, beside it, with the process tests marked ``lockstep``
   (their services run in virtual time and measure nothing: as CPU-bound as an in-process
-  study, and as harmless beside a realtime test).
+  study, and as harmless beside a realtime test), at a lower priority (``nice`` 10): on a
+  machine of two cores, the realtime runs beside it keep theirs.
 
 Their lines are printed as they come, each behind its session's name; the exit status is
 the worse of the two (0 only if both passed).  Extra arguments go to both sessions.  At the
@@ -14,16 +15,21 @@ long log say which test failed.
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import tempfile
 import threading
+from collections.abc import Callable
 from pathlib import Path
 
 SESSIONS = {
     "services": ["-m", "process and not lockstep"],
     "in-process": ["-m", "not process or lockstep"],
 }
+# the in-process session yields the CPU to the services': their realtime runs measure the
+# wall clock (ticks, lateness, a tool clock), the in-process tests measure nothing of it
+NICENESS = {"services": 0, "in-process": 10}
 
 
 OUTCOME_PREFIXES = ("FAILED ", "ERROR ")
@@ -45,6 +51,16 @@ def _relay(name: str, stream: object, lock: threading.Lock, outcome: list[str]) 
             sys.stdout.flush()
 
 
+def _niced(increment: int) -> Callable[[], None]:
+    """A child's start: its priority lowered by ``increment`` (0: as the parent's)."""
+
+    def start() -> None:
+        if increment:
+            os.nice(increment)
+
+    return start
+
+
 def main(argv: list[str]) -> int:
     base = Path(tempfile.mkdtemp(prefix="stickslip-tests-"))
     lock = threading.Lock()
@@ -59,7 +75,12 @@ def main(argv: list[str]) -> int:
             *argv,
         ]
         process = subprocess.Popen(
-            command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1
+            command,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            bufsize=1,
+            preexec_fn=_niced(NICENESS[name]),
         )
         outcome: list[str] = []
         relay = threading.Thread(
