@@ -190,11 +190,9 @@ class ControllerCore:
         told = self.law.context.well
         self.weight_on_bit = told.weight_on_bit_n  # as the rig reads it (the told well's)
         self._wob_history: deque[tuple[int, float]] = deque(maxlen=4096)  # (t_ns, WOB)
+        self.impedance = told.constants().impedance  # zeta of the told well (every law's)
         self.friction_map = FrictionMap(
-            told_friction(told),
-            told.constants().impedance,
-            told.bha_inertia_kg_m2,
-            safety.max_speed,
+            told_friction(told), self.impedance, told.bha_inertia_kg_m2, safety.max_speed
         )
         self.disengaged = False  # handed back: the drive at the operator's speed
         self.disengaged_target = 0.0
@@ -381,11 +379,7 @@ class ControllerCore:
         return self.limiter.saturate(self.law.fallback_speed())
 
     def tick(self, now_ns: int) -> TickResult:
-        dt = (
-            self.period_s
-            if self.last_tick_ns is None
-            else max((now_ns - self.last_tick_ns) * 1e-9, 0.0)
-        )
+        dt = self.since_last_tick_s(now_ns)
         self.last_tick_ns = now_ns
         if self._to_fuse:
             self._fuse_due()
@@ -485,6 +479,11 @@ class ControllerCore:
             ]
         return [Event(f"operator: {action.describe()}: already so", EventKind.OPERATOR)]
 
+    def since_last_tick_s(self, now_ns: int) -> float:
+        """The time since the last period [s] (a period before the first)."""
+        last = self.last_tick_ns
+        return self.period_s if last is None else max((now_ns - last) * 1e-9, 0.0)
+
     @property
     def ramp_done(self) -> bool:
         """The request the law works to has reached the operator's (or the floor's)."""
@@ -524,8 +523,8 @@ class ControllerCore:
             return
         step = self.operator.setpoint_rate_rad_s2 * dt
         if gap < 0.0:
-            impedance = self.law.context.well.constants().impedance
-            step *= approach_share(self.setpoint, stick_slip_floor(self.friction(), impedance))
+            floor = stick_slip_floor(self.friction(), self.impedance)
+            step *= approach_share(self.setpoint, floor)
         self.law.retarget(goal if abs(gap) <= step else self.setpoint + math.copysign(step, gap))
 
     def _track_state(self, source: int, fell_back: str, events: list[str]) -> None:

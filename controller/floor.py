@@ -62,6 +62,11 @@ def stick_slip_floor(friction: FrictionEstimate, impedance: float) -> float:
     return math.log(pull / damping) / friction.decay_s_per_rad
 
 
+def well_floor(well: Well) -> float:
+    """The floor of ``well`` as it is written: its own friction, its own impedance."""
+    return stick_slip_floor(told_friction(well), well.constants().impedance)
+
+
 def max_wob_for_request(friction: FrictionEstimate, impedance: float, request: float) -> float:
     """The highest weight on bit [N] at which ``request`` [rad/s] is above the floor
     (infinite for a friction without Stribeck weakening)."""

@@ -25,7 +25,7 @@ the torque for a moment: I_B z' is 2 % of the paper's friction at 0.5 rad/s^2).
 A rig that has drilled at one speed only has not shown its Stribeck slope, and the floor
 says so by being the told well's shape at the measured level; the slope shows only where
 exp(-d z) still varies, so a friction whose weakening is spent below every speed visited
-(a fast decay) is not identified either (docs/floor.md has the figures).
+(a fast decay) is not identified either (docs/wob.md has the figures).
 """
 
 from __future__ import annotations
@@ -75,7 +75,6 @@ class FrictionMap:
         self.inertia = inertia
         self.memory_s = memory_s
         n = max(MIN_BINS, math.ceil(max_speed / BIN_WIDTH_RAD_S))
-        self.speeds = (np.arange(n) + 0.5) * BIN_WIDTH_RAD_S
         # seconds of samples, decayed: stored grown by ``_grow`` = exp(t / memory_s), so a
         # sample touches one bin, not every bin
         self._grown = np.zeros(n)
@@ -83,14 +82,13 @@ class FrictionMap:
         self.mean = np.zeros(n)  # friction per unit WOB, less the viscous part
         self.mean_speed = np.zeros(n)  # where in the bin the samples were
         self.samples = 0
-        self._fit = self._told_fit()
+        w = told.weight_on_bit_n
+        self._told = CurveFit(
+            told.coulomb_n_m / w, told.weakening_n_m / w, told.decay_s_per_rad, False
+        )  # the told well's curve per unit WOB
+        self._fit = self._told
         self._since_fit = 0.0
         self._contradicted = 0  # fits in a row that contradicted the told shape
-
-    def _told_fit(self) -> CurveFit:
-        t = self.told
-        w = t.weight_on_bit_n
-        return CurveFit(t.coulomb_n_m / w, t.weakening_n_m / w, t.decay_s_per_rad, False)
 
     def add(
         self,
@@ -107,7 +105,7 @@ class FrictionMap:
         if not all(math.isfinite(v) for v in (zdot, surface_speed, surface_torque, dt)):
             return
         k = int(z / BIN_WIDTH_RAD_S)
-        if k >= self.speeds.size:
+        if k >= self.mean.size:
             return
         upgoing = 0.5 * (surface_speed - surface_torque / self.impedance)
         torque = self.impedance * (z - 2.0 * upgoing) - self.inertia * zdot
@@ -149,21 +147,20 @@ class FrictionMap:
         weight = self.weight
         used = weight >= MIN_BIN_WEIGHT
         if not used.any():
-            return self._told_fit()
+            return self._told
         z, y = self.mean_speed[used], self.mean[used]
-        w = np.sqrt(np.minimum(weight[used], MAX_BIN_WEIGHT))
-        told = self._told_fit()
+        ww = np.minimum(weight[used], MAX_BIN_WEIGHT)  # the squares of the bins' weights
+        told = self._told
         shape = told.coulomb + told.weakening * np.exp(-told.decay * z)
-        level = float(np.sum(w * w * y * shape) / np.sum(w * w * shape * shape))
+        level = float(np.sum(ww * y * shape) / np.sum(ww * shape * shape))
         scaled = CurveFit(told.coulomb * level, told.weakening * level, told.decay, False)
-        told_residual = float(np.sum((w * (y - level * shape)) ** 2))
-        misfit = math.sqrt(told_residual / float(np.sum(w * w))) / float(np.mean(y))
+        told_residual = float(np.sum(ww * (y - level * shape) ** 2))
+        misfit = math.sqrt(told_residual / float(np.sum(ww))) / float(np.mean(y))
         if used.sum() < MIN_BINS or np.ptp(z) < MIN_SPAN_RAD_S or misfit < SIGNIFICANT_MISFIT:
             return scaled
         # weighted least squares on (c_0, c_1) for every decay at once: the 2 x 2 normal
         # equations, one row of the grid a decay
         x = np.exp(-DECAYS[:, None] * z[None, :])
-        ww = w * w
         s0, s1 = float(np.sum(ww)), x @ ww
         s11, sy, s1y = (x * x) @ ww, float(np.sum(ww * y)), x @ (ww * y)
         det = s0 * s11 - s1 * s1

@@ -369,10 +369,8 @@ class ControllerRuntime:
         if self.wob.mode == "off":
             return []
         self.core.read_weight_on_bit(self.wob.weight_on_bit(), now_ns)
-        friction = self.core.friction()
-        impedance = self.core.law.context.well.constants().impedance
-        last = self.core.last_tick_ns
-        dt = self.period_s if last is None else max((now_ns - last) * 1e-9, 0.0)
+        friction, impedance = self.core.friction(), self.core.impedance
+        dt = self.core.since_last_tick_s(now_ns)
         z = self.last_result.z_delayed if self.last_result is not None else math.nan
         if self.core.engaged and self.monitor.drilling:
             self.wob.observe_bit(now_ns, z)

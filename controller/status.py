@@ -152,7 +152,7 @@ def floor_of(core: ControllerCore) -> FloorView:
     around the WOB, on the friction the controller has measured (:mod:`controller.friction_map`)
     and the impedance of the well it was told."""
     friction = core.friction()
-    impedance = core.law.context.well.constants().impedance
+    impedance = core.impedance
     return FloorView(
         stick_slip_floor(friction, impedance),
         max_wob_for_request(friction, impedance, core.setpoint_target),
@@ -265,7 +265,7 @@ class StatusMonitor:
         if wob.commanding:
             lowest = wob.settings.min_fraction * wob.driller
             friction = at_weight_on_bit(core.friction(), lowest)
-            reachable = stick_slip_floor(friction, core.law.context.well.constants().impedance)
+            reachable = stick_slip_floor(friction, core.impedance)
         events = self.alarms.update(t_s, self.conditions(core, now_ns, waiting > 0, reachable))
         z = result.z_delayed
         known = math.isfinite(z)

@@ -188,24 +188,20 @@ class WobAssist:
         if self.mode == "off":
             return []
         events = self._check_answer(now_ns)
-        target = self.driller
-        if self.commanding:
-            margin = self.settings.margin if settled else self.settings.approach_margin
-            self.margin = margin
-            speed = request if applied is None else min(request, applied)
-            if self._lowest and not settled:  # settled: the weight held still
-                speed = min(speed, self._lowest[0][1])
-            allowed = (1.0 - margin) * max_wob_for_request(friction, impedance, speed)
-            target = max(min(self.driller, allowed), self.settings.min_fraction * self.driller)
-        self.target = target
         if not self.commanding:  # the driller's own, as the driller set it
-            self.command = target
+            self.command = self.target = self.driller
             return events
+        self.margin = self.settings.margin if settled else self.settings.approach_margin
+        speed = request if applied is None else min(request, applied)
+        held_for = speed
+        if self._lowest and not settled:  # settled: the weight held still
+            held_for = min(speed, self._lowest[0][1])
+        allowed = (1.0 - self.margin) * max_wob_for_request(friction, impedance, held_for)
+        self.target = max(min(self.driller, allowed), self.settings.min_fraction * self.driller)
         step = self.settings.rate_n_s * dt
-        if target > self.command:
-            speed = request if applied is None else min(request, applied)
+        if self.target > self.command:
             step *= approach_share(speed, stick_slip_floor(friction, impedance))
-        self.command = toward(self.command, target, step)
+        self.command = toward(self.command, self.target, step)
         self.lowest_command = min(self.lowest_command, self.command)
         return events
 

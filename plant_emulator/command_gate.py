@@ -163,6 +163,7 @@ class CommandGate:
         self.refused = dict.fromkeys(REFUSALS, 0)
         self.wob_refused = dict.fromkeys(REFUSALS, 0)
         self.last_wob_seq: tuple[tuple[int, int], int] | None = None  # the holder's, its seq
+        self.last_wob_admit_ns: int | None = None
         self.takeovers = 0
         self.deadman_active = False
         self.deadman_count = 0
@@ -197,6 +198,7 @@ class CommandGate:
         reason = self._wob_refusal(cmd, now_ns, body, in_range)
         if reason is None:
             self.last_wob_seq = ((cmd.writer, cmd.epoch), cmd.seq)
+            self.last_wob_admit_ns = now_ns
             return True, []
         self.wob_refused[reason] += 1
         if not self._first_report(cmd, f"wob {reason}"):
@@ -209,31 +211,24 @@ class CommandGate:
     def _wob_refusal(
         self, cmd: WobCommand, now_ns: int, body: bytes | None, in_range: Callable[[float], bool]
     ) -> str | None:
-        s = self.settings
-        if s.allowed_writers and cmd.writer not in s.allowed_writers:
-            return "not_allowed"
-        key = self.keys.key_for(cmd.writer)
-        if key is None:
-            return "unknown_writer"
-        if not authentic(cmd, key, body):
-            return "bad_signature"
+        identity = self._identity_refusal(cmd, body)
+        if identity is not None:
+            return identity
         if not (in_range(cmd.weight_on_bit) and in_range(cmd.driller_weight_on_bit)):
             return "out_of_range"
         me = (cmd.writer, cmd.epoch)
         if self.holder != me or self.deadman_active or self._expired(now_ns):
             return "lease_held"
         if self.last_wob_seq is not None and self.last_wob_seq[0] == me:
-            last = self.last_wob_seq[1]
-            if cmd.seq <= last:
-                return "replayed"
-            if cmd.seq - last > s.seq_window:
-                return "seq_jump"
+            return self._order_refusal(cmd.seq, self.last_wob_seq[1])
         return None
 
     def wob_writer_silent(self, now_ns: int) -> bool:
-        """The writer of the drawworks has sent nothing admitted for ``deadman_s``, or has
-        lost the top drive."""
-        return self.deadman_active or self._expired(now_ns)
+        """The writer of the drawworks has had no WOB command admitted for ``deadman_s``
+        (or none yet), or the deadman runs: the drawworks goes back to the driller's."""
+        last = self.last_wob_admit_ns
+        silent = last is None or now_ns - last > self.settings.deadman_s * 1e9
+        return self.deadman_active or silent
 
     def limited(self, cmd: TopDriveCommand, target: float, now_ns: int) -> tuple[float, list[str]]:
         """The admitted ``cmd``'s speed as the drive takes it, moved from its present
@@ -270,21 +265,14 @@ class CommandGate:
     def _refusal(
         self, cmd: TopDriveCommand, now_ns: int, body: bytes | None
     ) -> tuple[str | None, list[str]]:
-        s = self.settings
-        if s.allowed_writers and cmd.writer not in s.allowed_writers:
-            return "not_allowed", []
-        key = self.keys.key_for(cmd.writer)
-        if key is None:
-            return "unknown_writer", []
-        if not authentic(cmd, key, body):
-            return "bad_signature", []
+        identity = self._identity_refusal(cmd, body)
+        if identity is not None:
+            return identity, []
         if not self.lo <= cmd.omega <= self.hi:
             return "out_of_range", []
         me = (cmd.writer, cmd.epoch)
         if self.holder == me:
-            if cmd.seq <= self.last_seq:
-                return "replayed", []
-            return ("seq_jump", []) if cmd.seq - self.last_seq > s.seq_window else (None, [])
+            return self._order_refusal(cmd.seq, self.last_seq), []
         if cmd.epoch < self.newest_epoch.get(cmd.writer, cmd.epoch):
             return "replayed", []
         if self.holder is not None and not self._expired(now_ns):
@@ -298,6 +286,26 @@ class CommandGate:
             events[0] += f", taken from {old_writer} epoch {old_epoch} (silent {silent:.2f} s)"
         self.holder, self.last_seq = me, -1
         return None, events
+
+    def _identity_refusal(
+        self, cmd: TopDriveCommand | WobCommand, body: bytes | None
+    ) -> str | None:
+        """Why the sender may not write at all: not allowed, no key, or a bad signature."""
+        s = self.settings
+        if s.allowed_writers and cmd.writer not in s.allowed_writers:
+            return "not_allowed"
+        key = self.keys.key_for(cmd.writer)
+        if key is None:
+            return "unknown_writer"
+        if not authentic(cmd, key, body):
+            return "bad_signature"
+        return None
+
+    def _order_refusal(self, seq: int, last: int) -> str | None:
+        """The holder's ``seq`` against its ``last`` admitted: not above it, or too far."""
+        if seq <= last:
+            return "replayed"
+        return "seq_jump" if seq - last > self.settings.seq_window else None
 
     def _expired(self, now_ns: int) -> bool:
         last = self.last_admit_ns

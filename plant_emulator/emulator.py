@@ -124,10 +124,8 @@ class PlantEmulator:
         self.wob_commands = wob_commands
         self.drawworks_status = drawworks_status
         self.drawworks_series = trace.series(DRAWWORKS_PATHS)
-        self.wob_stats = WobStats(well.weight_on_bit_n, well.rate_of_penetration_m_s)
+        self.wob_stats = WobStats(well.weight_on_bit_n)
         self._drawworks_ns = 0  # the drawworks has been advanced to this instant
-        self._last_wob_admit_ns: int | None = None
-        self._next_drawworks_ns = 0
         self.wob_commands_applied = 0
         self.wob_ignored = 0
         self.malformed_commands = 0
@@ -314,7 +312,7 @@ class PlantEmulator:
         if dw is None:
             self.wob_stats.add(dt, self.well.weight_on_bit_n, self.well.rate_of_penetration_m_s)
             return
-        if dw.commanded and self._wob_writer_silent(t_ns) and dw.release():
+        if dw.commanded and self.gate.wob_writer_silent(t_ns) and dw.release():
             self._event(
                 t_ns,
                 f"drawworks: the WOB writer is silent, back to the driller's {dw.driller:g} N",
@@ -326,11 +324,6 @@ class PlantEmulator:
         self.drawworks_series.append(
             self.timebase.trace(self.timebase.absolute(t_ns)), (dw.wob, dw.target, dw.rop)
         )
-
-    def _wob_writer_silent(self, now_ns: int) -> bool:
-        last = self._last_wob_admit_ns
-        deadman_ns = self.config.gateway.deadman_s * 1e9
-        return self.gate.deadman_active or last is None or now_ns - last > deadman_ns
 
     def poll_wob_commands(self) -> None:
         """Apply every valid WOB command waiting (the last admitted sets the drawworks)."""
@@ -360,16 +353,13 @@ class PlantEmulator:
                     self.t_ns, f"drawworks: WOB commanded by writer {cmd.writer} epoch {cmd.epoch}"
                 )
             dw.command(cmd.weight_on_bit, cmd.driller_weight_on_bit)
-            self._last_wob_admit_ns = self.t_ns
             self.wob_commands_applied += 1
 
-    def publish_drawworks(self, every_ns: int = 0) -> None:
-        """The drawworks' status (the hook-load WOB), every ``every_ns`` of plant time
-        (default: with every surface sample)."""
+    def publish_drawworks(self) -> None:
+        """The drawworks' status (the hook-load WOB), sent with every surface sample."""
         dw = self.drawworks
-        if dw is None or self.drawworks_status is None or self.t_ns < self._next_drawworks_ns:
+        if dw is None or self.drawworks_status is None:
             return
-        self._next_drawworks_ns = self.t_ns + every_ns
         refused = sum(self.gate.wob_refused.values())
         self.drawworks_status.send(
             DrawworksStatus(self.timebase.absolute(self.t_ns), dw.wob, dw.target, refused).encode()
@@ -512,10 +502,9 @@ class WobStats:
     """The weight on bit and the ROP over the run, time-weighted (the summary's
     ``wob_mean_n``, ``wob_min_n``, ``rop_mean_m_s``)."""
 
-    def __init__(self, wob: float, rop: float):
+    def __init__(self, wob: float):
         self.time = self.wob_time = self.rop_time = 0.0
         self.wob_min = self.wob_max = wob
-        self.rop_now = rop
 
     def add(self, dt: float, wob: float, rop: float) -> None:
         self.time += dt

@@ -31,7 +31,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Any
 
-from controller.floor import stick_slip_floor, told_friction
+from controller.floor import well_floor
 from controller.laws import LAWS
 from hil.engines.simulate import EngineOptions, simulate
 from hil.evaluation.metrics import TRACKING_KEYS, run_metrics
@@ -194,7 +194,7 @@ def run_compare(
         for z in setpoints
         for k in cases
     ]
-    near = WOB_ASSIST_FLOORS * stick_slip_floor(told_friction(well), well.constants().impedance)
+    near = WOB_ASSIST_FLOORS * well_floor(well)
     jobs += [
         Job(c, z, k, engine="runtime", wob_assist=True)
         for c in wob_assist

@@ -17,7 +17,7 @@ import argparse
 from dataclasses import dataclass
 from typing import Any
 
-from controller.floor import stick_slip_floor, told_friction
+from controller.floor import well_floor
 from hil.engines.virtual_loop import run_virtual
 from hil.scenarios.scenario import scenario_from_mapping
 from hil.studies.compare_cases import CASES
@@ -39,11 +39,6 @@ class FloorCheck:
         return self.estimate / self.true_floor - 1.0 if self.true_floor > 0.0 else 0.0
 
 
-def true_floor(well: Well) -> float:
-    """The linear slope criterion on ``well``'s own friction (4)-(5)."""
-    return stick_slip_floor(told_friction(well), well.constants().impedance)
-
-
 def check(case: str, request: float = 3.5, well: Well | None = None) -> FloorCheck:
     """One case's run and the floor the controller shows at its end."""
     setup = CASES[case](well or default_well())
@@ -60,7 +55,7 @@ def check(case: str, request: float = 3.5, well: Well | None = None) -> FloorChe
     run = run_virtual(scenario)
     shown = run.statuses[-1]["stick_slip_floor_rad_s"]
     identified = run.controller.core.friction_map.curve().identified
-    return FloorCheck(case, true_floor(setup.plant_well), shown, identified)
+    return FloorCheck(case, well_floor(setup.plant_well), shown, identified)
 
 
 def main() -> None:

@@ -42,6 +42,10 @@ class _FakeCore(SimpleNamespace):
         return self.law.friction
 
     @property
+    def impedance(self):
+        return self.law.context.well.constants().impedance
+
+    @property
     def needs_surface(self):
         return self.law.reads_surface or self.observer is not None or bool(self.distrusted)
 
