@@ -12,7 +12,7 @@ OUT ?= runs/demo
 # would otherwise compile the same sources again.
 unexport PYTHONDONTWRITEBYTECODE
 
-.PHONY: demo test test-fast lint bench bench-cli bench-compare bench-services bench-soak bench-trace-memory bench-safety bench-command-auth bench-trace-tail bench-hmi mutation figures clean
+.PHONY: demo test test-fast lint bench bench-cli bench-compare bench-calibrate bench-services bench-soak bench-trace-memory bench-safety bench-command-auth bench-trace-tail bench-hmi mutation figures clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -50,6 +50,9 @@ bench-cli: $(STAMP)
 
 bench-compare: $(STAMP)
 	$(BIN)/python benchmarks/bench_compare.py
+
+bench-calibrate: $(STAMP)
+	$(BIN)/python benchmarks/bench_calibrate.py
 
 clean:
 	rm -rf $(VENV) runs

@@ -118,7 +118,24 @@ class Well:
 # (section, key in TOML) -> dataclass field, read off the declarations
 _TOML_LAYOUT: dict[tuple[str, str], str] = {f.metadata[TOML_KEY]: f.name for f in fields(Well)}
 _TOML_NAME = {field: f"{section}.{key}" for (section, key), field in _TOML_LAYOUT.items()}
+WELL_KEYS: dict[str, str] = {
+    f"{section}.{key}": name for (section, key), name in _TOML_LAYOUT.items()
+}
 TAU_RANGE_S = (1e-3, 60.0)  # the wave's travel time: the grid step and the history size
+
+
+def with_keys(well: Well, values: dict[str, float]) -> Well:
+    """A copy with the fields named as a well file names them (``bit.mu_static``) replaced,
+    validated like a loaded well."""
+    unknown = sorted(set(values) - set(WELL_KEYS))
+    if unknown:
+        raise WellError(f"unknown well key {unknown[0]!r} (one of {', '.join(WELL_KEYS)})")
+    return well.with_changes(**{WELL_KEYS[key]: value for key, value in values.items()})
+
+
+def well_value(well: Well, key: str) -> float:
+    """The field a well file names ``key`` (``bit.mu_static``)."""
+    return float(getattr(well, WELL_KEYS[key]))
 
 
 def validate_well(well: Well) -> None:

@@ -30,7 +30,7 @@ HIL_FLOORS = (
     ("hil.review",),
     ("hil.harness",),
     ("hil.studies",),
-    ("hil.certify", "hil.calibrate"),
+    ("hil.certify", "hil.calibration"),
     ("hil.reference",),
     ("hil.cli", "hil.__main__"),
 )

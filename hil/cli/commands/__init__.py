@@ -7,6 +7,7 @@ in :data:`REGISTERED`.
 from __future__ import annotations
 
 from hil.cli.commands import (
+    calibrate,
     certificates,
     compare,
     constants,
@@ -37,6 +38,8 @@ REGISTERED: tuple[Command, ...] = (
     compare.COMMAND,
     studies.MAP,
     studies.MONTECARLO,
+    calibrate.CALIBRATE,
+    calibrate.REPLAY,
     figures.COMMAND,
     writer_key.COMMAND,
 )

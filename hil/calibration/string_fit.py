@@ -1,0 +1,287 @@
+"""The string, the BHA and the top identified from the surface echo and the bit's
+equation of motion.
+
+**tau and Z from the surface echo.**  While the bit is stuck its end of the string is fixed
+and reflects the down-going wave with the sign changed: the up-going wave at the top is the
+down-going one of 2 tau earlier, negated.  At the top the waves are (v +- S / Z) / 2, so
+
+    v(t) + v(t - 2 tau) = (S(t) - S(t - 2 tau)) / Z
+
+over every instant whose echo met a stuck bit (the bit stuck at t - tau, inside its stuck
+phase by ``ECHO_MARGIN_S``).  The surface channels alone give tau and Z, so a delay both went
+through before export (a filter) does not bias them.  Z is fitted for each tau of a scan over
+[tau/4, 4 tau] of the prior's, and tau refined about the best fit.
+
+**I_B from the bit's equation of motion.**  In travelling waves
+(:mod:`plant_emulator.kernel`) the string delivers to the bit the
+torque Z (2 b(t) - z(t)), b(t) the down-going wave the top launched tau earlier; at the top
+the string-top speed v and the surface torque S give that wave as (v + S / Z) / 2.  The
+bit's equation of motion becomes linear in I_B and Z once tau is fixed:
+
+    S(t - tau) - T(t) = I_B z'(t) + Z (z(t) - v(t - tau)),
+
+T the torque on bit.  It is fitted over the usable samples (stick and slip alike: a stuck
+bit has z = z' = 0 and T the string's torque), on the filtered channels (one zero-phase
+filter keeps a linear relation between them), with one pass that drops samples beyond
+``OUTLIER_SIGMAS`` robust deviations (glitches the cleaning left), for each tau of a scan
+over [tau/4, 4 tau] of the prior's, and refined about the best.  From tau, Z and the prior's
+length L and shear modulus G: I = Z tau / L, G J = Z L / tau (the stiffness G J / L = Z / tau).
+The top's damping c_a and the motor speed Omega0 follow from the top's boundary condition
+S = c_a (Omega0 - v) while the motor turns at a steady speed.  Intervals: 2.5 and 97.5
+percentiles over bootstrap resamples of ``BLOCK_S`` blocks of samples.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hil.calibration.cleaning import CleanLog
+from hil.calibration.friction_fit import NoFitError, percentiles, r_squared
+from rigkit.well import Well
+
+OUTLIER_SIGMAS = 5.0
+ECHO_MARGIN_S = 0.05
+MIN_ECHO_SAMPLES = 200
+MAX_LAG_S = 0.05
+TAU_SCAN = 160
+BLOCK_S = 2.0
+BOOTSTRAP_FITS = 200
+
+
+@dataclass
+class StringFit:
+    tau_s: float
+    impedance_n_m_s: float
+    bha_inertia_kg_m2: float
+    r2: float
+    samples: int
+    method: str
+    echo_r2: float | None = None
+    surface_lag_s: float = 0.0
+    intervals: dict[str, tuple[float, float]] = field(default_factory=dict)
+
+    def well_keys(self, prior: Well) -> dict[str, float]:
+        return string_keys(self.tau_s, self.impedance_n_m_s, self.bha_inertia_kg_m2, prior)
+
+    @property
+    def stiffness_n_m_rad(self) -> float:
+        return self.impedance_n_m_s / self.tau_s
+
+
+def string_keys(tau: float, impedance: float, bha: float, prior: Well) -> dict[str, float]:
+    gj = impedance * prior.length_m / tau
+    return {
+        "string.inertia_per_length_kg_m": impedance * tau / prior.length_m,
+        "string.polar_moment_m4": gj / prior.shear_modulus_pa,
+        "bha.inertia_kg_m2": bha,
+    }
+
+
+@dataclass(frozen=True)
+class TopFit:
+    damping_n_m_s: float
+    omega0_rad_s: float
+    r2: float
+
+
+def _rows(
+    cleaned: CleanLog, window: tuple[float, float], tau: float, lag: float = 0.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The equation of motion's regressors (z', z - v(t - tau)), its left-hand side and the
+    samples they come from; the surface channels read ``lag`` later than the bit's."""
+    f = cleaned.filtered
+    t = cleaned.t
+    back = t - tau + lag
+    usable = cleaned.usable(window) & (back >= t[0])
+    v_back = np.interp(back, t, f["surface_speed"])
+    s_back = np.interp(back, t, f["surface_torque"])
+    z = f["bit_speed"]
+    zdot = np.gradient(z, t)
+    y = s_back - f["torque_on_bit"]
+    a = np.column_stack([zdot, z - v_back])
+    return a[usable], y[usable], np.flatnonzero(usable)
+
+
+def _solve(a: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Least squares, then again without the outliers; the coefficients and the rows kept."""
+    coef = np.linalg.lstsq(a, y, rcond=None)[0]
+    residual = y - a @ coef
+    spread = 1.4826 * np.median(np.abs(residual - np.median(residual)))
+    keep = np.abs(residual) <= max(OUTLIER_SIGMAS * spread, 1e-12)
+    return np.linalg.lstsq(a[keep], y[keep], rcond=None)[0], keep
+
+
+def _score(cleaned: CleanLog, window: tuple[float, float], tau: float) -> float:
+    a, y, _ = _rows(cleaned, window, tau)
+    if y.size < 20:
+        return -np.inf
+    coef, keep = _solve(a, y)
+    return r_squared(y[keep], a[keep] @ coef)
+
+
+def _echo_rows(
+    cleaned: CleanLog, window: tuple[float, float], tau: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(S(t) - S(t - 2 tau), v(t) + v(t - 2 tau)) over the instants whose echo met a stuck
+    bit, and those instants' indices."""
+    from scipy.ndimage import binary_erosion
+
+    t = cleaned.t
+    margin = max(1, round(ECHO_MARGIN_S * cleaned.log.rate_hz))
+    inner = binary_erosion(cleaned.stuck & cleaned.usable(window), iterations=margin)
+    met = np.interp(t - tau, t, inner.astype(float)) > 0.999
+    met &= (t - 2.0 * tau >= t[0]) & cleaned.usable(window)
+    v, s = cleaned.filtered["surface_speed"], cleaned.filtered["surface_torque"]
+    v_echo = np.interp(t - 2.0 * tau, t, v)
+    s_echo = np.interp(t - 2.0 * tau, t, s)
+    return (s - s_echo)[met], (v + v_echo)[met], np.flatnonzero(met)
+
+
+def _echo_fit(cleaned: CleanLog, window: tuple[float, float], tau: float) -> tuple[float, float]:
+    """R^2 and Z of the echo at ``tau``."""
+    x, y, _ = _echo_rows(cleaned, window, tau)
+    if y.size < MIN_ECHO_SAMPLES or not np.any(x):
+        return -np.inf, float("nan")
+    inverse = float(x @ y / (x @ x))
+    return r_squared(y, inverse * x), 1.0 / inverse if inverse > 0.0 else float("nan")
+
+
+def _best_tau(score: Callable[[float], float], grid: np.ndarray, scale: float) -> float:
+    from scipy.optimize import minimize_scalar
+
+    scores = np.array([score(tau) for tau in grid])
+    if not np.isfinite(scores).any():
+        return float("nan")
+    best = int(np.nanargmax(scores))
+    lo, hi = grid[max(best - 1, 0)], grid[min(best + 1, grid.size - 1)]
+    found = minimize_scalar(
+        lambda x: -score(x), bounds=(lo, hi), method="bounded", options={"xatol": 1e-5 * scale}
+    )
+    return float(found.x)
+
+
+def fit_string(
+    cleaned: CleanLog, window: tuple[float, float], prior: Well, seed: int = 0
+) -> StringFit:
+    """tau, Z and I_B of the module's docstring."""
+    tau0 = prior.constants().tau
+    span = cleaned.log.span
+    grid = tau0 * np.geomspace(0.25, 4.0, TAU_SCAN)
+    grid = grid[grid < 0.25 * (span[1] - span[0])]
+    if not grid.size:
+        raise NoFitError("the log is shorter than four times the string's delay")
+    tau = _best_tau(lambda x: _echo_fit(cleaned, window, x)[0], grid, tau0)
+    echo_r2, impedance = (
+        _echo_fit(cleaned, window, tau) if np.isfinite(tau) else (None, float("nan"))
+    )
+    lag = 0.0
+    if np.isfinite(impedance):
+        method = "surface echo (tau, Z), equation of motion (I_B, surface lag)"
+
+        def inertia_rows(lag: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            a, y, index = _rows(cleaned, window, tau, lag)
+            return a[:, :1], y - impedance * a[:, 1], index
+
+        def inertia_score(lag: float) -> float:
+            a, y, _ = inertia_rows(lag)
+            coef, keep = _solve(a, y)
+            return r_squared(y[keep], a[keep] @ coef)
+
+        lag = _best_tau(inertia_score, np.linspace(-MAX_LAG_S, MAX_LAG_S, 41), MAX_LAG_S)
+        a, y, index = inertia_rows(lag)
+        coef, keep = _solve(a, y)
+        inertia = float(coef[0])
+        r2 = r_squared(y[keep], a[keep] @ coef)
+    else:
+        method = "equation of motion (tau, Z, I_B)"
+        echo_r2 = None
+        tau = _best_tau(lambda x: _score(cleaned, window, x), grid, tau0)
+        a, y, index = _rows(cleaned, window, tau)
+        coef, keep = _solve(a, y)
+        inertia, impedance = float(coef[0]), float(coef[1])
+        r2 = r_squared(y[keep], a[keep] @ coef)
+    if not (inertia > 0.0 and impedance > 0.0):
+        raise NoFitError(
+            f"the bit's equation of motion gives I_B = {inertia:.4g} kg m^2 and "
+            f"Z = {impedance:.4g} N m s: the log does not identify the string"
+        )
+    fit = StringFit(tau, impedance, inertia, r2, int(keep.sum()), method, echo_r2, lag)
+    if echo_r2 is None:
+        fit.intervals = _bootstrap(a[keep], y[keep], cleaned.t[index[keep]], tau, prior, seed)
+    else:
+        fit.intervals = _bootstrap_echo(cleaned, window, fit, prior, seed)
+    return fit
+
+
+def _blocks(t: np.ndarray, start: float) -> np.ndarray:
+    return np.floor((t - start) / BLOCK_S).astype(int)
+
+
+def _bootstrap(
+    a: np.ndarray, y: np.ndarray, t: np.ndarray, tau: float, prior: Well, seed: int
+) -> dict[str, tuple[float, float]]:
+    """Intervals of the equation of motion's I_B and Z (tau held)."""
+    blocks = _blocks(t, t[0])
+    members = [np.flatnonzero(blocks == b) for b in np.unique(blocks)]
+    if len(members) < 3:
+        return {}
+    rng = np.random.default_rng(seed)
+    draws = []
+    for _ in range(BOOTSTRAP_FITS):
+        index = np.concatenate([members[i] for i in rng.integers(0, len(members), len(members))])
+        coef = np.linalg.lstsq(a[index], y[index], rcond=None)[0]
+        if coef[0] > 0.0 and coef[1] > 0.0:
+            draws.append(string_keys(tau, float(coef[1]), float(coef[0]), prior))
+    return percentiles(draws)
+
+
+def _bootstrap_echo(
+    cleaned: CleanLog, window: tuple[float, float], fit: StringFit, prior: Well, seed: int
+) -> dict[str, tuple[float, float]]:
+    """Intervals of Z (the echo's) and I_B (the equation of motion's with that Z), the
+    same blocks drawn for both; tau and the lag held."""
+    t = cleaned.t
+    x, y_echo, echo_index = _echo_rows(cleaned, window, fit.tau_s)
+    a, y, index = _rows(cleaned, window, fit.tau_s, fit.surface_lag_s)
+    _, keep = _solve(a[:, :1], y - fit.impedance_n_m_s * a[:, 1])  # the point fit's samples
+    a, y, index = a[keep], y[keep], index[keep]
+    echo_blocks = _blocks(t[echo_index], t[0])
+    motion_blocks = _blocks(t[index], t[0])
+    names = np.unique(motion_blocks)
+    if names.size < 3:
+        return {}
+    rng = np.random.default_rng(seed)
+    draws = []
+    for _ in range(BOOTSTRAP_FITS):
+        picked = rng.choice(names, names.size)
+        counts = np.bincount(picked - names.min(), minlength=names.max() - names.min() + 1)
+        we = counts[np.clip(echo_blocks - names.min(), 0, counts.size - 1)].astype(float)
+        wm = counts[motion_blocks - names.min()].astype(float)
+        if not (we.any() and wm.any()):
+            continue
+        inverse = float(np.sum(we * x * y_echo) / np.sum(we * x * x))
+        if inverse <= 0.0:
+            continue
+        impedance = 1.0 / inverse
+        rhs = y - impedance * a[:, 1]
+        inertia = float(np.sum(wm * a[:, 0] * rhs) / np.sum(wm * a[:, 0] ** 2))
+        if inertia > 0.0:
+            draws.append(string_keys(fit.tau_s, impedance, inertia, prior))
+    return percentiles(draws)
+
+
+def fit_top(cleaned: CleanLog, window: tuple[float, float]) -> TopFit:
+    """c_a and Omega0 from S = c_a (Omega0 - v) over the usable samples."""
+    usable = cleaned.usable(window)
+    v = cleaned.filtered["surface_speed"][usable]
+    s = cleaned.filtered["surface_torque"][usable]
+    if v.size < 20 or np.std(v) <= 0.0:
+        raise NoFitError("the string's top never changes speed: its damping cannot be seen")
+    slope, intercept = np.polyfit(v, s, 1)
+    damping = -float(slope)
+    if damping <= 0.0:
+        raise NoFitError(f"the surface torque rises with the top's speed (slope {slope:.4g} N m s)")
+    return TopFit(damping, float(intercept) / damping, r_squared(s, intercept + slope * v))
