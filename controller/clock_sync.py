@@ -38,7 +38,8 @@ is forged (or the tool's clock stepped back: followed 2 s late), not used, count
 tool's answer.  A forger that answers alone with a tool time behind the tool's therefore
 moves nothing either; one ahead of it is caught only by the tool's own answer.
 
-A link that never answers (a replayed log, a one-way telemetry channel): after
+A link that never answers (a replayed log, a one-way telemetry channel, or a loaded
+start-up whose first replies come late): after
 ``one_way_after_s`` without a reply, the offset is the largest t_tool - arrival seen over
 the last minute plus the link's assumed minimum latency ``link_latency_s`` (method
 ``one_way``); its residual is the error of that assumption, and the amount by which the
@@ -48,7 +49,10 @@ of the minute lie within ``one_way_tolerance_s`` of each other (a fast link's do
 microseconds; a mud-pulse link's, a value every few seconds 3-20 s late, lie seconds
 apart, and its one-way offset is shown as the unreliable estimate it is).  Until then the
 samples wait, except for fused sensing, which places them on the estimate and tolerates
-its error over ``law.fusion_window_s``.  ``method = "none"`` trusts the
+its error over ``law.fusion_window_s``.  The first reply ends the one-way estimate: the
+exchanges start their own, and are not held against the one-way offset (a backlog of
+samples at start-up can make it look reliable and be far off: no step of the tool's
+clock).  ``method = "none"`` trusts the
 tool's timestamps as the controller's clock.
 """
 
@@ -211,7 +215,11 @@ class ToolClock:
             return self._acausal(probe_id, ahead)
         self.replies += 1
         if self.method == "one_way":
+            # the one-way offset was an assumption of the link's latency, not a measurement:
+            # the replies start their own estimate, and are not judged (a step) against it
             self.method = "two_way"
+            self._line, self.reliable, self._suspect = None, False, None
+            self._points.clear()
         self._last_answer = (probe_id, tool_ns, self._state())
         # the shortest round trip of the recent replies: a lucky early one must not shut out
         # all that follow

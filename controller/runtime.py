@@ -59,6 +59,7 @@ TRACE_PATHS = (
 )
 WOB_PATHS = ("controller/wob_command", "controller/wob_driller", "controller/request_floor")
 SAMPLE_LATENCY_PATH = "controller/sample_latency_ms"
+REFRAME_NS = 10_000_000  # the tool clock's estimate moved this much: a new frame for the gate
 STATUS_PATHS = (
     "controller/ssi",
     "controller/stick_fraction",
@@ -132,6 +133,7 @@ class ControllerRuntime:
         self.clock = ToolClock(dataclasses.replace(config.clock, rtt_slack_s=slack))
         self._clock_started = False
         self._waiting: deque[tuple[BitReading, int]] = deque(maxlen=config.clock.max_pending)
+        self._sample_offset_ns: int | None = None  # controller minus tool, as last applied
         self._events: list[str] = []
         self.surface = surface
         self.command_channel = command
@@ -293,6 +295,10 @@ class ControllerRuntime:
         through the core's checks."""
         t_ns = self.clock.to_controller(reading.t_ns, now_ns, rough)
         assert t_ns is not None
+        offset = t_ns - reading.t_ns
+        if self._sample_offset_ns is not None and abs(offset - self._sample_offset_ns) > REFRAME_NS:
+            self.core.gate.reframe()
+        self._sample_offset_ns = offset
         if self.core.ingest(t_ns, reading.bit_speed, arrival_ns, reading.status):
             self.last_latency_ms = (arrival_ns - t_ns) * 1e-6
             self._pending_sample_ns.append(t_ns)

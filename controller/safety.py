@@ -231,6 +231,11 @@ class MeasurementGate:
         self.last_accept_ns = arrival_ns
         self.last_sample = (t_sample_ns, value)
 
+    def reframe(self) -> None:
+        """The samples' instants moved (the tool clock's estimate changed): the last
+        accepted one's instant is in the old frame, and no jump is judged against it."""
+        self.last_sample = None
+
     def stale(self, now_ns: int) -> bool:
         return self.last_accept_ns is None or (
             now_ns - self.last_accept_ns > self.safety.stale_timeout_s * 1e9

@@ -4,7 +4,7 @@
   service pair of one test never shares the machine with another test's;
 * ``in-process``: everything else, beside it, with the process tests marked ``lockstep``
   (their services run in virtual time and measure nothing: as CPU-bound as an in-process
-  study, and as harmless beside a realtime test), at a lower priority (``nice`` 10): on a
+  study, and as harmless beside a realtime test), at the lowest priority (``nice`` 19): on a
   machine of two cores, the realtime runs beside it keep theirs.
 
 Their lines are printed as they come, each behind its session's name; the exit status is
@@ -29,7 +29,7 @@ SESSIONS = {
 }
 # the in-process session yields the CPU to the services': their realtime runs measure the
 # wall clock (ticks, lateness, a tool clock), the in-process tests measure nothing of it
-NICENESS = {"services": 0, "in-process": 10}
+NICENESS = {"services": 0, "in-process": 19}
 
 
 OUTCOME_PREFIXES = ("FAILED ", "ERROR ")

@@ -144,6 +144,21 @@ def test_a_link_that_never_answers_is_placed_one_way():
     assert forged.offset_at(4 * S) is None
 
 
+def test_replies_after_a_one_way_start_begin_their_own_estimate_and_are_no_step():
+    """A loaded start-up: no reply for 4 s, the samples arriving in a backlog 300 ms late
+    (the one-way offset looks reliable and is 300 ms off); then the replies come."""
+    clock = ToolClock(ClockSyncSettings(), start_ns=0)
+    for k in range(400):
+        taken = k * 10 * MS
+        clock.on_sample(taken + 2 * S, taken + 300 * MS + (k % 2) * MS)
+    assert clock.method == "one_way" and clock.reliable
+    assert clock.offset_at(4 * S) == pytest.approx(2 * S - 280 * MS, abs=2 * MS)
+    events = _run(clock, 10.0, 2 * S, start=4.0)
+    assert clock.method == "two_way" and clock.steps == 0
+    assert not any("stepped" in str(e) for e in events)
+    assert clock.reliable and clock.offset_at(14 * S) == pytest.approx(2 * S, abs=1 * MS)
+
+
 def test_none_trusts_the_tool():
     clock = ToolClock(ClockSyncSettings(method="none"))
     assert clock.reliable and clock.to_controller(123, 0) == 123 and clock.due_probe(0) is None

@@ -64,6 +64,30 @@ def test_a_replayed_can_frame_is_refused_by_the_runtime():
     assert rejected["out_of_range"] == 1
 
 
+def test_a_moved_clock_estimate_does_not_make_the_next_samples_jumps():
+    """One-way: the first samples come 300 ms late, then 30 ms (the estimate moves 270 ms).
+    The bit accelerates at 20 rad/s^2; judged against the last sample of the old frame, the
+    next ones would look faster than any bit (a run of them: a distrusted MWD)."""
+    config = ControllerConfig(
+        loop=LoopSettings(mode="lockstep"),
+        mwd=MwdLinkSettings("can"),
+        clock=ClockSyncSettings(method="one_way", link_latency_s=0.0, one_way_tolerance_s=1.0),
+    )
+    mwd: InMemoryChannel[object] = InMemoryChannel()
+    runtime = ControllerRuntime(config, mwd, None, InMemoryChannel(), TraceSink("", "seq"))
+    for k in range(200):
+        taken = k * 5 * MS
+        late = 300 * MS if k < 100 else 30 * MS
+        frame = encode_mwd_frames(
+            BitMeasurement(taken, k % 256, 2.0 + 20.0 * taken * 1e-9, 0.0, 0.0)
+        )
+        mwd.send(frame[0])
+        runtime.poll_inputs(taken + late)
+    assert runtime.core.rejected["implausible_jump"] == 0
+    # the samples the new frame puts before those already taken are duplicates of them
+    assert runtime.core.accepted + runtime.core.rejected["duplicate"] == 200
+
+
 def test_the_zenoh_link_carries_the_counter_past_2_to_the_32():
     link = mwd_link("zenoh")
     (item,) = link.encode(BitMeasurement(1, 2**32 + 5, 3.0, 0.0, 0.0), False)
