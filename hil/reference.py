@@ -77,15 +77,16 @@ def _well_rows() -> list[KeyRow]:
     from dataclasses import fields
 
     from rigkit.settings.declare import spec_of
-    from rigkit.well import TOML_KEY
+    from rigkit.well import NUMERIC_FIELDS, TOML_KEY
 
     rows = []
     for f in fields(Well):
         spec = spec_of(f)
         assert spec is not None
         section, key = f.metadata[TOML_KEY]
+        kind, default = ("float", None) if f.name in NUMERIC_FIELDS else ("string", f.default)
         rows.append(
-            KeyRow(f"{section}.{key}", "float", None, spec.unit, spec.range_text(), spec.help)
+            KeyRow(f"{section}.{key}", kind, default, spec.unit, spec.range_text(), spec.help)
         )
     return rows
 
@@ -173,7 +174,7 @@ def well_schema() -> dict[str, Any]:
 
     from rigkit.settings.declare import spec_of
     from rigkit.settings.describe import SCHEMA_DIALECT, value_schema
-    from rigkit.well import TOML_KEY
+    from rigkit.well import NUMERIC_FIELDS, OPTIONAL_FIELDS, TOML_KEY
 
     sections: dict[str, dict[str, Any]] = {}
     for f in fields(Well):
@@ -182,8 +183,10 @@ def well_schema() -> dict[str, Any]:
             section,
             {"type": "object", "properties": {}, "required": [], "additionalProperties": False},
         )
-        table["properties"][key] = value_schema(float, spec_of(f))
-        table["required"].append(key)
+        numeric = f.name in NUMERIC_FIELDS
+        table["properties"][key] = value_schema(float if numeric else str, spec_of(f))
+        if f.name not in OPTIONAL_FIELDS:
+            table["required"].append(key)
     return {
         "$schema": SCHEMA_DIALECT,
         "title": "A well (stickslip)",

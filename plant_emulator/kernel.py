@@ -22,6 +22,17 @@ b, e and the top-drive speed are taken piecewise linear between grid points.  Th
 axial model (9) is driven by the torque on bit T(t) - T(t - 2tau) and integrated with
 RK4 over the same step.
 
+A **lumped** string (``string.model = "lumped"``: short and lab strings, whose travel time
+is a few milliseconds) is one torsional mode instead: a massless spring of stiffness
+k = G J / L between the top's coupling c_a and the bit, the string's inertia lumped at the
+bit (I_eq = I_B + I L / 3, the Rayleigh share of a uniform shaft), its twist theta::
+
+    theta' = v - z,     v = Omega - k theta / c_a     (the top's condition (2), S = k theta)
+    I_eq z' = k theta - T(z) + I_eq e,
+
+stuck while |k theta| <= W_ob R_b mu_sb, on the same grid, outputs and axial model (9)
+(T(t) - T(t - 2 tau) with tau the geometry's travel time).
+
 Everything here is numba-compiled and allocation-free; the Python-facing bookkeeping
 lives in :mod:`plant_emulator.stepper`.
 """
@@ -55,7 +66,10 @@ P_K0 = 16
 P_MU1 = 17
 P_ROP = 18
 P_CA = 19
-N_PARAMS = 20
+P_LUMPED = 20  # 1: one lumped torsional mode instead of the travelling waves
+P_K = 21  # lumped: the string's stiffness G J / L
+P_INV_IEQ = 22  # lumped: 1 / (I_B + I L / 3)
+N_PARAMS = 23
 
 # history ring rows (each of length N, slot k mod N holds step k)
 H_Z = 0
@@ -72,7 +86,8 @@ S_STUCK = 1
 S_Y = 2
 S_V = 3
 S_SLOT = 4  # k mod the ring's length: the ring slot of step k
-N_SCALARS = 5
+S_THETA = 5  # lumped: the string's twist phi_top - phi_bit
+N_SCALARS = 6
 
 # per-step outputs
 O_Z = 0
@@ -206,6 +221,14 @@ def init_history(p: np.ndarray, hist: np.ndarray, scal: np.ndarray, omega0: floa
         scal[S_STUCK] = 0.0
         hist[H_TOB, 0] = sliding_torque(p, omega0, direction)
         hist[H_ZDOT, 0] = _zdot(p, omega0, hist[H_B, 0], 0.0, direction)
+    scal[S_THETA] = 0.0
+    if p[P_LUMPED] > 0.5:  # untwisted: no torque reaches the bit before it engages
+        for j in range(n):
+            hist[H_B, j] = 0.0
+        if omega0 == 0.0:
+            hist[H_TOB, 0] = 0.0
+        else:
+            hist[H_ZDOT, 0] = -hist[H_TOB, 0] * p[P_INV_IEQ]
 
 
 @njit(cache=True, error_model="numpy")
@@ -240,6 +263,147 @@ def _wrapped(slot: int, ring: int) -> int:
     return slot
 
 
+@njit(cache=True, error_model="numpy")
+def _lumped_rates(
+    p: np.ndarray, theta: float, z: float, omega: float, e: float, direction: float, stuck: bool
+) -> tuple[float, float]:
+    """(theta', z') of the lumped mode; a stuck bit has z = z' = 0."""
+    spring = p[P_K] * theta
+    dtheta = omega - spring / p[P_CA] - z
+    if stuck:
+        return dtheta, 0.0
+    return dtheta, (spring - sliding_torque(p, z, direction)) * p[P_INV_IEQ] + e
+
+
+@njit(cache=True, error_model="numpy")
+def _lumped_piece(
+    p: np.ndarray,
+    theta: float,
+    z: float,
+    w0: float,
+    w1: float,
+    e0: float,
+    e1: float,
+    s0: float,
+    s1: float,
+    direction: float,
+    stuck: bool,
+) -> tuple[float, float]:
+    """RK4 of the lumped mode over the step fractions [s0, s1], Omega and e linear in s."""
+    h = p[P_H] * (s1 - s0)
+    if h <= 0.0:
+        return theta, z
+    sm = 0.5 * (s0 + s1)
+    wa, wm, wb = w0 + (w1 - w0) * s0, w0 + (w1 - w0) * sm, w0 + (w1 - w0) * s1
+    ea, em, eb = e0 + (e1 - e0) * s0, e0 + (e1 - e0) * sm, e0 + (e1 - e0) * s1
+    a1, b1 = _lumped_rates(p, theta, z, wa, ea, direction, stuck)
+    a2, b2 = _lumped_rates(p, theta + 0.5 * h * a1, z + 0.5 * h * b1, wm, em, direction, stuck)
+    a3, b3 = _lumped_rates(p, theta + 0.5 * h * a2, z + 0.5 * h * b2, wm, em, direction, stuck)
+    a4, b4 = _lumped_rates(p, theta + h * a3, z + h * b3, wb, eb, direction, stuck)
+    theta1 = theta + h * (a1 + 2.0 * a2 + 2.0 * a3 + a4) / 6.0
+    z1 = z + h * (b1 + 2.0 * b2 + 2.0 * b3 + b4) / 6.0
+    return theta1, z1
+
+
+@njit(cache=True, error_model="numpy")
+def _lumped_from_rest(
+    p: np.ndarray, theta: float, s_rest: float, w0: float, w1: float, e0: float, e1: float
+) -> tuple[float, float, float]:
+    """The bit at rest from fraction ``s_rest``: (theta, z, stuck) at the step's end; it
+    breaks away at the interpolated instant the spring's torque crosses static friction."""
+    static = p[P_WR] * p[P_MUS]
+    held, _ = _lumped_piece(p, theta, 0.0, w0, w1, e0, e1, s_rest, 1.0, 1.0, True)
+    if abs(p[P_K] * held) <= static:
+        return held, 0.0, 1.0
+    direction = 1.0 if held > 0.0 else -1.0
+    before, after = p[P_K] * theta, p[P_K] * held
+    s_break = s_rest
+    if abs(before) <= static and after != before:
+        s_break = s_rest + (1.0 - s_rest) * (direction * static - before) / (after - before)
+        s_break = min(max(s_break, s_rest), 1.0)
+    at_break = (
+        theta + (held - theta) * (s_break - s_rest) / (1.0 - s_rest) if s_rest < 1.0 else held
+    )
+    theta1, z1 = _lumped_piece(p, at_break, 0.0, w0, w1, e0, e1, s_break, 1.0, direction, False)
+    if z1 * direction <= 0.0:
+        return held, 0.0, 1.0
+    return theta1, z1, 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _advance_lumped(
+    p: np.ndarray,
+    hist: np.ndarray,
+    scal: np.ndarray,
+    omega_next: float,
+    disturbance_next: float,
+    out: np.ndarray,
+) -> None:
+    """:func:`advance` for the lumped mode of the module's docstring."""
+    ring = hist.shape[1]
+    n = int(p[P_N])
+    cur = int(scal[S_SLOT])
+    nxt = _wrapped(cur + 1, ring)
+    past_n1 = _wrapped(nxt - n, ring)
+    past_n0 = _wrapped(cur - n, ring)
+    static = p[P_WR] * p[P_MUS]
+    w0, w1 = hist[H_OMEGA, cur], omega_next
+    e0, e1 = hist[H_E, cur], disturbance_next
+    theta0, z0 = scal[S_THETA], hist[H_Z, cur]
+    if scal[S_STUCK] > 0.5:
+        theta1, z1, stuck = _lumped_from_rest(p, theta0, 0.0, w0, w1, e0, e1)
+    else:
+        direction = 1.0 if z0 > 0.0 else -1.0
+        theta1, z1 = _lumped_piece(p, theta0, z0, w0, w1, e0, e1, 0.0, 1.0, direction, False)
+        stuck = 0.0
+        if z1 * direction <= 0.0:
+            s_cross = z0 / (z0 - z1) if z0 != z1 else 1.0
+            theta_c, _ = _lumped_piece(
+                p, theta0, z0, w0, w1, e0, e1, 0.0, s_cross, direction, False
+            )
+            if abs(p[P_K] * theta_c) <= static:
+                theta1, z1, stuck = _lumped_from_rest(p, theta_c, s_cross, w0, w1, e0, e1)
+            else:
+                reverse = 1.0 if theta_c > 0.0 else -1.0
+                theta1, z1 = _lumped_piece(
+                    p, theta_c, 0.0, w0, w1, e0, e1, s_cross, 1.0, reverse, False
+                )
+                if z1 * reverse <= 0.0:
+                    z1, stuck = 0.0, 1.0
+    spring = p[P_K] * theta1
+    if stuck > 0.5:
+        z1 = 0.0
+        tob1 = min(max(spring, -static), static)
+        zdot1 = 0.0
+    else:
+        direction1 = 1.0 if z1 > 0.0 else -1.0
+        tob1 = sliding_torque(p, z1, direction1)
+        zdot1 = (spring - tob1) * p[P_INV_IEQ] + e1
+    f0 = -p[P_MU1] * (hist[H_TOB, cur] - hist[H_TOB, past_n0])
+    f1 = -p[P_MU1] * (tob1 - hist[H_TOB, past_n1])
+    y1, v1 = _axial_step(p, scal[S_Y], scal[S_V], f0, f1)
+    hist[H_Z, nxt] = z1
+    hist[H_B, nxt] = 0.0
+    hist[H_E, nxt] = e1
+    hist[H_OMEGA, nxt] = w1
+    hist[H_TOB, nxt] = tob1
+    hist[H_ZDOT, nxt] = zdot1
+    scal[S_K] = scal[S_K] + 1
+    scal[S_SLOT] = nxt
+    scal[S_STUCK] = stuck
+    scal[S_Y] = y1
+    scal[S_V] = v1
+    scal[S_THETA] = theta1
+    out[O_Z] = z1
+    out[O_TOB] = tob1
+    out[O_Y] = y1
+    out[O_SURF_SPEED] = w1 - spring / p[P_CA]
+    out[O_SURF_TORQUE] = spring
+    out[O_OMEGA] = w1
+    out[O_ZDOT] = zdot1
+    out[O_STUCK] = stuck
+
+
 @njit(cache=True, error_model="numpy", inline="always")
 def advance(
     p: np.ndarray,
@@ -255,6 +419,9 @@ def advance(
     ``disturbance_next`` the additive omega of (3) at t_{k+1}.  The ring ``hist`` has
     N + 2 slots so that every value from t_{k-N} to t_{k+1} is held at once.
     """
+    if p[P_LUMPED] > 0.5:
+        _advance_lumped(p, hist, scal, omega_next, disturbance_next, out)
+        return
     ring = hist.shape[1]
     n = int(p[P_N])
     m = int(p[P_M])

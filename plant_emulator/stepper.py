@@ -90,7 +90,15 @@ def pack_parameters(well: Well, grid: StepGrid) -> np.ndarray:
     p[kernel.P_MU1] = well.bit_geometry_per_m
     p[kernel.P_ROP] = well.rate_of_penetration_m_s
     p[kernel.P_CA] = well.top_damping_n_m_s
+    p[kernel.P_LUMPED] = 1.0 if well.lumped else 0.0
+    p[kernel.P_K] = well.shear_modulus_pa * well.polar_moment_m4 / well.length_m
+    p[kernel.P_INV_IEQ] = 1.0 / lumped_inertia(well)
     return p
+
+
+def lumped_inertia(well: Well) -> float:
+    """I_eq = I_B + I L / 3: the BHA and the Rayleigh share of a uniform string's inertia."""
+    return well.bha_inertia_kg_m2 + well.inertia_per_length_kg_m * well.length_m / 3.0
 
 
 def _require_finite(name: str, value: float) -> float:
@@ -135,6 +143,8 @@ class DrillstringStepper:
         reconstructed from the bit equation, b = (z' + Psi z + T(z)/I_B) / (2 Psi), so the
         run from t = 0 on satisfies (3) with exactly this z and z' as its past.
         """
+        if self.well.lumped:
+            raise ValueError("set_history: a history of the travelling waves; the string is lumped")
         ring = self.history.shape[1]
         arrays = [
             np.asarray(a, dtype=float) for a in (bit_speed, bit_acceleration, top_drive_speed)

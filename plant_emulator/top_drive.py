@@ -14,6 +14,11 @@ linear in Omega and each step is integrated implicitly (backward Euler in Omega;
 explicit, with anti-windup while the torque saturates).  K_p = J ``bandwidth_rad_s``,
 K_i = K_p ``integral_corner_rad_s``.  ``inertia_kg_m2 = 0`` (the default) keeps the
 velocity source.
+
+A motor driven without a speed loop (a lab rig's DC motor at a set voltage) follows its
+torque-speed line instead: ``torque_line_n_m_s`` = s > 0 gives T_m = s (Omega_ref - Omega)
+within the torque limit, the command being the motor's no-load speed (K_p = s, K_i = 0;
+at stall T_m = s Omega_ref, or the limit).
 """
 
 from __future__ import annotations
@@ -49,8 +54,21 @@ class TopDriveSettings(Settings):
     integral_corner_rad_s: float = setting(
         2.0, unit="rad/s", ge=0.0, le=200.0, help="its PI corner (at most the bandwidth)"
     )
+    torque_line_n_m_s: float = setting(
+        0.0,
+        unit="N m s",
+        ge=0.0,
+        le=1e7,
+        help="a motor on its torque-speed line instead of the speed loop: the line's slope "
+        "(the command its no-load speed); 0: the speed loop",
+    )
 
     def validate(self) -> None:
+        require(
+            self.torque_line_n_m_s == 0.0 or self.inertial,
+            "top_drive.torque_line_n_m_s: a motor's line needs its inertia "
+            "(top_drive.inertia_kg_m2 > 0)",
+        )
         require(
             self.integral_corner_rad_s <= self.bandwidth_rad_s,
             "top_drive.integral_corner_rad_s: must lie in [0, bandwidth_rad_s = "
@@ -62,6 +80,10 @@ class TopDriveSettings(Settings):
         return self.inertia_kg_m2 > 0.0
 
     def params(self) -> np.ndarray:
+        if self.torque_line_n_m_s > 0.0:
+            return np.array(
+                [self.inertia_kg_m2, self.torque_line_n_m_s, 0.0, self.torque_limit_n_m]
+            )
         kp = self.inertia_kg_m2 * self.bandwidth_rad_s
         return np.array(
             [self.inertia_kg_m2, kp, kp * self.integral_corner_rad_s, self.torque_limit_n_m]
@@ -70,7 +92,10 @@ class TopDriveSettings(Settings):
 
 @njit(cache=True)
 def upgoing_next(p: np.ndarray, hist: np.ndarray, scal: np.ndarray) -> float:
-    """phi' at the top at t_{k+1}: the wave that left the bit tau earlier (already known)."""
+    """phi' at the top at t_{k+1}: the wave that left the bit tau earlier (already known);
+    for a lumped string, the spring's torque k theta (the surface torque, whatever Omega)."""
+    if p[kernel.P_LUMPED] > 0.5:
+        return p[kernel.P_K] * scal[kernel.S_THETA]
     back = (int(scal[kernel.S_K]) + 1 - int(p[kernel.P_M])) % hist.shape[1]
     return hist[kernel.H_Z, back] - hist[kernel.H_B, back]
 
@@ -89,8 +114,11 @@ def drive_step(
     if torque == demand:
         ds[DS_INT] += d[D_KI] * error * h
     k = h / d[D_J]
-    drive = torque + c_a * (1.0 - p[kernel.P_UPS]) * upgoing
-    omega = (omega + k * drive) / (1.0 + k * c_a * (1.0 - p[kernel.P_CTOP]))
+    if p[kernel.P_LUMPED] > 0.5:  # the string's torque k theta does not move with Omega
+        omega = omega + k * (torque - upgoing)
+    else:
+        drive = torque + c_a * (1.0 - p[kernel.P_UPS]) * upgoing
+        omega = (omega + k * drive) / (1.0 + k * c_a * (1.0 - p[kernel.P_CTOP]))
     ds[DS_OMEGA] = omega
     return omega
 

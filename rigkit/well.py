@@ -18,7 +18,7 @@ from __future__ import annotations
 import functools
 import math
 import tomllib
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import MISSING, asdict, dataclass, field, fields
 from importlib import resources
 from pathlib import Path
 from typing import Any, ClassVar
@@ -36,6 +36,7 @@ class WellError(ValueError):
 
 
 TOML_KEY = "toml"  # field metadata: (section, key) of the field in a well file
+STRING_MODELS = ("wave", "lumped")
 
 
 def _declared(
@@ -62,25 +63,35 @@ class Well:
     real well; the table's values sit well inside)."""
 
     length_m: float = _declared(
-        "string", "length_m", "m", "L (the deepest wells are about 12 km)", ge=10.0, le=15_000.0
+        "string",
+        "length_m",
+        "m",
+        "L (the deepest wells are about 12 km; a lab rig's shaft, 0.1 m)",
+        ge=0.1,
+        le=15_000.0,
     )
     inertia_per_length_kg_m: float = _declared(
-        "string", "inertia_per_length_kg_m", "kg m", "I, polar inertia per length", ge=1e-4, le=10.0
+        "string",
+        "inertia_per_length_kg_m",
+        "kg m",
+        "I, polar inertia per length",
+        ge=1e-12,
+        le=10.0,
     )
     polar_moment_m4: float = _declared(
-        "string", "polar_moment_m4", "m^4", "J, polar moment of the pipe", ge=1e-8, le=1e-2
+        "string", "polar_moment_m4", "m^4", "J, polar moment of the pipe", ge=1e-16, le=1e-2
     )
     shear_modulus_pa: float = _declared(
         "string", "shear_modulus_pa", "Pa", "G, of the pipe's steel", ge=1e9, le=1e12
     )
     top_damping_n_m_s: float = _declared(
-        "string", "top_damping_n_m_s", "N m s", "c_a, local torsion at the top", ge=1e-3, le=1e7
+        "string", "top_damping_n_m_s", "N m s", "c_a, local torsion at the top", ge=1e-6, le=1e7
     )
     bha_inertia_kg_m2: float = _declared(
-        "bha", "inertia_kg_m2", "kg m^2", "I_B, the lumped bottom-hole assembly", ge=1e-2, le=1e5
+        "bha", "inertia_kg_m2", "kg m^2", "I_B, the lumped bottom-hole assembly", ge=1e-7, le=1e5
     )
-    bit_radius_m: float = _declared("bit", "radius_m", "m", "R_b", ge=0.01, le=1.0)
-    weight_on_bit_n: float = _declared("bit", "weight_on_bit_n", "N", "W_ob", ge=1.0, le=5e6)
+    bit_radius_m: float = _declared("bit", "radius_m", "m", "R_b", ge=0.001, le=1.0)
+    weight_on_bit_n: float = _declared("bit", "weight_on_bit_n", "N", "W_ob", ge=0.01, le=5e6)
     bit_viscous_damping_n_m_s: float = _declared(
         "bit", "viscous_damping_n_m_s", "N m s", "c_b", ge=0.0, le=1e6
     )
@@ -101,12 +112,27 @@ class Well:
     rate_of_penetration_m_s: float = _declared(
         "axial", "rate_of_penetration_m_s", "m/s", "ROP", ge=0.0, le=1.0
     )
+    string_model: str = field(
+        default="wave",
+        metadata={
+            SPEC: Spec(
+                "the string: the paper's travelling waves (3), or one lumped torsional mode "
+                "(short and lab strings; optional, wave when absent)",
+                choices=STRING_MODELS,
+            ),
+            TOML_KEY: ("string", "model"),
+        },
+    )
+
+    @property
+    def lumped(self) -> bool:
+        return self.string_model == "lumped"
 
     def constants(self) -> DerivedConstants:
         """Constants of equations (3) and (7) for this well."""
         return DerivedConstants.from_well(self)
 
-    def with_changes(self, **changes: float) -> Well:
+    def with_changes(self, **changes: float | str) -> Well:
         """A copy with some parameters replaced, validated like a loaded well."""
         values = asdict(self)
         values.update(changes)
@@ -118,10 +144,13 @@ class Well:
 # (section, key in TOML) -> dataclass field, read off the declarations
 _TOML_LAYOUT: dict[tuple[str, str], str] = {f.metadata[TOML_KEY]: f.name for f in fields(Well)}
 _TOML_NAME = {field: f"{section}.{key}" for (section, key), field in _TOML_LAYOUT.items()}
+NUMERIC_FIELDS = tuple(f.name for f in fields(Well) if f.type in ("float", float))
+OPTIONAL_FIELDS = {f.name: f.default for f in fields(Well) if f.default is not MISSING}
 WELL_KEYS: dict[str, str] = {
     f"{section}.{key}": name for (section, key), name in _TOML_LAYOUT.items()
 }
 TAU_RANGE_S = (1e-3, 60.0)  # the wave's travel time: the grid step and the history size
+LUMPED_TAU_MIN_S = 1e-5  # a lumped string's: only the grid step (tau / 2 at least) follows it
 
 
 def with_keys(well: Well, values: dict[str, float]) -> Well:
@@ -140,7 +169,13 @@ def well_value(well: Well, key: str) -> float:
 
 def validate_well(well: Well) -> None:
     """Raise :class:`WellError` naming the first field that is not physical."""
+    if well.string_model not in STRING_MODELS:
+        raise WellError(
+            f"string.model: expected one of {', '.join(STRING_MODELS)}, got {well.string_model!r}"
+        )
     for f in fields(well):
+        if f.name not in NUMERIC_FIELDS:
+            continue
         value = getattr(well, f.name)
         name = _TOML_NAME[f.name]
         if isinstance(value, bool) or not isinstance(value, int | float):
@@ -157,10 +192,12 @@ def validate_well(well: Well) -> None:
             f"{well.mu_static} (eq. (5) needs mu_cb <= mu_sb)"
         )
     constants = DerivedConstants.from_well(well)
-    if not TAU_RANGE_S[0] <= constants.tau <= TAU_RANGE_S[1]:
+    shortest = LUMPED_TAU_MIN_S if well.lumped else TAU_RANGE_S[0]
+    if not shortest <= constants.tau <= TAU_RANGE_S[1]:
         raise WellError(
             f"string.length_m: the torsional travel time tau = {constants.tau:.4g} s must lie "
-            f"in [{TAU_RANGE_S[0]:g}, {TAU_RANGE_S[1]:g}] s"
+            f"in [{shortest:g}, {TAU_RANGE_S[1]:g}] s"
+            + ("" if well.lumped else ' (string.model = "lumped" takes shorter strings)')
         )
     upsilon = constants.upsilon
     if not abs(upsilon) < 1.0:
@@ -186,6 +223,8 @@ def well_from_mapping(data: dict[str, Any], source: str = "<mapping>") -> Well:
         try:
             values[field_name] = data[section][key]
         except KeyError:
+            if field_name in OPTIONAL_FIELDS:
+                continue
             raise WellError(f"{source}: missing field {section}.{key}") from None
     well = Well(**values)
     try:
@@ -216,13 +255,14 @@ def load_well(path: str | Path | None = None) -> Well:
 def well_toml(well: Well, title: str = "A well") -> str:
     """The well as a TOML file :func:`load_well` reads back to the same well."""
     lines = [f"# {title} (SI units; each key named with its unit)"]
-    section = ""
+    tables: dict[str, list[str]] = {}
     for f in fields(well):
         table, key = f.metadata[TOML_KEY]
-        if table != section:
-            lines += ["", f"[{table}]"]
-            section = table
-        lines.append(f"{key} = {getattr(well, f.name)!r}")
+        value = getattr(well, f.name)
+        shown = f'"{value}"' if isinstance(value, str) else repr(value)
+        tables.setdefault(table, []).append(f"{key} = {shown}")
+    for table, entries in tables.items():
+        lines += ["", f"[{table}]", *entries]
     return "\n".join(lines) + "\n"
 
 
@@ -253,7 +293,12 @@ def first_torsional_mode(well: Well) -> float:
     its lowest natural frequency at the first root of tan(w tau) = Psi / w, Psi = zeta / I_B
     (the top clamped: the velocity source of (6)).  On the paper's well it is 2.504 rad/s
     (0.398 Hz), well below 1/(4 tau) because I_B is comparable to the string's I L.
+    A lumped string's is its one mode, sqrt(k / I_eq), k = G J / L, I_eq = I_B + I L / 3.
     """
+    if well.lumped:
+        stiffness = well.shear_modulus_pa * well.polar_moment_m4 / well.length_m
+        inertia = well.bha_inertia_kg_m2 + well.inertia_per_length_kg_m * well.length_m / 3.0
+        return math.sqrt(stiffness / inertia)
     c = well.constants()
     lo, hi = 1e-9, 0.5 * math.pi / c.tau * (1.0 - 1e-12)
     for _ in range(200):  # tan(w tau) - Psi / w rises from -inf to +inf on (0, pi / 2 tau)

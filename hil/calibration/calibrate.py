@@ -40,7 +40,14 @@ from hil.calibration.drill_log import DrillLog, load_log
 from hil.calibration.friction_fit import FrictionFit, NoFitError, fit_friction
 from hil.calibration.refine import Refinement, refine
 from hil.calibration.replay import omega0_of, replay_stats
-from hil.calibration.string_fit import StringFit, TopFit, fit_string, fit_top
+from hil.calibration.string_fit import (
+    LumpedFit,
+    StringFit,
+    TopFit,
+    fit_lumped,
+    fit_string,
+    fit_top,
+)
 from rigkit.well import Well, well_value, with_keys
 
 FRICTION_KEYS = (
@@ -59,8 +66,17 @@ NEEDS = {
     **{k: ("wob",) for k in WOB_KEYS},
 }
 IDENTIFIABLE = tuple(NEEDS)
+UNSEEN_BECAUSE = {
+    "string.inertia_per_length_kg_m": "a lumped string shows only I_B + I L / 3; the log "
+    "identifies bha.inertia_kg_m2 with the prior's I",
+    "bha.inertia_kg_m2": "a log without downhole channels does not show the BHA's inertia "
+    "(the bit's torque is rebuilt with the prior's)",
+    "string.polar_moment_m4": "a lumped string's stiffness is what rebuilds the bit from the "
+    "surface: a log without downhole channels does not show it",
+}
 HOLDOUT_SHARE = 0.3
 GOOD_R2 = 0.8
+GOOD_TOP_R2 = 0.9  # S = c_a (Omega0 - v) explains less: c_a is not seen
 GOOD_PERIOD_PEAK = 0.10
 GOOD_MEAN = 0.15
 
@@ -96,7 +112,7 @@ class Calibration:
     omega0: float
     intervals: dict[str, tuple[float, float]]
     friction: FrictionFit | None
-    string: StringFit | None
+    string: StringFit | LumpedFit | None
     top: TopFit | None
     refinement: Refinement | None
     log_stats: dict[str, Any]
@@ -135,6 +151,41 @@ class Calibration:
                     f"the replay's {key} is {shown} off the log's (bound {100 * bound:g} %)"
                 )
         return "good" if not reasons else "poor: " + "; ".join(reasons)
+
+
+def bit_from_surface(
+    log: DrillLog, prior: Well, window: tuple[float, float], cutoff_hz: float
+) -> tuple[DrillLog, CleanLog, dict[str, float], list[str]]:
+    """A log without downhole channels, its bit rebuilt from the top
+    (:mod:`~hil.calibration.surface_only`) with the prior's string, then (travelling waves)
+    with the tau and Z of the surface echo that bit's stuck phases show; the echo's string
+    keys, and the steps said."""
+    from hil.calibration.string_fit import fit_echo, string_keys
+    from hil.calibration.surface_only import reconstructed_log
+
+    bridged = clean(log, cutoff_hz)  # the glitches go before they are seen twice, tau apart
+    log = DrillLog(log.source, log.t, bridged.raw, log.unread)
+    rebuilt = reconstructed_log(log, prior, cutoff_hz)
+    cleaned = clean(rebuilt, cutoff_hz)
+    said = [
+        bridged.steps[0] + " (the surface channels, before the bit is rebuilt from them)",
+        f"bit from the surface: rebuilt with the prior's string ({prior.string_model})",
+    ]
+    if prior.lumped:
+        return rebuilt, cleaned, {}, said
+    tau, impedance, r2 = fit_echo(cleaned, window, prior)
+    if r2 is None:
+        said.append("no surface echo (the bit never stuck long enough): the prior's tau and Z")
+        return rebuilt, cleaned, {}, said
+    echo = string_keys(tau, impedance, prior.bha_inertia_kg_m2, prior)
+    del echo["bha.inertia_kg_m2"]
+    string = with_keys(prior, echo)
+    rebuilt = reconstructed_log(log, string, cutoff_hz)
+    said.append(
+        f"surface echo: tau {tau:.4g} s, Z {impedance:.4g} N m s (R^2 {r2:.4f}); the bit "
+        "rebuilt with them and the prior's I_B"
+    )
+    return rebuilt, clean(rebuilt, cutoff_hz), echo, said
 
 
 def parse_window(text: str, flag: str) -> tuple[float, float]:
@@ -179,11 +230,15 @@ def windows(
     return fit, holdout
 
 
-def chosen_keys(request: CalibrationRequest, log: DrillLog) -> tuple[str, ...]:
+def chosen_keys(
+    request: CalibrationRequest, log: DrillLog, unseen: tuple[str, ...] = ()
+) -> tuple[str, ...]:
     """``--identify``'s keys (each checked against the channels), or every key the
     log's channels identify."""
     if request.identify:
         for key in request.identify:
+            if key in unseen:
+                raise LogError(f"--identify {key}: {UNSEEN_BECAUSE[key]}")
             if key not in NEEDS:
                 raise LogError(
                     f"--identify {key}: not a key the log identifies "
@@ -196,7 +251,7 @@ def chosen_keys(request: CalibrationRequest, log: DrillLog) -> tuple[str, ...]:
                     f"lacks{log.unread}"
                 )
         return tuple(dict.fromkeys(request.identify))
-    keys = tuple(k for k in IDENTIFIABLE if all(log.has(c) for c in NEEDS[k]))
+    keys = tuple(k for k in IDENTIFIABLE if k not in unseen and all(log.has(c) for c in NEEDS[k]))
     if not keys:
         raise LogError(
             f"{log.source}: its channels identify nothing (needs a bit speed and a torque on "
@@ -212,25 +267,37 @@ def calibrate(
     progress(f"reading {request.log_path}")
     log = load_log(request.log_path, request.maps)
     fit_window, holdout = windows(request, log)
-    identify = chosen_keys(request, log)
     steps = [
         f"log: {log.t.size} samples at {log.rate_hz:.4g} Hz, "
         f"{log.span[1] - log.span[0]:.4g} s, channels {', '.join(log.channels)}"
     ]
+    prior = request.prior
+    surface_only = (
+        not log.has("bit_speed") and log.has("surface_speed") and log.has("surface_torque")
+    )
+    unseen: tuple[str, ...] = ("string.inertia_per_length_kg_m",) if prior.lumped else ()
+    echo: dict[str, float] = {}
     progress("cleaning: glitches, filter, stick/slip, stalls")
-    cleaned = clean(log, request.cutoff_hz)
+    if surface_only:
+        progress("the bit from the surface (the string's own equations)")
+        log, cleaned, echo, said = bit_from_surface(log, prior, fit_window, request.cutoff_hz)
+        steps += said
+        unseen += ("bha.inertia_kg_m2",) + (("string.polar_moment_m4",) if prior.lumped else ())
+    else:
+        cleaned = clean(log, request.cutoff_hz)
     steps += cleaned.steps
+    identify = chosen_keys(request, log, unseen)
     if "bit_speed" not in log.channels:
         raise LogError(
-            f"{log.source}: the log has no bit speed; a surface-only log cannot be calibrated yet"
+            f"{log.source}: the log has no bit speed, and no surface speed and torque to "
+            "rebuild it from"
         )
     if (
         cleaned.usable(fit_window).sum() < 10
         or not (~cleaned.stuck & cleaned.usable(fit_window)).any()
     ):
         raise NoFitError("the bit is stuck throughout the fit window: no slip phase to fit")
-    prior = request.prior
-    values: dict[str, float] = {}
+    values: dict[str, float] = {k: v for k, v in echo.items() if k in identify}
     intervals: dict[str, tuple[float, float]] = {}
     friction = string = top = None
     if any(k in identify for k in WOB_KEYS):
@@ -254,26 +321,33 @@ def calibrate(
             f"{'scaled by the measured WOB' if scale else 'at the prior WOB'}; "
             f"R^2 {friction.r2_fit:.4f} on the fit, {held} held out"
         )
-    if any(k in identify for k in STRING_KEYS):
+    if not surface_only and any(k in identify for k in STRING_KEYS):
         progress("string and BHA from the bit's equation of motion")
-        string = fit_string(cleaned, fit_window, prior, request.seed)
+        string = (fit_lumped if prior.lumped else fit_string)(
+            cleaned, fit_window, prior, request.seed
+        )
         values.update({k: v for k, v in string.well_keys(prior).items() if k in identify})
         intervals.update({k: v for k, v in string.intervals.items() if k in identify})
-        steps.append(
-            f"string: tau {string.tau_s:.4g} s, Z {string.impedance_n_m_s:.4g} N m s, stiffness "
-            f"{string.stiffness_n_m_rad:.4g} N m/rad, I_B {string.bha_inertia_kg_m2:.4g} kg m^2, "
-            f"surface lag {1e3 * string.surface_lag_s:.3g} ms "
-            f"(R^2 {string.r2:.4f}; {string.method})"
-        )
+        steps.append(f"string: {string.describe()}")
     omega0: float | None = None
     if log.has("surface_speed") and log.has("surface_torque"):
         top = fit_top(cleaned, fit_window)
-        omega0 = top.omega0_rad_s
-        if "string.top_damping_n_m_s" in identify:
-            values["string.top_damping_n_m_s"] = top.damping_n_m_s
+        seen = top.r2 >= GOOD_TOP_R2
+        if seen:
+            omega0 = top.omega0_rad_s
+            if "string.top_damping_n_m_s" in identify:
+                values["string.top_damping_n_m_s"] = top.damping_n_m_s
+        elif "string.top_damping_n_m_s" in identify:
+            identify = tuple(k for k in identify if k != "string.top_damping_n_m_s")
         steps.append(
             f"top: c_a {top.damping_n_m_s:.4g} N m s, Omega0 {top.omega0_rad_s:.4g} rad/s "
             f"(R^2 {top.r2:.4f})"
+            + (
+                ""
+                if seen
+                else f": below {GOOD_TOP_R2}, the top's speed hardly moves with its torque "
+                "(a stiff coupling); c_a kept from the prior, Omega0 from v + S / c_a"
+            )
         )
     well = with_keys(prior, values)
     if omega0 is None:

@@ -52,16 +52,7 @@ def report_data(calibration: Calibration, out: Path) -> dict[str, Any]:
             "slip_samples_holdout": friction.samples_holdout,
         }
     if string is not None:
-        fit["string"] = {
-            "method": string.method,
-            "tau_s": string.tau_s,
-            "impedance_n_m_s": string.impedance_n_m_s,
-            "stiffness_n_m_rad": string.stiffness_n_m_rad,
-            "bha_inertia_kg_m2": string.bha_inertia_kg_m2,
-            "surface_lag_s": string.surface_lag_s,
-            "r2": string.r2,
-            "echo_r2": string.echo_r2,
-        }
+        fit["string"] = string.details()
     if top is not None:
         fit["top"] = {
             "damping_n_m_s": top.damping_n_m_s,

@@ -70,6 +70,25 @@ class StringFit:
     def stiffness_n_m_rad(self) -> float:
         return self.impedance_n_m_s / self.tau_s
 
+    def describe(self) -> str:
+        return (
+            f"tau {self.tau_s:.4g} s, Z {self.impedance_n_m_s:.4g} N m s, stiffness "
+            f"{self.stiffness_n_m_rad:.4g} N m/rad, I_B {self.bha_inertia_kg_m2:.4g} kg m^2, "
+            f"surface lag {1e3 * self.surface_lag_s:.3g} ms (R^2 {self.r2:.4f}; {self.method})"
+        )
+
+    def details(self) -> dict[str, object]:
+        return {
+            "method": self.method,
+            "tau_s": self.tau_s,
+            "impedance_n_m_s": self.impedance_n_m_s,
+            "stiffness_n_m_rad": self.stiffness_n_m_rad,
+            "bha_inertia_kg_m2": self.bha_inertia_kg_m2,
+            "surface_lag_s": self.surface_lag_s,
+            "r2": self.r2,
+            "echo_r2": self.echo_r2,
+        }
+
 
 def string_keys(tau: float, impedance: float, bha: float, prior: Well) -> dict[str, float]:
     gj = impedance * prior.length_m / tau
@@ -163,20 +182,36 @@ def _best_tau(score: Callable[[float], float], grid: np.ndarray, scale: float) -
     return float(found.x)
 
 
-def fit_string(
-    cleaned: CleanLog, window: tuple[float, float], prior: Well, seed: int = 0
-) -> StringFit:
-    """tau, Z and I_B of the module's docstring."""
+def _tau_grid(cleaned: CleanLog, prior: Well) -> np.ndarray:
     tau0 = prior.constants().tau
     span = cleaned.log.span
     grid = tau0 * np.geomspace(0.25, 4.0, TAU_SCAN)
     grid = grid[grid < 0.25 * (span[1] - span[0])]
     if not grid.size:
         raise NoFitError("the log is shorter than four times the string's delay")
-    tau = _best_tau(lambda x: _echo_fit(cleaned, window, x)[0], grid, tau0)
-    echo_r2, impedance = (
-        _echo_fit(cleaned, window, tau) if np.isfinite(tau) else (None, float("nan"))
-    )
+    return grid
+
+
+def fit_echo(
+    cleaned: CleanLog, window: tuple[float, float], prior: Well
+) -> tuple[float, float, float | None]:
+    """tau, Z and the R^2 of the surface echo (NaN, NaN, None when no echo is seen: the bit
+    never stuck long enough)."""
+    grid = _tau_grid(cleaned, prior)
+    tau = _best_tau(lambda x: _echo_fit(cleaned, window, x)[0], grid, prior.constants().tau)
+    if not np.isfinite(tau):
+        return float("nan"), float("nan"), None
+    r2, impedance = _echo_fit(cleaned, window, tau)
+    return tau, impedance, r2 if np.isfinite(impedance) else None
+
+
+def fit_string(
+    cleaned: CleanLog, window: tuple[float, float], prior: Well, seed: int = 0
+) -> StringFit:
+    """tau, Z and I_B of the module's docstring."""
+    grid = _tau_grid(cleaned, prior)
+    tau0 = prior.constants().tau
+    tau, impedance, echo_r2 = fit_echo(cleaned, window, prior)
     lag = 0.0
     if np.isfinite(impedance):
         method = "surface echo (tau, Z), equation of motion (I_B, surface lag)"
@@ -274,14 +309,125 @@ def _bootstrap_echo(
 
 
 def fit_top(cleaned: CleanLog, window: tuple[float, float]) -> TopFit:
-    """c_a and Omega0 from S = c_a (Omega0 - v) over the usable samples."""
+    """c_a and Omega0 from S = c_a (Omega0 - v) over the usable samples, with one pass that
+    drops those beyond ``OUTLIER_SIGMAS`` robust deviations (the motor stopped before the
+    bit did, at a stall's start)."""
     usable = cleaned.usable(window)
     v = cleaned.filtered["surface_speed"][usable]
     s = cleaned.filtered["surface_torque"][usable]
     if v.size < 20 or np.std(v) <= 0.0:
         raise NoFitError("the string's top never changes speed: its damping cannot be seen")
-    slope, intercept = np.polyfit(v, s, 1)
+    (slope, intercept), keep = _solve(np.column_stack([v, np.ones(v.size)]), s)
     damping = -float(slope)
     if damping <= 0.0:
         raise NoFitError(f"the surface torque rises with the top's speed (slope {slope:.4g} N m s)")
-    return TopFit(damping, float(intercept) / damping, r_squared(s, intercept + slope * v))
+    r2 = r_squared(s[keep], intercept + slope * v[keep])
+    return TopFit(damping, float(intercept) / damping, r2)
+
+
+@dataclass
+class LumpedFit:
+    """A lumped string's stiffness k and inertia I_eq = I_B + I L / 3 (see
+    :func:`fit_lumped`)."""
+
+    stiffness_n_m_rad: float
+    inertia_kg_m2: float
+    surface_lag_s: float
+    r2: float
+    samples: int
+    method: str = "lumped: S' = k (v - z), I_eq z' = S - T"
+    intervals: dict[str, tuple[float, float]] = field(default_factory=dict)
+
+    def well_keys(self, prior: Well) -> dict[str, float]:
+        return lumped_keys(self.stiffness_n_m_rad, self.inertia_kg_m2, prior)
+
+    def describe(self) -> str:
+        return (
+            f"stiffness {self.stiffness_n_m_rad:.4g} N m/rad, I_eq {self.inertia_kg_m2:.4g} "
+            f"kg m^2, surface lag {1e3 * self.surface_lag_s:.3g} ms (R^2 {self.r2:.4f}; "
+            f"{self.method})"
+        )
+
+    def details(self) -> dict[str, object]:
+        return {
+            "method": self.method,
+            "stiffness_n_m_rad": self.stiffness_n_m_rad,
+            "inertia_kg_m2": self.inertia_kg_m2,
+            "surface_lag_s": self.surface_lag_s,
+            "r2": self.r2,
+        }
+
+
+def lumped_keys(stiffness: float, inertia: float, prior: Well) -> dict[str, float]:
+    """J from k = G J / L, and I_B = I_eq - I L / 3 (the string's I kept: only the sum is
+    seen)."""
+    return {
+        "string.polar_moment_m4": stiffness * prior.length_m / prior.shear_modulus_pa,
+        "bha.inertia_kg_m2": inertia - prior.inertia_per_length_kg_m * prior.length_m / 3.0,
+    }
+
+
+def _lumped_rows(
+    cleaned: CleanLog, window: tuple[float, float], lag: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(v - z, S', z', S - T) over the usable samples, the surface channels read ``lag``
+    later than the bit's; and the samples' indices."""
+    f = cleaned.filtered
+    t = cleaned.t
+    ahead = t + lag
+    usable = cleaned.usable(window) & (ahead >= t[0]) & (ahead <= t[-1])
+    s = np.interp(ahead, t, f["surface_torque"])
+    v = np.interp(ahead, t, f["surface_speed"])
+    z = f["bit_speed"]
+    twist_rate = (v - z)[usable]
+    spring_rate = np.gradient(s, t)[usable]
+    zdot = np.gradient(z, t)[usable]
+    net = (s - f["torque_on_bit"])[usable]
+    return twist_rate, spring_rate, zdot, net, np.flatnonzero(usable)
+
+
+def _through_origin(x: np.ndarray, y: np.ndarray) -> tuple[float, float, np.ndarray]:
+    """The slope of y = c x, after one pass without the residuals over ``OUTLIER_SIGMAS``
+    robust deviations; its R^2 and the samples kept."""
+    coef, keep = _solve(x[:, None], y)
+    return float(coef[0]), r_squared(y[keep], x[keep] * coef[0]), keep
+
+
+def fit_lumped(
+    cleaned: CleanLog, window: tuple[float, float], prior: Well, seed: int = 0
+) -> LumpedFit:
+    """The lumped mode of :mod:`plant_emulator.kernel` read off the log: the spring carries
+    the surface torque, S = k theta, so S' = k (v - z); the bit's equation of motion is
+    I_eq z' = S - T.  Both are fitted through the origin on the filtered channels, the lag of
+    the surface channels behind the downhole ones the one that fits S' best."""
+
+    def stiffness_score(lag: float) -> float:
+        twist_rate, spring_rate, *_ = _lumped_rows(cleaned, window, lag)
+        if twist_rate.size <= 20:
+            return -np.inf
+        return _through_origin(twist_rate, spring_rate)[1]
+
+    lag = _best_tau(stiffness_score, np.linspace(-MAX_LAG_S, MAX_LAG_S, 41), MAX_LAG_S)
+    twist_rate, spring_rate, zdot, net, index = _lumped_rows(cleaned, window, lag)
+    stiffness, r2, k_keep = _through_origin(twist_rate, spring_rate)
+    inertia, _, i_keep = _through_origin(zdot, net)
+    if not (stiffness > 0.0 and inertia > 0.0):
+        raise NoFitError(
+            f"the lumped string's equations give k = {stiffness:.4g} N m/rad and I_eq = "
+            f"{inertia:.4g} kg m^2: the log does not identify the string"
+        )
+    fit = LumpedFit(stiffness, inertia, lag, r2, int(index.size))
+    blocks = _blocks(cleaned.t[index], cleaned.t[0])
+    members = [np.flatnonzero(blocks == b) for b in np.unique(blocks)]
+    if len(members) >= 3:
+        rng = np.random.default_rng(seed)
+        draws = []
+        for _ in range(BOOTSTRAP_FITS):
+            pick = np.concatenate([members[i] for i in rng.integers(0, len(members), len(members))])
+            a, b = pick[k_keep[pick]], pick[i_keep[pick]]
+            k = float(twist_rate[a] @ spring_rate[a] / (twist_rate[a] @ twist_rate[a]))
+            i_eq = float(zdot[b] @ net[b] / (zdot[b] @ zdot[b]))
+            if k > 0.0 and i_eq > 0.0:
+                draws.append(lumped_keys(k, i_eq, prior))
+        fit.intervals = percentiles(draws)
+    return fit

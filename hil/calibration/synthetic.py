@@ -41,6 +41,34 @@ class Defects:
         return cls(0.0, "bit_speed", 0.0, 0.0, 15.0, (), 1.5, 0.0)
 
 
+def lab_rig_well() -> Well:
+    """A lab rig as one lumped mode: a small motor, a 1 m steel shaft of 2 mm, a rotor of
+    4e-4 kg m^2 braked by a pad (10 N on a 10 mm radius): stick-slip of about 0.37 s at
+    6 rad/s."""
+    from rigkit.well import default_well
+
+    shaft = math.pi * 0.002**4 / 32.0
+    return default_well().with_changes(
+        string_model="lumped",
+        length_m=1.0,
+        inertia_per_length_kg_m=7850.0 * shaft,
+        polar_moment_m4=shaft,
+        shear_modulus_pa=79.3e9,
+        top_damping_n_m_s=10.0,
+        bha_inertia_kg_m2=4e-4,
+        bit_radius_m=0.01,
+        weight_on_bit_n=10.0,
+        bit_viscous_damping_n_m_s=1e-4,
+        mu_static=0.5,
+        mu_coulomb=0.3,
+        axial_mass_kg=1.0,
+        axial_damping_kg_s=10.0,
+        axial_stiffness_kg_s2=1000.0,
+        bit_geometry_per_m=0.0,
+        rate_of_penetration_m_s=0.0,
+    )
+
+
 def drive(t: np.ndarray, omega0: float, defects: Defects) -> np.ndarray:
     """The motor speed: ``omega0``, and zero while it stalls."""
     omega = np.full(t.shape, omega0)
@@ -73,6 +101,32 @@ def _glitches(n: int, fraction: float, rng: np.random.Generator) -> tuple[np.nda
     return hit, dips
 
 
+def reference_signals(
+    well: Well, omega0: float, duration_s: float, defects: Defects, segments: int = 1000
+) -> dict[str, np.ndarray]:
+    """The reference solver's signals (:mod:`plant_emulator.reference`: the wave equation
+    (1)-(2) as a chain of ``segments``, no delay equation anywhere), the motor stalling as
+    ``defects`` say; its WOB is the well's (the solver's friction takes no signal)."""
+    from plant_emulator.reference import simulate_distributed
+
+    trace = simulate_distributed(
+        well,
+        omega0,
+        duration_s,
+        top_drive_speed=lambda t: float(drive(np.array([t]), omega0, defects)[0]),
+        segments=segments,
+    )
+    motor = drive(trace.t, omega0, defects)
+    return {
+        "time": trace.t,
+        "bit_speed": trace.bit_speed,
+        "surface_speed": trace.surface_speed,
+        "surface_torque": well.top_damping_n_m_s * (motor - trace.surface_speed),
+        "torque_on_bit": trace.torque_on_bit,
+        "wob": np.full(trace.t.size, well.weight_on_bit_n),
+    }
+
+
 def synthetic_log(
     well: Well,
     omega0: float,
@@ -81,16 +135,19 @@ def synthetic_log(
     defects: Defects | None = None,
     seed: int = 0,
     skip_s: float = 10.0,
+    solver: str = "emulator",
 ) -> dict[str, np.ndarray]:
     """A log of ``duration_s`` at ``rate_hz`` (channels in SI, ``time`` among them), begun
     ``skip_s`` after the bit engaged (a log starts in mid-drilling; stall times count from
-    the log's start)."""
+    the log's start), made by the emulator (``solver = "emulator"``) or by the reference
+    solver of the wave equation (``"reference"``: the WOB constant)."""
     from scipy.signal import butter, lfilter
 
     defects = Defects() if defects is None else defects
     rng = np.random.default_rng(seed)
     shifted = replace(defects, stall_starts_s=tuple(s + skip_s for s in defects.stall_starts_s))
-    truth = true_signals(well, omega0, duration_s + skip_s, shifted)
+    make = {"emulator": true_signals, "reference": reference_signals}[solver]
+    truth = make(well, omega0, duration_s + skip_s, shifted)
     t = np.arange(0.0, duration_s, 1.0 / rate_hz)
     log = {"time": t}
     for channel in CHANNELS[1:]:

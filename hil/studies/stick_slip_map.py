@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -30,7 +30,7 @@ from hil.evaluation.metrics import run_metrics
 from hil.scenarios.scenario import Scenario, engagement
 from hil.studies.compare import MWD_RATE_HZ, SURFACE, control_rate_hz
 from hil.studies.study import finite_or_none
-from rigkit.well import Well
+from rigkit.well import NUMERIC_FIELDS, Well
 
 AXIS_KEYS = ("omega0", "wob")
 RUN_KEYS = ("disturbance",)
@@ -45,7 +45,7 @@ CELL_METRICS = (
     "stuck_s",
     "stick_slip",
 )
-WELL_KEYS = tuple(f.name for f in fields(Well))
+WELL_KEYS = NUMERIC_FIELDS
 AXIS_UNITS = {"omega0": "rad/s", "wob": "N", "disturbance": "rad/s^2"}
 WELL_UNITS = {
     "length_m": "m",

@@ -14,10 +14,12 @@ import numpy as np
 import pytest
 
 from hil.calibration.calibrate import CalibrationRequest, calibrate
+from hil.calibration.channels import LogError
 from hil.calibration.cleaning import clean
 from hil.calibration.drill_log import DrillLog, load_log
 from hil.calibration.log_export import write_csv, write_log
 from hil.calibration.replay import run_well
+from hil.calibration.string_fit import LumpedFit
 from hil.calibration.synthetic import Defects, synthetic_log
 from hil.cli import main
 from rigkit.well import load_well, well_value
@@ -270,3 +272,72 @@ def test_the_docs_synthetic_log_block_writes_a_log_that_calibrates(tmp_path, mon
     result = calibrate(request)
     for key in FRICTION:
         assert result.identified[key] == pytest.approx(well_value(well, key), rel=0.05), key
+
+
+def test_a_lab_rigs_log_calibrates_a_lumped_string(tmp_path):
+    """A lab rig (a 1 m shaft of 2 mm, a rotor of 4e-4 kg m^2; tau 0.3 ms) with the same
+    defects, from a prior 50 % off in stiffness and inertia: the lumped string's k and I_eq
+    come back, and the replay's cycles (0.36 s) match the log's."""
+    from hil.calibration.synthetic import lab_rig_well
+
+    lab = lab_rig_well()
+    path = tmp_path / "lab.csv"
+    write_csv(synthetic_log(lab, 6.0, 60.0, 1000.0, Defects(), seed=0), path, digits=12)
+    prior = lab.with_changes(bha_inertia_kg_m2=2e-4, polar_moment_m4=1.5 * lab.polar_moment_m4)
+    result = calibrate(CalibrationRequest(path, prior))
+    assert isinstance(result.string, LumpedFit)
+    assert "string.inertia_per_length_kg_m" not in result.identified  # only I_B + I L / 3
+    assert result.well.polar_moment_m4 == pytest.approx(lab.polar_moment_m4, rel=0.05)
+    assert result.well.bha_inertia_kg_m2 == pytest.approx(lab.bha_inertia_kg_m2, rel=0.05)
+    for key in FRICTION:
+        assert result.identified[key] == pytest.approx(well_value(lab, key), rel=0.05), key
+    assert result.log_stats["period_s"] == pytest.approx(0.36, abs=0.02)
+    for key in ("period_s", "peak_bit_speed_rad_s", "mean_bit_speed_rad_s"):
+        assert abs(result.errors[key]) <= 0.05, key
+
+
+def test_a_log_of_the_surface_alone_gives_the_friction_and_the_strings_delay(well, tmp_path):
+    """No downhole channel (most rigs): the bit rebuilt from the top's speed and torque
+    through the waves, tau and Z from the surface echo; with the glitches on the surface
+    speed.  The prior's length is 10 % long: tau, Z and the stiffness come back, I and J
+    only as the length lets them (I = Z tau / L)."""
+    log = synthetic_log(
+        well,
+        10.0,
+        90.0,
+        500.0,
+        Defects(glitch_channel="surface_speed", export_lowpass_hz=0.0),
+        seed=0,
+    )
+    del log["bit_speed"], log["torque_on_bit"]
+    path = tmp_path / "surface.csv"
+    write_csv(log, path)
+    result = calibrate(CalibrationRequest(path, well.with_changes(length_m=1.1 * well.length_m)))
+    assert "bha.inertia_kg_m2" not in result.identified
+    assert result.identified["bit.mu_static"] == pytest.approx(well.mu_static, rel=0.05)
+    assert result.identified["bit.mu_coulomb"] == pytest.approx(well.mu_coulomb, rel=0.05)
+    assert result.identified["bit.stribeck_velocity_rad_s"] == pytest.approx(1.0, rel=0.10)
+    assert result.well.constants().tau == pytest.approx(well.constants().tau, rel=0.01)
+    assert result.well.constants().impedance == pytest.approx(well.constants().impedance, rel=0.01)
+    assert _stiffness(result.well) == pytest.approx(_stiffness(well), rel=0.02)
+    for key in ("period_s", "peak_bit_speed_rad_s", "mean_bit_speed_rad_s"):
+        assert abs(result.errors[key]) <= 0.05, key
+    with pytest.raises(LogError, match="does not show the BHA's inertia"):
+        calibrate(CalibrationRequest(path, well, identify=["bha.inertia_kg_m2"]))
+
+
+@pytest.mark.slow
+def test_a_log_of_the_reference_solver_gives_back_its_well(well, tmp_path):
+    """The log made by the wave equation's own solver (a chain of 1000 segments, no delay
+    equation), with the defects: what the emulator's equations identify holds on it."""
+    path = tmp_path / "reference.csv"
+    write_csv(synthetic_log(well, 10.0, 90.0, 500.0, Defects(), seed=0, solver="reference"), path)
+    result = calibrate(CalibrationRequest(path, well))
+    for key in FRICTION:
+        assert result.identified[key] == pytest.approx(well_value(well, key), rel=0.05), key
+    assert _stiffness(result.well) == pytest.approx(_stiffness(well), rel=0.10)
+    assert result.well.bha_inertia_kg_m2 == pytest.approx(well.bha_inertia_kg_m2, rel=0.10)
+    assert result.well.top_damping_n_m_s == pytest.approx(well.top_damping_n_m_s, rel=0.02)
+    for key in ("period_s", "peak_bit_speed_rad_s"):
+        assert abs(result.errors[key]) <= 0.02, key
+    assert abs(result.errors["mean_bit_speed_rad_s"]) <= 0.05

@@ -70,9 +70,9 @@ def test_bad_well_files_name_the_field(tmp_path, old, new, field):
 
 def test_unphysical_wells_are_refused_naming_the_key(well):
     # |Upsilon| -> 1 as c_a -> infinity relative to sqrt(I G J): refused by its range first
-    with pytest.raises(WellError, match=r"string.top_damping_n_m_s: must lie in \[0.001, 1e\+07\]"):
+    with pytest.raises(WellError, match=r"string.top_damping_n_m_s: must lie in \[1e-06, 1e\+07\]"):
         well.with_changes(top_damping_n_m_s=1e300)
-    with pytest.raises(WellError, match=r"string\.length_m: must lie in \[10, 15000\]"):
+    with pytest.raises(WellError, match=r"string\.length_m: must lie in \[0\.1, 15000\]"):
         well.with_changes(length_m=1e7)  # 10 000 km
     # 10 m of a stiff pipe: tau = sqrt(0.095 / (1e12 * 1.19e-5)) * 10 = 0.8935 ms < 1 ms
     with pytest.raises(WellError, match=r"tau = 0\.0008935 s"):

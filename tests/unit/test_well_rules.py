@@ -107,8 +107,8 @@ def test_a_bit_at_rest_has_no_sliding_torque_and_integer_speeds_are_speeds():
         ("mu_coulomb", 0.0, r"bit\.mu_coulomb: must lie in \(0, 1\), got 0\.0"),
         ("stribeck_decay", 1.0, r"bit\.stribeck_decay: must lie in \(0, 1\)"),
         ("bit_viscous_damping_n_m_s", -1e-9, r"bit\.viscous_damping_n_m_s: must lie in \[0, "),
-        ("bha_inertia_kg_m2", 0.0, r"bha\.inertia_kg_m2: must lie in \[0\.01, .*got 0\.0"),
-        ("top_damping_n_m_s", -1.0, r"string\.top_damping_n_m_s: must lie in \[0\.001, "),
+        ("bha_inertia_kg_m2", 0.0, r"bha\.inertia_kg_m2: must lie in \[1e-07, .*got 0\.0"),
+        ("top_damping_n_m_s", -1.0, r"string\.top_damping_n_m_s: must lie in \[1e-06, "),
     ],
 )
 def test_each_kind_of_field_refuses_just_past_its_bound(field, value, message):
