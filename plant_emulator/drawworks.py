@@ -22,11 +22,19 @@ arrives from the writer that holds the top drive's lease (the command gate check
 checks a speed command); when that writer falls silent for the gateway's ``deadman_s``,
 the setpoint goes back to the driller's, the last one the commands carried.  With
 ``enabled = false`` (the default) the WOB is the well's constant, as (4)-(5) have it.
+
+``wob_log`` replays a log's WOB: a CSV whose columns ``t_s`` and ``wob_n`` (the project's
+names; ``stickslip calibrate``'s ``replay.csv`` has them) give the driller's setpoint from
+the run's start (held before its first and after its last sample); a writer's command
+still takes over from it, and the writer's silence gives it back.  With a short
+``time_constant_s`` and a high ``rate_limit_n_s`` the WOB is the log's.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+import numpy as np
 
 from rigkit.settings import Settings, require, setting
 from rigkit.well import Well
@@ -56,8 +64,14 @@ class DrawworksSettings(Settings):
     rop_threshold_fraction: float = setting(
         0.2, ge=0.0, lt=1.0, help="no penetration below this fraction of the well's WOB"
     )
+    wob_log: str = setting(
+        "", help="a CSV (t_s, wob_n) the driller's WOB setpoint follows; empty: the well's WOB"
+    )
 
     def validate(self) -> None:
+        if self.wob_log:
+            require(self.enabled, "drawworks.wob_log: needs the drawworks (enabled = true)")
+            wob_profile(self.wob_log)  # a file that cannot be read is refused here
         require(
             self.max_wob_n > self.min_wob_n,
             f"drawworks.max_wob_n: must be above drawworks.min_wob_n ({self.min_wob_n:g} N), "
@@ -80,6 +94,28 @@ class DrawworksSettings(Settings):
         return self.min_wob_n <= wob_n <= self.max_wob_n
 
 
+def wob_profile(path: str) -> tuple[np.ndarray, np.ndarray]:
+    """(t [s], WOB [N]) of a ``wob_log`` CSV; ``SettingsError`` naming the key and what is
+    wrong with the file."""
+    from rigkit.settings import SettingsError
+
+    try:
+        with open(path, encoding="utf-8") as handle:
+            header = [name.strip() for name in handle.readline().split(",")]
+            table = np.loadtxt(handle, delimiter=",", ndmin=2)
+    except (OSError, ValueError) as exc:
+        raise SettingsError(f"drawworks.wob_log: cannot read {path!r}: {exc}") from None
+    missing = [name for name in ("t_s", "wob_n") if name not in header]
+    if missing:
+        raise SettingsError(f"drawworks.wob_log: {path!r} has no column {missing[0]}")
+    t, wob = table[:, header.index("t_s")], table[:, header.index("wob_n")]
+    if t.size < 2 or not (np.all(np.isfinite(t)) and np.all(np.isfinite(wob))):
+        raise SettingsError(f"drawworks.wob_log: {path!r} needs two finite rows at least")
+    if np.any(np.diff(t) <= 0.0):
+        raise SettingsError(f"drawworks.wob_log: {path!r}: t_s does not rise")
+    return t - t[0], wob
+
+
 class Drawworks:
     """The WOB state of the module's loop, advanced in steps of the plant's clock."""
 
@@ -91,6 +127,18 @@ class Drawworks:
         self.driller = well.weight_on_bit_n  # the driller's setpoint
         self.target = well.weight_on_bit_n  # the setpoint in force
         self.commanded = False  # a writer's command holds the setpoint
+        self.profile = wob_profile(settings.wob_log) if settings.wob_log else None
+
+    def follow_log(self, t_s: float) -> None:
+        """The driller's setpoint at ``t_s`` from the run's start, from ``wob_log``; in force
+        unless a writer's command holds the setpoint."""
+        if self.profile is None:
+            return
+        s = self.settings
+        wob = float(np.interp(t_s, *self.profile))
+        self.driller = min(max(wob, s.min_wob_n), s.max_wob_n)
+        if not self.commanded:
+            self.target = self.driller
 
     def command(self, wob_n: float, driller_n: float) -> None:
         """A writer's admitted command (both within the range: the gate checked)."""

@@ -318,6 +318,7 @@ class PlantEmulator:
                 f"drawworks: the WOB writer is silent, back to the driller's {dw.driller:g} N",
                 "WARN",
             )
+        dw.follow_log(t_ns * 1e-9)  # the plant's own clock: from the run's start
         dw.advance(dt)
         self.stepper.set_weight_on_bit(dw.wob, dw.rop)
         self.wob_stats.add(dt, dw.wob, dw.rop)

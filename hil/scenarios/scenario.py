@@ -163,13 +163,17 @@ def merge_tables(base: Mapping[str, Any], changes: Mapping[str, Any]) -> dict[st
     return out
 
 
+RELATIVE_FILES = (("scenario", "well"), ("law", "well"), ("drawworks", "wob_log"))
+
+
 def _resolve_wells(data: dict[str, Any], folder: Path) -> None:
-    for section in ("scenario", "law"):
+    """The files a scenario names (its wells, a drawworks' WOB log) read beside it."""
+    for section, key in RELATIVE_FILES:
         body = data.get(section)
-        if isinstance(body, dict) and isinstance(body.get("well"), str) and body["well"]:
-            well = Path(body["well"])
-            if not well.is_absolute():  # absolute: the services run in another folder
-                body["well"] = str((folder / well).absolute())
+        if isinstance(body, dict) and isinstance(body.get(key), str) and body[key]:
+            path = Path(body[key])
+            if not path.is_absolute():  # absolute: the services run in another folder
+                body[key] = str((folder / path).absolute())
 
 
 def _split(data: Mapping[str, Any], name: str) -> tuple[dict[str, Any], dict[str, Any], Any, bool]:

@@ -127,3 +127,23 @@ def test_the_compiled_engine_refuses_a_drawworks():
     scenario = scenario_from_mapping(_tables("off", [], duration=1.0), "compiled")
     with pytest.raises(ValueError, match=r"drawworks\.enabled"):
         simulate(scenario, EngineOptions(engine="compiled"))
+
+
+def test_the_plant_replays_a_logged_wob_beside_its_scenario(tmp_path):
+    """A calibration's replay.csv (t_s, wob_n among its columns) read beside the scenario:
+    the plant's WOB follows it (+-20 % over 10 s), as the summary's WOB figures show."""
+    t = np.arange(0.0, 30.0, 0.01)
+    wob = W0 * (1.0 + 0.2 * np.sin(2 * np.pi * t / 10.0))
+    table = np.column_stack([t, np.full(t.size, 5.0), wob])
+    header = "t_s,bit_speed_rad_s,wob_n"
+    np.savetxt(tmp_path / "replay.csv", table, delimiter=",", header=header, comments="")
+    tables = _tables("off", [], duration=20.0)
+    tables["drawworks"] = {
+        "enabled": True,
+        "wob_log": "replay.csv",
+        "time_constant_s": 0.05,
+        "rate_limit_n_s": 1e6,
+    }
+    run = run_virtual(scenario_from_mapping(tables, "wob", tmp_path))
+    assert run.summary["wob_min_n"] == pytest.approx(0.8 * W0, rel=0.005)
+    assert run.summary["wob_mean_n"] == pytest.approx(W0, rel=0.005)  # two whole periods

@@ -239,3 +239,43 @@ def test_a_drawworks_that_stops_answering_gives_the_wob_back_to_the_driller():
     assert not assist.commanding
     events = assist.set_driller(W0)  # the driller sets the WOB: commanded again
     assert any("commanded again" in e for e in events) and assist.commanding
+
+
+def _wob_log(tmp_path, rows):
+    path = tmp_path / "wob.csv"
+    path.write_text("t_s,wob_n\n" + "".join(f"{t!r},{w!r}\n" for t, w in rows))
+    return str(path)
+
+
+def test_a_logged_wob_is_the_drillers_setpoint_until_a_writer_takes_it(tmp_path):
+    log = _wob_log(tmp_path, [(100.0, 0.8 * W0), (110.0, 1.2 * W0)])  # t from the run's start
+    dw = Drawworks(DrawworksSettings(enabled=True, wob_log=log), WELL)
+    dw.follow_log(-1.0)
+    assert dw.target == pytest.approx(0.8 * W0)  # held before its first sample
+    dw.follow_log(5.0)
+    assert dw.target == pytest.approx(W0) and dw.driller == pytest.approx(W0)
+    dw.command(0.5 * W0, dw.driller)
+    dw.follow_log(10.0)
+    assert dw.target == 0.5 * W0 and dw.driller == pytest.approx(1.2 * W0)
+    dw.release()
+    assert dw.target == pytest.approx(1.2 * W0)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("t_s,wob\n0,1\n1,2\n", "has no column wob_n"),
+        ("t_s,wob_n\n0,1\n", "two finite rows"),
+        ("t_s,wob_n\n1,1\n0,2\n", "t_s does not rise"),
+        ("t_s,wob_n\n0,x\n1,2\n", "cannot read"),
+    ],
+)
+def test_a_wob_log_that_cannot_be_replayed_is_refused_naming_the_key(tmp_path, text, message):
+    path = tmp_path / "wob.csv"
+    path.write_text(text)
+    with pytest.raises(SettingsError, match=f"drawworks.wob_log: .*{message}"):
+        DrawworksSettings(enabled=True, wob_log=str(path))
+    with pytest.raises(SettingsError, match=r"drawworks\.wob_log: cannot read"):
+        DrawworksSettings(enabled=True, wob_log=str(tmp_path / "none.csv"))
+    with pytest.raises(SettingsError, match=r"drawworks.wob_log: needs the drawworks"):
+        DrawworksSettings(enabled=False, wob_log=str(path))
