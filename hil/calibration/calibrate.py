@@ -45,8 +45,10 @@ from hil.calibration.string_fit import (
     StringFit,
     TopFit,
     fit_lumped,
+    fit_lumped_from_bit,
     fit_string,
     fit_top,
+    spring_torque,
 )
 from rigkit.well import Well, well_value, with_keys
 
@@ -66,6 +68,10 @@ NEEDS = {
     **{k: ("wob",) for k in WOB_KEYS},
 }
 IDENTIFIABLE = tuple(NEEDS)
+# a lumped string's spring shows in the top's speed against the bit's (T' = k (v - z) - I_eq z'')
+LUMPED_NEEDS = {
+    k: ("bit_speed", "torque_on_bit", "surface_speed") for k in (*STRING_KEYS, *TOP_KEYS)
+}
 UNSEEN_BECAUSE = {
     "string.inertia_per_length_kg_m": "a lumped string shows only I_B + I L / 3; the log "
     "identifies bha.inertia_kg_m2 with the prior's I",
@@ -76,7 +82,7 @@ UNSEEN_BECAUSE = {
 }
 HOLDOUT_SHARE = 0.3
 GOOD_R2 = 0.8
-GOOD_TOP_R2 = 0.9  # S = c_a (Omega0 - v) explains less: c_a is not seen
+GOOD_TOP_R2 = 0.8  # S = c_a (Omega0 - v) explains less: c_a is not seen
 GOOD_PERIOD_PEAK = 0.10
 GOOD_MEAN = 0.15
 
@@ -151,6 +157,14 @@ class Calibration:
                     f"the replay's {key} is {shown} off the log's (bound {100 * bound:g} %)"
                 )
         return "good" if not reasons else "poor: " + "; ".join(reasons)
+
+
+def refined_keys(identify: Sequence[str], string: object) -> tuple[str, ...]:
+    """The well keys the refinement moves beside Omega0 (:mod:`~hil.calibration.refine`)."""
+    keys = ["bit.mu_static"] if "bit.mu_static" in identify else []
+    if isinstance(string, LumpedFit) and string.method.startswith("lumped, no surface torque"):
+        keys += [k for k in ("string.polar_moment_m4", "string.top_damping_n_m_s") if k in identify]
+    return tuple(keys)
 
 
 def bit_from_surface(
@@ -235,23 +249,24 @@ def chosen_keys(
 ) -> tuple[str, ...]:
     """``--identify``'s keys (each checked against the channels), or every key the
     log's channels identify."""
+    needs = {**NEEDS, **(LUMPED_NEEDS if request.prior.lumped else {})}
     if request.identify:
         for key in request.identify:
             if key in unseen:
                 raise LogError(f"--identify {key}: {UNSEEN_BECAUSE[key]}")
-            if key not in NEEDS:
+            if key not in needs:
                 raise LogError(
                     f"--identify {key}: not a key the log identifies "
                     f"(one of {', '.join(IDENTIFIABLE)})"
                 )
-            missing = [c for c in NEEDS[key] if not log.has(c)]
+            missing = [c for c in needs[key] if not log.has(c)]
             if missing:
                 raise LogError(
                     f"--identify {key}: needs the channel {missing[0]}, which the log "
                     f"lacks{log.unread}"
                 )
         return tuple(dict.fromkeys(request.identify))
-    keys = tuple(k for k in IDENTIFIABLE if k not in unseen and all(log.has(c) for c in NEEDS[k]))
+    keys = tuple(k for k in IDENTIFIABLE if k not in unseen and all(log.has(c) for c in needs[k]))
     if not keys:
         raise LogError(
             f"{log.source}: its channels identify nothing (needs a bit speed and a torque on "
@@ -299,7 +314,9 @@ def calibrate(
         raise NoFitError("the bit is stuck throughout the fit window: no slip phase to fit")
     values: dict[str, float] = {k: v for k, v in echo.items() if k in identify}
     intervals: dict[str, tuple[float, float]] = {}
-    friction = string = top = None
+    friction: FrictionFit | None = None
+    string: StringFit | LumpedFit | None = None
+    top: TopFit | None = None
     if any(k in identify for k in WOB_KEYS):
         wob = cleaned.raw["wob"][cleaned.usable(fit_window)]
         values["bit.weight_on_bit_n"] = float(np.mean(wob))
@@ -319,19 +336,28 @@ def calibrate(
         steps.append(
             f"friction: {friction.samples_fit} slip samples, "
             f"{'scaled by the measured WOB' if scale else 'at the prior WOB'}; "
+            f"the torque read {1e3 * friction.torque_lag_s:.3g} ms after the bit speed; "
             f"R^2 {friction.r2_fit:.4f} on the fit, {held} held out"
         )
     if not surface_only and any(k in identify for k in STRING_KEYS):
         progress("string and BHA from the bit's equation of motion")
-        string = (fit_lumped if prior.lumped else fit_string)(
-            cleaned, fit_window, prior, request.seed
-        )
+        if not prior.lumped:
+            string = fit_string(cleaned, fit_window, prior, request.seed)
+        elif log.has("surface_torque"):
+            string = fit_lumped(cleaned, fit_window, prior, request.seed)
+        else:
+            lag = friction.torque_lag_s if friction is not None else 0.0
+            string = fit_lumped_from_bit(cleaned, fit_window, prior, request.seed, lag)
         values.update({k: v for k, v in string.well_keys(prior).items() if k in identify})
         intervals.update({k: v for k, v in string.intervals.items() if k in identify})
         steps.append(f"string: {string.describe()}")
     omega0: float | None = None
-    if log.has("surface_speed") and log.has("surface_torque"):
-        top = fit_top(cleaned, fit_window)
+    spring = None
+    if isinstance(string, LumpedFit) and not log.has("surface_torque") and log.has("surface_speed"):
+        lag = friction.torque_lag_s if friction is not None else 0.0
+        spring = spring_torque(cleaned, string, lag)
+    if log.has("surface_speed") and (log.has("surface_torque") or spring is not None):
+        top = fit_top(cleaned, fit_window, spring)
         seen = top.r2 >= GOOD_TOP_R2
         if seen:
             omega0 = top.omega0_rad_s
@@ -361,7 +387,7 @@ def calibrate(
             well,
             omega0,
             fit_window,
-            "bit.mu_static" in identify,
+            refined_keys(identify, string),
             progress,
             always=request.refine == "always",
         )

@@ -3,8 +3,10 @@
 In order, each step reported:
 
 1. **Glitches**: a sample further from its channel's running median (a window of
-   ``GLITCH_WINDOW_S``, at least 41 samples) than ``GLITCH_SIGMAS`` robust deviations of the
-   whole channel (and than 1 % of its range), or not a number, is masked and bridged by
+   ``GLITCH_WINDOW_S``, at least 41 samples) than ``GLITCH_FACTOR`` times the
+   ``GLITCH_QUANTILE``-th percentile of all samples' distances from it (a smooth channel's
+   curvature sets that distance, not a glitch: up to a quarter of the samples may be
+   glitches) and than ``GLITCH_SHARE`` of its range, or not a number, is masked and bridged by
    linear interpolation from its good neighbours (a Hampel filter, run again on the bridged
    channel until it finds nothing new).
 2. **One zero-phase filter** for every channel: a 4th-order Butterworth low-pass run forwards
@@ -12,10 +14,10 @@ In order, each step reported:
    timing and any linear relation between them, the string's equation of motion included.
 3. **Stick and slip**: the bit is stuck while its filtered speed is below ``STICK_SHARE`` of
    its 99th percentile (and at least ``MIN_STICK_RAD_S``).
-4. **Stalls**: a stuck phase over ``STALL_S`` that is no stick of the cycle: the string's
-   top still or turning back for over ``TOP_STOPPED_S`` of it (the motor stopped; without a
-   surface speed, longer than ``STALL_RATIO`` of the median stick): excluded from every fit
-   and statistic, with ``STALL_MARGIN_S`` before and ``RECOVERY_S`` after.
+4. **Stalls**: a stuck phase over ``STALL_S`` that is no stick of the cycle: longer than
+   ``STALL_RATIO`` of the median stick, or the string's top still or turning back for over
+   ``TOP_STOPPED_S`` of it (the motor stopped): excluded from every fit and statistic, with
+   ``STALL_MARGIN_S`` before and ``RECOVERY_S`` after.
 5. **The steady window**: the log after its first ``STEADY_SHARE`` (at most ``STEADY_MAX_S``),
    the start-up a log may hold.
 """
@@ -31,12 +33,14 @@ from hil.calibration.drill_log import DrillLog
 
 GLITCH_WINDOW_S = 0.02
 GLITCH_MIN_SAMPLES = 41
-GLITCH_SIGMAS = 6.0
+GLITCH_QUANTILE = 75.0  # of the samples' distances from the running median
+GLITCH_FACTOR = 4.0
 GLITCH_PASSES = 4
+GLITCH_SHARE = 0.05
 STICK_SHARE = 0.05
 MIN_STICK_RAD_S = 0.05
 STALL_S = 1.0
-STALL_RATIO = 1.5
+STALL_RATIO = 1.75
 TOP_STOPPED_S = 0.5
 STALL_MARGIN_S = 0.5
 RECOVERY_S = 2.0
@@ -91,9 +95,10 @@ def find_glitches(values: np.ndarray, window: int) -> np.ndarray:
         filled = bridge(values, bad)
         median = median_filter(filled, size=window, mode="nearest")
         residual = np.abs(filled - median)
-        spread = 1.4826 * np.median(residual)
-        span = np.percentile(filled, 99.5) - np.percentile(filled, 0.5)
-        limit = max(GLITCH_SIGMAS * spread, 0.01 * span, 1e-12)
+        spread = float(np.percentile(residual[~bad], GLITCH_QUANTILE))
+        kept = filled[~bad]
+        span = np.percentile(kept, 99.5) - np.percentile(kept, 0.5)
+        limit = max(GLITCH_FACTOR * spread, GLITCH_SHARE * span, 1e-12)
         found = bad | (residual > limit)
         if not (found & ~bad).any():
             break
@@ -128,9 +133,9 @@ def runs(mask: np.ndarray) -> list[tuple[int, int]]:
 def find_stalls(
     t: np.ndarray, stuck: np.ndarray, surface_speed: np.ndarray | None, threshold: float
 ) -> list[tuple[float, float]]:
-    """Stuck phases over ``STALL_S`` that are no stick of the cycle: with the string's top
-    still or turning back for over ``TOP_STOPPED_S`` (the motor stopped); without a
-    surface speed, longer than ``STALL_RATIO`` of the median stick."""
+    """Stuck phases over ``STALL_S`` that are no stick of the cycle: longer than
+    ``STALL_RATIO`` of the median stick, or with the string's top still or turning back for
+    over ``TOP_STOPPED_S`` (the motor stopped)."""
     sticks = runs(stuck)
     durations = np.array([t[b - 1] - t[a] for a, b in sticks])
     if not durations.size:
@@ -140,11 +145,10 @@ def find_stalls(
     for (a, b), duration in zip(sticks, durations, strict=True):
         if duration <= STALL_S:
             continue
-        if surface_speed is not None:
+        is_stall = duration > STALL_RATIO * typical
+        if surface_speed is not None and not is_stall:
             stopped = runs(surface_speed[a:b] < threshold)
             is_stall = any(t[a + y - 1] - t[a + x] > TOP_STOPPED_S for x, y in stopped)
-        else:
-            is_stall = duration > STALL_RATIO * typical
         if is_stall:
             stalls.append((float(t[a]), float(t[b - 1])))
     return stalls

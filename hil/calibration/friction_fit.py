@@ -9,9 +9,13 @@ W the measured weight on bit (``scale_by_wob``) or the prior well's constant, R_
 prior's bit radius, by bounded least squares (:func:`scipy.optimize.least_squares`,
 mu_cb <= mu_sb by construction).  Only the ratio g = gamma_b / v_f of (5) enters the
 law: the prior's gamma_b is kept and v_f identified from it.  Without a WOB channel only
-the products W mu are seen, and the mu are stated at the prior's WOB.  R^2 is that of the
-torque on bit over the slip samples of the fit and of the held-out window; the intervals
-are the 2.5 and 97.5 percentiles of fits to bootstrap resamples of whole slip phases.
+the products W mu are seen, and the mu are stated at the prior's WOB.  Two starts (the
+prior's law, and one read off the data) are fitted and the better kept.  The torque and WOB
+channels may lag the bit speed (a filter one went through before export): the lag, scanned
+over +-``MAX_LAG_S`` in steps of ``LAG_STEP_S``, is the one that fits best, and is reported.
+R^2 is that of the torque on bit over the slip samples of the fit and of the held-out
+window; the intervals are the 2.5 and 97.5 percentiles of fits to bootstrap resamples of
+whole slip phases.
 """
 
 from __future__ import annotations
@@ -24,6 +28,9 @@ from hil.calibration.cleaning import CleanLog, runs
 from rigkit.well import Well
 
 BOOTSTRAP_FITS = 100
+MAX_LAG_S = 0.05  # the torque and WOB channels read up to this much after the bit speed
+LAG_STEP_S = 0.002
+LAG_SCAN_SAMPLES = 3000  # the lag is scanned on this many slip samples, then fitted on all
 BOOTSTRAP_SAMPLES = 3000
 MIN_SLIP_SAMPLES = 30
 
@@ -64,6 +71,7 @@ class FrictionFit:
     r2_holdout: float | None
     samples_fit: int
     samples_holdout: int
+    torque_lag_s: float = 0.0
     intervals: dict[str, tuple[float, float]] = field(default_factory=dict)
 
 
@@ -138,27 +146,68 @@ def fit_friction(
             f"no usable slip phase in the fit window {fit_window[0]:g}:{fit_window[1]:g} s "
             f"({int(fit_mask.sum())} sliding samples)"
         )
-    start = np.array(
-        [
-            prior.mu_coulomb,
-            prior.mu_static - prior.mu_coulomb,
-            prior.stribeck_decay / prior.stribeck_velocity_rad_s,
-            prior.bit_viscous_damping_n_m_s,
-        ]
+    index = np.flatnonzero(fit_mask)
+
+    def fitted(lag: int, stride: int = 1) -> tuple[np.ndarray, float]:
+        """The best of the fits from the prior's law and from one read off the data, with
+        the torque and WOB ``lag`` samples after the bit speed (on every ``stride``-th slip
+        sample); and its R^2."""
+        i = index[(index + lag >= 0) & (index + lag < z_all.size)][::stride]
+        z, tob, wob = z_all[i], tob_all[i + lag], wob_all[i + lag]
+        best, best_r2 = None, -np.inf
+        for start in _starts(z, tob, wob, prior):
+            x = _fit(z, tob, wob, start, prior)
+            r2 = r_squared(tob, _law(x, prior).torque(z, wob))
+            if r2 > best_r2:
+                best, best_r2 = x, r2
+        assert best is not None
+        return best, best_r2
+
+    step_s = 1.0 / cleaned.log.rate_hz
+    lags = range(
+        -round(MAX_LAG_S / step_s),
+        round(MAX_LAG_S / step_s) + 1,
+        max(1, round(LAG_STEP_S / step_s)),
     )
-    z, tob, wob = z_all[fit_mask], tob_all[fit_mask], wob_all[fit_mask]
-    x = _fit(z, tob, wob, start, prior)
+    scan = max(1, index.size // LAG_SCAN_SAMPLES)
+    lag = max(lags, key=lambda k: fitted(k, scan)[1])
+    x, r2_fit = fitted(lag)
     law = _law(x, prior)
-    r2_fit = r_squared(tob, law.torque(z, wob))
     r2_holdout, n_holdout = None, 0
     if holdout_window is not None:
-        hold = slip_samples(cleaned, holdout_window)
-        n_holdout = int(hold.sum())
+        hold = np.flatnonzero(slip_samples(cleaned, holdout_window))
+        hold = hold[(hold + lag >= 0) & (hold + lag < z_all.size)]
+        n_holdout = int(hold.size)
         if n_holdout >= MIN_SLIP_SAMPLES:
-            r2_holdout = r_squared(tob_all[hold], law.torque(z_all[hold], wob_all[hold]))
-    fit = FrictionFit(law, scale_by_wob, r2_fit, r2_holdout, int(fit_mask.sum()), n_holdout)
-    fit.intervals = _bootstrap(fit_mask, z_all, tob_all, wob_all, x, prior, seed)
+            predicted = law.torque(z_all[hold], wob_all[hold + lag])
+            r2_holdout = r_squared(tob_all[hold + lag], predicted)
+    fit = FrictionFit(
+        law, scale_by_wob, r2_fit, r2_holdout, int(index.size), n_holdout, lag * step_s
+    )
+    shifted = np.roll(tob_all, -lag), np.roll(wob_all, -lag)
+    fit.intervals = _bootstrap(fit_mask, z_all, shifted[0], shifted[1], x, prior, seed)
     return fit
+
+
+def _starts(z: np.ndarray, tob: np.ndarray, wob: np.ndarray, prior: Well) -> list[np.ndarray]:
+    """The prior's law, and one read off the data: mu_cb the friction of the fastest tenth of
+    the samples, mu_sb that of the slowest, the prior's decay."""
+    g = prior.stribeck_decay / prior.stribeck_velocity_rad_s
+    mu = (tob - prior.bit_viscous_damping_n_m_s * z) / (wob * prior.bit_radius_m)
+    fast, slow = z >= np.percentile(z, 90), z <= np.percentile(z, 10)
+    mu_c = float(np.clip(np.median(mu[fast]), 1e-4, 0.99))
+    mu_s = float(np.clip(np.median(mu[slow]), mu_c, 0.999))
+    return [
+        np.array(
+            [
+                prior.mu_coulomb,
+                prior.mu_static - prior.mu_coulomb,
+                g,
+                prior.bit_viscous_damping_n_m_s,
+            ]
+        ),
+        np.array([mu_c, mu_s - mu_c, g, 0.0]),
+    ]
 
 
 def _bootstrap(

@@ -2,9 +2,11 @@
 
 Starting from the values read off the log, the motor speed Omega0 and the static friction
 mu_sb (the two that set the mean bit speed and the stick-slip's amplitude, which the
-slip-phase fit sees least well: mu_sb is extrapolated to z = 0) are moved, within
-``REFINE_SPAN`` of their start and the well loader's ranges, by Nelder-Mead
-(:func:`scipy.optimize.minimize`, deterministic from its start) to minimise
+slip-phase fit sees least well: mu_sb is extrapolated to z = 0), and, for a lumped string
+identified from its bit and top speeds alone, its stiffness (through J) and the top's
+coupling c_a (a lab motor's torque-speed line), are moved, within ``REFINE_SPAN`` of their
+start and the well loader's ranges, by Nelder-Mead (:func:`scipy.optimize.minimize`,
+deterministic from its start; ``MAX_EVALUATIONS`` replays per value moved) to minimise
 
     sum over period, peak, mean bit speed, torque mean and spread of ((replay - log) / log)^2
     + (stick fraction of the replay - of the log)^2
@@ -18,7 +20,7 @@ A refinement that does not lower the loss keeps the start.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -27,11 +29,11 @@ import numpy as np
 from hil.calibration.cleaning import CleanLog
 from hil.calibration.cycles import cycle_stats, relative_errors
 from hil.calibration.replay import replay_stats
-from rigkit.well import Well, WellError
+from rigkit.well import Well, WellError, well_value, with_keys
 
 REFINE_SPAN = 0.25
 SCATTER_FACTOR = 2.0
-MAX_EVALUATIONS = 40
+MAX_EVALUATIONS = 20  # replays per refined value
 WEIGHTED = (
     "period_s",
     "peak_bit_speed_rad_s",
@@ -66,22 +68,23 @@ def refine(
     well: Well,
     omega0: float,
     window: tuple[float, float],
-    refine_friction: bool,
+    keys: Sequence[str],
     progress: Callable[[str], None] = lambda _: None,
     always: bool = False,
 ) -> Refinement:
-    """The refined well and Omega0 (see the module's docstring)."""
+    """The refined well and Omega0 (see the module's docstring); ``keys`` the well keys
+    refined beside Omega0."""
     from scipy.optimize import minimize
 
     target = cycle_stats(cleaned, window)
-    start = np.array([omega0, well.mu_static]) if refine_friction else np.array([omega0])
+    start = np.array([omega0, *(well_value(well, key) for key in keys)])
     evaluations = 0
 
     def candidate(x: np.ndarray) -> tuple[Well, float] | None:
         factors = 1.0 + np.clip(x, -REFINE_SPAN, REFINE_SPAN)
         values = start * factors
         try:
-            changed = well.with_changes(mu_static=float(values[1])) if refine_friction else well
+            changed = with_keys(well, dict(zip(keys, (float(v) for v in values[1:]), strict=True)))
         except WellError:
             return None
         return changed, float(values[0])
@@ -115,7 +118,7 @@ def refine(
         x0,
         method="Nelder-Mead",
         options={
-            "maxfev": MAX_EVALUATIONS,
+            "maxfev": MAX_EVALUATIONS * start.size,
             "initial_simplex": _simplex(start.size),
             "xatol": 1e-3,
             "fatol": 1e-5,

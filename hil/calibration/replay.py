@@ -71,8 +71,11 @@ def run_well(
 
 
 def motor_speed(cleaned: CleanLog, well: Well) -> np.ndarray:
-    """Omega = v + S / c_a, from the log's (filtered) surface channels."""
+    """Omega = v + S / c_a, from the log's (filtered) surface channels (v alone without a
+    surface torque: a stiff coupling's motor turns with the string's top)."""
     f = cleaned.filtered
+    if "surface_torque" not in f:
+        return f["surface_speed"].copy()
     return f["surface_speed"] + f["surface_torque"] / well.top_damping_n_m_s
 
 
@@ -82,7 +85,7 @@ def omega0_of(cleaned: CleanLog, well: Well, window: tuple[float, float]) -> flo
     from rigkit.well import sliding_bit_torque
 
     usable = cleaned.usable(window)
-    if "surface_speed" in cleaned.filtered and "surface_torque" in cleaned.filtered:
+    if "surface_speed" in cleaned.filtered:
         return float(np.mean(motor_speed(cleaned, well)[usable]))
     mean = float(np.mean(cleaned.raw["bit_speed"][usable]))
     return mean + float(sliding_bit_torque(well, mean)) / well.top_damping_n_m_s

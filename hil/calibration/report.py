@@ -50,6 +50,7 @@ def report_data(calibration: Calibration, out: Path) -> dict[str, Any]:
             "scaled_by_wob": friction.scaled_by_wob,
             "slip_samples_fit": friction.samples_fit,
             "slip_samples_holdout": friction.samples_holdout,
+            "torque_lag_s": friction.torque_lag_s,
         }
     if string is not None:
         fit["string"] = string.details()

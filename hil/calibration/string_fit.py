@@ -308,13 +308,26 @@ def _bootstrap_echo(
     return percentiles(draws)
 
 
-def fit_top(cleaned: CleanLog, window: tuple[float, float]) -> TopFit:
+def spring_torque(cleaned: CleanLog, fit: LumpedFit, torque_lag_s: float) -> np.ndarray:
+    """A lumped string's torque k theta = T + I_eq z' from the bit's channels (the surface
+    torque a log without one would have shown)."""
+    f, t = cleaned.filtered, cleaned.t
+    torque = np.interp(t + torque_lag_s, t, f["torque_on_bit"])
+    return torque + fit.inertia_kg_m2 * np.gradient(f["bit_speed"], t)
+
+
+def fit_top(
+    cleaned: CleanLog, window: tuple[float, float], surface_torque: np.ndarray | None = None
+) -> TopFit:
     """c_a and Omega0 from S = c_a (Omega0 - v) over the usable samples, with one pass that
     drops those beyond ``OUTLIER_SIGMAS`` robust deviations (the motor stopped before the
-    bit did, at a stall's start)."""
+    bit did, at a stall's start).  ``surface_torque``: S when the log has none (a lumped
+    string's, from :func:`spring_torque`); a motor on its torque-speed line of slope s shows
+    as c_a = s."""
     usable = cleaned.usable(window)
     v = cleaned.filtered["surface_speed"][usable]
-    s = cleaned.filtered["surface_torque"][usable]
+    torque = cleaned.filtered["surface_torque"] if surface_torque is None else surface_torque
+    s = torque[usable]
     if v.size < 20 or np.std(v) <= 0.0:
         raise NoFitError("the string's top never changes speed: its damping cannot be seen")
     (slope, intercept), keep = _solve(np.column_stack([v, np.ones(v.size)]), s)
@@ -431,3 +444,85 @@ def fit_lumped(
                 draws.append(lumped_keys(k, i_eq, prior))
         fit.intervals = percentiles(draws)
     return fit
+
+
+def _unbridged(cleaned: CleanLog, channel: str) -> np.ndarray:
+    """``channel`` filtered as every channel is, but from the log as recorded: a derivative of
+    a bridge (a straight line where a sample was masked) is the bridge's.  Bridged where the
+    recording is not a number."""
+    from hil.calibration.cleaning import bridge, lowpass
+
+    recorded = cleaned.log.channels[channel]
+    values = bridge(recorded, ~np.isfinite(recorded))
+    return lowpass({channel: values}, cleaned.log.rate_hz, cleaned.cutoff_hz)[channel]
+
+
+def fit_lumped_from_bit(
+    cleaned: CleanLog,
+    window: tuple[float, float],
+    prior: Well,
+    seed: int = 0,
+    torque_lag_s: float = 0.0,
+) -> LumpedFit:
+    """A lumped string from the bit's channels and the top's speed alone (no surface torque,
+    a lab rig's usual log): the spring's torque k theta = T + I_eq z' changes as
+    k (v - z), so T' = k (v - z) - I_eq z'', fitted on the filtered channels (the torque
+    read ``torque_lag_s`` after the bit speed, as the friction found; the top's lag the
+    one that fits best)."""
+    f, t = cleaned.filtered, cleaned.t
+    z = f["bit_speed"]
+    zdot = np.gradient(z, t)
+    zddot = np.gradient(zdot, t)
+    torque = _unbridged(cleaned, "torque_on_bit")
+    torque_rate = np.gradient(np.interp(t + torque_lag_s, t, torque), t)
+
+    def rows(lag: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        ahead = t + lag
+        usable = cleaned.usable(window) & (ahead <= t[-1]) & (t + torque_lag_s <= t[-1])
+        v = np.interp(ahead, t, f["surface_speed"])
+        a = np.column_stack([(v - z)[usable], -zddot[usable]])
+        return a, torque_rate[usable], np.flatnonzero(usable)
+
+    def score(lag: float) -> float:
+        a, y, _ = rows(lag)
+        if y.size <= 20:
+            return -np.inf
+        coef, keep = _solve(a, y)
+        return r_squared(y[keep], a[keep] @ coef)
+
+    lag = _best_tau(score, np.linspace(-MAX_LAG_S, MAX_LAG_S, 41), MAX_LAG_S)
+    a, y, index = rows(lag)
+    coef, keep = _solve(a, y)
+    stiffness, inertia = float(coef[0]), float(coef[1])
+    if not (stiffness > 0.0 and inertia > 0.0):
+        raise NoFitError(
+            f"the lumped string's equations give k = {stiffness:.4g} N m/rad and I_eq = "
+            f"{inertia:.4g} kg m^2: the log does not identify the string"
+        )
+    fit = LumpedFit(
+        stiffness,
+        inertia,
+        lag,
+        r_squared(y[keep], a[keep] @ coef),
+        int(keep.sum()),
+        "lumped, no surface torque: T' = k (v - z) - I_eq z''",
+    )
+    fit.intervals = _bootstrap_pairs(a[keep], y[keep], t[index[keep]], prior, seed)
+    return fit
+
+
+def _bootstrap_pairs(
+    a: np.ndarray, y: np.ndarray, t: np.ndarray, prior: Well, seed: int
+) -> dict[str, tuple[float, float]]:
+    blocks = _blocks(t, t[0])
+    members = [np.flatnonzero(blocks == b) for b in np.unique(blocks)]
+    if len(members) < 3:
+        return {}
+    rng = np.random.default_rng(seed)
+    draws = []
+    for _ in range(BOOTSTRAP_FITS):
+        pick = np.concatenate([members[i] for i in rng.integers(0, len(members), len(members))])
+        k, i_eq = np.linalg.lstsq(a[pick], y[pick], rcond=None)[0]
+        if k > 0.0 and i_eq > 0.0:
+            draws.append(lumped_keys(float(k), float(i_eq), prior))
+    return percentiles(draws)
