@@ -41,3 +41,22 @@ def test_demo_runs_on_the_given_well_and_names_it(tmp_path):
         config = tomllib.loads((out / f"{service}.toml").read_text())
         assert config[section]["well"] == str(well)
     assert summary["stick_slip"] is False
+
+
+@pytest.mark.lockstep
+def test_a_lumped_string_runs_through_the_services(tmp_path):
+    """The paper's well as one lumped mode (``[string] model = "lumped"``) in the plant's
+    and the controller's processes, lockstep over CAN: the product holds its request."""
+    from hil.harness.session import run_hil
+    from hil.scenarios.scenario import scenario_from_mapping
+
+    text = (ROOT / "rigkit" / "default_well.toml").read_text()
+    (tmp_path / "lumped.toml").write_text(text.replace("[bha]", 'model = "lumped"\n\n[bha]'))
+    tables = {
+        "scenario": {"omega0": 10.0, "duration_s": 20.0, "well": "lumped.toml"},
+        "law": {"mode": "product", "setpoint": 8.0},
+        "loop": {"mode": "lockstep"},
+    }
+    summary = run_hil(scenario_from_mapping(tables, "lumped", tmp_path), "can", tmp_path / "run")
+    assert summary["stick_fraction"] == 0.0
+    assert summary["bit_speed_mean"] == pytest.approx(8.0, rel=0.01)

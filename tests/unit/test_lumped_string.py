@@ -152,3 +152,17 @@ def test_the_product_holds_its_request_on_a_lumped_string(well):
     tail = run.t > 20.0
     assert np.mean(run.bit_speed[tail] < 0.1) == 0.0
     assert np.mean(run.bit_speed[tail]) == pytest.approx(8.0, rel=0.01)
+
+
+def test_the_compiled_engine_runs_a_law_on_a_lumped_string(well):
+    """The studies' engine (the law compiled in the plant's loop) dispatches to the lumped
+    mode too: the product holds 8 rad/s there as on the runtime."""
+    from hil.engines.simulate import EngineOptions, simulate
+    from hil.scenarios.scenario import engagement
+
+    lumped = well.with_changes(string_model="lumped")
+    case = engagement(10.0, "product", setpoint=8.0, duration_s=40.0, well=lumped)
+    run = simulate(case, EngineOptions(engine="compiled", every_step=True))
+    tail = run.t > 20.0
+    assert np.mean(run.bit_speed[tail] < 0.1) == 0.0
+    assert np.mean(run.bit_speed[tail]) == pytest.approx(8.0, rel=0.01)
