@@ -162,7 +162,7 @@ class Calibration:
 def refined_keys(identify: Sequence[str], string: object) -> tuple[str, ...]:
     """The well keys the refinement moves beside Omega0 (:mod:`~hil.calibration.refine`)."""
     keys = ["bit.mu_static"] if "bit.mu_static" in identify else []
-    if isinstance(string, LumpedFit) and string.method.startswith("lumped, no surface torque"):
+    if isinstance(string, LumpedFit) and string.from_bit:
         keys += [k for k in ("string.polar_moment_m4", "string.top_damping_n_m_s") if k in identify]
     return tuple(keys)
 
@@ -339,6 +339,7 @@ def calibrate(
             f"the torque read {1e3 * friction.torque_lag_s:.3g} ms after the bit speed; "
             f"R^2 {friction.r2_fit:.4f} on the fit, {held} held out"
         )
+    torque_lag = friction.torque_lag_s if friction is not None else 0.0  # as the friction read it
     if not surface_only and any(k in identify for k in STRING_KEYS):
         progress("string and BHA from the bit's equation of motion")
         if not prior.lumped:
@@ -346,16 +347,14 @@ def calibrate(
         elif log.has("surface_torque"):
             string = fit_lumped(cleaned, fit_window, prior, request.seed)
         else:
-            lag = friction.torque_lag_s if friction is not None else 0.0
-            string = fit_lumped_from_bit(cleaned, fit_window, prior, request.seed, lag)
+            string = fit_lumped_from_bit(cleaned, fit_window, prior, request.seed, torque_lag)
         values.update({k: v for k, v in string.well_keys(prior).items() if k in identify})
         intervals.update({k: v for k, v in string.intervals.items() if k in identify})
         steps.append(f"string: {string.describe()}")
     omega0: float | None = None
     spring = None
-    if isinstance(string, LumpedFit) and not log.has("surface_torque") and log.has("surface_speed"):
-        lag = friction.torque_lag_s if friction is not None else 0.0
-        spring = spring_torque(cleaned, string, lag)
+    if isinstance(string, LumpedFit) and string.from_bit and log.has("surface_speed"):
+        spring = spring_torque(cleaned, string, torque_lag)
     if log.has("surface_speed") and (log.has("surface_torque") or spring is not None):
         top = fit_top(cleaned, fit_window, spring)
         seen = top.r2 >= GOOD_TOP_R2

@@ -65,6 +65,11 @@ _SPELLINGS = {  # other spellings of the same units, after lower-casing
 SI_UNIT = {"time": "s", "speed": "rad/s", "torque": "N m", "force": "N"}
 
 
+def si_unit(channel: str) -> str:
+    """The unit the project keeps ``channel`` in."""
+    return SI_UNIT[KINDS[channel]]
+
+
 class LogError(ValueError):
     """The log or the flags that read it cannot be used as given (exit 2)."""
 

@@ -22,6 +22,7 @@ import numpy as np
 from hil.calibration.cleaning import CleanLog
 
 STAT_KEYS = ("period_s", "peak_bit_speed_rad_s", "mean_bit_speed_rad_s", "stick_fraction")
+COMPARED = (*STAT_KEYS, "torque_mean_n_m", "torque_spread_n_m")  # log against replay
 
 
 def _cycle_bounds(stuck: np.ndarray, usable: np.ndarray) -> list[tuple[int, int]]:
@@ -82,7 +83,7 @@ def relative_errors(replay: dict[str, Any], log: dict[str, Any]) -> dict[str, fl
     """(replay - log) / log for each statistic both have; the stick fraction's as a
     difference of shares."""
     out: dict[str, float | None] = {}
-    for key in (*STAT_KEYS, "torque_mean_n_m", "torque_spread_n_m"):
+    for key in COMPARED:
         a, b = replay.get(key), log.get(key)
         if a is None or b is None:
             out[key] = None

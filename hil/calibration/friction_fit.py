@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hil.calibration.bootstrap import MIN_GROUPS, percentiles, resampled
 from hil.calibration.cleaning import CleanLog, runs
 from rigkit.well import Well
 
@@ -82,19 +83,6 @@ def slip_samples(cleaned: CleanLog, window: tuple[float, float]) -> np.ndarray:
         if channel in cleaned.glitches:
             mask &= ~cleaned.glitches[channel]
     return mask & (cleaned.raw["bit_speed"] > cleaned.stick_threshold_rad_s)
-
-
-def percentiles(draws: list[dict[str, float]]) -> dict[str, tuple[float, float]]:
-    """Each key's 2.5 and 97.5 percentiles over the bootstrap draws."""
-    if not draws:
-        return {}
-    return {
-        key: (
-            float(np.percentile([d[key] for d in draws], 2.5)),
-            float(np.percentile([d[key] for d in draws], 97.5)),
-        )
-        for key in draws[0]
-    }
 
 
 def r_squared(observed: np.ndarray, predicted: np.ndarray) -> float:
@@ -220,15 +208,12 @@ def _bootstrap(
     seed: int,
 ) -> dict[str, tuple[float, float]]:
     phases = [np.arange(a, b) for a, b in runs(mask)]
-    if len(phases) < 3:
+    if len(phases) < MIN_GROUPS:
         return {}
-    rng = np.random.default_rng(seed)
-    draws: list[dict[str, float]] = []
-    total = int(mask.sum())
-    stride = max(1, total // BOOTSTRAP_SAMPLES)
-    for _ in range(BOOTSTRAP_FITS):
-        pick = rng.integers(0, len(phases), len(phases))
-        index = np.concatenate([phases[i] for i in pick])[::stride]
+    stride = max(1, int(mask.sum()) // BOOTSTRAP_SAMPLES)
+    draws = []
+    for picked in resampled(phases, BOOTSTRAP_FITS, seed):
+        index = picked[::stride]
         law = _law(_fit(z[index], tob[index], wob[index], x, prior), prior)
         draws.append(law.well_keys(prior))
     return percentiles(draws)

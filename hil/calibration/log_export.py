@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from hil.calibration.channels import CHANNELS
-from hil.calibration.log_formats import CAN_SIGNALS, RRD_ENTITIES
+from hil.calibration.log_formats import RRD_ENTITIES
 
 CSV_NAMES = {
     "time": "t_s",
@@ -79,50 +79,28 @@ def write_rrd(log: dict[str, np.ndarray], path: Path) -> None:
 
 
 def write_can(log: dict[str, np.ndarray], path: Path) -> None:
-    """The MWD's two frames per sample (``.asc`` or ``.blf``, by the suffix)."""
+    """The MWD's frames of each sample (``.asc`` or ``.blf``, by the suffix), encoded as the
+    tool sends them (:func:`rigkit.wire.encode_mwd_frames`; the loads frame when the log has
+    the torque and WOB)."""
     import can
 
-    from rigkit.wire import mwd_database
+    from rigkit.wire import BitMeasurement, encode_mwd_frames
 
-    database = mwd_database()
-    speed = database.get_message_by_name("MWD_BitSpeed")
-    loads = database.get_message_by_name("MWD_Loads")
-    signal_of = {channel: signal for signal, channel in CAN_SIGNALS.items()}
+    loads = "torque_on_bit" in log and "wob" in log
+    torque = log["torque_on_bit"] if loads else np.zeros(log["time"].size)
+    wob = log["wob"] if loads else np.zeros(log["time"].size)
     with can.Logger(str(path)) as writer:
         for i, t in enumerate(log["time"]):
-            sequence = i % 256
-            us = round(t * 1e6) % 2**32
-            writer(
-                can.Message(
-                    timestamp=float(t),
-                    arbitration_id=speed.frame_id,
-                    is_extended_id=False,
-                    data=speed.encode(
-                        {
-                            "TimestampUs": us,
-                            signal_of["bit_speed"]: float(log["bit_speed"][i]),
-                            "Sequence": sequence,
-                            "Status": 0,
-                        },
-                        strict=False,
-                    ),
-                )
+            sample = BitMeasurement(
+                round(t * 1e9), i, float(log["bit_speed"][i]), float(torque[i]), float(wob[i])
             )
-            if "torque_on_bit" in log and "wob" in log:
+            for frame in encode_mwd_frames(sample, with_loads=loads):
                 writer(
                     can.Message(
                         timestamp=float(t),
-                        arbitration_id=loads.frame_id,
+                        arbitration_id=frame.arbitration_id,
                         is_extended_id=False,
-                        data=loads.encode(
-                            {
-                                signal_of["torque_on_bit"]: float(log["torque_on_bit"][i]),
-                                signal_of["wob"]: float(log["wob"][i]),
-                                "Sequence": sequence,
-                                "Reserved": 0,
-                            },
-                            strict=False,
-                        ),
+                        data=frame.data,
                     )
                 )
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hil.calibration.channels import SI_UNIT, LogError
+from hil.calibration.channels import LogError, si_unit
 
 CAN_SIGNALS = {  # DBC signal -> channel (rigkit/mwd.dbc)
     "BitSpeed": "bit_speed",
@@ -27,13 +27,6 @@ RRD_ENTITIES = {  # trace entity -> channel (rigkit/trace_layout.py)
     "plant/surface_speed": "surface_speed",
     "plant/surface_torque": "surface_torque",
     "plant/torque_on_bit": "torque_on_bit",
-}
-KIND_OF_CHANNEL = {
-    "bit_speed": "speed",
-    "surface_speed": "speed",
-    "surface_torque": "torque",
-    "torque_on_bit": "torque",
-    "wob": "force",
 }
 
 
@@ -107,7 +100,7 @@ def read_rrd(path: Path) -> list[Series]:
     for entity, (t_ns, values) in contents.series.items():
         channel = RRD_ENTITIES.get(entity)
         name = channel if channel is not None else entity
-        unit = SI_UNIT[KIND_OF_CHANNEL[channel]] if channel is not None else None
+        unit = si_unit(channel) if channel is not None else None
         out.append(Series(name, np.asarray(values, dtype=float), unit, t_ns * 1e-9))
     return out
 
@@ -138,7 +131,7 @@ def read_can(path: Path) -> list[Series]:
     except (OSError, ValueError) as exc:
         raise LogError(f"{path}: not a readable CAN log: {exc}") from None
     return [
-        Series(channel, np.asarray(values), SI_UNIT[KIND_OF_CHANNEL[channel]], np.asarray(times))
+        Series(channel, np.asarray(values), si_unit(channel), np.asarray(times))
         for channel, (times, values) in samples.items()
     ]
 

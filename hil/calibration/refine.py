@@ -27,21 +27,13 @@ from typing import Any
 import numpy as np
 
 from hil.calibration.cleaning import CleanLog
-from hil.calibration.cycles import cycle_stats, relative_errors
+from hil.calibration.cycles import COMPARED, cycle_stats, relative_errors
 from hil.calibration.replay import replay_stats
 from rigkit.well import Well, WellError, well_value, with_keys
 
 REFINE_SPAN = 0.25
 SCATTER_FACTOR = 2.0
 MAX_EVALUATIONS = 20  # replays per refined value
-WEIGHTED = (
-    "period_s",
-    "peak_bit_speed_rad_s",
-    "mean_bit_speed_rad_s",
-    "stick_fraction",
-    "torque_mean_n_m",
-    "torque_spread_n_m",
-)
 
 
 @dataclass(frozen=True)
@@ -60,7 +52,7 @@ class Refinement:
 
 def stats_loss(replay: dict[str, Any], log: dict[str, Any]) -> float:
     errors = relative_errors(replay, log)
-    return float(sum(e**2 for k in WEIGHTED if (e := errors.get(k)) is not None))
+    return float(sum(e**2 for k in COMPARED if (e := errors.get(k)) is not None))
 
 
 def refine(

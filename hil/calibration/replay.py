@@ -24,7 +24,6 @@ from plant_emulator.stepper import DrillstringStepper
 from rigkit.well import Well
 
 WOB_UPDATE_S = 0.01
-DRIVES = ("mean", "log")
 
 
 def run_well(

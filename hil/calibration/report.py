@@ -12,11 +12,9 @@ import numpy as np
 
 from hil.calibration.calibrate import IDENTIFIABLE, Calibration
 from hil.calibration.cleaning import CleanLog
-from hil.calibration.cycles import STAT_KEYS, cycle_periods
+from hil.calibration.cycles import COMPARED, cycle_periods
 from hil.calibration.log_export import write_csv
 from rigkit.well import WELL_KEYS, well_toml, well_value
-
-FILES = ("well.toml", "report.json", "report.md", "replay.csv")
 
 
 def _finite(value: Any) -> Any:
@@ -145,7 +143,7 @@ def report_markdown(data: dict[str, Any]) -> str:
         "| statistic | log | replay | error |",
         "|---|---|---|---|",
     ]
-    for key in (*STAT_KEYS, "torque_mean_n_m", "torque_spread_n_m"):
+    for key in COMPARED:
         error = data["errors"].get(key)
         shown = (
             "-"

@@ -38,14 +38,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hil.calibration.bootstrap import MIN_GROUPS, percentiles, resampled, time_blocks
 from hil.calibration.cleaning import CleanLog
-from hil.calibration.friction_fit import NoFitError, percentiles, r_squared
+from hil.calibration.friction_fit import NoFitError, r_squared
 from rigkit.well import Well
 
 OUTLIER_SIGMAS = 5.0
 ECHO_MARGIN_S = 0.05
 MIN_ECHO_SAMPLES = 200
 MAX_LAG_S = 0.05
+LAG_GRID = np.linspace(-MAX_LAG_S, MAX_LAG_S, 41)  # the surface channels' lags scanned
 TAU_SCAN = 160
 BLOCK_S = 2.0
 BOOTSTRAP_FITS = 200
@@ -225,7 +227,7 @@ def fit_string(
             coef, keep = _solve(a, y)
             return r_squared(y[keep], a[keep] @ coef)
 
-        lag = _best_tau(inertia_score, np.linspace(-MAX_LAG_S, MAX_LAG_S, 41), MAX_LAG_S)
+        lag = _best_tau(inertia_score, LAG_GRID, MAX_LAG_S)
         a, y, index = inertia_rows(lag)
         coef, keep = _solve(a, y)
         inertia = float(coef[0])
@@ -251,25 +253,33 @@ def fit_string(
     return fit
 
 
-def _blocks(t: np.ndarray, start: float) -> np.ndarray:
-    return np.floor((t - start) / BLOCK_S).astype(int)
-
-
 def _bootstrap(
     a: np.ndarray, y: np.ndarray, t: np.ndarray, tau: float, prior: Well, seed: int
 ) -> dict[str, tuple[float, float]]:
     """Intervals of the equation of motion's I_B and Z (tau held)."""
-    blocks = _blocks(t, t[0])
-    members = [np.flatnonzero(blocks == b) for b in np.unique(blocks)]
-    if len(members) < 3:
+    return _lstsq_intervals(
+        a, y, t, seed, lambda c: string_keys(tau, float(c[1]), float(c[0]), prior)
+    )
+
+
+def _lstsq_intervals(
+    a: np.ndarray,
+    y: np.ndarray,
+    t: np.ndarray,
+    seed: int,
+    keys: Callable[[np.ndarray], dict[str, float]],
+) -> dict[str, tuple[float, float]]:
+    """Intervals of ``keys`` of the least-squares coefficients of a = y refitted on
+    resamples of ``BLOCK_S`` blocks; draws whose coefficients are not both positive left
+    out."""
+    blocks = time_blocks(t, BLOCK_S)
+    if len(blocks) < MIN_GROUPS:
         return {}
-    rng = np.random.default_rng(seed)
     draws = []
-    for _ in range(BOOTSTRAP_FITS):
-        index = np.concatenate([members[i] for i in rng.integers(0, len(members), len(members))])
+    for index in resampled(blocks, BOOTSTRAP_FITS, seed):
         coef = np.linalg.lstsq(a[index], y[index], rcond=None)[0]
         if coef[0] > 0.0 and coef[1] > 0.0:
-            draws.append(string_keys(tau, float(coef[1]), float(coef[0]), prior))
+            draws.append(keys(coef))
     return percentiles(draws)
 
 
@@ -283,8 +293,8 @@ def _bootstrap_echo(
     a, y, index = _rows(cleaned, window, fit.tau_s, fit.surface_lag_s)
     _, keep = _solve(a[:, :1], y - fit.impedance_n_m_s * a[:, 1])  # the point fit's samples
     a, y, index = a[keep], y[keep], index[keep]
-    echo_blocks = _blocks(t[echo_index], t[0])
-    motion_blocks = _blocks(t[index], t[0])
+    echo_blocks = np.floor((t[echo_index] - t[0]) / BLOCK_S).astype(int)
+    motion_blocks = np.floor((t[index] - t[0]) / BLOCK_S).astype(int)
     names = np.unique(motion_blocks)
     if names.size < 3:
         return {}
@@ -348,8 +358,14 @@ class LumpedFit:
     surface_lag_s: float
     r2: float
     samples: int
-    method: str = "lumped: S' = k (v - z), I_eq z' = S - T"
+    from_bit: bool = False  # no surface torque: the spring seen through the bit's torque
     intervals: dict[str, tuple[float, float]] = field(default_factory=dict)
+
+    @property
+    def method(self) -> str:
+        if self.from_bit:
+            return "lumped, no surface torque: T' = k (v - z) - I_eq z''"
+        return "lumped: S' = k (v - z), I_eq z' = S - T"
 
     def well_keys(self, prior: Well) -> dict[str, float]:
         return lumped_keys(self.stiffness_n_m_rad, self.inertia_kg_m2, prior)
@@ -420,7 +436,7 @@ def fit_lumped(
             return -np.inf
         return _through_origin(twist_rate, spring_rate)[1]
 
-    lag = _best_tau(stiffness_score, np.linspace(-MAX_LAG_S, MAX_LAG_S, 41), MAX_LAG_S)
+    lag = _best_tau(stiffness_score, LAG_GRID, MAX_LAG_S)
     twist_rate, spring_rate, zdot, net, index = _lumped_rows(cleaned, window, lag)
     stiffness, r2, k_keep = _through_origin(twist_rate, spring_rate)
     inertia, _, i_keep = _through_origin(zdot, net)
@@ -430,13 +446,10 @@ def fit_lumped(
             f"{inertia:.4g} kg m^2: the log does not identify the string"
         )
     fit = LumpedFit(stiffness, inertia, lag, r2, int(index.size))
-    blocks = _blocks(cleaned.t[index], cleaned.t[0])
-    members = [np.flatnonzero(blocks == b) for b in np.unique(blocks)]
-    if len(members) >= 3:
-        rng = np.random.default_rng(seed)
+    blocks = time_blocks(cleaned.t[index], BLOCK_S, cleaned.t[0])
+    if len(blocks) >= MIN_GROUPS:
         draws = []
-        for _ in range(BOOTSTRAP_FITS):
-            pick = np.concatenate([members[i] for i in rng.integers(0, len(members), len(members))])
+        for pick in resampled(blocks, BOOTSTRAP_FITS, seed):
             a, b = pick[k_keep[pick]], pick[i_keep[pick]]
             k = float(twist_rate[a] @ spring_rate[a] / (twist_rate[a] @ twist_rate[a]))
             i_eq = float(zdot[b] @ net[b] / (zdot[b] @ zdot[b]))
@@ -490,7 +503,7 @@ def fit_lumped_from_bit(
         coef, keep = _solve(a, y)
         return r_squared(y[keep], a[keep] @ coef)
 
-    lag = _best_tau(score, np.linspace(-MAX_LAG_S, MAX_LAG_S, 41), MAX_LAG_S)
+    lag = _best_tau(score, LAG_GRID, MAX_LAG_S)
     a, y, index = rows(lag)
     coef, keep = _solve(a, y)
     stiffness, inertia = float(coef[0]), float(coef[1])
@@ -505,24 +518,13 @@ def fit_lumped_from_bit(
         lag,
         r_squared(y[keep], a[keep] @ coef),
         int(keep.sum()),
-        "lumped, no surface torque: T' = k (v - z) - I_eq z''",
+        from_bit=True,
     )
-    fit.intervals = _bootstrap_pairs(a[keep], y[keep], t[index[keep]], prior, seed)
+    fit.intervals = _lstsq_intervals(
+        a[keep],
+        y[keep],
+        t[index[keep]],
+        seed,
+        lambda c: lumped_keys(float(c[0]), float(c[1]), prior),
+    )
     return fit
-
-
-def _bootstrap_pairs(
-    a: np.ndarray, y: np.ndarray, t: np.ndarray, prior: Well, seed: int
-) -> dict[str, tuple[float, float]]:
-    blocks = _blocks(t, t[0])
-    members = [np.flatnonzero(blocks == b) for b in np.unique(blocks)]
-    if len(members) < 3:
-        return {}
-    rng = np.random.default_rng(seed)
-    draws = []
-    for _ in range(BOOTSTRAP_FITS):
-        pick = np.concatenate([members[i] for i in rng.integers(0, len(members), len(members))])
-        k, i_eq = np.linalg.lstsq(a[pick], y[pick], rcond=None)[0]
-        if k > 0.0 and i_eq > 0.0:
-            draws.append(lumped_keys(float(k), float(i_eq), prior))
-    return percentiles(draws)

@@ -15,11 +15,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from hil.calibration.channels import CHANNELS
+from hil.calibration.channels import CHANNELS, UNITS
 from hil.calibration.replay import run_well
 from rigkit.well import Well
 
-RPM = 2.0 * math.pi / 60.0
+RPM = UNITS["rpm"][1]  # rad/s in one rpm
 DRIVE_STEP_S = 1e-4
 
 
