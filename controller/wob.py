@@ -60,6 +60,16 @@ WAIT_ABOVE_FLOOR_RAD_S = 1.0  # the request waits this far above the floor meanw
 MAX_WOB_N = 5e6
 
 
+def driller_wob_refusal(wob_n: float, mode: str) -> str | None:
+    """Why the driller's WOB setpoint ``wob_n`` cannot be taken under ``[wob] mode``, or
+    None (the loop's rule, and every HMI's before it queues the action)."""
+    if mode == "off":
+        return "[wob] mode is off"
+    if not (math.isfinite(wob_n) and 0.0 < wob_n <= MAX_WOB_N):
+        return f"outside (0, {MAX_WOB_N:g}] N"
+    return None
+
+
 @dataclass(frozen=True)
 class WobSettings(Settings):
     """The controller's ``[wob]`` table."""
@@ -153,17 +163,9 @@ class WobAssist:
 
     def set_driller(self, wob_n: float) -> list[str]:
         """The driller's own WOB setpoint (a ``wob_n`` action)."""
-        if self.mode == "off":
-            return [
-                Event(f"operator: refused WOB {wob_n:g} N: [wob] mode is off", EventKind.REFUSED)
-            ]
-        if not (math.isfinite(wob_n) and 0.0 < wob_n <= MAX_WOB_N):
-            return [
-                Event(
-                    f"operator: refused WOB {wob_n!r}: outside (0, {MAX_WOB_N:g}] N",
-                    EventKind.REFUSED,
-                )
-            ]
+        why = driller_wob_refusal(wob_n, self.mode)
+        if why is not None:
+            return [Event(f"operator: refused WOB {wob_n!r} N: {why}", EventKind.REFUSED)]
         self.driller = wob_n
         events: list[str] = [Event(f"operator: WOB {wob_n:g} N", EventKind.OPERATOR)]
         if self.mode == "command" and not self.answering:

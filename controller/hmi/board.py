@@ -19,6 +19,7 @@ from typing import Any
 from controller.hmi.settings import HmiSettings
 from controller.hmi.users import Users
 from controller.operator import OperatorAction, OperatorInbox, OperatorSettings, refusal
+from controller.wob import driller_wob_refusal
 
 ALARM_LOG = 256
 TREND_S = 60.0  # the web HMI's trend: the last minute
@@ -92,7 +93,10 @@ class StatusBoard:
 
     def submit(self, action: OperatorAction, origin: str) -> str | None:
         """Queue the action for the loop, or say why it is refused."""
-        why = refusal(action, self.operator, str(self.status().get("law", "")))
+        status = self.status()
+        why = refusal(action, self.operator, str(status.get("law", "")))
+        if why is None and action.wob_n is not None:
+            why = driller_wob_refusal(action.wob_n, str(status.get("wob_mode", "off")))
         if why is None:
             self.inbox.submit(action, origin)
         else:

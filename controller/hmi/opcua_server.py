@@ -4,12 +4,16 @@ Address space, namespace ``urn:stickslip:controller``, under Objects/StickSlipCo
 (node ids ``ns=<i>;s=StickSlipController.<Name>``):
 
 * writable (an authenticated ``operator`` only): ``Setpoint`` (the requested bit speed,
-  Double, in ``hmi.units``, EURange the operator range) and ``Engaged`` (Boolean: true
-  engages, false hands the drive back);
+  Double, in ``hmi.units``, EURange the operator range), ``Engaged`` (Boolean: true
+  engages, false hands the drive back) and ``WobSetpoint`` (the driller's weight on bit,
+  Double, N; taken under ``[wob] advise`` and ``command``, refused under ``off``);
 * read-only: ``SetpointApplied`` (the ramped request), ``BitSpeed`` and
   ``BitSpeedSource``, ``TopDriveSpeed``, ``TopDriveCommand``, ``CommandSource``,
-  ``State``, ``StateReason``, ``Law``, ``SSI``, ``StickFraction``, ``MwdAge``,
-  ``SurfaceAge``, ``ClockOffset``, ``ActiveAlarms`` (names), ``LastOperatorEvent``;
+  ``State``, ``StateReason``, ``Law``, ``SSI``, ``StickFraction``, ``StickSlipFloor``,
+  ``MaxWobForRequest``, ``RequestFloor`` (the lowest request the law is given under
+  ``[wob] command``), ``WeightOnBit`` (the hook load read), ``WobMode``, ``WobCommand``,
+  ``MwdAge``, ``SurfaceAge``, ``ClockOffset``, ``ActiveAlarms`` (names),
+  ``LastOperatorEvent``;
 * the method ``Acknowledge(name)`` (an alarm's name or ``all``; operators only).
 
 Each number carries ``EngineeringUnits`` (EUInformation, UNECE codes).  Alarms are OPC UA
@@ -60,6 +64,7 @@ EU_CODES = {
     "1": ("C62", "1"),
     "N": ("NEW", "N"),
 }
+WRITABLE = ("Setpoint", "Engaged", "WobSetpoint")
 WRITE_REQUESTS = {
     ua.NodeId(ua.ObjectIds.WriteRequest_Encoding_DefaultBinary),
     ua.NodeId(ua.ObjectIds.CallRequest_Encoding_DefaultBinary),
@@ -80,6 +85,10 @@ READ_ONLY: dict[str, tuple[str, str | None, ua.VariantType]] = {
     "StickFraction": ("stick_fraction", "1", ua.VariantType.Double),
     "StickSlipFloor": ("stick_slip_floor_rad_s", "speed", ua.VariantType.Double),
     "MaxWobForRequest": ("max_wob_for_request_n", "N", ua.VariantType.Double),
+    "RequestFloor": ("request_floor_rad_s", "speed", ua.VariantType.Double),
+    "WeightOnBit": ("weight_on_bit_n", "N", ua.VariantType.Double),
+    "WobMode": ("wob_mode", None, ua.VariantType.String),
+    "WobCommand": ("wob_command_n", "N", ua.VariantType.Double),
     "MwdAge": ("mwd_age_s", "s", ua.VariantType.Double),
     "SurfaceAge": ("surface_age_s", "s", ua.VariantType.Double),
     "ClockOffset": ("clock_offset_s", "s", ua.VariantType.Double),
@@ -228,7 +237,8 @@ class OpcUaServer(BoardServer):
             ua.Range(Low=operator.min_setpoint_rad_s * f, High=operator.max_setpoint_rad_s * f),
         )
         await variable("Engaged", True, ua.VariantType.Boolean, None)
-        for name in ("Setpoint", "Engaged"):
+        await variable("WobSetpoint", math.nan, ua.VariantType.Double, "N")
+        for name in WRITABLE:
             await self.nodes[name].set_writable()
             self.server.iserver.aspace.set_attribute_value_setter(
                 self.nodes[name].nodeid,
@@ -271,16 +281,19 @@ class OpcUaServer(BoardServer):
         return f"opcua:{self._writer}" if self._writer else "opcua"
 
     def _on_write(self, node: NodeData, attr: ua.AttributeIds, value: ua.DataValue) -> None:
-        """A client's write of Setpoint or Engaged: checked, then queued for the loop."""
+        """A client's write of a writable node: checked, then queued for the loop."""
         if self._updating:  # the board's own update of the shown value
             node.attributes[attr].value = value
             return
-        name = "Setpoint" if node.nodeid == self.nodes["Setpoint"].nodeid else "Engaged"
+        name = next(n for n in WRITABLE if node.nodeid == self.nodes[n].nodeid)
         raw = value.Value.Value if value.Value is not None else None
-        if name == "Setpoint":
+        if name in ("Setpoint", "WobSetpoint"):
             if isinstance(raw, bool) or not isinstance(raw, (int, float)) or not math.isfinite(raw):
                 self._refuse_type(name, raw)
-            action = OperatorAction(setpoint=float(raw) / self.settings.unit_factor)
+            if name == "Setpoint":
+                action = OperatorAction(setpoint=float(raw) / self.settings.unit_factor)
+            else:
+                action = OperatorAction(wob_n=float(raw))
         else:
             if not isinstance(raw, bool):
                 self._refuse_type(name, raw)
@@ -290,9 +303,9 @@ class OpcUaServer(BoardServer):
             self.writes_refused += 1
             log.warning("OPC UA: refused %s: %s", action.describe(), why)
             code = (
-                ua.StatusCodes.BadOutOfRange
-                if name == "Setpoint"
-                else ua.StatusCodes.BadInvalidArgument
+                ua.StatusCodes.BadInvalidArgument
+                if name == "Engaged"
+                else ua.StatusCodes.BadOutOfRange
             )
             raise ua.UaStatusCodeError(code)
         node.attributes[attr].value = value
@@ -333,6 +346,9 @@ class OpcUaServer(BoardServer):
             )
             values["Engaged"] = ua.Variant(
                 bool(status.get("engaged", True)), ua.VariantType.Boolean
+            )
+            values["WobSetpoint"] = ua.Variant(
+                _number(status.get("wob_setpoint_n")), ua.VariantType.Double
             )
             names = [str(a["name"]) for a in status.get("alarms", []) if a.get("active")]
             values["ActiveAlarms"] = ua.Variant(names, ua.VariantType.String)

@@ -37,9 +37,12 @@ state the surface torque itself).  A bank of recursive least-squares fits, one p
 decay around the well's gamma_b / v_f (x 0.33, 0.6, 1, 1.67), fits T = c_b z + theta0 +
 theta1 exp(-d z) with forgetting over ``identification_time_s`` (0: 4 tau) and a bounded
 covariance; the decay that explains the torque best (half the error of the nominal one to
-be preferred) gives the Stribeck slope at the request, and K_p is scheduled on it
-(:func:`proportional_gain`, within a factor 3 of the nominal gain), so a flatter or
-steeper real friction than the estimate's keeps the loop's crossover where it belongs.
+be preferred) gives the Stribeck slope at the request.  K_p is scheduled on the steeper of
+that slope and the told shape's at the measured level lambda, the slower bit pole of the
+two (:func:`proportional_gain`, within a factor 3 of the nominal gain): a steeper real
+friction than the estimate's keeps the loop's crossover where it belongs, and a bit held at
+one speed near the floor, where every decay fits the data alike, is not given the gain of
+the one that happens to win.
 
 A change of formation: a bit that sticks after sliding four round trips or more, with the
 identifier's static friction 10 % or more above the last measured one, breaks away on a
@@ -416,7 +419,11 @@ class ProductLaw(KernelLaw):
                     p[P_CB]
                     - p[P_TSCALE] * s[best + 1] * p[P_DECAYS + (best - S_ID) // ID_BLOCK] * x1
                 )
-                pole = (p[P_ZETA] + slope) / p[P_IB]
+                # ... and on the told shape at the measured level: the slower pole of the two
+                told = p[P_CB] - s[S_LAMBDA] * p[P_DRY_S] * p[P_DECAY] * math.exp(
+                    -p[P_DECAY] * p[P_SETPOINT]
+                )
+                pole = (p[P_ZETA] + min(slope, told)) / p[P_IB]
                 s[S_KP] = min(
                     max(p[P_DETUNE] * math.hypot(p[P_WB], pole), p[P_KP] / GAIN_RANGE),
                     p[P_KP] * GAIN_RANGE,

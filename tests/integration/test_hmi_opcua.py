@@ -123,6 +123,75 @@ def test_an_operator_writes_the_setpoint_and_engaged_and_bad_values_are_refused(
     assert refusals and all(origin == "opcua:driller" for _, origin in refusals)
 
 
+def test_the_weight_on_bit_is_read_and_the_drillers_wob_written_under_wob_advise(bench):
+    bench.board.post(
+        status(
+            wob_mode="advise",
+            weight_on_bit_n=95000.0,
+            wob_setpoint_n=97347.0,
+            wob_command_n=97347.0,
+            request_floor_rad_s=0.0,
+            stick_slip_floor_rad_s=2.9,
+            max_wob_for_request_n=180000.0,
+        )
+    )
+
+    async def run():
+        async with _client(bench.opcua_url, "driller") as client:
+            shown = {
+                name: await _read_when(client, name, wanted)
+                for name, wanted in (
+                    ("WobMode", "advise"),
+                    ("WeightOnBit", 95000.0),
+                    ("WobSetpoint", 97347.0),
+                    ("WobCommand", 97347.0),
+                    ("StickSlipFloor", 2.9),
+                    ("MaxWobForRequest", 180000.0),
+                )
+            }
+            newton = await _units(client, "WobSetpoint")
+            await _write(client, "WobSetpoint", _double(80000.0))
+            for bad, code in (
+                (_double(-1.0), ua.StatusCodes.BadOutOfRange),
+                (_double(math.nan), ua.StatusCodes.BadTypeMismatch),
+                (ua.Variant(True, ua.VariantType.Boolean), ua.StatusCodes.BadTypeMismatch),
+            ):
+                with pytest.raises(UaStatusCodeError) as refused:
+                    await _write(client, "WobSetpoint", bad)
+                assert refused.value.code == code
+            return shown, newton
+
+    shown, newton = asyncio.run(run())
+    assert shown == {
+        "WobMode": "advise",
+        "WeightOnBit": 95000.0,
+        "WobSetpoint": 97347.0,
+        "WobCommand": 97347.0,
+        "StickSlipFloor": 2.9,
+        "MaxWobForRequest": 180000.0,
+    }
+    assert newton.UnitId == (ord("N") << 16) | (ord("E") << 8) | ord("W")  # UNECE NEW
+    taken = [(s.action, s.origin) for s in bench.inbox.drain()]
+    assert taken == [(OperatorAction(wob_n=80000.0), "opcua:driller")]
+    refused = [why for why, _ in bench.inbox.drain_refusals()]
+    assert refused[0].endswith("outside (0, 5e+06] N") and "wrong type" in refused[1]
+
+
+def test_the_drillers_wob_is_refused_with_wob_off(bench):
+    async def run():
+        async with _client(bench.opcua_url, "driller") as client:
+            assert await _read_when(client, "WobMode", "off") == "off"
+            with pytest.raises(UaStatusCodeError) as refused:
+                await _write(client, "WobSetpoint", _double(80000.0))
+            return refused.value.code
+
+    bench.board.post(status(wob_mode="off"))
+    assert asyncio.run(run()) == ua.StatusCodes.BadOutOfRange
+    assert bench.inbox.drain() == []
+    ((why, origin),) = bench.inbox.drain_refusals()
+    assert "[wob] mode is off" in why and origin == "opcua:driller"
+
+
 def test_units_are_unece_codes_and_the_setpoint_range_is_the_operator_range(bench):
     async def run():
         async with _client(bench.opcua_url) as client:

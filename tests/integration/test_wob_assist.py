@@ -57,8 +57,7 @@ def test_command_holds_a_request_below_the_floor_on_less_weight(request_rad_s):
     late = wob[wob[:, 0] >= 115.0, 1] / W0  # the held segment's last half
     assert late.max() <= static  # never above the static bound, where the bit stick-slips
     assert late.min() >= 0.3  # nor below [wob] min_fraction of the driller's
-    if request_rad_s == 2.5:  # at 2.0 the bit swings and the WOB stays at min_fraction
-        assert late.mean() >= static - 0.05  # the static bound (70 %) minus 5 points
+    assert late.mean() >= static - 0.05  # the static bound (70 %, 44 %) minus 5 points
     assert run.summary["wob_min_n"] < W0 and run.summary["rop_mean_m_s"] > 0.0
 
 

@@ -34,6 +34,7 @@ from controller.laws.product import (
     S_ID,
     S_ID_BEST,
     S_KP,
+    S_LAMBDA,
     S_UP,
     ProductLaw,
     ProductTuning,
@@ -566,7 +567,10 @@ def test_at_the_band_edge_the_error_is_integrated_and_the_bit_steady():
     x = LawInputs(9.0, 1.0, 9.0, 2.0 * _torque(WELL, 9.0), DT)
     law.start(_rigid_speed(WELL, setpoint), x)
     targets = [s.target for s in _run(law, x, 4.0)]
-    ki = _ki(setpoint)
+    # K_p on the told shape at twice the level: the same as on twice the WOB
+    doubled = WELL.with_changes(weight_on_bit_n=2.0 * WELL.weight_on_bit_n)
+    ki = proportional_gain(LawContext(setpoint, STICK, 0.0, 120.0, doubled), _bandwidth())
+    ki *= 0.25 * _bandwidth()
     # steady at z' = band: the friction estimate went to 2, so the wave moved by T / zeta
     assert law.fallback_speed() == pytest.approx(_rigid_speed(WELL, setpoint, 2.0), rel=1e-6)
     assert _slope(targets, 2.0, 3.9) == pytest.approx(ki * 1.0 / _terms(WELL)["c"], rel=1e-6)
@@ -661,6 +665,20 @@ def test_a_steeper_friction_is_identified_and_the_gain_scheduled_on_its_slope():
     assert abs(law.params[P_KP] / expected - 1.0) > 0.5  # the nominal slope is far off
     assert law.state[S_KP] == pytest.approx(expected, rel=0.05)
     assert int(law.state[S_ID_BEST]) == S_ID  # the decay x0.33, the steep one's 0.3 s/rad
+
+
+FLAT = WELL.with_changes(mu_static=0.6)  # a smaller Stribeck drop than told
+
+
+def test_a_flatter_friction_than_told_keeps_the_gain_of_the_told_shape_at_its_level():
+    # the flatter slope would ask for more gain; the told shape's slower pole keeps it lower
+    law = _law(setpoint=3.5)
+    _slide(law, FLAT, 30.0)
+    level = WELL.with_changes(weight_on_bit_n=law.state[S_LAMBDA] * WELL.weight_on_bit_n)
+    told = proportional_gain(LawContext(3.5, STICK, 0.0, 120.0, level), _bandwidth())
+    assert law.state[S_KP] == pytest.approx(told, rel=1e-6)
+    flat = proportional_gain(LawContext(3.5, STICK, 0.0, 120.0, FLAT), _bandwidth())
+    assert flat > 1.5 * told
 
 
 def test_the_identifier_reads_a_sliding_bit_only():
