@@ -49,6 +49,13 @@ identifier's static friction 10 % or more above the last measured one, breaks aw
 ramp six times ``ramp_rate``: the rock changed, by how much is not known, and a bit stuck
 on more friction than the string holds must be freed in seconds.
 
+A stick-slip cycle: a bit stuck again within four round trips of a break-away, the second
+time or more, gets the request the law works to raised by a quarter of the driller's each
+time (at most doubled), as a driller raises the rotary speed to get out of one; after
+four round trips of sliding it comes back down by the request in eight round trips.  A
+drive too slow to absorb a slip's wave (a heavy top on a torque limit) is how a bit gets
+into such a cycle at a request it holds once it slides.
+
 The drive: where ``[law] drive_torque_limit_n_m`` is known, the wave keeps the string's
 torque at the top, zeta (psi - phi'), below 90 % of it, on the ramp and sliding alike.
 
@@ -58,11 +65,22 @@ On engagement the wave in force is kept (bumpless) and handed over to the law wi
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from controller.laws.base import S_GUARD, S_U, KernelLaw, LawContext, Vec, register
+from controller.laws.base import (
+    S_GUARD,
+    S_U,
+    KernelLaw,
+    LawContext,
+    LawInputs,
+    LawStep,
+    Vec,
+    register,
+)
+from rigkit.events import Event, EventKind
 from rigkit.settings import Settings, SettingsError, setting
 from rigkit.well import Well, sliding_bit_torque
 
@@ -122,8 +140,11 @@ N_PARAMS = P_DECAYS + 4
     S_ID_BEST,  # the identifier's block that explains the friction best
     S_KP,  # K_p scheduled on the identified friction
     S_RAMP_RATE,  # the break-away ramp in force
+    S_SLIPS,  # break-aways so far
+    S_RESTICKS,  # stuck again within RESTICK_ROUND_TRIPS of a break-away, so far
+    S_BOOST,  # the request raised above the driller's to leave a stick-slip cycle
     S_ID,  # N_DECAYS blocks of ID_BLOCK: theta0, theta1, P00, P01, P11, error
-) = range(2, 18)
+) = range(2, 21)
 N_DECAYS = 4
 ID_BLOCK = 6
 DECAY_FACTORS = (0.33, 0.6, 1.0, 1.67)  # the candidates around the nominal gamma_b / v_f
@@ -165,6 +186,11 @@ GAIN_RANGE = 3.0  # the scheduled K_p stays within this factor of the nominal on
 RESTICK_ROUND_TRIPS = 4.0  # stuck after sliding this many round trips: a change of rock
 RESTICK_RISE = 1.1  # ... the identifier's friction this much above the measured one
 RESTICK_RAMP = 6.0  # ... breaks away on a ramp this many times the tuning's
+BOOST_STEP = 0.25  # stuck again within RESTICK_ROUND_TRIPS of a slip, twice or more: a cycle,
+BOOST_CYCLE = 2.0  # and the request this share up each time
+BOOST_MAX = 1.0  # ... to at most this share above the driller's
+BOOST_HOLD_ROUND_TRIPS = 4.0  # sliding this long, the raised request comes back down ...
+BOOST_RETURN_ROUND_TRIPS = 8.0  # ... by the driller's request in this many round trips
 
 
 def loop_bandwidth(tuning: ProductTuning, context: LawContext) -> float:
@@ -365,6 +391,12 @@ class ProductLaw(KernelLaw):
                 # stuck after sliding a while on more friction than measured: the rock
                 # changed, by how much is not known
                 rerun = s[S_SLIDE_T] >= RESTICK_ROUND_TRIPS * 2.0 * p[P_TAU]
+                if s[S_SLIPS] > 0.5 and not rerun:
+                    s[S_RESTICKS] += 1.0
+                if s[S_RESTICKS] >= BOOST_CYCLE and not rerun:  # a cycle: aim higher a while
+                    s[S_BOOST] = min(
+                        s[S_BOOST] + BOOST_STEP * p[P_SETPOINT], BOOST_MAX * p[P_SETPOINT]
+                    )
                 rerun = rerun and identified > RESTICK_RISE * s[S_LAMBDA]
                 s[S_RAMP_RATE] = p[P_RAMP] * (RESTICK_RAMP if rerun else 1.0)
                 s[S_START] = s[S_PSI]
@@ -376,6 +408,7 @@ class ProductLaw(KernelLaw):
         else:
             if s[S_GUARD] > 0.5:  # the bit slipped tau ago, on the wave sent 2 tau ago
                 s[S_GUARD] = 0.0
+                s[S_SLIPS] += 1.0
                 s[S_RAMP_LEVEL] = s[S_PSI]
                 ramped = s[S_RAMP_T] - 2.0 * p[P_TAU] - p[P_SLIP_HOLD]
                 seen = s[S_START] + s[S_RAMP_RATE] * max(ramped, 0.0)
@@ -387,6 +420,9 @@ class ProductLaw(KernelLaw):
                 s[S_I] = 0.0
                 s[S_APPROACH] = 1.0
             s[S_SLIDE_T] += dt
+            if s[S_SLIDE_T] >= BOOST_HOLD_ROUND_TRIPS * 2.0 * p[P_TAU]:
+                back = p[P_SETPOINT] * dt / (BOOST_RETURN_ROUND_TRIPS * 2.0 * p[P_TAU])
+                s[S_BOOST] = max(s[S_BOOST] - back, 0.0)
             if z >= p[P_ID_SPEED] and abs(zdot) <= p[P_ID_ACC] and s[S_SLIDE_T] >= p[P_TAU]:
                 # the bit's torque balance at t - tau, I_B z' = zeta (2 b - z) - T(z), with
                 # b = z - phi'(t): the friction measured from what the top sees
@@ -433,7 +469,7 @@ class ProductLaw(KernelLaw):
                 nominal = p[P_CB] * z + p[P_DRY_C] + p[P_DRY_S] * math.exp(-p[P_DECAY] * z)
                 scale = min(max(tq / nominal, LAMBDA_MIN), LAMBDA_MAX)
                 s[S_LAMBDA] += (scale - s[S_LAMBDA]) * dt / (p[P_LAMBDA_T] + dt)
-            error = p[P_SETPOINT] - z
+            error = p[P_SETPOINT] + s[S_BOOST] - z
             # integrate near the request, or where the bit has stalled short of it
             if abs(zdot) <= STALLED_SHARE * band:
                 s[S_STALL_T] += dt
@@ -453,6 +489,7 @@ class ProductLaw(KernelLaw):
                 s[S_I] += s[S_KP] * p[P_IRATIO] * error * dt
             psi = (
                 p[P_HOLD]
+                + 0.5 * s[S_BOOST]
                 + s[S_LAMBDA] * p[P_FRIC]
                 + s[S_I]
                 + s[S_KP] * error
@@ -484,6 +521,23 @@ class ProductLaw(KernelLaw):
 
     def guard_event(self) -> str:
         return "break-away: bit stuck, ramping the string torque until it slips"
+
+    def step(self, x: LawInputs) -> LawStep:
+        """One period (:meth:`KernelLaw.step`), and an event when a stick-slip cycle
+        raises the request the law works to, or when it is back at the driller's."""
+        before = float(self.state[S_BOOST])
+        step = super().step(x)
+        after = float(self.state[S_BOOST])
+        if after > before:
+            said = (
+                f"stick-slip cycle: aiming {after:.3g} rad/s above the request "
+                f"{self.params[P_SETPOINT]:g} rad/s until the bit slides"
+            )
+        elif before > 0.0 and after == 0.0:
+            said = f"stick-slip cycle left: back at the request {self.params[P_SETPOINT]:g} rad/s"
+        else:
+            return step
+        return dataclasses.replace(step, events=(*step.events, Event(said, EventKind.GUARD)))
 
     def rescale_friction(self, ratio: float) -> None:
         """The WOB read changed by ``ratio``: the friction scale lambda and every decay's

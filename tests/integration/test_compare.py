@@ -120,6 +120,24 @@ def test_product_dominates_where_the_rig_knows_its_well(robustness, nominal):
         assert not short, (label, short)
 
 
+def test_a_torque_limited_drive_holds_5_rad_s_and_settles_before_the_baselines():
+    """``tlim``: a 2900 kg m^2 top whose motor has twice the static friction torque; the law
+    told the limit and the loop's bandwidth, on the surface signals.  Its first break-aways
+    leave the bit in a cycle; the raised request brings it out (docs/laws.md)."""
+    rows, _ = run_compare(
+        WELL, (*BASELINES, "product"), (4.0, 5.0), ("tlim",), wired_pipe=(), wob_assist=()
+    )
+    for setpoint in (4.0, 5.0):
+        ours = next(r for r in rows if r["label"] == "product" and r["setpoint"] == setpoint)
+        assert ours["stick_free"] and abs(ours["bit_speed_error"]) <= 0.01, setpoint
+        rivals = [
+            r["settle_s"]
+            for r in rows
+            if r["controller"] in BASELINES and r["setpoint"] == setpoint and r["stick_free"]
+        ]
+        assert rivals and ours["settle_s"] <= min(s for s in rivals if s is not None)
+
+
 @pytest.mark.slow
 def test_every_row_says_what_the_law_was_told(robustness):
     tau = WELL.constants().tau

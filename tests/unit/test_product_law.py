@@ -31,6 +31,8 @@ from controller.laws.product import (
     P_LP,
     P_TSCALE,
     P_ZETA,
+    S_BOOST,
+    S_I,
     S_ID,
     S_ID_BEST,
     S_KP,
@@ -327,6 +329,58 @@ def test_stuck_again_after_sliding_starts_from_the_preload_on_the_new_friction()
     again = law.step(x)
     psi = 0.9 * 0.9 * _terms(WELL)["level"]
     assert again.target == pytest.approx(_command_for(WELL, psi, _upgoing(WELL, x)), rel=1e-9)
+
+
+def _cycles(law: ProductLaw, x: LawInputs, count: int, slide_s: float = 1.0) -> list[str]:
+    """``count`` times: stuck 0.5 s, then sliding at the request ``slide_s``; the events."""
+    slide = x._replace(z=SETPOINT, zdot=0.0)
+    said: list[str] = []
+    for _ in range(count):
+        said += [e for step in _run(law, x, 0.5) + _run(law, slide, slide_s) for e in step.events]
+    return said
+
+
+def test_a_stick_slip_cycle_raises_the_request_a_while_then_brings_it_back():
+    law, x = _stuck_law()
+    round_trip = 2.0 * _terms(WELL)["tau"]
+    said = _cycles(law, x, 2)  # stuck at the start, then once again soon after a slip
+    assert law.state[S_BOOST] == 0.0 and not [e for e in said if "stick-slip cycle" in e]
+    said = _cycles(law, x, 1)  # stuck again soon after the next slip: a cycle
+    assert law.state[S_BOOST] == pytest.approx(0.25 * SETPOINT)
+    assert [e for e in said if "stick-slip cycle" in e] == [
+        "stick-slip cycle: aiming 2 rad/s above the request 8 rad/s until the bit slides"
+    ]
+    slide = x._replace(z=SETPOINT, zdot=0.0)
+    _run(law, slide, 5.0 * round_trip - 1.0)  # 5 round trips since the slip: half way back
+    assert law.state[S_BOOST] == pytest.approx(0.125 * SETPOINT, abs=SETPOINT * DT / round_trip)
+    said = [e for step in _run(law, slide, round_trip + 0.1) for e in step.events]
+    assert law.state[S_BOOST] == 0.0
+    assert said == ["stick-slip cycle left: back at the request 8 rad/s"]
+
+
+def test_the_raised_request_goes_into_the_wave_and_the_error():
+    law, x = _stuck_law()
+    _cycles(law, x, 3)
+    boost = law.state[S_BOOST]
+    twin, _ = _stuck_law()
+    twin.state[:] = law.state
+    twin.state[S_BOOST] = 0.0
+    slide = x._replace(z=SETPOINT, zdot=0.0)
+    raised, plain = law.step(slide).target, twin.step(slide).target
+    kp = law.state[S_KP]  # as this step scheduled it
+    # the steady-state wave of the raised request, and its error, clipped to the 0.8 band
+    # (a stalled bit is integrated: the integrals differ by one step of it)
+    integral = law.state[S_I] - twin.state[S_I]
+    expected = (0.5 * boost + kp * 0.8 + integral) / _terms(WELL)["c"]
+    assert raised - plain == pytest.approx(expected, rel=1e-9)
+    assert boost == pytest.approx(0.25 * SETPOINT) and integral > 0.0
+
+
+def test_stuck_again_after_a_long_slide_is_a_change_of_rock_not_a_cycle():
+    law, x = _stuck_law()
+    round_trip = 2.0 * _terms(WELL)["tau"]
+    _cycles(law, x, 4, slide_s=4.0 * round_trip + 0.5)
+    assert law.state[S_BOOST] == 0.0
 
 
 def test_an_observed_bit_speed_must_clear_the_slip_speed_for_a_while():
