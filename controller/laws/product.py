@@ -186,8 +186,8 @@ GAIN_RANGE = 3.0  # the scheduled K_p stays within this factor of the nominal on
 RESTICK_ROUND_TRIPS = 4.0  # stuck after sliding this many round trips: a change of rock
 RESTICK_RISE = 1.1  # ... the identifier's friction this much above the measured one
 RESTICK_RAMP = 6.0  # ... breaks away on a ramp this many times the tuning's
-BOOST_STEP = 0.25  # stuck again within RESTICK_ROUND_TRIPS of a slip, twice or more: a cycle,
-BOOST_CYCLE = 2.0  # and the request this share up each time
+BOOST_CYCLE = 2.0  # stuck again this often within RESTICK_ROUND_TRIPS of a slip: a cycle ...
+BOOST_STEP = 0.25  # ... and at each such stick the request goes up this share of the driller's
 BOOST_MAX = 1.0  # ... to at most this share above the driller's
 BOOST_HOLD_ROUND_TRIPS = 4.0  # sliding this long, the raised request comes back down ...
 BOOST_RETURN_ROUND_TRIPS = 8.0  # ... by the driller's request in this many round trips
@@ -420,7 +420,8 @@ class ProductLaw(KernelLaw):
                 s[S_I] = 0.0
                 s[S_APPROACH] = 1.0
             s[S_SLIDE_T] += dt
-            if s[S_SLIDE_T] >= BOOST_HOLD_ROUND_TRIPS * 2.0 * p[P_TAU]:
+            if s[S_SLIDE_T] >= BOOST_HOLD_ROUND_TRIPS * 2.0 * p[P_TAU]:  # out of the cycle
+                s[S_RESTICKS] = 0.0
                 back = p[P_SETPOINT] * dt / (BOOST_RETURN_ROUND_TRIPS * 2.0 * p[P_TAU])
                 s[S_BOOST] = max(s[S_BOOST] - back, 0.0)
             if z >= p[P_ID_SPEED] and abs(zdot) <= p[P_ID_ACC] and s[S_SLIDE_T] >= p[P_TAU]:

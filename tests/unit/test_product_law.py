@@ -376,6 +376,17 @@ def test_the_raised_request_goes_into_the_wave_and_the_error():
     assert boost == pytest.approx(0.25 * SETPOINT) and integral > 0.0
 
 
+def test_two_sticks_soon_after_slips_far_apart_are_not_a_cycle():
+    law, x = _stuck_law()
+    round_trip = 2.0 * _terms(WELL)["tau"]
+    _cycles(law, x, 2)  # stuck at the start, then once again soon after the slip
+    _run(law, x._replace(z=SETPOINT, zdot=0.0), 4.0 * round_trip)  # out of it: slid a while
+    _cycles(law, x, 2)  # stuck after a long slide (not counted), then once soon after
+    assert law.state[S_BOOST] == 0.0
+    _cycles(law, x, 1)  # and once more: now a cycle
+    assert law.state[S_BOOST] == pytest.approx(0.25 * SETPOINT)
+
+
 def test_stuck_again_after_a_long_slide_is_a_change_of_rock_not_a_cycle():
     law, x = _stuck_law()
     round_trip = 2.0 * _terms(WELL)["tau"]
