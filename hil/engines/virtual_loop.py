@@ -178,5 +178,6 @@ def run_in_process(
             ctl_cfg.operator.script,
             ctl_cfg.law.setpoint,
             [change.at_s for change in plant_cfg.formation],
+            (ticks_array[:, 0], ticks_array[:, 6]),
         )
     return VirtualRun(records, summary, runtime, plant, events, ticks_array, statuses)

@@ -3,7 +3,10 @@ between them, opened by ``"start"``, ``"operator"`` or ``"formation"`` (``opened
 the metrics of :mod:`hil.evaluation.metrics` (against the request in force: over its last
 half, and ``stuck_s`` and ``settle_s`` over the whole segment, from its start) and
 ``max_command_step``, the largest change of the top-drive command between two control
-periods within it (the step at its opening action included)."""
+periods within it (the step at its opening action included).  The request in force is the
+controller's own record of the driller's request where it is given: an action it refused
+(a setpoint outside the operator's range) opens a segment but leaves the request as it
+was."""
 
 from __future__ import annotations
 
@@ -13,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from controller.operator import OperatorAction
-from hil.evaluation.metrics import run_metrics
+from hil.evaluation.metrics import request_in_force, run_metrics
 
 
 def segments(
@@ -26,10 +29,12 @@ def segments(
     script: list[OperatorAction],
     setpoint: float,
     formation_s: list[float] | None = None,
+    request: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> list[dict[str, Any]]:
     """The segments of a run whose plant signals are (t, ...) and whose published commands
     are (command_t, command), for the operator ``script`` from the initial ``setpoint`` and
-    the changes of formation at ``formation_s``."""
+    the changes of formation at ``formation_s``; ``request``: the controller's (t, request)
+    record, whose value at a segment's end is the request in force over it."""
     end = float(t[-1])
     actions = {a.at_s for a in script if 0.0 < a.at_s < end}
     rock = {at for at in formation_s or () if 0.0 < at < end}
@@ -46,6 +51,9 @@ def segments(
         keep = (t >= start - 1e-9) & (t <= stop + 1e-9)
         if np.count_nonzero(keep) < 2:
             continue
+        if request is not None:
+            taken = request_in_force(np.array([stop - 1e-9]), *request, setpoint)
+            setpoint = float(taken[0])
         row: dict[str, Any] = {
             "start_s": start,
             "end_s": stop,

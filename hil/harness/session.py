@@ -599,6 +599,7 @@ def summarize_run(
                 script or [],
                 requested,
                 formation_s,
+                (request_t * 1e-9, request) if "controller/request" in traced else None,
             )
     else:
         from hil.review.report import review

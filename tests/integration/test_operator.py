@@ -202,3 +202,13 @@ def test_the_summary_follows_the_drillers_request():
     assert np.mean(z[t >= 15.0]) == pytest.approx(6.0, rel=0.01)
     assert run.summary["bit_speed_error"] == pytest.approx(0.0, abs=0.01)  # not 6/8 - 1
     assert run.summary["settle_s"] is not None and run.summary["settle_s"] < 15.0
+
+
+def test_a_refused_setpoint_opens_a_segment_but_leaves_the_request_in_force():
+    # 1e-300 rad/s is outside the operator's range: refused, the bit held at 8 all along
+    run = _run([{"at_s": 10.0, "setpoint": 1e-300}], duration=30.0)
+    assert any("refused setpoint 1e-300" in text for _, text in run.events)
+    first, second = run.summary["segments"]
+    assert (first["setpoint"], second["setpoint"]) == (8.0, 8.0)
+    assert second["opened_by"] == "operator"
+    assert second["bit_speed_error"] == pytest.approx(0.0, abs=0.01)
