@@ -45,9 +45,10 @@ one speed near the floor, where every decay fits the data alike, is not given th
 the one that happens to win.
 
 A change of formation: a bit that sticks after sliding four round trips or more, with the
-identifier's static friction 10 % or more above the last measured one, breaks away on a
-ramp six times ``ramp_rate``: the rock changed, by how much is not known, and a bit stuck
-on more friction than the string holds must be freed in seconds.
+identifier's static friction 10 % or more above the last measured one, is on a new rock
+the identifier met on the way in: psi goes at once to 0.95 of that friction's break-away
+wave and ramps at three times ``ramp_rate``, so the bit is freed in about a second and the
+string twisted no further than that takes.
 
 A stick-slip cycle: a bit stuck again within four round trips of a break-away, the second
 time or more, gets the request the law works to raised by a quarter of the driller's each
@@ -185,7 +186,8 @@ DRIVE_TORQUE_SHARE = 0.9  # the string torque asked of a drive of known limit, a
 GAIN_RANGE = 3.0  # the scheduled K_p stays within this factor of the nominal one
 RESTICK_ROUND_TRIPS = 4.0  # stuck after sliding this many round trips: a change of rock
 RESTICK_RISE = 1.1  # ... the identifier's friction this much above the measured one
-RESTICK_RAMP = 6.0  # ... breaks away on a ramp this many times the tuning's
+RESTICK_PRELOAD = 0.95  # ... breaks away from this share of the identifier's static friction
+RESTICK_RAMP = 3.0  # ... on a ramp this many times the tuning's
 BOOST_CYCLE = 2.0  # stuck again this often within RESTICK_ROUND_TRIPS of a slip: a cycle ...
 BOOST_STEP = 0.25  # ... and at each such stick the request goes up this share of the driller's
 BOOST_MAX = 1.0  # ... to at most this share above the driller's
@@ -398,6 +400,9 @@ class ProductLaw(KernelLaw):
                         s[S_BOOST] + BOOST_STEP * p[P_SETPOINT], BOOST_MAX * p[P_SETPOINT]
                     )
                 rerun = rerun and identified > RESTICK_RISE * s[S_LAMBDA]
+                if rerun:  # the identifier met the new rock on the way in: preload near it
+                    known = identified * p[P_BREAK]
+                    s[S_PSI] = max(s[S_PSI], min(RESTICK_PRELOAD * known, 0.5 * p[P_CAP] * known))
                 s[S_RAMP_RATE] = p[P_RAMP] * (RESTICK_RAMP if rerun else 1.0)
                 s[S_START] = s[S_PSI]
                 s[S_SLIDE_T] = 0.0

@@ -37,6 +37,7 @@ from controller.laws.product import (
     S_ID_BEST,
     S_KP,
     S_LAMBDA,
+    S_PSI,
     S_UP,
     ProductLaw,
     ProductTuning,
@@ -774,22 +775,41 @@ def _decelerating_on(plant: Well, t: float) -> LawInputs:
     return LawInputs(z, zdot, z, zeta * (z - 2.0 * up), DT)
 
 
-def _ramp_after_sliding(seconds: float, rock: Well) -> float:
-    """psi's ramp once the bit sticks, after sliding ``seconds`` on the told friction and
-    coming to a stop on ``rock``'s (the way a change of formation stops it)."""
+def _stuck_after_sliding(seconds: float, rock: Well) -> tuple[ProductLaw, list[float]]:
+    """The law and its targets over 0.5 s once the bit sticks, after sliding ``seconds`` on
+    the told friction and coming to a stop on ``rock``'s (as a change of formation stops
+    it)."""
     law = _law()
     _slide(law, WELL, seconds)
     for k in range(round(0.3 / DT)):
         law.step(_decelerating_on(rock, k * DT))
-    stuck = [s.target for s in _run(law, STUCK, 0.5)]
+    return law, [s.target for s in _run(law, STUCK, 0.5)]
+
+
+def _ramp_after_sliding(seconds: float, rock: Well) -> float:
+    """psi's ramp once the bit sticks (:func:`_stuck_after_sliding`)."""
+    _, stuck = _stuck_after_sliding(seconds, rock)
     return (stuck[-1] - stuck[-21]) / (20 * DT) * _terms(WELL)["c"]
 
 
-def test_stuck_after_sliding_into_more_friction_breaks_away_six_times_faster():
+def test_stuck_after_sliding_into_more_friction_breaks_away_three_times_faster():
     heavier = WELL.with_changes(weight_on_bit_n=1.4 * WELL.weight_on_bit_n)
-    assert _ramp_after_sliding(4.0, heavier) == pytest.approx(6.0, rel=1e-6)
+    assert _ramp_after_sliding(4.0, heavier) == pytest.approx(3.0, rel=1e-6)
     assert _ramp_after_sliding(4.0, WELL) == pytest.approx(1.0, rel=1e-6)  # the same rock
     assert _ramp_after_sliding(1.5, heavier) == pytest.approx(1.0, rel=1e-6)  # < 8 tau slid
+
+
+def test_a_change_of_rock_breaks_away_from_near_the_friction_the_identifier_met():
+    heavier = WELL.with_changes(weight_on_bit_n=1.4 * WELL.weight_on_bit_n)
+    law, stuck = _stuck_after_sliding(4.0, heavier)
+    best = int(law.state[S_ID_BEST])
+    identified = law.state[best] + law.state[best + 1]
+    assert identified == pytest.approx(1.4, rel=0.1)  # the static friction it slowed on
+    psi0 = 0.95 * identified * _terms(WELL)["level"]
+    ramped = 3.0 * (len(stuck) - 1) * DT  # then the ramp, three times the tuning's
+    assert law.state[S_PSI] == pytest.approx(psi0 + ramped, rel=1e-9)
+    same, _ = _stuck_after_sliding(4.0, WELL)
+    assert same.state[S_PSI] < 0.8 * law.state[S_PSI]  # on the rock it knows, the usual preload
 
 
 def test_a_known_drive_limit_caps_the_string_torque_at_the_top():
