@@ -138,6 +138,19 @@ def test_a_torque_limited_drive_holds_5_rad_s_and_settles_before_the_baselines()
         assert rivals and ours["settle_s"] <= min(s for s in rivals if s is not None)
 
 
+def test_the_controller_says_when_it_raises_the_request_out_of_a_cycle_and_when_it_is_back():
+    """The same ``tlim`` run through the controller's own runtime: the raised request is an
+    event each way, and the run holds the driller's 5 rad/s."""
+    from hil.engines.virtual_loop import run_virtual
+    from hil.studies.compare import Job, job_scenario
+
+    run = run_virtual(job_scenario(WELL, Job("product", 5.0, "tlim", engine="runtime")))
+    said = [text for _, text in run.events if "stick-slip cycle" in text]
+    assert said[0].startswith("stick-slip cycle: aiming") and "request 5 rad/s" in said[0]
+    assert said[-1] == "stick-slip cycle left: back at the request 5 rad/s"
+    assert not run.summary["stick_slip"] and abs(run.summary["bit_speed_error"]) <= 0.01
+
+
 @pytest.mark.slow
 def test_every_row_says_what_the_law_was_told(robustness):
     tau = WELL.constants().tau
