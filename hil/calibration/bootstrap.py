@@ -18,9 +18,14 @@ def resampled(groups: list[np.ndarray], fits: int, seed: int) -> Iterator[np.nda
         yield np.concatenate([groups[i] for i in rng.integers(0, len(groups), len(groups))])
 
 
+def block_labels(t: np.ndarray, block_s: float, start: float | None = None) -> np.ndarray:
+    """The ``block_s`` block of each instant of ``t``, counted from ``start`` (its first)."""
+    return np.floor((t - (t[0] if start is None else start)) / block_s).astype(int)
+
+
 def time_blocks(t: np.ndarray, block_s: float, start: float | None = None) -> list[np.ndarray]:
     """The indices of ``t`` in each ``block_s`` from ``start`` (its first instant)."""
-    blocks = np.floor((t - (t[0] if start is None else start)) / block_s).astype(int)
+    blocks = block_labels(t, block_s, start)
     return [np.flatnonzero(blocks == b) for b in np.unique(blocks)]
 
 

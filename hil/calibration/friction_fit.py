@@ -140,7 +140,7 @@ def fit_friction(
         """The best of the fits from the prior's law and from one read off the data, with
         the torque and WOB ``lag`` samples after the bit speed (on every ``stride``-th slip
         sample); and its R^2."""
-        i = index[(index + lag >= 0) & (index + lag < z_all.size)][::stride]
+        i = _lag_within(index, lag, z_all.size)[::stride]
         z, tob, wob = z_all[i], tob_all[i + lag], wob_all[i + lag]
         best, best_r2 = None, -np.inf
         for start in _starts(z, tob, wob, prior):
@@ -163,8 +163,7 @@ def fit_friction(
     law = _law(x, prior)
     r2_holdout, n_holdout = None, 0
     if holdout_window is not None:
-        hold = np.flatnonzero(slip_samples(cleaned, holdout_window))
-        hold = hold[(hold + lag >= 0) & (hold + lag < z_all.size)]
+        hold = _lag_within(np.flatnonzero(slip_samples(cleaned, holdout_window)), lag, z_all.size)
         n_holdout = int(hold.size)
         if n_holdout >= MIN_SLIP_SAMPLES:
             predicted = law.torque(z_all[hold], wob_all[hold + lag])
@@ -175,6 +174,11 @@ def fit_friction(
     shifted = np.roll(tob_all, -lag), np.roll(wob_all, -lag)
     fit.intervals = _bootstrap(fit_mask, z_all, shifted[0], shifted[1], x, prior, seed)
     return fit
+
+
+def _lag_within(index: np.ndarray, lag: int, size: int) -> np.ndarray:
+    """The samples of ``index`` whose torque and WOB ``lag`` samples later are in the log."""
+    return index[(index + lag >= 0) & (index + lag < size)]
 
 
 def _starts(z: np.ndarray, tob: np.ndarray, wob: np.ndarray, prior: Well) -> list[np.ndarray]:

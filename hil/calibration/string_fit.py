@@ -38,7 +38,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hil.calibration.bootstrap import MIN_GROUPS, percentiles, resampled, time_blocks
+from hil.calibration.bootstrap import (
+    MIN_GROUPS,
+    block_labels,
+    percentiles,
+    resampled,
+    time_blocks,
+)
 from hil.calibration.cleaning import CleanLog
 from hil.calibration.friction_fit import NoFitError, r_squared
 from rigkit.well import Well
@@ -170,6 +176,29 @@ def _echo_fit(cleaned: CleanLog, window: tuple[float, float], tau: float) -> tup
     return r_squared(y, inverse * x), 1.0 / inverse if inverse > 0.0 else float("nan")
 
 
+Rows = tuple[np.ndarray, np.ndarray, np.ndarray]  # (a, y, sample index) of a = y
+
+
+def _fit_at_best_lag(
+    rows: Callable[[float], Rows], min_rows: int = 0
+) -> tuple[float, Rows, np.ndarray, np.ndarray, float]:
+    """The lag over ``LAG_GRID`` whose ``rows(lag)`` the robust fit explains best (fewer
+    than ``min_rows`` rows: not a candidate), and at it the rows, the coefficients, the
+    samples kept and the R^2."""
+
+    def score(lag: float) -> float:
+        a, y, _ = rows(lag)
+        if y.size < min_rows:
+            return -np.inf
+        coef, keep = _solve(a, y)
+        return r_squared(y[keep], a[keep] @ coef)
+
+    lag = _best_tau(score, LAG_GRID, MAX_LAG_S)
+    a, y, index = rows(lag)
+    coef, keep = _solve(a, y)
+    return lag, (a, y, index), coef, keep, r_squared(y[keep], a[keep] @ coef)
+
+
 def _best_tau(score: Callable[[float], float], grid: np.ndarray, scale: float) -> float:
     from scipy.optimize import minimize_scalar
 
@@ -222,16 +251,8 @@ def fit_string(
             a, y, index = _rows(cleaned, window, tau, lag)
             return a[:, :1], y - impedance * a[:, 1], index
 
-        def inertia_score(lag: float) -> float:
-            a, y, _ = inertia_rows(lag)
-            coef, keep = _solve(a, y)
-            return r_squared(y[keep], a[keep] @ coef)
-
-        lag = _best_tau(inertia_score, LAG_GRID, MAX_LAG_S)
-        a, y, index = inertia_rows(lag)
-        coef, keep = _solve(a, y)
+        lag, (a, y, index), coef, keep, r2 = _fit_at_best_lag(inertia_rows)
         inertia = float(coef[0])
-        r2 = r_squared(y[keep], a[keep] @ coef)
     else:
         method = "equation of motion (tau, Z, I_B)"
         echo_r2 = None
@@ -293,8 +314,8 @@ def _bootstrap_echo(
     a, y, index = _rows(cleaned, window, fit.tau_s, fit.surface_lag_s)
     _, keep = _solve(a[:, :1], y - fit.impedance_n_m_s * a[:, 1])  # the point fit's samples
     a, y, index = a[keep], y[keep], index[keep]
-    echo_blocks = np.floor((t[echo_index] - t[0]) / BLOCK_S).astype(int)
-    motion_blocks = np.floor((t[index] - t[0]) / BLOCK_S).astype(int)
+    echo_blocks = block_labels(t[echo_index], BLOCK_S, t[0])
+    motion_blocks = block_labels(t[index], BLOCK_S, t[0])
     names = np.unique(motion_blocks)
     if names.size < 3:
         return {}
@@ -496,30 +517,14 @@ def fit_lumped_from_bit(
         a = np.column_stack([(v - z)[usable], -zddot[usable]])
         return a, torque_rate[usable], np.flatnonzero(usable)
 
-    def score(lag: float) -> float:
-        a, y, _ = rows(lag)
-        if y.size <= 20:
-            return -np.inf
-        coef, keep = _solve(a, y)
-        return r_squared(y[keep], a[keep] @ coef)
-
-    lag = _best_tau(score, LAG_GRID, MAX_LAG_S)
-    a, y, index = rows(lag)
-    coef, keep = _solve(a, y)
+    lag, (a, y, index), coef, keep, r2 = _fit_at_best_lag(rows, min_rows=21)
     stiffness, inertia = float(coef[0]), float(coef[1])
     if not (stiffness > 0.0 and inertia > 0.0):
         raise NoFitError(
             f"the lumped string's equations give k = {stiffness:.4g} N m/rad and I_eq = "
             f"{inertia:.4g} kg m^2: the log does not identify the string"
         )
-    fit = LumpedFit(
-        stiffness,
-        inertia,
-        lag,
-        r_squared(y[keep], a[keep] @ coef),
-        int(keep.sum()),
-        from_bit=True,
-    )
+    fit = LumpedFit(stiffness, inertia, lag, r2, int(keep.sum()), from_bit=True)
     fit.intervals = _lstsq_intervals(
         a[keep],
         y[keep],
