@@ -395,10 +395,10 @@ class ProductLaw(KernelLaw):
                 rerun = s[S_SLIDE_T] >= RESTICK_ROUND_TRIPS * 2.0 * p[P_TAU]
                 if s[S_SLIPS] > 0.5 and not rerun:
                     s[S_RESTICKS] += 1.0
-                if s[S_RESTICKS] >= BOOST_CYCLE and not rerun:  # a cycle: aim higher a while
-                    s[S_BOOST] = min(
-                        s[S_BOOST] + BOOST_STEP * p[P_SETPOINT], BOOST_MAX * p[P_SETPOINT]
-                    )
+                    if s[S_RESTICKS] >= BOOST_CYCLE:  # a cycle: aim higher a while
+                        s[S_BOOST] = min(
+                            s[S_BOOST] + BOOST_STEP * p[P_SETPOINT], BOOST_MAX * p[P_SETPOINT]
+                        )
                 rerun = rerun and identified > RESTICK_RISE * s[S_LAMBDA]
                 if rerun:  # the identifier met the new rock on the way in: preload near it
                     known = identified * p[P_BREAK]
